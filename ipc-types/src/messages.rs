@@ -1,0 +1,228 @@
+//! Zero-copy messages.
+//!
+//! Every message is plain `#[repr(C)]` data: fixed-size arrays of `f64`, integers, no pointers,
+//! no heap, no strings, so a publisher writes it straight into a loaned shared-memory sample and a
+//! subscriber reads it in place. The iceoryx2 type name carries the protocol version, so a peer
+//! built from another version cannot even open the service; the [`Header`] repeats the version
+//! and the message size so that a mismatch that slips past the type name (a hand-edited type
+//! name, a foreign publisher) is still caught when the sample is read.
+//!
+//! Channel order everywhere is the paper's `q = [x, y, z, phi, theta, psi, th1, th2, th3]`
+//! (earth-frame NED position in m, ZYX Euler angles in rad, joint angles in rad).
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Number of controlled channels: 6 vehicle DOF plus 3 joints.
+pub const CHANNELS: usize = 9;
+
+/// Bumped whenever a message's fields change meaning or layout.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// What starts every message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("auvms::Header.v1")]
+#[repr(C)]
+pub struct Header {
+    /// [`PROTOCOL_VERSION`] of the sender.
+    pub protocol_version: u32,
+    /// `size_of` the whole message as the sender compiled it.
+    pub message_size: u32,
+    /// Identifies one run (session) of the plant; a new plant process or a new scenario start
+    /// gets a new id. Zero is never a valid run id.
+    pub run_id: u64,
+    /// Per-run sequence number, starting at 0 and increasing by one per message.
+    pub seq: u64,
+    /// `CLOCK_MONOTONIC` time at which the sender published the message, ns.
+    pub publish_time_ns: u64,
+}
+
+/// Why a received message is not usable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum HeaderError {
+    #[error("peer speaks protocol version {received}, this build speaks {expected}")]
+    ProtocolVersion { expected: u32, received: u32 },
+    #[error(
+        "peer's message is {received} bytes, this build's is {expected} bytes (layout mismatch)"
+    )]
+    MessageSize { expected: u32, received: u32 },
+}
+
+impl Header {
+    /// A header for a message of type `T` sent now by this build.
+    pub fn new<T>(run_id: u64, seq: u64, publish_time_ns: u64) -> Self {
+        Self {
+            protocol_version: PROTOCOL_VERSION,
+            message_size: size_of::<T>() as u32,
+            run_id,
+            seq,
+            publish_time_ns,
+        }
+    }
+
+    /// Checks that the header was written by a peer with this build's protocol and the same
+    /// layout of `T`.
+    pub fn check<T>(&self) -> Result<(), HeaderError> {
+        if self.protocol_version != PROTOCOL_VERSION {
+            return Err(HeaderError::ProtocolVersion {
+                expected: PROTOCOL_VERSION,
+                received: self.protocol_version,
+            });
+        }
+        let expected = size_of::<T>() as u32;
+        if self.message_size != expected {
+            return Err(HeaderError::MessageSize {
+                expected,
+                received: self.message_size,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Bit flags of [`PlantState::flags`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StateFlags(pub u32);
+
+impl StateFlags {
+    /// The plant is applying zero force because the last command is older than its
+    /// `command_timeout`.
+    pub const COMMAND_TIMEOUT: u32 = 1 << 0;
+    /// A payload is attached at the end effector.
+    pub const PAYLOAD_ATTACHED: u32 = 1 << 1;
+    /// This is the last state of the run (the scenario's duration is reached).
+    pub const RUN_END: u32 = 1 << 2;
+    /// The plant runs in lockstep: it waits for the command answering each state.
+    pub const LOCKSTEP: u32 = 1 << 3;
+    /// A fault was injected into this state (tests and demos only).
+    pub const FAULT_INJECTED: u32 = 1 << 4;
+
+    pub fn contains(self, bit: u32) -> bool {
+        self.0 & bit != 0
+    }
+}
+
+/// The plant's state after a 1 ms period, published every tick on `{prefix}/plant/state`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("auvms::PlantState.v1")]
+#[repr(C)]
+pub struct PlantState {
+    pub header: Header,
+    /// Simulated time since the start of the run, ns.
+    pub sim_time_ns: u64,
+    /// Generalized coordinates `q` (m, rad).
+    pub q: [f64; CHANNELS],
+    /// Their rates `q'` in q-coordinates (m/s, rad/s; Euler-angle rates, not body rates).
+    pub qd: [f64; CHANNELS],
+    /// True `q''` over the last step (simulation only), m/s^2, rad/s^2.
+    pub qdd_true: [f64; CHANNELS],
+    /// True total disturbance per channel `xi_i = q_i'' - b0_i u_i` (paper eq. 23-24), in the
+    /// units of `q''`; for scoring observers only.
+    pub disturbance_true: [f64; CHANNELS],
+    /// The generalized force actually applied over the last step (after the plant's own
+    /// limits and timeout handling), N and N m in q-coordinates.
+    pub u_applied: [f64; CHANNELS],
+    /// Round trip measured at the plant for the previous state: its publish time to the
+    /// receipt of the command answering it, ns (0 when there was none).
+    pub last_round_trip_ns: u64,
+    /// Age of the command the plant applied over the last step, at the time it applied it, ns
+    /// (`u64::MAX` when there was none).
+    pub last_command_age_ns: u64,
+    /// [`StateFlags`] bits.
+    pub flags: u32,
+    pub reserved: u32,
+}
+
+/// What a command asks of the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum CommandMode {
+    /// Apply `u`.
+    Normal = 0,
+    /// The controller is in its safe state: `u` is zero.
+    Safe = 1,
+}
+
+impl CommandMode {
+    pub fn from_u32(value: u32) -> Option<Self> {
+        match value {
+            0 => Some(Self::Normal),
+            1 => Some(Self::Safe),
+            _ => None,
+        }
+    }
+}
+
+/// The controller's answer to a state, published on `{prefix}/controller/command`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("auvms::ControlCommand.v1")]
+#[repr(C)]
+pub struct ControlCommand {
+    /// `run_id` is the run of the state answered; `seq` counts the controller's ticks.
+    pub header: Header,
+    /// `header.seq` of the state this command was computed from.
+    pub state_seq: u64,
+    /// `header.publish_time_ns` of that state, so the plant can measure the round trip.
+    pub state_publish_time_ns: u64,
+    /// Generalized force in q-coordinates (N for x, y, z; N m for the Euler-angle and joint
+    /// channels), already within the controller's actuator limits. Always finite.
+    pub u: [f64; CHANNELS],
+    /// [`CommandMode`] as `u32`.
+    pub mode: u32,
+    pub reserved: u32,
+}
+
+/// Timing of one controller tick, ns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("auvms::TickTiming.v1")]
+#[repr(C)]
+pub struct TickTiming {
+    /// Actual wake-up minus deadline (negative only if the clock misbehaves).
+    pub wake_latency_ns: i64,
+    /// Time from wake-up to command published.
+    pub compute_ns: u64,
+    /// Age of the state used, at the time it was read.
+    pub state_age_ns: u64,
+    /// The plant's last measured round trip (from the state), 0 if unknown.
+    pub round_trip_ns: u64,
+    /// Missed deadlines so far in this run.
+    pub missed_deadlines: u64,
+    /// Ticks so far in this run that found no fresh state.
+    pub stale_ticks: u64,
+}
+
+/// Everything about one controller tick, published on `{prefix}/controller/telemetry`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("auvms::Telemetry.v1")]
+#[repr(C)]
+pub struct Telemetry {
+    /// `run_id` of the run; `seq` is the controller's tick.
+    pub header: Header,
+    /// `header.seq` of the state used.
+    pub state_seq: u64,
+    /// The state's simulated time, ns.
+    pub sim_time_ns: u64,
+    /// Reference position, velocity and acceleration per channel.
+    pub reference_pos: [f64; CHANNELS],
+    pub reference_vel: [f64; CHANNELS],
+    pub reference_acc: [f64; CHANNELS],
+    /// Measurement used (q, q').
+    pub q: [f64; CHANNELS],
+    pub qd: [f64; CHANNELS],
+    /// Command published.
+    pub u: [f64; CHANNELS],
+    /// Observer states: position estimate, rate estimate, total-disturbance estimate.
+    pub z1: [f64; CHANNELS],
+    pub z2: [f64; CHANNELS],
+    pub z3: [f64; CHANNELS],
+    /// Sliding gain k and observer bandwidth w_o (rad/s) chosen this tick (zero for
+    /// controllers without them).
+    pub k: [f64; CHANNELS],
+    pub w_o: [f64; CHANNELS],
+    /// The plant's true total disturbance from the state (simulation only).
+    pub disturbance_true: [f64; CHANNELS],
+    pub timing: TickTiming,
+    /// [`CommandMode`] of the published command.
+    pub mode: u32,
+    /// The state's [`StateFlags`].
+    pub state_flags: u32,
+}

@@ -1,0 +1,1 @@
+//! The plant's physical parameters (model file). Filled in with the plant model.

@@ -1,0 +1,110 @@
+//! Reading TOML files into `deny_unknown_fields` serde types, with errors that name the file,
+//! the key and what is allowed.
+
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+
+/// Why a config, model or scenario file was refused. The `Display` form is one line that names
+/// the file, the key and the allowed values, fit to print as the binary's only error line.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{path}: cannot read: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("{path}: key `{key}` = {value}: {allowed}")]
+    Invalid {
+        path: PathBuf,
+        key: String,
+        value: String,
+        allowed: String,
+    },
+}
+
+impl ConfigError {
+    /// An out-of-range or otherwise invalid value; `path` is filled in by [`load_toml`].
+    pub fn invalid(
+        key: impl Into<String>,
+        value: impl ToString,
+        allowed: impl Into<String>,
+    ) -> Self {
+        Self::Invalid {
+            path: PathBuf::new(),
+            key: key.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+
+    /// The same error, attributed to `path`.
+    pub fn in_file(self, path: &Path) -> Self {
+        match self {
+            Self::Invalid {
+                key,
+                value,
+                allowed,
+                ..
+            } => Self::Invalid {
+                path: path.to_owned(),
+                key,
+                value,
+                allowed,
+            },
+            Self::Parse { message, .. } => Self::Parse {
+                path: path.to_owned(),
+                message,
+            },
+            other => other,
+        }
+    }
+}
+
+/// Parses `text` (the contents of `path`, or an embedded default named by `path`) into `T`.
+/// toml's own message names the key and the line; it is folded into one line.
+pub fn parse_toml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, ConfigError> {
+    toml::from_str(text).map_err(|e| ConfigError::Parse {
+        path: path.to_owned(),
+        message: one_line(text, &e),
+    })
+}
+
+/// Reads and parses the TOML file at `path`.
+pub fn load_toml<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse_toml(&text, path)
+}
+
+/// toml's errors span several lines (a caret drawing under the offending line); keep the
+/// location and the message.
+fn one_line(text: &str, error: &toml::de::Error) -> String {
+    let message = error.message().trim().replace('\n', " ");
+    match error.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            format!("line {line}, column {column}: {message}")
+        }
+        None => message,
+    }
+}
+
+/// Checks that `value` is finite and within `[min, max]`.
+pub fn check_range(key: &str, value: f64, min: f64, max: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= min && value <= max {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            key,
+            value,
+            format!("allowed: a finite number in [{min}, {max}]"),
+        ))
+    }
+}

@@ -1,0 +1,68 @@
+//! Pins the messages' layouts: an accidental change of a field must fail here, and then bump
+//! `PROTOCOL_VERSION` and the `.vN` of the type names.
+
+use std::mem::{align_of, size_of};
+
+use ipc_types::{ControlCommand, Header, PlantState, Telemetry, TickTiming, PROTOCOL_VERSION};
+
+#[test]
+fn header_layout_is_pinned() {
+    assert_eq!(size_of::<Header>(), 32);
+    assert_eq!(align_of::<Header>(), 8);
+    assert_eq!(std::mem::offset_of!(Header, run_id), 8);
+    assert_eq!(std::mem::offset_of!(Header, publish_time_ns), 24);
+}
+
+#[test]
+fn plant_state_layout_is_pinned() {
+    assert_eq!(size_of::<PlantState>(), 424);
+    assert_eq!(align_of::<PlantState>(), 8);
+    assert_eq!(std::mem::offset_of!(PlantState, q), 40);
+    assert_eq!(std::mem::offset_of!(PlantState, u_applied), 328);
+    assert_eq!(std::mem::offset_of!(PlantState, flags), 416);
+}
+
+#[test]
+fn control_command_layout_is_pinned() {
+    assert_eq!(size_of::<ControlCommand>(), 128);
+    assert_eq!(align_of::<ControlCommand>(), 8);
+    assert_eq!(std::mem::offset_of!(ControlCommand, u), 48);
+    assert_eq!(std::mem::offset_of!(ControlCommand, mode), 120);
+}
+
+#[test]
+fn telemetry_layout_is_pinned() {
+    assert_eq!(size_of::<TickTiming>(), 48);
+    assert_eq!(size_of::<Telemetry>(), 968);
+    assert_eq!(align_of::<Telemetry>(), 8);
+    assert_eq!(std::mem::offset_of!(Telemetry, timing), 912);
+}
+
+#[test]
+fn type_names_carry_the_protocol_version() {
+    use iceoryx2::prelude::ZeroCopySend;
+    let suffix = format!(".v{PROTOCOL_VERSION}");
+    // SAFETY: type_name only returns the string given to the derive.
+    let names = unsafe {
+        [
+            PlantState::type_name(),
+            ControlCommand::type_name(),
+            Telemetry::type_name(),
+        ]
+    };
+    for name in names {
+        assert!(name.ends_with(&suffix), "{name} lacks {suffix}");
+    }
+}
+
+#[test]
+fn header_check_refuses_other_versions_and_sizes() {
+    let good = Header::new::<PlantState>(7, 0, 0);
+    assert!(good.check::<PlantState>().is_ok());
+    assert!(good.check::<ControlCommand>().is_err());
+    let old = Header {
+        protocol_version: PROTOCOL_VERSION + 1,
+        ..good
+    };
+    assert!(old.check::<PlantState>().is_err());
+}

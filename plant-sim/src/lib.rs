@@ -1,0 +1,1 @@
+//! The coupled 9-DOF AUVMS plant model (paper section 2).
