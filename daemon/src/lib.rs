@@ -1,4 +1,5 @@
 //! The controllers of the paper (section 3 and 5) and the real-time controller daemon.
 
 pub mod control;
+pub mod notify;
 pub mod reference;
