@@ -20,5 +20,6 @@ pub use messages::{
     CommandMode, ControlCommand, Header, HeaderError, PlantState, StateFlags, Telemetry,
     TickTiming, CHANNELS, PROTOCOL_VERSION,
 };
+pub use model::ModelParams;
 pub use service::{ServiceNameError, ServiceNames};
 pub use toml_file::{check_range, load_toml, parse_toml, ConfigError};
