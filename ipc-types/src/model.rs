@@ -175,7 +175,12 @@ impl VehicleParams {
         check_range("vehicle.mass_kg", self.mass_kg, f64::MIN_POSITIVE, 1e5)?;
         check_inertia("vehicle.inertia_kg_m2", &self.inertia_kg_m2)?;
         for (k, v) in self.size_m.iter().enumerate() {
-            check_range(&format!("vehicle.size_m[{k}]"), *v, f64::MIN_POSITIVE, 100.0)?;
+            check_range(
+                &format!("vehicle.size_m[{k}]"),
+                *v,
+                f64::MIN_POSITIVE,
+                100.0,
+            )?;
         }
         check_range(
             "vehicle.displaced_volume_m3",
@@ -184,7 +189,12 @@ impl VehicleParams {
             1e3,
         )?;
         for (k, v) in self.center_of_buoyancy_m.iter().enumerate() {
-            check_range(&format!("vehicle.center_of_buoyancy_m[{k}]"), *v, -10.0, 10.0)?;
+            check_range(
+                &format!("vehicle.center_of_buoyancy_m[{k}]"),
+                *v,
+                -10.0,
+                10.0,
+            )?;
         }
         check_range(
             "vehicle.roll_added_inertia_ratio",
@@ -204,7 +214,12 @@ impl VehicleParams {
             }
         }
         for (k, v) in self.roll_pitch_damping_ratios.iter().enumerate() {
-            check_range(&format!("vehicle.roll_pitch_damping_ratios[{k}]"), *v, 0.0, 10.0)?;
+            check_range(
+                &format!("vehicle.roll_pitch_damping_ratios[{k}]"),
+                *v,
+                0.0,
+                10.0,
+            )?;
         }
         Ok(())
     }
@@ -340,13 +355,19 @@ fn check_inertia(key: &str, inertia: &[[f64; 3]; 3]) -> Result<(), ConfigError> 
             check_range(&format!("{key}[{r}][{c}]"), *v, -1e6, 1e6)?;
         }
     }
-    let scale = inertia.iter().flatten().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let scale = inertia
+        .iter()
+        .flatten()
+        .fold(0.0_f64, |m, v| m.max(v.abs()));
     for (r, c) in [(0, 1), (0, 2), (1, 2)] {
         if (inertia[r][c] - inertia[c][r]).abs() > 1e-9 * scale.max(1.0) {
             return Err(ConfigError::invalid(
                 format!("{key}[{r}][{c}]"),
                 inertia[r][c],
-                format!("allowed: a symmetric tensor (element [{c}][{r}] is {})", inertia[c][r]),
+                format!(
+                    "allowed: a symmetric tensor (element [{c}][{r}] is {})",
+                    inertia[c][r]
+                ),
             ));
         }
     }

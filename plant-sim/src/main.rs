@@ -1,1 +1,175 @@
-fn main() {}
+//! `auvms-plant`: the plant process. `simulate` runs the model open loop and writes a CSV;
+//! `b0` prints the nominal input gains `b0_i = 1 / M_ii`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use ipc_types::ModelParams;
+use plant_sim::simulate::{write_csv, OpenLoopRun};
+
+#[derive(Parser)]
+#[command(name = "auvms-plant", version, about = "The coupled 9-DOF AUVMS plant")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Integrate the model open loop with constant generalized forces and write a CSV
+    /// (`t,q0..q8,qd0..qd8`, one row per period).
+    Simulate(SimulateArgs),
+    /// Print the nominal input gain b0_i = 1 / M_ii per channel at a configuration.
+    B0(B0Args),
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// Model file (TOML); the embedded default when omitted.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Simulated time, s.
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// Constant generalized forces, `i=VALUE` with channel i in 0..=8 (N, N m), comma-separated.
+    #[arg(long, value_delimiter = ',', value_parser = parse_tau)]
+    tau: Vec<(usize, f64)>,
+    /// Current speed, m/s.
+    #[arg(long, default_value_t = 0.0)]
+    current_speed: f64,
+    /// Direction the current flows towards, degrees clockwise from north (x).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    current_heading: f64,
+    /// Payload held at the end effector from t = 0, kg (density 2700 kg/m^3).
+    #[arg(long)]
+    payload_mass: Option<f64>,
+    /// Initial configuration, nine comma-separated values (m, rad).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
+    q0: Option<Vec<f64>>,
+    /// Output file; standard output when omitted.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct B0Args {
+    /// Model file (TOML); the embedded default when omitted.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Configuration, nine comma-separated values (m, rad); zero when omitted.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
+    q0: Option<Vec<f64>>,
+}
+
+fn parse_tau(s: &str) -> Result<(usize, f64), String> {
+    let (i, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected i=VALUE"))?;
+    let i: usize = i
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: channel must be an integer in 0..=8"))?;
+    if i >= plant_sim::dynamics::DOF {
+        return Err(format!("`{s}`: channel {i} is not in 0..=8"));
+    }
+    let v: f64 = v
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: value must be a number"))?;
+    if !v.is_finite() {
+        return Err(format!("`{s}`: value must be finite"));
+    }
+    Ok((i, v))
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
+    let result = match cli.command {
+        Command::Simulate(args) => simulate(args),
+        Command::B0(args) => b0(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("auvms-plant: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn model(path: &Option<PathBuf>) -> anyhow::Result<ModelParams> {
+    Ok(match path {
+        Some(p) => plant_sim::load_model(p)?,
+        None => plant_sim::default_model(),
+    })
+}
+
+fn configuration(q0: &Option<Vec<f64>>) -> anyhow::Result<[f64; 9]> {
+    match q0 {
+        None => Ok([0.0; 9]),
+        Some(v) => {
+            let q: [f64; 9] = v.as_slice().try_into().map_err(|_| {
+                anyhow::anyhow!("--q0: expected 9 comma-separated values, got {}", v.len())
+            })?;
+            if let Some(i) = q.iter().position(|x| !x.is_finite()) {
+                anyhow::bail!("--q0: value {i} is not finite");
+            }
+            Ok(q)
+        }
+    }
+}
+
+fn simulate(args: SimulateArgs) -> anyhow::Result<()> {
+    let model = model(&args.model)?;
+    let mut tau = [0.0; 9];
+    for (i, v) in &args.tau {
+        tau[*i] = *v;
+    }
+    let run = OpenLoopRun {
+        duration_s: args.duration,
+        tau,
+        current_speed_m_s: args.current_speed,
+        current_heading_deg: args.current_heading,
+        payload_mass_kg: args.payload_mass,
+        q0: configuration(&args.q0)?,
+    };
+    match &args.csv {
+        Some(path) => {
+            let file = std::fs::File::create(path)
+                .with_context(|| format!("cannot create {}", path.display()))?;
+            let mut out = std::io::BufWriter::new(file);
+            write_csv(&run, &model, &mut out)?;
+            std::io::Write::flush(&mut out)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        None => {
+            let stdout = std::io::stdout();
+            let mut out = std::io::BufWriter::new(stdout.lock());
+            write_csv(&run, &model, &mut out)?;
+        }
+    }
+    Ok(())
+}
+
+fn b0(args: B0Args) -> anyhow::Result<()> {
+    let model = model(&args.model)?;
+    let q = configuration(&args.q0)?;
+    let b0 = plant_sim::nominal_b0(&model, &q);
+    const NAMES: [&str; 9] = ["x", "y", "z", "phi", "theta", "psi", "th1", "th2", "th3"];
+    for (i, (name, b)) in NAMES.iter().zip(b0).enumerate() {
+        println!("{i} {name:<5} b0 = {b:.6e}  (M_ii = {:.6})", 1.0 / b);
+    }
+    Ok(())
+}

@@ -1,0 +1,98 @@
+//! The ocean current (paper eq. 5): speed, heading and elevation, each a bounded first-order
+//! Gauss-Markov process about its mean, advanced once per control period with the exact
+//! discretisation `x <- m + exp(-mu h)(x - m) + sigma sqrt(1 - exp(-2 mu h)) N(0, 1)`, then
+//! clamped to `[m - bound, m + bound]` (speed also to >= 0).
+//!
+//! Conventions (`ipc_types::scenario::CurrentSpec`): the NED velocity is
+//! `V [cos(el) cos(hd), cos(el) sin(hd), sin(el)]`, heading the direction the water flows
+//! towards, clockwise from north, elevation positive down.
+
+use ipc_types::scenario::{CurrentSpec, GaussMarkov};
+use nalgebra::Vector3;
+
+use crate::rng::Rng;
+
+/// One bounded Gauss-Markov state, pre-discretised for a fixed step.
+#[derive(Debug, Clone, PartialEq)]
+struct GaussMarkovState {
+    mean: f64,
+    value: f64,
+    decay: f64,
+    noise_gain: f64,
+    lower: f64,
+    upper: f64,
+}
+
+impl GaussMarkovState {
+    fn new(mean: f64, g: &GaussMarkov, step_s: f64, floor: f64) -> Self {
+        let decay = (-g.mu_per_s * step_s).exp();
+        Self {
+            mean,
+            value: mean,
+            decay,
+            noise_gain: g.sigma * (1.0 - decay * decay).sqrt(),
+            lower: (mean - g.bound).max(floor),
+            upper: mean + g.bound,
+        }
+    }
+
+    fn advance(&mut self, rng: &mut Rng) {
+        let next =
+            self.mean + self.decay * (self.value - self.mean) + self.noise_gain * rng.normal();
+        self.value = next.clamp(self.lower, self.upper);
+    }
+}
+
+/// The current over a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OceanCurrent {
+    speed_m_s: f64,
+    heading_deg: f64,
+    elevation_deg: f64,
+    random: Option<[GaussMarkovState; 3]>,
+    rng: Rng,
+}
+
+impl OceanCurrent {
+    /// Starts at the means; `step_s` is the control period.
+    pub fn new(spec: &CurrentSpec, step_s: f64, seed: u64) -> Self {
+        let random = spec.gauss_markov.as_ref().map(|gm| {
+            [
+                GaussMarkovState::new(spec.speed_m_s, &gm.speed, step_s, 0.0),
+                GaussMarkovState::new(spec.heading_deg, &gm.heading, step_s, f64::NEG_INFINITY),
+                GaussMarkovState::new(spec.elevation_deg, &gm.elevation, step_s, f64::NEG_INFINITY),
+            ]
+        });
+        Self {
+            speed_m_s: spec.speed_m_s,
+            heading_deg: spec.heading_deg,
+            elevation_deg: spec.elevation_deg,
+            random,
+            rng: Rng::new(seed),
+        }
+    }
+
+    /// Moves the random states one period on (nothing when the current is constant).
+    pub fn advance(&mut self) {
+        if let Some(states) = &mut self.random {
+            for s in states.iter_mut() {
+                s.advance(&mut self.rng);
+            }
+            self.speed_m_s = states[0].value;
+            self.heading_deg = states[1].value;
+            self.elevation_deg = states[2].value;
+        }
+    }
+
+    /// `[speed m/s, heading deg, elevation deg]` now.
+    pub fn polar(&self) -> [f64; 3] {
+        [self.speed_m_s, self.heading_deg, self.elevation_deg]
+    }
+
+    /// The water's velocity in NED, m/s.
+    pub fn velocity_ned_m_s(&self) -> Vector3<f64> {
+        let (sh, ch) = self.heading_deg.to_radians().sin_cos();
+        let (se, ce) = self.elevation_deg.to_radians().sin_cos();
+        self.speed_m_s * Vector3::new(ce * ch, ce * sh, se)
+    }
+}

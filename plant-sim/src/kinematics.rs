@@ -1,0 +1,130 @@
+//! Vehicle kinematics with ZYX Euler angles (Fossen 2021, section 2.2):
+//! `eta' = J(eta) nu`, `J = diag(R(Theta), T(Theta))`.
+//!
+//! `T(Theta)` is singular at pitch = +-90 degrees; there `cos(theta)` is floored at
+//! [`MIN_COS_PITCH`] (keeping its sign) so that the plant stays finite, and q-coordinates
+//! lose their meaning. A hovering AUV never gets there in the paper's tasks.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// Smallest `|cos(pitch)|` used in `T(Theta)`.
+pub const MIN_COS_PITCH: f64 = 1e-6;
+
+/// Trigonometry of one attitude, computed once and shared by every matrix below.
+#[derive(Debug, Clone, Copy)]
+pub struct Attitude {
+    sphi: f64,
+    cphi: f64,
+    sth: f64,
+    cth: f64,
+    spsi: f64,
+    cpsi: f64,
+}
+
+impl Attitude {
+    pub fn new(roll: f64, pitch: f64, yaw: f64) -> Self {
+        let (sphi, cphi) = roll.sin_cos();
+        let (sth, cth) = pitch.sin_cos();
+        let (spsi, cpsi) = yaw.sin_cos();
+        let cth = if cth.abs() < MIN_COS_PITCH {
+            MIN_COS_PITCH.copysign(cth)
+        } else {
+            cth
+        };
+        Self {
+            sphi,
+            cphi,
+            sth,
+            cth,
+            spsi,
+            cpsi,
+        }
+    }
+
+    /// `R(Theta) = Rz(psi) Ry(theta) Rx(phi)`: body to NED (Fossen eq. 2.18).
+    pub fn rotation(&self) -> Matrix3<f64> {
+        let Self {
+            sphi,
+            cphi,
+            sth,
+            cth,
+            spsi,
+            cpsi,
+        } = *self;
+        Matrix3::new(
+            cpsi * cth,
+            -spsi * cphi + cpsi * sth * sphi,
+            spsi * sphi + cpsi * cphi * sth,
+            spsi * cth,
+            cpsi * cphi + sphi * sth * spsi,
+            -cpsi * sphi + sth * spsi * cphi,
+            -sth,
+            cth * sphi,
+            cth * cphi,
+        )
+    }
+
+    /// `T(Theta)`: body angular velocity to Euler-angle rates (Fossen eq. 2.41).
+    pub fn rate_transform(&self) -> Matrix3<f64> {
+        let (sphi, cphi, tth, cth) = (self.sphi, self.cphi, self.sth / self.cth, self.cth);
+        Matrix3::new(
+            1.0,
+            sphi * tth,
+            cphi * tth,
+            0.0,
+            cphi,
+            -sphi,
+            0.0,
+            sphi / cth,
+            cphi / cth,
+        )
+    }
+
+    /// `T(Theta)^-1`: Euler-angle rates to body angular velocity.
+    pub fn rate_transform_inverse(&self) -> Matrix3<f64> {
+        let (sphi, cphi, sth, cth) = (self.sphi, self.cphi, self.sth, self.cth);
+        Matrix3::new(
+            1.0,
+            0.0,
+            -sth,
+            0.0,
+            cphi,
+            cth * sphi,
+            0.0,
+            -sphi,
+            cth * cphi,
+        )
+    }
+
+    /// `d/dt T(Theta)` for Euler-angle rates `euler_rates`: what turns `T w' ` into the
+    /// Euler-angle acceleration, `Theta'' = T w' + T' w`.
+    pub fn rate_transform_derivative(&self, euler_rates: &Vector3<f64>) -> Matrix3<f64> {
+        let (sphi, cphi, sth, cth) = (self.sphi, self.cphi, self.sth, self.cth);
+        let (dphi, dth) = (euler_rates[0], euler_rates[1]);
+        let tth = sth / cth;
+        let sec2 = 1.0 / (cth * cth);
+        let d_dphi = Matrix3::new(
+            0.0,
+            cphi * tth,
+            -sphi * tth,
+            0.0,
+            -sphi,
+            -cphi,
+            0.0,
+            cphi / cth,
+            -sphi / cth,
+        );
+        let d_dth = Matrix3::new(
+            0.0,
+            sphi * sec2,
+            cphi * sec2,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            sphi * tth / cth,
+            cphi * tth / cth,
+        );
+        d_dphi * dphi + d_dth * dth
+    }
+}

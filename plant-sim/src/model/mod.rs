@@ -1,0 +1,56 @@
+//! The AUVMS as a set of bodies: the vehicle hull (body 0) and three links (bodies 1-3),
+//! with every coefficient derived once from [`ModelParams`]. The equations of motion that use
+//! them are in [`crate::dynamics`].
+
+pub mod arm;
+pub mod payload;
+pub mod vehicle;
+
+use ipc_types::model::{ModelParams, WaterParams};
+use nalgebra::Vector3;
+
+use crate::hydro::CylinderFlow;
+use arm::LinkModel;
+use payload::PayloadModel;
+use vehicle::VehicleModel;
+
+/// Number of links.
+pub const LINKS: usize = 3;
+
+/// The derived model: what the dynamics needs, nothing that changes during a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AuvmsModel {
+    pub vehicle: VehicleModel,
+    pub links: [LinkModel; LINKS],
+    /// Arm base (joint 1's axis origin) in the body frame, m.
+    pub mount_m: Vector3<f64>,
+    pub flow: CylinderFlow,
+    pub water: WaterParams,
+    pub strips_per_link: usize,
+}
+
+impl AuvmsModel {
+    /// Derives the coefficients; `params` should have passed [`ModelParams::validate`].
+    pub fn new(params: &ModelParams) -> Self {
+        let water = params.water.clone();
+        let links = [0, 1, 2].map(|i| LinkModel::new(&params.arm.links[i], &water));
+        Self {
+            vehicle: VehicleModel::new(&params.vehicle, &water),
+            links,
+            mount_m: Vector3::from(params.arm.mount_position_m),
+            flow: CylinderFlow::new(&params.arm.flow),
+            water,
+            strips_per_link: params.arm.strips_per_link,
+        }
+    }
+
+    /// A payload of `mass_kg` and `density_kg_m3` held at this model's end effector.
+    pub fn payload(&self, mass_kg: f64, density_kg_m3: f64) -> PayloadModel {
+        PayloadModel::new(
+            mass_kg,
+            density_kg_m3,
+            &self.water,
+            self.links[LINKS - 1].end_m,
+        )
+    }
+}

@@ -1,0 +1,292 @@
+//! The plant as a stepped simulator: one call advances one control period.
+//!
+//! Per period: clamp the input to the actuator limits, apply the payload schedule, hold the
+//! input, the current and the noise part of `tau_o` constant, integrate with RK4 sub-steps,
+//! then report `q`, `q'`, the true `q''` at the end of the period (with the input that was
+//! held) and the true total disturbance `xi_i = q_i'' - b0_i u_i` (eq. 23).
+
+use ipc_types::model::ModelParams;
+use ipc_types::scenario::Scenario;
+use ipc_types::ConfigError;
+
+use crate::current::OceanCurrent;
+use crate::disturbance::OtherDisturbance;
+use crate::dynamics::{index, q_to_quasi, quasi_to_q, Environment, StateVector, Vector9, DOF};
+use crate::integrator::rk4_step;
+use crate::model::payload::PayloadModel;
+use crate::model::AuvmsModel;
+
+/// Why a simulator could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("model: {0}")]
+    Model(ConfigError),
+    #[error("scenario: {0}")]
+    Scenario(ConfigError),
+}
+
+/// What the plant reports after each period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantSnapshot {
+    /// Simulated time since the start of the run, s.
+    pub time_s: f64,
+    /// `q = [x, y, z, phi, theta, psi, th1, th2, th3]`, m and rad.
+    pub q: [f64; DOF],
+    /// `q'` (Euler-angle rates, not body rates), m/s and rad/s.
+    pub qd: [f64; DOF],
+    /// True `q''` at `time_s`, with the input of the period just ended.
+    pub qdd_true: [f64; DOF],
+    /// `xi_i = q_i'' - b0_i u_i`, in the units of `q''`.
+    pub disturbance_true: [f64; DOF],
+    /// The input after clamping to the actuator limits (what the plant applied), N, N m.
+    pub u_applied: [f64; DOF],
+    pub payload_attached: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct ScheduledPayload {
+    model: PayloadModel,
+    attach_step: u64,
+    detach_step: Option<u64>,
+}
+
+/// The coupled 9-DOF plant over one scenario.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    model: AuvmsModel,
+    period_s: f64,
+    substeps: usize,
+    x: StateVector,
+    step_index: u64,
+    limits: [f64; DOF],
+    b0: [f64; DOF],
+    current: OceanCurrent,
+    disturbance: OtherDisturbance,
+    payloads: Vec<ScheduledPayload>,
+    attached: Option<usize>,
+    snapshot: PlantSnapshot,
+    diverged: bool,
+}
+
+/// Salt that keeps the disturbance's random stream apart from the current's.
+const DISTURBANCE_SEED_SALT: u64 = 0xD15C_0A11_5EED_0001;
+
+impl Simulator {
+    pub fn new(model: &ModelParams, scenario: &Scenario) -> Result<Self, SimError> {
+        model.validate().map_err(SimError::Model)?;
+        scenario.validate().map_err(SimError::Scenario)?;
+        let derived = AuvmsModel::new(model);
+        let period_s = model.integrator.period_s;
+        let to_step = |t: f64| (t / period_s).round() as u64;
+        let payloads = scenario
+            .payload
+            .iter()
+            .map(|p| ScheduledPayload {
+                model: derived.payload(p.mass_kg, p.density_kg_m3),
+                attach_step: to_step(p.attach_s),
+                detach_step: p.detach_s.map(to_step),
+            })
+            .collect();
+
+        let mut x = crate::dynamics::state_at_rest(&scenario.initial.q);
+        let frames = derived.frames(&x);
+        let zeta = q_to_quasi(&frames) * Vector9::from(scenario.initial.qd);
+        x.fixed_rows_mut::<9>(index::NU).copy_from(&zeta);
+
+        let b0 = b0_of(&derived, &scenario.initial.q);
+        let mut sim = Self {
+            model: derived,
+            period_s,
+            substeps: model.integrator.substeps,
+            x,
+            step_index: 0,
+            limits: scenario.actuator_limits,
+            b0,
+            current: OceanCurrent::new(&scenario.current, period_s, scenario.seed),
+            disturbance: OtherDisturbance::new(
+                &scenario.disturbance,
+                period_s,
+                scenario.seed ^ DISTURBANCE_SEED_SALT,
+            ),
+            payloads,
+            attached: None,
+            snapshot: PlantSnapshot {
+                time_s: 0.0,
+                q: scenario.initial.q,
+                qd: scenario.initial.qd,
+                qdd_true: [0.0; DOF],
+                disturbance_true: [0.0; DOF],
+                u_applied: [0.0; DOF],
+                payload_attached: false,
+            },
+            diverged: false,
+        };
+        sim.apply_payload_schedule();
+        sim.report(&Vector9::zeros());
+        Ok(sim)
+    }
+
+    /// Advance one control period holding `u` (q-coordinates) constant; `u` is clamped to the
+    /// actuator limits; a non-finite `u_i` is treated as 0. Allocation-free.
+    pub fn step(&mut self, u: &[f64; DOF]) {
+        let mut applied = Vector9::zeros();
+        for i in 0..DOF {
+            let ui = if u[i].is_finite() { u[i] } else { 0.0 };
+            applied[i] = ui.clamp(-self.limits[i], self.limits[i]);
+        }
+        let t0 = self.time_s();
+        let h = self.period_s / self.substeps as f64;
+        let env = Environment {
+            current_ned_m_s: self.current.velocity_ned_m_s(),
+            payload: self.attached.map(|i| &self.payloads[i].model),
+        };
+        let (model, disturbance) = (&self.model, &self.disturbance);
+        let rate = |t: f64, x: &StateVector| {
+            let u_total = applied + disturbance.at(t);
+            model.evaluate(x, &u_total, &env).map(|e| e.state_rate)
+        };
+        let mut x = self.x;
+        let mut ok = true;
+        for k in 0..self.substeps {
+            match rk4_step(&x, t0 + k as f64 * h, h, rate) {
+                Some(next) => x = next,
+                None => {
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if ok && x.iter().all(|v| v.is_finite()) {
+            self.x = x;
+        } else {
+            // Hold the last good configuration at rest rather than publish NaN.
+            self.diverged = true;
+            self.x.fixed_rows_mut::<9>(index::NU).fill(0.0);
+        }
+        self.step_index += 1;
+        self.current.advance();
+        self.disturbance.advance();
+        self.apply_payload_schedule();
+        self.report(&applied);
+    }
+
+    /// The state after the last step.
+    pub fn snapshot(&self) -> PlantSnapshot {
+        self.snapshot
+    }
+
+    /// The control period, s.
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// `b0_i = 1 / M_ii` at the scenario's initial configuration (what xi uses).
+    pub fn nominal_b0(&self) -> [f64; DOF] {
+        self.b0
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.step_index as f64 * self.period_s
+    }
+
+    /// The integrated state `[eta, theta, nu, theta', shedding phases]`.
+    pub fn state(&self) -> &StateVector {
+        &self.x
+    }
+
+    /// The derived model.
+    pub fn model(&self) -> &AuvmsModel {
+        &self.model
+    }
+
+    /// The payload held now, if any.
+    pub fn payload(&self) -> Option<&PayloadModel> {
+        self.attached.map(|i| &self.payloads[i].model)
+    }
+
+    /// Kinetic energy of the bodies and the water they carry, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        self.model.kinetic_energy(&self.x, self.payload())
+    }
+
+    /// Total linear momentum and angular momentum about the NED origin (NED).
+    pub fn momentum_ned(&self) -> ([f64; 3], [f64; 3]) {
+        let (p, l) = self.model.momentum_ned(&self.x, self.payload());
+        (p.into(), l.into())
+    }
+
+    /// The current now: `[speed m/s, heading deg, elevation deg]`.
+    pub fn current_polar(&self) -> [f64; 3] {
+        self.current.polar()
+    }
+
+    /// True once a step failed to produce a finite state (the plant then holds still).
+    pub fn diverged(&self) -> bool {
+        self.diverged
+    }
+
+    /// Picks up or drops off the scheduled payloads due at the current time. A pick-up is an
+    /// inelastic grab of a payload at rest: the generalized momentum `M zeta` is conserved,
+    /// so `zeta+ = M_new^-1 M_old zeta-`; a drop-off lets the payload go with its velocity.
+    fn apply_payload_schedule(&mut self) {
+        let k = self.step_index;
+        let due = self
+            .payloads
+            .iter()
+            .position(|p| k >= p.attach_step && p.detach_step.is_none_or(|d| k < d));
+        if due == self.attached {
+            return;
+        }
+        if let Some(new) = due {
+            let frames = self.model.frames(&self.x);
+            let old_m = self.model.mass_matrix_quasi(&frames, self.payload());
+            let new_m = self
+                .model
+                .mass_matrix_quasi(&frames, Some(&self.payloads[new].model));
+            let zeta: Vector9 = self.x.fixed_rows::<9>(index::NU).into_owned();
+            if let Some(chol) = new_m.cholesky() {
+                let after = chol.solve(&(old_m * zeta));
+                self.x.fixed_rows_mut::<9>(index::NU).copy_from(&after);
+            }
+        }
+        self.attached = due;
+        self.snapshot.payload_attached = due.is_some();
+    }
+
+    fn report(&mut self, applied: &Vector9) {
+        let frames = self.model.frames(&self.x);
+        let zeta: Vector9 = self.x.fixed_rows::<9>(index::NU).into_owned();
+        let qd = quasi_to_q(&frames) * zeta;
+        let t = self.time_s();
+        let env = Environment {
+            current_ned_m_s: self.current.velocity_ned_m_s(),
+            payload: self.payload(),
+        };
+        let u_total = applied + self.disturbance.at(t);
+        let qdd = self
+            .model
+            .evaluate(&self.x, &u_total, &env)
+            .map_or(Vector9::zeros(), |e| e.qdd);
+        let s = &mut self.snapshot;
+        s.time_s = t;
+        for i in 0..DOF {
+            s.q[i] = self.x[index::ETA + i];
+            s.qd[i] = qd[i];
+            s.qdd_true[i] = qdd[i];
+            s.disturbance_true[i] = qdd[i] - self.b0[i] * applied[i];
+            s.u_applied[i] = applied[i];
+        }
+        s.payload_attached = self.attached.is_some();
+    }
+}
+
+fn b0_of(model: &AuvmsModel, q: &[f64; DOF]) -> [f64; DOF] {
+    let m = model.mass_matrix(q, None);
+    std::array::from_fn(|i| 1.0 / m[(i, i)])
+}
+
+/// `1 / M_ii(q)` for the model at configuration `q` (no payload).
+pub fn nominal_b0(model: &ModelParams, q: &[f64; DOF]) -> [f64; DOF] {
+    b0_of(&AuvmsModel::new(model), q)
+}

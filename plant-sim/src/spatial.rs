@@ -1,0 +1,126 @@
+//! Spatial (6-D) vectors in Fossen's order: a motion vector is `[v; w]` (velocity of the frame's
+//! origin, angular velocity), a force vector `[F; N]` (force, moment about the origin), both in
+//! the coordinates of one body frame. Rigid transforms and inertias follow Featherstone's
+//! spatial algebra with the blocks reordered accordingly.
+
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+
+/// Linear part of a spatial vector.
+pub fn lin(m: &Vector6<f64>) -> Vector3<f64> {
+    Vector3::new(m[0], m[1], m[2])
+}
+
+/// Angular part of a spatial vector.
+pub fn ang(m: &Vector6<f64>) -> Vector3<f64> {
+    Vector3::new(m[3], m[4], m[5])
+}
+
+/// `[l; a]`.
+pub fn join(l: &Vector3<f64>, a: &Vector3<f64>) -> Vector6<f64> {
+    Vector6::new(l[0], l[1], l[2], a[0], a[1], a[2])
+}
+
+/// The cross-product matrix, `skew(a) b = a x b`.
+pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a[2], a[1], a[2], 0.0, -a[0], -a[1], a[0], 0.0)
+}
+
+/// Motion cross product `m1 x m2 = [w1 x v2 + v1 x w2; w1 x w2]`: the rate of change of
+/// motion vector `m2` carried by a frame moving with `m1`.
+pub fn cross_motion(m1: &Vector6<f64>, m2: &Vector6<f64>) -> Vector6<f64> {
+    let (v1, w1, v2, w2) = (lin(m1), ang(m1), lin(m2), ang(m2));
+    join(&(w1.cross(&v2) + v1.cross(&w2)), &w1.cross(&w2))
+}
+
+/// Force cross product `m x* f = [w x F; w x N + v x F]`; `v x* (I v)` is the Coriolis and
+/// centripetal force `C(v) v` of Fossen's `M v' + C(v) v = tau`.
+pub fn cross_force(m: &Vector6<f64>, f: &Vector6<f64>) -> Vector6<f64> {
+    let (v, w, force, moment) = (lin(m), ang(m), lin(f), ang(f));
+    join(&w.cross(&force), &(w.cross(&moment) + v.cross(&force)))
+}
+
+/// Spatial inertia about a frame's origin of a body with mass `mass`, centre of mass `com`
+/// and rotational inertia `inertia_com` about the centre of mass (Fossen eq. 3.44):
+/// `[[m 1, -m S(c)], [m S(c), I_c - m S(c)^2]]`.
+pub fn rigid_inertia(mass: f64, com: &Vector3<f64>, inertia_com: &Matrix3<f64>) -> Matrix6<f64> {
+    let s = skew(com);
+    let mut m = Matrix6::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(Matrix3::identity() * mass));
+    m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mass * s));
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&(mass * s));
+    m.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(inertia_com - mass * s * s));
+    m
+}
+
+/// Where a child frame sits in its parent: origin at `position` (parent coordinates),
+/// `rotation` takes child-frame vectors to parent-frame vectors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    pub rotation: Matrix3<f64>,
+    pub position: Vector3<f64>,
+}
+
+impl Placement {
+    pub fn identity() -> Self {
+        Self {
+            rotation: Matrix3::identity(),
+            position: Vector3::zeros(),
+        }
+    }
+
+    /// A parent's motion vector in child coordinates (at the child's origin).
+    pub fn motion_to_child(&self, m: &Vector6<f64>) -> Vector6<f64> {
+        let rt = self.rotation.transpose();
+        let w = ang(m);
+        join(&(rt * (lin(m) + w.cross(&self.position))), &(rt * w))
+    }
+
+    /// A child's force vector in parent coordinates (moment about the parent's origin).
+    pub fn force_to_parent(&self, f: &Vector6<f64>) -> Vector6<f64> {
+        let force = self.rotation * lin(f);
+        join(
+            &force,
+            &(self.rotation * ang(f) + self.position.cross(&force)),
+        )
+    }
+
+    /// The matrix of [`Self::motion_to_child`].
+    pub fn motion_matrix(&self) -> Matrix6<f64> {
+        let rt = self.rotation.transpose();
+        let mut x = Matrix6::zeros();
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&rt);
+        x.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(-rt * skew(&self.position)));
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&rt);
+        x
+    }
+
+    /// A child-frame inertia (rigid or added) expressed in the parent frame, `X^T I X`.
+    pub fn inertia_to_parent(&self, inertia: &Matrix6<f64>) -> Matrix6<f64> {
+        let x = self.motion_matrix();
+        x.transpose() * inertia * x
+    }
+
+    /// The child's placement composed onto this one: `self` places frame B in A, `child`
+    /// places C in B; the result places C in A.
+    pub fn then(&self, child: &Placement) -> Placement {
+        Placement {
+            rotation: self.rotation * child.rotation,
+            position: self.position + self.rotation * child.position,
+        }
+    }
+}
+
+/// Rotation about x by `angle`.
+pub fn rot_x(angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
+}
+
+/// Rotation about z by `angle`.
+pub fn rot_z(angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+}
