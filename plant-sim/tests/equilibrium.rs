@@ -1,0 +1,50 @@
+//! The neutrally buoyant system at rest stays at rest; a roll offset is restored.
+
+mod common;
+
+use common::{run_for, still_scenario, ZERO};
+use plant_sim::Simulator;
+
+const HOLD_SECONDS: f64 = 10.0;
+const MAX_DRIFT_M: f64 = 1e-6;
+
+#[test]
+fn the_system_at_rest_in_still_water_stays_put_in_any_arm_configuration() {
+    for arm in [[0.0, 0.0, 0.0], [1.0472, 0.5236, 0.3491], [-2.0, 1.2, -0.7]] {
+        let mut q = ZERO;
+        q[..3].copy_from_slice(&[1.0, -2.0, 3.0]);
+        q[6..].copy_from_slice(&arm);
+        let mut sim = Simulator::new(&plant_sim::default_model(), &still_scenario(q, ZERO)).unwrap();
+        let mut worst: f64 = 0.0;
+        run_for(&mut sim, HOLD_SECONDS, &ZERO, |s| {
+            let now = s.snapshot().q;
+            for i in 0..9 {
+                worst = worst.max((now[i] - q[i]).abs());
+            }
+        });
+        assert!(worst < MAX_DRIFT_M, "arm {arm:?}: drift {worst:e}");
+    }
+}
+
+#[test]
+fn a_ten_degree_roll_offset_decays_back_towards_zero() {
+    let roll0 = 10f64.to_radians();
+    let mut q = ZERO;
+    q[3] = roll0;
+    let mut sim = Simulator::new(&plant_sim::default_model(), &still_scenario(q, ZERO)).unwrap();
+    // Peak |roll| in consecutive 5 s windows must shrink.
+    let mut peaks = vec![0.0f64; 6];
+    let mut k = 0usize;
+    run_for(&mut sim, 30.0, &ZERO, |s| {
+        let w = ((k as f64) * 1e-3 / 5.0) as usize;
+        if w < peaks.len() {
+            peaks[w] = peaks[w].max(s.snapshot().q[3].abs());
+        }
+        k += 1;
+    });
+    for w in 1..peaks.len() {
+        assert!(peaks[w] < peaks[w - 1], "peaks {peaks:?}");
+    }
+    let last = sim.snapshot().q[3];
+    assert!(last.abs() < 0.05 * roll0, "roll after 30 s: {last}");
+}
