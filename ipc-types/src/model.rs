@@ -156,10 +156,9 @@ impl ModelParams {
         let w = &self.water;
         check_range("water.density_kg_m3", w.density_kg_m3, 0.0, 2000.0)?;
         check_range("water.gravity_m_s2", w.gravity_m_s2, 0.0, 30.0)?;
-        check_range(
+        check_positive(
             "water.kinematic_viscosity_m2_s",
             w.kinematic_viscosity_m2_s,
-            f64::MIN_POSITIVE,
             1e-2,
         )?;
         self.vehicle.validate()?;
@@ -172,22 +171,12 @@ impl ModelParams {
 
 impl VehicleParams {
     fn validate(&self) -> Result<(), ConfigError> {
-        check_range("vehicle.mass_kg", self.mass_kg, f64::MIN_POSITIVE, 1e5)?;
+        check_positive("vehicle.mass_kg", self.mass_kg, 1e5)?;
         check_inertia("vehicle.inertia_kg_m2", &self.inertia_kg_m2)?;
         for (k, v) in self.size_m.iter().enumerate() {
-            check_range(
-                &format!("vehicle.size_m[{k}]"),
-                *v,
-                f64::MIN_POSITIVE,
-                100.0,
-            )?;
+            check_positive(&format!("vehicle.size_m[{k}]"), *v, 100.0)?;
         }
-        check_range(
-            "vehicle.displaced_volume_m3",
-            self.displaced_volume_m3,
-            f64::MIN_POSITIVE,
-            1e3,
-        )?;
+        check_positive("vehicle.displaced_volume_m3", self.displaced_volume_m3, 1e3)?;
         for (k, v) in self.center_of_buoyancy_m.iter().enumerate() {
             check_range(
                 &format!("vehicle.center_of_buoyancy_m[{k}]"),
@@ -259,8 +248,8 @@ impl LinkParams {
                 "allowed: a link of positive length, sqrt(dh_a_m^2 + dh_d_m^2) >= 1e-6 m",
             ));
         }
-        check_range(&key("mass_kg"), self.mass_kg, f64::MIN_POSITIVE, 1e3)?;
-        check_range(&key("radius_m"), self.radius_m, f64::MIN_POSITIVE, 1.0)?;
+        check_positive(&key("mass_kg"), self.mass_kg, 1e3)?;
+        check_positive(&key("radius_m"), self.radius_m, 1.0)?;
         check_range(
             &key("axial_added_mass_ratio"),
             self.axial_added_mass_ratio,
@@ -278,10 +267,9 @@ impl LinkParams {
 impl CylinderFlowParams {
     fn validate(&self) -> Result<(), ConfigError> {
         let key = |k: &str| format!("arm.flow.{k}");
-        check_range(
+        check_positive(
             &key("subcritical_reynolds_max"),
             self.subcritical_reynolds_max,
-            f64::MIN_POSITIVE,
             1e9,
         )?;
         if !(self.critical_reynolds_max > self.subcritical_reynolds_max
@@ -331,6 +319,19 @@ impl CylinderFlowParams {
             check_range(&key(name), v, 0.0, max)?;
         }
         Ok(())
+    }
+}
+
+/// Checks that `value` is finite and in `(0, max]`.
+fn check_positive(key: &str, value: f64, max: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 && value <= max {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            key,
+            value,
+            format!("allowed: a finite number in (0, {max}]"),
+        ))
     }
 }
 

@@ -22,9 +22,15 @@ fn with_no_input_the_vehicle_converges_to_the_current_velocity_within_one_percen
         let mut sim = Simulator::new(&plant_sim::default_model(), &run.scenario()).unwrap();
         run_for(&mut sim, DRIFT_SECONDS, &ZERO, |_| {});
         let h = f64::to_radians(heading_deg);
-        let water = [CURRENT_SPEED_M_S * h.cos(), CURRENT_SPEED_M_S * h.sin(), 0.0];
+        let water = [
+            CURRENT_SPEED_M_S * h.cos(),
+            CURRENT_SPEED_M_S * h.sin(),
+            0.0,
+        ];
         let qd = sim.snapshot().qd;
-        let error = ((qd[0] - water[0]).powi(2) + (qd[1] - water[1]).powi(2) + (qd[2] - water[2]).powi(2)).sqrt();
+        let error =
+            ((qd[0] - water[0]).powi(2) + (qd[1] - water[1]).powi(2) + (qd[2] - water[2]).powi(2))
+                .sqrt();
         assert!(
             error < 0.01 * CURRENT_SPEED_M_S,
             "heading {heading_deg}: velocity {:?} vs current {water:?}",
@@ -42,9 +48,21 @@ fn gusty_scenario(seed: u64) -> ipc_types::scenario::Scenario {
     .scenario();
     s.seed = seed;
     s.current.gauss_markov = Some(CurrentGaussMarkov {
-        speed: GaussMarkov { mu_per_s: 0.5, sigma: 0.2, bound: 0.1 },
-        heading: GaussMarkov { mu_per_s: 0.5, sigma: 30.0, bound: 15.0 },
-        elevation: GaussMarkov { mu_per_s: 0.5, sigma: 5.0, bound: 3.0 },
+        speed: GaussMarkov {
+            mu_per_s: 0.5,
+            sigma: 0.2,
+            bound: 0.1,
+        },
+        heading: GaussMarkov {
+            mu_per_s: 0.5,
+            sigma: 30.0,
+            bound: 15.0,
+        },
+        elevation: GaussMarkov {
+            mu_per_s: 0.5,
+            sigma: 5.0,
+            bound: 3.0,
+        },
     });
     s
 }
@@ -68,7 +86,8 @@ fn the_gauss_markov_current_is_the_same_for_the_same_seed_and_differs_between_se
     assert_ne!(a, c);
     // It really varies.
     let speeds: Vec<f64> = a.iter().map(|x| x[0]).collect();
-    let spread = speeds.iter().cloned().fold(f64::MIN, f64::max) - speeds.iter().cloned().fold(f64::MAX, f64::min);
+    let spread = speeds.iter().cloned().fold(f64::MIN, f64::max)
+        - speeds.iter().cloned().fold(f64::MAX, f64::min);
     assert!(spread > 0.01, "speed spread {spread}");
 }
 
@@ -76,8 +95,20 @@ fn the_gauss_markov_current_is_the_same_for_the_same_seed_and_differs_between_se
 fn the_gauss_markov_current_stays_within_its_bounds() {
     // sigma is twice the bound, so the clamp is exercised.
     for x in current_history(3, 20_000) {
-        assert!((0.2 - 1e-12..=0.4 + 1e-12).contains(&x[0]), "speed {}", x[0]);
-        assert!((15.0 - 1e-9..=45.0 + 1e-9).contains(&x[1]), "heading {}", x[1]);
-        assert!((-3.0 - 1e-9..=3.0 + 1e-9).contains(&x[2]), "elevation {}", x[2]);
+        assert!(
+            (0.2 - 1e-12..=0.4 + 1e-12).contains(&x[0]),
+            "speed {}",
+            x[0]
+        );
+        assert!(
+            (15.0 - 1e-9..=45.0 + 1e-9).contains(&x[1]),
+            "heading {}",
+            x[1]
+        );
+        assert!(
+            (-3.0 - 1e-9..=3.0 + 1e-9).contains(&x[2]),
+            "elevation {}",
+            x[2]
+        );
     }
 }

@@ -14,7 +14,8 @@ fn the_system_at_rest_in_still_water_stays_put_in_any_arm_configuration() {
         let mut q = ZERO;
         q[..3].copy_from_slice(&[1.0, -2.0, 3.0]);
         q[6..].copy_from_slice(&arm);
-        let mut sim = Simulator::new(&plant_sim::default_model(), &still_scenario(q, ZERO)).unwrap();
+        let mut sim =
+            Simulator::new(&plant_sim::default_model(), &still_scenario(q, ZERO)).unwrap();
         let mut worst: f64 = 0.0;
         run_for(&mut sim, HOLD_SECONDS, &ZERO, |s| {
             let now = s.snapshot().q;

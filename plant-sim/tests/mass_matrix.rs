@@ -42,7 +42,10 @@ fn mass_matrix_is_symmetric_positive_definite_on_random_configurations() {
         let m = model.mass_matrix(&q, with_payload.then_some(&payload));
         let scale = m.abs().max();
         let asymmetry = (m - m.transpose()).abs().max();
-        assert!(asymmetry <= 1e-12 * scale, "q = {q:?}: asymmetry {asymmetry}");
+        assert!(
+            asymmetry <= 1e-12 * scale,
+            "q = {q:?}: asymmetry {asymmetry}"
+        );
         let eigen = SymmetricEigen::new(m);
         let smallest = eigen.eigenvalues.min();
         assert!(smallest > 0.0, "q = {q:?}: smallest eigenvalue {smallest}");

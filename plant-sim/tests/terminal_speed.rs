@@ -33,7 +33,8 @@ fn terminal_speed(model: &AuvmsModel, force: f64) -> f64 {
     let link = &model.links[0];
     let cd = model.flow.coefficients(0.0).drag;
     let d_lin = model.vehicle.linear_damping[0];
-    let d_quad = model.vehicle.quadratic_damping[0] + 0.5 * rho * cd * 2.0 * link.radius_m * link.length_m;
+    let d_quad =
+        model.vehicle.quadratic_damping[0] + 0.5 * rho * cd * 2.0 * link.radius_m * link.length_m;
     (-d_lin + (d_lin * d_lin + 4.0 * d_quad * force).sqrt()) / (2.0 * d_quad)
 }
 

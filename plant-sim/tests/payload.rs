@@ -1,0 +1,77 @@
+//! The payload at the end effector: its weight minus its buoyancy, at its scheduled times.
+
+mod common;
+
+use common::{run_for, still_scenario, ZERO};
+use ipc_types::scenario::PayloadEvent;
+use plant_sim::{AuvmsModel, Simulator};
+
+const PAYLOAD_KG: f64 = 3.25;
+const ALUMINIUM_KG_M3: f64 = 2700.0;
+const ARM_Q: [f64; 9] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0472, 0.5236, 0.3491];
+
+fn net_weight_n(params: &ipc_types::ModelParams) -> f64 {
+    let w = &params.water;
+    (PAYLOAD_KG - w.density_kg_m3 * PAYLOAD_KG / ALUMINIUM_KG_M3) * w.gravity_m_s2
+}
+
+#[test]
+fn attaching_the_payload_changes_the_net_vertical_force_by_its_weight_minus_its_buoyancy() {
+    let params = plant_sim::default_model();
+    let model = AuvmsModel::new(&params);
+    let payload = model.payload(PAYLOAD_KG, ALUMINIUM_KG_M3);
+    let without = model.generalized_gravity(&ARM_Q, None);
+    let with = model.generalized_gravity(&ARM_Q, Some(&payload));
+    let expected = net_weight_n(&params);
+    assert!(
+        (with[2] - without[2] - expected).abs() < 1e-9,
+        "{} vs {expected}",
+        with[2] - without[2]
+    );
+    // No horizontal force, and the neutral system alone feels nothing.
+    assert!(with[0].abs() < 1e-9 && with[1].abs() < 1e-9);
+    assert!(without.iter().all(|g| g.abs() < 1e-9), "{without:?}");
+    // Held forward of the CG, it pitches the nose down (negative pitch torque).
+    assert!(with[4] < 0.0, "pitch torque {}", with[4]);
+}
+
+#[test]
+fn with_the_payload_held_the_system_sinks_with_the_payloads_net_weight() {
+    const SECONDS: f64 = 0.002;
+    let params = plant_sim::default_model();
+    let mut scenario = still_scenario(ARM_Q, ZERO);
+    scenario.payload.push(PayloadEvent {
+        mass_kg: PAYLOAD_KG,
+        density_kg_m3: ALUMINIUM_KG_M3,
+        attach_s: 0.0,
+        detach_s: None,
+    });
+    let mut sim = Simulator::new(&params, &scenario).unwrap();
+    run_for(&mut sim, SECONDS, &ZERO, |_| {});
+    // Rate of the total (bodies plus carried water) momentum is the net external force.
+    let (p, _) = sim.momentum_ned();
+    let expected = net_weight_n(&params) * SECONDS;
+    assert!(
+        ((p[2] - expected) / expected).abs() < 1e-3,
+        "{} vs {expected}",
+        p[2]
+    );
+}
+
+#[test]
+fn the_payload_is_held_exactly_between_its_pick_up_and_drop_off_times() {
+    let mut scenario = still_scenario(ARM_Q, ZERO);
+    scenario.payload.push(PayloadEvent {
+        mass_kg: PAYLOAD_KG,
+        density_kg_m3: ALUMINIUM_KG_M3,
+        attach_s: 0.5,
+        detach_s: Some(1.0),
+    });
+    let mut sim = Simulator::new(&plant_sim::default_model(), &scenario).unwrap();
+    assert!(!sim.snapshot().payload_attached);
+    run_for(&mut sim, 1.5, &ZERO, |s| {
+        let snap = s.snapshot();
+        let expected = snap.time_s >= 0.5 - 1e-9 && snap.time_s < 1.0 - 1e-9;
+        assert_eq!(snap.payload_attached, expected, "t = {}", snap.time_s);
+    });
+}
