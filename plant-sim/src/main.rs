@@ -31,19 +31,19 @@ struct SimulateArgs {
     #[arg(long)]
     model: Option<PathBuf>,
     /// Simulated time, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     duration: f64,
     /// Constant generalized forces, `i=VALUE` with channel i in 0..=8 (N, N m), comma-separated.
     #[arg(long, value_delimiter = ',', value_parser = parse_tau)]
     tau: Vec<(usize, f64)>,
     /// Current speed, m/s.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     current_speed: f64,
     /// Direction the current flows towards, degrees clockwise from north (x).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     current_heading: f64,
     /// Payload held at the end effector from t = 0, kg (density 2700 kg/m^3).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     payload_mass: Option<f64>,
     /// Initial configuration, nine comma-separated values (m, rad).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
@@ -87,13 +87,17 @@ fn parse_tau(s: &str) -> Result<(usize, f64), String> {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
-        Err(e) => {
+        Err(e) if !e.use_stderr() => {
+            // --help, --version.
             let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // clap's first line says what is wrong; the usage block after it is noise here.
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("invalid arguments");
+            eprintln!("auvms-plant: {}", first.trim_start_matches("error: "));
+            return ExitCode::from(2);
         }
     };
     let result = match cli.command {
@@ -145,6 +149,8 @@ fn simulate(args: SimulateArgs) -> anyhow::Result<()> {
         payload_mass_kg: args.payload_mass,
         q0: configuration(&args.q0)?,
     };
+    // Before the output file is created.
+    run.validate()?;
     match &args.csv {
         Some(path) => {
             let file = std::fs::File::create(path)

@@ -8,6 +8,8 @@ use ipc_types::scenario::{
     ChannelTrajectory, CurrentSpec, DisturbanceSpec, InitialState, PayloadEvent, Scenario,
 };
 
+use ipc_types::{check_range, ConfigError};
+
 use crate::dynamics::DOF;
 use crate::simulator::{PlantSnapshot, SimError, Simulator};
 
@@ -45,6 +47,51 @@ impl Default for OpenLoopRun {
 }
 
 impl OpenLoopRun {
+    /// Checks the run's settings, naming them as `auvms-plant simulate`'s flags.
+    pub fn validate(&self) -> Result<(), InvalidArgument> {
+        self.check().map_err(|e| match e {
+            ConfigError::Invalid {
+                key,
+                value,
+                allowed,
+                ..
+            } => InvalidArgument {
+                flag: key,
+                value,
+                allowed,
+            },
+            other => InvalidArgument {
+                flag: String::new(),
+                value: String::new(),
+                allowed: other.to_string(),
+            },
+        })
+    }
+
+    fn check(&self) -> Result<(), ConfigError> {
+        let positive = |key: &str, v: f64, max: f64| {
+            if v.is_finite() && v > 0.0 && v <= max {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(
+                    key,
+                    v,
+                    format!("allowed: a finite number in (0, {max}]"),
+                ))
+            }
+        };
+        positive("--duration", self.duration_s, 86_400.0)?;
+        check_range("--current-speed", self.current_speed_m_s, 0.0, 5.0)?;
+        check_range("--current-heading", self.current_heading_deg, -360.0, 360.0)?;
+        if let Some(m) = self.payload_mass_kg {
+            positive("--payload-mass", m, 1000.0)?;
+        }
+        for (i, t) in self.tau.iter().enumerate() {
+            check_range(&format!("--tau {i}"), *t, -OPEN_LOOP_LIMIT, OPEN_LOOP_LIMIT)?;
+        }
+        Ok(())
+    }
+
     /// The run as a scenario (Gauss-Markov off, no other disturbance).
     pub fn scenario(&self) -> Scenario {
         Scenario {
@@ -96,9 +143,20 @@ impl OpenLoopRun {
     }
 }
 
+/// An open-loop setting out of range.
+#[derive(Debug, thiserror::Error)]
+#[error("{flag} = {value}: {allowed}")]
+pub struct InvalidArgument {
+    pub flag: String,
+    pub value: String,
+    pub allowed: String,
+}
+
 /// Why an open-loop run could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum SimulateError {
+    #[error(transparent)]
+    Arguments(#[from] InvalidArgument),
     #[error(transparent)]
     Sim(#[from] SimError),
     #[error("cannot write the CSV: {0}")]
@@ -124,6 +182,7 @@ pub fn write_csv(
     model: &ModelParams,
     out: &mut impl Write,
 ) -> Result<(), SimulateError> {
+    run.validate()?;
     writeln!(out, "{}", csv_header())?;
     let mut io_error = None;
     run.run(model, |s| {
