@@ -19,7 +19,7 @@
 //! force), `b` the recursive Newton-Euler pass with `zeta' = 0` (McMillan, Orin and McGhee
 //! 1995); `zeta'` comes from a 9x9 Cholesky solve. Everything is on the stack.
 
-use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 use crate::hydro::{vehicle_damping, StripCylinder};
 use crate::kinematics::Attitude;
@@ -112,25 +112,9 @@ impl AuvmsModel {
         }
     }
 
-    /// Rigid inertia and added mass of each body, the payload counted with the last link.
-    fn inertias(&self, payload: Option<&PayloadModel>) -> [(Matrix6<f64>, Matrix6<f64>); 4] {
-        let mut out = [
-            (self.vehicle.rigid_inertia, self.vehicle.added_mass),
-            (self.links[0].rigid_inertia, self.links[0].added_mass),
-            (self.links[1].rigid_inertia, self.links[1].added_mass),
-            (self.links[2].rigid_inertia, self.links[2].added_mass),
-        ];
-        if let Some(p) = payload {
-            out[LINKS].0 += p.rigid_inertia;
-            out[LINKS].1 += p.added_mass;
-        }
-        out
-    }
-
     /// `M(theta)` in quasi-velocities by the composite-rigid-body algorithm.
     pub fn mass_matrix_quasi(&self, frames: &Frames, payload: Option<&PayloadModel>) -> Matrix9 {
-        let inertias = self.inertias(payload);
-        let mut composite = inertias.map(|(rigid, added)| rigid + added);
+        let mut composite = [0, 1, 2, 3].map(|i| self.body_inertia(i, payload).total);
         for i in (1..=LINKS).rev() {
             let up = frames.placements[i - 1].inertia_to_parent(&composite[i]);
             composite[i - 1] += up;
@@ -165,7 +149,6 @@ impl AuvmsModel {
         x: &StateVector,
         env: &Environment,
     ) -> (Vector9, Vector3<f64>) {
-        let inertias = self.inertias(env.payload);
         let rho = self.water.density_kg_m3;
         let g = self.water.gravity_m_s2;
         let gravity_ned = Vector3::new(0.0, 0.0, g);
@@ -184,7 +167,8 @@ impl AuvmsModel {
         let mut phase_rate = Vector3::zeros();
         let mut force = [Vector6::zeros(); LINKS + 1];
         for i in 0..=LINKS {
-            let (rigid, added) = &inertias[i];
+            let body = self.body_inertia(i, env.payload);
+            let (rigid, added) = (&body.rigid, &body.added);
             let ned_to_body = frames.to_ned[i].transpose();
             let water = ned_to_body * env.current_ned_m_s;
             let gravity = ned_to_body * gravity_ned;

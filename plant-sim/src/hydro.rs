@@ -94,37 +94,41 @@ impl StripCylinder<'_> {
         water_m_s: &Vector3<f64>,
         shedding_phase_rad: f64,
     ) -> (Vector6<f64>, f64) {
-        let (v0, w) = (lin(velocity), ang(velocity));
+        let axis = self.axis;
+        // Along the axis the relative velocity is affine in the strip's position s:
+        // v_rel(s) = (v0 - v_c) + s (w x axis), and w x axis is already normal to the axis,
+        // so v_n(s) = n0 + s n1 and axis x v_n(s) = axis x n0 + s axis x n1.
+        let base = lin(velocity) - water_m_s;
+        let n0 = base - axis * axis.dot(&base);
+        let n1 = ang(velocity).cross(&axis);
+        let (t0, t1) = (axis.cross(&n0), axis.cross(&n1));
         let diameter = 2.0 * self.radius_m;
+        let reynolds_per_speed = diameter / self.kinematic_viscosity_m2_s;
         let dx = self.length_m / self.strips as f64;
+        let q_per_speed = 0.5 * self.density_kg_m3 * diameter * dx;
         let sin_phase = shedding_phase_rad.sin();
         let mut force = Vector3::zeros();
-        let mut moment = Vector3::zeros();
+        // Sum of s F(s): the moment about the origin is axis x (sum of s F).
+        let mut first_moment = Vector3::zeros();
         for k in 0..self.strips {
             let s = (k as f64 + 0.5) * dx;
-            let point = self.axis * s;
-            let v_rel = v0 + w.cross(&point) - water_m_s;
-            let v_n = v_rel - self.axis * self.axis.dot(&v_rel);
+            let v_n = n0 + n1 * s;
             let speed = v_n.norm();
             if speed == 0.0 {
                 continue;
             }
-            let c = self
-                .flow
-                .coefficients(speed * diameter / self.kinematic_viscosity_m2_s);
-            let q = 0.5 * self.density_kg_m3 * diameter * dx * speed;
-            let strip_force = -q * c.drag * v_n + q * c.lift * sin_phase * self.axis.cross(&v_n);
+            let c = self.flow.coefficients(speed * reynolds_per_speed);
+            let q = q_per_speed * speed;
+            let strip_force = v_n * (-q * c.drag) + (t0 + t1 * s) * (q * c.lift * sin_phase);
             force += strip_force;
-            moment += point.cross(&strip_force);
+            first_moment += strip_force * s;
         }
-        let mid = self.axis * (0.5 * self.length_m);
-        let v_rel = v0 + w.cross(&mid) - water_m_s;
-        let speed = (v_rel - self.axis * self.axis.dot(&v_rel)).norm();
+        let mid_speed = (n0 + n1 * (0.5 * self.length_m)).norm();
         let st = self
             .flow
-            .coefficients(speed * diameter / self.kinematic_viscosity_m2_s)
+            .coefficients(mid_speed * reynolds_per_speed)
             .strouhal;
-        let phase_rate = std::f64::consts::TAU * st * speed / diameter;
-        (join(&force, &moment), phase_rate)
+        let phase_rate = std::f64::consts::TAU * st * mid_speed / diameter;
+        (join(&force, &axis.cross(&first_moment)), phase_rate)
     }
 }

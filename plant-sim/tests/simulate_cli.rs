@@ -48,7 +48,8 @@ fn the_simulate_csv_agrees_with_the_library_row_by_row() {
         q0: Q0,
     };
     let mut expected = Vec::new();
-    run.run(&plant_sim::default_model(), |s| expected.push(*s)).unwrap();
+    run.run(&plant_sim::default_model(), |s| expected.push(*s))
+        .unwrap();
 
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
@@ -116,7 +117,16 @@ fn b0_prints_one_over_the_mass_matrix_diagonal_per_channel() {
     let b0 = plant_sim::nominal_b0(&plant_sim::default_model(), &[0.0; 9]);
     let printed: Vec<f64> = text
         .lines()
-        .map(|l| l.split("b0 = ").nth(1).unwrap().split_whitespace().next().unwrap().parse().unwrap())
+        .map(|l| {
+            l.split("b0 = ")
+                .nth(1)
+                .unwrap()
+                .split_whitespace()
+                .next()
+                .unwrap()
+                .parse()
+                .unwrap()
+        })
         .collect();
     assert_eq!(printed.len(), 9);
     for (p, b) in printed.iter().zip(b0) {

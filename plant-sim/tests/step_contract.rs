@@ -25,10 +25,23 @@ fn the_simulator_can_move_to_another_thread_and_be_cloned() {
 #[test]
 fn inputs_are_clamped_to_the_actuator_limits_and_non_finite_inputs_count_as_zero() {
     let mut sim = tumbling();
-    let u = [2.0 * LIMIT, -3.0 * LIMIT, 10.0, f64::NAN, f64::INFINITY, -1.0, 0.0, 0.5, f64::NEG_INFINITY];
+    let u = [
+        2.0 * LIMIT,
+        -3.0 * LIMIT,
+        10.0,
+        f64::NAN,
+        f64::INFINITY,
+        -1.0,
+        0.0,
+        0.5,
+        f64::NEG_INFINITY,
+    ];
     sim.step(&u);
     let applied = sim.snapshot().u_applied;
-    assert_eq!(applied, [LIMIT, -LIMIT, 10.0, 0.0, 0.0, -1.0, 0.0, 0.5, 0.0]);
+    assert_eq!(
+        applied,
+        [LIMIT, -LIMIT, 10.0, 0.0, 0.0, -1.0, 0.0, 0.5, 0.0]
+    );
     assert!(sim.snapshot().q.iter().all(|v| v.is_finite()));
 }
 
@@ -40,7 +53,10 @@ fn the_reported_disturbance_is_the_true_acceleration_minus_b0_times_the_applied_
     let s = sim.snapshot();
     let b0 = sim.nominal_b0();
     for i in 0..9 {
-        assert_eq!(s.disturbance_true[i], s.qdd_true[i] - b0[i] * s.u_applied[i]);
+        assert_eq!(
+            s.disturbance_true[i],
+            s.qdd_true[i] - b0[i] * s.u_applied[i]
+        );
     }
 }
 
@@ -124,13 +140,22 @@ fn task_one_runs_to_its_end_with_gusts_and_the_payload_under_a_simple_hold() {
         let u: [f64; 9] = std::array::from_fn(|i| -kp[i] * (s.q[i] - q_ref[i]) - kd[i] * s.qd[i]);
         sim.step(&u);
         let s = sim.snapshot();
-        assert!(s.q.iter().chain(&s.qd).chain(&s.qdd_true).all(|v| v.is_finite()));
+        assert!(s
+            .q
+            .iter()
+            .chain(&s.qd)
+            .chain(&s.qdd_true)
+            .all(|v| v.is_finite()));
         held += s.payload_attached as usize;
     }
     assert!(!sim.diverged());
     assert_eq!(held, 5000);
     let s = sim.snapshot();
     for i in 0..3 {
-        assert!((s.q[i] - q_ref[i]).abs() < 0.5, "channel {i} wandered to {}", s.q[i]);
+        assert!(
+            (s.q[i] - q_ref[i]).abs() < 0.5,
+            "channel {i} wandered to {}",
+            s.q[i]
+        );
     }
 }
