@@ -19,7 +19,7 @@
 //! force), `b` the recursive Newton-Euler pass with `zeta' = 0` (McMillan, Orin and McGhee
 //! 1995); `zeta'` comes from a 9x9 Cholesky solve. Everything is on the stack.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3, Vector6, U9};
 
 use crate::hydro::{vehicle_damping, StripCylinder};
 use crate::kinematics::Attitude;
@@ -78,11 +78,38 @@ pub struct Frames {
 }
 
 /// Result of one evaluation of the dynamics.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Evaluation {
     pub state_rate: StateVector,
     /// `q''` in q-coordinates.
     pub qdd: Vector9,
+    /// How `zeta'` at this state answers a change of the input.
+    pub input_response: InputResponse,
+}
+
+/// `zeta'` is affine in the input: `d zeta' = M^-1 T^T d u_q`. Kept from one evaluation so
+/// that the same state with another input costs two triangular solves, not a dynamics pass.
+#[derive(Debug, Clone)]
+pub struct InputResponse {
+    mass: Cholesky<f64, U9>,
+    ned_to_body: Matrix3<f64>,
+    rate_transform_t: Matrix3<f64>,
+}
+
+impl InputResponse {
+    /// The state rate after changing the input by `du_q`, from `rate` at the old input.
+    pub fn rate_with(&self, rate: &StateVector, du_q: &Vector9) -> StateVector {
+        let mut tau = *du_q;
+        let lin = self.ned_to_body * Vector3::new(du_q[0], du_q[1], du_q[2]);
+        let ang = self.rate_transform_t * Vector3::new(du_q[3], du_q[4], du_q[5]);
+        tau.fixed_rows_mut::<3>(0).copy_from(&lin);
+        tau.fixed_rows_mut::<3>(3).copy_from(&ang);
+        let d_zeta_dot = self.mass.solve(&tau);
+        let mut out = *rate;
+        let mut zeta_dot = out.fixed_rows_mut::<9>(index::NU);
+        zeta_dot += d_zeta_dot;
+        out
+    }
 }
 
 impl AuvmsModel {
@@ -255,7 +282,8 @@ impl AuvmsModel {
         for j in 0..LINKS {
             tau[6 + j] = u_q[6 + j];
         }
-        let zeta_dot = m.cholesky()?.solve(&(tau - b));
+        let mass = m.cholesky()?;
+        let zeta_dot = mass.solve(&(tau - b));
 
         let v = Vector3::new(x[index::NU], x[index::NU + 1], x[index::NU + 2]);
         let w = Vector3::new(x[index::NU + 3], x[index::NU + 4], x[index::NU + 5]);
@@ -286,6 +314,11 @@ impl AuvmsModel {
         Some(Evaluation {
             state_rate: xd,
             qdd,
+            input_response: InputResponse {
+                mass,
+                ned_to_body: r.transpose(),
+                rate_transform_t: t_theta.transpose(),
+            },
         })
     }
 

@@ -11,8 +11,10 @@ use ipc_types::ConfigError;
 
 use crate::current::OceanCurrent;
 use crate::disturbance::OtherDisturbance;
-use crate::dynamics::{index, q_to_quasi, quasi_to_q, Environment, StateVector, Vector9, DOF};
-use crate::integrator::rk4_step;
+use crate::dynamics::{
+    index, q_to_quasi, quasi_to_q, Environment, InputResponse, StateVector, Vector9, DOF,
+};
+use crate::integrator::{rk4_step, rk4_step_from};
 use crate::model::payload::PayloadModel;
 use crate::model::AuvmsModel;
 
@@ -66,6 +68,9 @@ pub struct Simulator {
     attached: Option<usize>,
     snapshot: PlantSnapshot,
     diverged: bool,
+    /// The state rate at the current state for `last_input` and how it changes with the
+    /// input: the next step's first RK4 stage without another dynamics pass.
+    first_stage: Option<(StateVector, Vector9, InputResponse)>,
 }
 
 /// Salt that keeps the disturbance's random stream apart from the current's.
@@ -120,6 +125,7 @@ impl Simulator {
                 payload_attached: false,
             },
             diverged: false,
+            first_stage: None,
         };
         sim.apply_payload_schedule();
         sim.report(&Vector9::zeros());
@@ -147,8 +153,17 @@ impl Simulator {
         };
         let mut x = self.x;
         let mut ok = true;
+        let first = self
+            .first_stage
+            .take()
+            .map(|(rate0, u0, response)| response.rate_with(&rate0, &(applied - u0)));
         for k in 0..self.substeps {
-            match rk4_step(&x, t0 + k as f64 * h, h, rate) {
+            let t = t0 + k as f64 * h;
+            let next = match (k, &first) {
+                (0, Some(k1)) => rk4_step_from(&x, k1, t, h, rate),
+                _ => rk4_step(&x, t, h, rate),
+            };
+            match next {
                 Some(next) => x = next,
                 None => {
                     ok = false;
@@ -264,10 +279,9 @@ impl Simulator {
             payload: self.payload(),
         };
         let u_total = applied + self.disturbance.at(t);
-        let qdd = self
-            .model
-            .evaluate(&self.x, &u_total, &env)
-            .map_or(Vector9::zeros(), |e| e.qdd);
+        let evaluation = self.model.evaluate(&self.x, &u_total, &env);
+        let qdd = evaluation.as_ref().map_or(Vector9::zeros(), |e| e.qdd);
+        self.first_stage = evaluation.map(|e| (e.state_rate, *applied, e.input_response));
         let s = &mut self.snapshot;
         s.time_s = t;
         for i in 0..DOF {
