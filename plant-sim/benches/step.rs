@@ -5,6 +5,7 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use plant_sim::simulate::OpenLoopRun;
 use plant_sim::Simulator;
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 
 /// Task I's start, moving, in a current, with the payload held: every term of the model is
 /// live (strip drag and lift, Coriolis, restoring, payload).
@@ -25,7 +26,7 @@ fn one_step(c: &mut Criterion) {
         b.iter(|| {
             // Stay near the start so every iteration sees the same kind of state.
             n += 1;
-            if n % 10_000 == 0 {
+            if n.is_multiple_of(10_000) {
                 sim = start.clone();
             }
             sim.step(black_box(&U));
@@ -42,7 +43,7 @@ fn open_loop_run(c: &mut Criterion) {
         current_speed_m_s: 0.4,
         current_heading_deg: 60.0,
         payload_mass_kg: Some(3.25),
-        q0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0472, 0.5236, 0.3491],
+        q0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, FRAC_PI_3, FRAC_PI_6, 0.3491],
     };
     let mut group = c.benchmark_group("open loop");
     group.sample_size(10);

@@ -148,9 +148,9 @@ impl AuvmsModel {
         }
         let mut m = Matrix9::zeros();
         m.fixed_view_mut::<6, 6>(0, 0).copy_from(&composite[0]);
-        for i in 1..=LINKS {
+        for (i, body) in composite.iter().enumerate().skip(1) {
             // Force needed to give joint i unit acceleration, carried down the chain.
-            let mut f: Vector6<f64> = composite[i].column(5).into_owned();
+            let mut f: Vector6<f64> = body.column(5).into_owned();
             let col = 5 + i;
             m[(col, col)] = f[5];
             for j in (1..=i).rev() {

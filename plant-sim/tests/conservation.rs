@@ -1,7 +1,11 @@
 //! Invariants of the undamped dynamics: energy without dissipation, momentum without any
 //! external force.
+// Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
+
+use std::f64::consts::{FRAC_PI_4, FRAC_PI_6};
 
 use common::{conservative_model, run_for, still_scenario, ZERO};
 use plant_sim::Simulator;
@@ -10,7 +14,7 @@ const SWING_SECONDS: f64 = 10.0;
 const ENERGY_TOLERANCE: f64 = 1e-6;
 const MOMENTUM_TOLERANCE: f64 = 1e-9;
 /// Arm at (30, 45, -30) degrees, joints swinging.
-const ARM_Q: [f64; 3] = [0.5236, 0.7854, -0.5236];
+const ARM_Q: [f64; 3] = [FRAC_PI_6, FRAC_PI_4, -FRAC_PI_6];
 const ARM_QD: [f64; 3] = [1.0, -1.5, 2.0];
 
 fn swinging_start() -> ([f64; 9], [f64; 9]) {

@@ -1,7 +1,10 @@
 //! The default number of RK4 sub-steps is converged: halving the step changes a 15 s
 //! open-loop trajectory by under 1e-6 m.
+// Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
+#![allow(clippy::needless_range_loop)]
 
 use plant_sim::simulate::OpenLoopRun;
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 
 const TRAJECTORY_SECONDS: f64 = 15.0;
 const TOLERANCE_M: f64 = 1e-6;
@@ -16,7 +19,7 @@ fn busy_run() -> OpenLoopRun {
         current_speed_m_s: 0.4,
         current_heading_deg: 60.0,
         payload_mass_kg: Some(3.25),
-        q0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0472, 0.5236, 0.3491],
+        q0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, FRAC_PI_3, FRAC_PI_6, 0.3491],
     }
 }
 

@@ -1,16 +1,23 @@
 //! The neutrally buoyant system at rest stays at rest; a roll offset is restored.
+// Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
 use common::{run_for, still_scenario, ZERO};
 use plant_sim::Simulator;
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 
 const HOLD_SECONDS: f64 = 10.0;
 const MAX_DRIFT_M: f64 = 1e-6;
 
 #[test]
 fn the_system_at_rest_in_still_water_stays_put_in_any_arm_configuration() {
-    for arm in [[0.0, 0.0, 0.0], [1.0472, 0.5236, 0.3491], [-2.0, 1.2, -0.7]] {
+    for arm in [
+        [0.0, 0.0, 0.0],
+        [FRAC_PI_3, FRAC_PI_6, 0.3491],
+        [-2.0, 1.2, -0.7],
+    ] {
         let mut q = ZERO;
         q[..3].copy_from_slice(&[1.0, -2.0, 3.0]);
         q[6..].copy_from_slice(&arm);

@@ -5,10 +5,11 @@ mod common;
 use common::{run_for, still_scenario, ZERO};
 use ipc_types::scenario::PayloadEvent;
 use plant_sim::{AuvmsModel, Simulator};
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 
 const PAYLOAD_KG: f64 = 3.25;
 const ALUMINIUM_KG_M3: f64 = 2700.0;
-const ARM_Q: [f64; 9] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0472, 0.5236, 0.3491];
+const ARM_Q: [f64; 9] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, FRAC_PI_3, FRAC_PI_6, 0.3491];
 
 fn net_weight_n(params: &ipc_types::ModelParams) -> f64 {
     let w = &params.water;

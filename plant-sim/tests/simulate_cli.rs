@@ -1,13 +1,16 @@
 //! `auvms-plant simulate` writes what the library computes; bad arguments get one error
 //! line and exit code 2.
 
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 use std::process::Command;
 
 use plant_sim::simulate::{csv_header, OpenLoopRun};
 
 const BIN: &str = env!("CARGO_BIN_EXE_auvms-plant");
 const DURATION_S: f64 = 0.5;
-const Q0: [f64; 9] = [1.0, -2.0, 0.5, 0.05, -0.02, 0.3, 1.0472, 0.5236, 0.3491];
+const Q0: [f64; 9] = [
+    1.0, -2.0, 0.5, 0.05, -0.02, 0.3, FRAC_PI_3, FRAC_PI_6, 0.3491,
+];
 
 fn temp_path(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("auvms-cli-test-{}", std::process::id()));

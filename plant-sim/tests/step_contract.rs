@@ -1,4 +1,6 @@
 //! What every step reports, and how it treats its input.
+// Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 

@@ -1,4 +1,6 @@
 //! A constant surge force reaches the terminal speed of the model's own damping balance.
+// Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
