@@ -104,9 +104,12 @@ impl Placement {
     pub fn inertia_to_parent(&self, inertia: &Matrix6<f64>) -> Matrix6<f64> {
         let e = &self.rotation;
         let et = e.transpose();
-        let a = e * inertia.fixed_view::<3, 3>(0, 0) * et;
-        let b = e * inertia.fixed_view::<3, 3>(0, 3) * et;
-        let c = e * inertia.fixed_view::<3, 3>(3, 3) * et;
+        let block = |r: usize, c: usize| -> Matrix3<f64> {
+            Matrix3::from_fn(|i, j| inertia[(r + i, c + j)])
+        };
+        let a = e * block(0, 0) * et;
+        let b = e * block(0, 3) * et;
+        let c = e * block(3, 3) * et;
         let s = skew(&self.position);
         let d = b - a * s;
         let lower = c + s * d - b.transpose() * s;
