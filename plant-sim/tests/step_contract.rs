@@ -161,3 +161,33 @@ fn task_one_runs_to_its_end_with_gusts_and_the_payload_under_a_simple_hold() {
         );
     }
 }
+
+#[test]
+fn the_other_disturbance_moves_the_plant_and_shows_in_the_true_disturbance() {
+    // A constant push on z (zero frequency): at rest q'' = M^-1 tau_o, all of it in xi.
+    const PUSH_N: f64 = 12.0;
+    let mut scenario = still_scenario(ZERO, ZERO);
+    scenario
+        .disturbance
+        .sinusoids
+        .push(ipc_types::scenario::Sinusoid {
+            channel: 2,
+            amplitude: PUSH_N,
+            frequency_hz: 0.0,
+            phase_rad: std::f64::consts::FRAC_PI_2,
+        });
+    let params = plant_sim::default_model();
+    let mut sim = Simulator::new(&params, &scenario).unwrap();
+    sim.step(&ZERO);
+    let m_inv = AuvmsModel::new(&params)
+        .mass_matrix(&ZERO, None)
+        .try_inverse()
+        .unwrap();
+    let expected = m_inv[(2, 2)] * PUSH_N;
+    let xi = sim.snapshot().disturbance_true[2];
+    assert!(
+        ((xi - expected) / expected).abs() < 1e-2,
+        "{xi} vs {expected}"
+    );
+    assert!(sim.snapshot().qd[2] > 0.0);
+}
