@@ -127,7 +127,9 @@ impl Simulator {
             diverged: false,
             first_stage: None,
         };
-        sim.apply_payload_schedule();
+        // A payload scheduled from t = 0 is already held: it moves with the arm from the start
+        // (no grab), so the scenario's initial rates stand.
+        sim.attached = sim.due_payload();
         sim.report(&Vector9::zeros());
         Ok(sim)
     }
@@ -245,11 +247,7 @@ impl Simulator {
     /// inelastic grab of a payload at rest: the generalized momentum `M zeta` is conserved,
     /// so `zeta+ = M_new^-1 M_old zeta-`; a drop-off lets the payload go with its velocity.
     fn apply_payload_schedule(&mut self) {
-        let k = self.step_index;
-        let due = self
-            .payloads
-            .iter()
-            .position(|p| k >= p.attach_step && p.detach_step.is_none_or(|d| k < d));
+        let due = self.due_payload();
         if due == self.attached {
             return;
         }
@@ -267,6 +265,14 @@ impl Simulator {
         }
         self.attached = due;
         self.snapshot.payload_attached = due.is_some();
+    }
+
+    /// The scheduled payload that should be held now.
+    fn due_payload(&self) -> Option<usize> {
+        let k = self.step_index;
+        self.payloads
+            .iter()
+            .position(|p| k >= p.attach_step && p.detach_step.is_none_or(|d| k < d))
     }
 
     fn report(&mut self, applied: &Vector9) {

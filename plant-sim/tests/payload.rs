@@ -1,5 +1,8 @@
 //! The payload at the end effector: its weight minus its buoyancy, at its scheduled times.
 
+// Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::{run_for, still_scenario, ZERO};
@@ -75,4 +78,44 @@ fn the_payload_is_held_exactly_between_its_pick_up_and_drop_off_times() {
         let expected = snap.time_s >= 0.5 - 1e-9 && snap.time_s < 1.0 - 1e-9;
         assert_eq!(snap.payload_attached, expected, "t = {}", snap.time_s);
     });
+}
+
+#[test]
+fn a_payload_held_from_the_start_keeps_the_initial_rates_and_a_later_grab_conserves_momentum() {
+    let mut qd = ZERO;
+    qd[0] = 0.4;
+    qd[6] = 0.5;
+    let event = |attach_s| PayloadEvent {
+        mass_kg: PAYLOAD_KG,
+        density_kg_m3: ALUMINIUM_KG_M3,
+        attach_s,
+        detach_s: None,
+    };
+    let params = plant_sim::default_model();
+    let mut from_start = still_scenario(ARM_Q, qd);
+    from_start.payload.push(event(0.0));
+    let sim = Simulator::new(&params, &from_start).unwrap();
+    assert!(sim.snapshot().payload_attached);
+    assert!(
+        (sim.snapshot().qd[0] - 0.4).abs() < 1e-12 && (sim.snapshot().qd[6] - 0.5).abs() < 1e-12
+    );
+
+    // A grab at 1 ms: the payload at rest joins the moving arm; total momentum is unchanged
+    // by the grab (vacuum without gravity, so nothing else acts).
+    let mut vacuum = params.clone();
+    vacuum.water.density_kg_m3 = 0.0;
+    vacuum.water.gravity_m_s2 = 0.0;
+    let mut later = still_scenario(ARM_Q, qd);
+    later.payload.push(event(0.001));
+    let mut sim = Simulator::new(&vacuum, &later).unwrap();
+    let (p0, _) = sim.momentum_ned();
+    let energy_before = sim.kinetic_energy();
+    sim.step(&ZERO);
+    assert!(sim.snapshot().payload_attached);
+    let (p1, _) = sim.momentum_ned();
+    for k in 0..3 {
+        assert!((p1[k] - p0[k]).abs() < 1e-9, "{p1:?} vs {p0:?}");
+    }
+    // An inelastic grab loses kinetic energy.
+    assert!(sim.kinetic_energy() < energy_before - 1e-6);
 }
