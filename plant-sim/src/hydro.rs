@@ -1,0 +1,134 @@
+//! Hydrodynamic loads that are not added mass: the hull's linear plus quadratic damping and
+//! the links' strip-integrated drag and vortex-shedding lift (paper eqs. 6-8, Table 1).
+
+use ipc_types::model::CylinderFlowParams;
+use nalgebra::{Vector3, Vector6};
+
+use crate::model::vehicle::VehicleModel;
+use crate::spatial::{ang, join, lin};
+
+/// Paper Table 1 as a function of the Reynolds number.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CylinderFlow {
+    p: CylinderFlowParams,
+}
+
+/// Cylinder coefficients at one Reynolds number.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlowCoefficients {
+    pub drag: f64,
+    pub lift: f64,
+    pub strouhal: f64,
+}
+
+impl CylinderFlow {
+    pub fn new(p: &CylinderFlowParams) -> Self {
+        Self { p: p.clone() }
+    }
+
+    /// Subcritical, critical (C_D falling linearly from the subcritical to the
+    /// transcritical value: the drag crisis) or transcritical flow.
+    pub fn coefficients(&self, reynolds: f64) -> FlowCoefficients {
+        let p = &self.p;
+        if reynolds < p.subcritical_reynolds_max {
+            FlowCoefficients {
+                drag: p.drag_coefficient_subcritical,
+                lift: p.lift_coefficient_subcritical,
+                strouhal: p.strouhal_number_subcritical,
+            }
+        } else if reynolds < p.critical_reynolds_max {
+            let s = (reynolds - p.subcritical_reynolds_max)
+                / (p.critical_reynolds_max - p.subcritical_reynolds_max);
+            FlowCoefficients {
+                drag: p.drag_coefficient_subcritical
+                    + s * (p.drag_coefficient_transcritical - p.drag_coefficient_subcritical),
+                lift: p.lift_coefficient_supercritical,
+                strouhal: p.strouhal_number_subcritical,
+            }
+        } else {
+            FlowCoefficients {
+                drag: p.drag_coefficient_transcritical,
+                lift: p.lift_coefficient_supercritical,
+                strouhal: p.strouhal_number_transcritical,
+            }
+        }
+    }
+}
+
+/// Hull damping on the velocity relative to the water, body frame:
+/// `-(D_L + D_Q |nu_r|) nu_r` (paper eq. 6, linear skin friction plus quadratic drag).
+pub fn vehicle_damping(vehicle: &VehicleModel, nu_r: &Vector6<f64>) -> Vector6<f64> {
+    let mut f = Vector6::zeros();
+    for i in 0..6 {
+        f[i] =
+            -(vehicle.linear_damping[i] + vehicle.quadratic_damping[i] * nu_r[i].abs()) * nu_r[i];
+    }
+    f
+}
+
+/// One cylinder in cross-flow, integrated over strips along its axis.
+pub struct StripCylinder<'a> {
+    pub flow: &'a CylinderFlow,
+    pub axis: Vector3<f64>,
+    pub length_m: f64,
+    pub radius_m: f64,
+    pub strips: usize,
+    pub density_kg_m3: f64,
+    pub kinematic_viscosity_m2_s: f64,
+}
+
+impl StripCylinder<'_> {
+    /// Drag and lift on the cylinder, as a spatial force about the frame origin, and the rate
+    /// of its vortex-shedding phase.
+    ///
+    /// `velocity` is the body's spatial velocity, `water_m_s` the water's velocity, both in
+    /// the body frame; `shedding_phase_rad` the phase of the lift oscillation. Per strip of
+    /// length dx with normal relative velocity `v_n`:
+    /// drag `-0.5 rho C_D (2r) |v_n| v_n dx` (eq. 6) and lift
+    /// `0.5 rho C_L (2r) |v_n|^2 sin(phase) dx` along `axis x v_n / |v_n|` (eq. 7), normal to
+    /// the link and the flow. The phase turns at the shedding frequency `St |v_n| / (2r)` of
+    /// the middle strip.
+    pub fn load(
+        &self,
+        velocity: &Vector6<f64>,
+        water_m_s: &Vector3<f64>,
+        shedding_phase_rad: f64,
+    ) -> (Vector6<f64>, f64) {
+        let axis = self.axis;
+        // Along the axis the relative velocity is affine in the strip's position s:
+        // v_rel(s) = (v0 - v_c) + s (w x axis), and w x axis is already normal to the axis,
+        // so v_n(s) = n0 + s n1 and axis x v_n(s) = axis x n0 + s axis x n1.
+        let base = lin(velocity) - water_m_s;
+        let n0 = base - axis * axis.dot(&base);
+        let n1 = ang(velocity).cross(&axis);
+        let (t0, t1) = (axis.cross(&n0), axis.cross(&n1));
+        let diameter = 2.0 * self.radius_m;
+        let reynolds_per_speed = diameter / self.kinematic_viscosity_m2_s;
+        let dx = self.length_m / self.strips as f64;
+        let q_per_speed = 0.5 * self.density_kg_m3 * diameter * dx;
+        let sin_phase = shedding_phase_rad.sin();
+        let mut force = Vector3::zeros();
+        // Sum of s F(s): the moment about the origin is axis x (sum of s F).
+        let mut first_moment = Vector3::zeros();
+        for k in 0..self.strips {
+            let s = (k as f64 + 0.5) * dx;
+            let v_n = n0 + n1 * s;
+            let speed = v_n.norm();
+            if speed == 0.0 {
+                continue;
+            }
+            let c = self.flow.coefficients(speed * reynolds_per_speed);
+            let q = q_per_speed * speed;
+            let strip_force = v_n * (-q * c.drag) + (t0 + t1 * s) * (q * c.lift * sin_phase);
+            force += strip_force;
+            first_moment += strip_force * s;
+        }
+        let mid_speed = (n0 + n1 * (0.5 * self.length_m)).norm();
+        let st = self
+            .flow
+            .coefficients(mid_speed * reynolds_per_speed)
+            .strouhal;
+        let phase_rate = std::f64::consts::TAU * st * mid_speed / diameter;
+        (join(&force, &axis.cross(&first_moment)), phase_rate)
+    }
+}
