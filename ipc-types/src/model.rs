@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::toml_file::{check_range, ConfigError};
+use crate::toml_file::{check_count, check_positive, check_range, ConfigError};
 
 /// The whole model file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -323,30 +323,6 @@ impl CylinderFlowParams {
 }
 
 /// Checks that `value` is finite and in `(0, max]`.
-fn check_positive(key: &str, value: f64, max: f64) -> Result<(), ConfigError> {
-    if value.is_finite() && value > 0.0 && value <= max {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(
-            key,
-            value,
-            format!("allowed: a finite number in (0, {max}]"),
-        ))
-    }
-}
-
-fn check_count(key: &str, value: usize, min: usize, max: usize) -> Result<(), ConfigError> {
-    if (min..=max).contains(&value) {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(
-            key,
-            value,
-            format!("allowed: an integer in [{min}, {max}]"),
-        ))
-    }
-}
-
 /// An inertia tensor must be finite, symmetric, positive definite, and realisable by a
 /// non-negative mass distribution: its principal moments obey the triangle inequality, which
 /// is the same as `tr(I)/2 * 1 - I` being positive semi-definite.

@@ -9,7 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::toml_file::{check_range, ConfigError};
+use crate::toml_file::{check_positive, check_range, ConfigError};
 use crate::CHANNELS;
 
 /// One run: where it starts, what to follow, what happens to the vehicle on the way.
@@ -183,14 +183,13 @@ pub struct BandLimitedNoise {
 impl Scenario {
     /// Checks every value against its allowed range; the error names the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_range("duration_s", self.duration_s, f64::MIN_POSITIVE, 86_400.0)?;
+        check_positive("duration_s", self.duration_s, 86_400.0)?;
         for i in 0..CHANNELS {
             check_range(&format!("initial.q[{i}]"), self.initial.q[i], -1e6, 1e6)?;
             check_range(&format!("initial.qd[{i}]"), self.initial.qd[i], -1e3, 1e3)?;
-            check_range(
+            check_positive(
                 &format!("actuator_limits[{i}]"),
                 self.actuator_limits[i],
-                f64::MIN_POSITIVE,
                 1e6,
             )?;
         }
@@ -199,7 +198,7 @@ impl Scenario {
         }
         for (i, p) in self.payload.iter().enumerate() {
             let key = |k: &str| format!("payload[{i}].{k}");
-            check_range(&key("mass_kg"), p.mass_kg, f64::MIN_POSITIVE, 1000.0)?;
+            check_positive(&key("mass_kg"), p.mass_kg, 1000.0)?;
             check_range(&key("density_kg_m3"), p.density_kg_m3, 100.0, 50_000.0)?;
             check_range(&key("attach_s"), p.attach_s, 0.0, self.duration_s)?;
             if let Some(detach) = p.detach_s {
@@ -217,7 +216,7 @@ impl Scenario {
                 ("elevation", &gm.elevation),
             ] {
                 let key = |k: &str| format!("current.gauss_markov.{name}.{k}");
-                check_range(&key("mu_per_s"), g.mu_per_s, f64::MIN_POSITIVE, 1000.0)?;
+                check_positive(&key("mu_per_s"), g.mu_per_s, 1000.0)?;
                 check_range(&key("sigma"), g.sigma, 0.0, 1e3)?;
                 check_range(&key("bound"), g.bound, 0.0, 1e3)?;
             }
@@ -239,12 +238,7 @@ impl Scenario {
             for i in 0..CHANNELS {
                 check_range(&format!("disturbance.noise.std[{i}]"), n.std[i], 0.0, 1e4)?;
             }
-            check_range(
-                "disturbance.noise.bandwidth_hz",
-                n.bandwidth_hz,
-                f64::MIN_POSITIVE,
-                500.0,
-            )?;
+            check_positive("disturbance.noise.bandwidth_hz", n.bandwidth_hz, 500.0)?;
         }
         Ok(())
     }

@@ -108,3 +108,29 @@ pub fn check_range(key: &str, value: f64, min: f64, max: f64) -> Result<(), Conf
         ))
     }
 }
+
+/// Checks that `value` is finite and within `(0, max]`.
+pub fn check_positive(key: &str, value: f64, max: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 && value <= max {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            key,
+            value,
+            format!("allowed: a finite number in (0, {max}]"),
+        ))
+    }
+}
+
+/// Checks that an integer `value` is within `[min, max]`.
+pub fn check_count(key: &str, value: usize, min: usize, max: usize) -> Result<(), ConfigError> {
+    if (min..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            key,
+            value,
+            format!("allowed: an integer in [{min}, {max}]"),
+        ))
+    }
+}
