@@ -7,7 +7,29 @@
 
 use ipc_types::CHANNELS;
 
-use crate::reference::ReferenceSample;
+use crate::reference::{ChannelSample, ReferenceSample};
+
+mod adrc;
+mod any;
+pub mod cflc;
+pub mod config;
+pub mod fuzzy;
+pub mod ladrc;
+pub mod leso;
+pub mod pid;
+pub mod sliding;
+pub mod smadrc;
+pub mod tuner;
+
+pub use any::AnyController;
+pub use cflc::Cflc;
+pub use config::{ControllerConfig, ControllerKind};
+pub use ladrc::Ladrc;
+pub use leso::Leso;
+pub use pid::Pid;
+pub use sliding::SlidingSurface;
+pub use smadrc::{Fsmadrc, Smadrc};
+pub use tuner::{FuzzyTuner, TunedGains, TunerRanges};
 
 /// What the controller measures each tick.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -63,4 +85,101 @@ pub trait Controller: Send {
         reference: &ReferenceSample,
         u_applied: &[f64; CHANNELS],
     ) -> Result<ControlOutput, NonFiniteInput>;
+}
+
+/// Refuses a step whose inputs are not all finite, naming the first bad one.
+pub(crate) fn check_inputs(
+    measurement: &Measurement,
+    reference: &ReferenceSample,
+    u_applied: &[f64; CHANNELS],
+) -> Result<(), NonFiniteInput> {
+    let signals: [(&'static str, &[f64; CHANNELS]); 6] = [
+        ("measured q", &measurement.q),
+        ("measured q'", &measurement.qd),
+        ("reference position", &reference.pos),
+        ("reference velocity", &reference.vel),
+        ("reference acceleration", &reference.acc),
+        ("applied input", u_applied),
+    ];
+    for (what, values) in signals {
+        if let Some(channel) = values.iter().position(|v| !v.is_finite()) {
+            return Err(NonFiniteInput { what, channel });
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a step whose result overflowed (finite but extreme inputs), so that the caller gets
+/// an error and the state stays as it was instead of a non-finite command.
+pub(crate) fn check_result(
+    what: &'static str,
+    values: &[f64; CHANNELS],
+) -> Result<(), NonFiniteInput> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(channel) => Err(NonFiniteInput { what, channel }),
+        None => Ok(()),
+    }
+}
+
+/// Channel `i` of a reference sample.
+pub(crate) fn channel_reference(reference: &ReferenceSample, i: usize) -> ChannelSample {
+    ChannelSample {
+        pos: reference.pos[i],
+        vel: reference.vel[i],
+        acc: reference.acc[i],
+    }
+}
+
+/// Symmetric output limits `|u_i| <= limit_i` (N, N m), each finite and positive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputLimits(pub [f64; CHANNELS]);
+
+impl OutputLimits {
+    /// `u` clamped onto channel `i`'s limit. A NaN stays NaN, for [`check_result`] to catch.
+    pub fn clamp(&self, i: usize, u: f64) -> f64 {
+        u.clamp(-self.0[i], self.0[i])
+    }
+
+    /// Whether `u` presses against channel `i`'s limit in the direction of `push`.
+    pub fn saturates(&self, i: usize, u: f64, push: f64) -> bool {
+        (u >= self.0[i] && push > 0.0) || (u <= -self.0[i] && push < 0.0)
+    }
+}
+
+/// A derivative of a sampled signal through a first-order low-pass `s / (T s + 1)`,
+/// discretised by backward differences (stable for every `T >= 0`; `T = 0` is the plain
+/// difference quotient).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FilteredDerivative {
+    /// Filter time constant `T`, s.
+    pub time_constant_s: f64,
+    previous: f64,
+    rate: f64,
+}
+
+impl FilteredDerivative {
+    pub fn new(time_constant_s: f64) -> Self {
+        Self {
+            time_constant_s,
+            ..Self::default()
+        }
+    }
+
+    /// Starts from a known value and rate.
+    pub fn reset(&mut self, value: f64, rate: f64) {
+        self.previous = value;
+        self.rate = rate;
+    }
+
+    /// The filtered rate after the sample `value`, `h` s after the previous one.
+    pub fn update(&mut self, value: f64, h: f64) -> f64 {
+        let t = self.time_constant_s;
+        self.rate = (t * self.rate + (value - self.previous)) / (t + h);
+        self.previous = value;
+        self.rate
+    }
+
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
 }

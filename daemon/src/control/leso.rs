@@ -1,0 +1,141 @@
+//! The linear extended state observer of one channel (paper eq. 26-29), discretised exactly.
+//!
+//! Each channel is modelled as `y'' = b0 u + xi` (eq. 23) with the total disturbance `xi` as a
+//! third state, `x = [y, y', xi]`. In continuous time the observer gains are
+//! `l = [3 w_o, 3 w_o^2, w_o^3]` (eq. 27-29), which place a triple pole at `-w_o`. Run by
+//! forward Euler at `h = 1 ms` those gains put the discrete poles at `1 - w_o h`, which is
+//! `-0.2` at the tuner's upper bandwidth of 1200 rad/s: the estimates ring with alternating
+//! sign. This observer instead discretises the model with a zero-order hold and corrects it
+//! with the current measurement (the "current observer" of Miklosovic, Radke and Gao, ACC 2006;
+//! Herbst, arXiv 1908.04596):
+//!
+//! ```text
+//! predict:  z- = Phi z + Gamma u[k-1]          Phi = exp(A h), Gamma = b0 [h^2/2, h, 0]
+//! correct:  z  = z- + L (y[k] - z-_1)
+//! ```
+//!
+//! The estimation error then evolves as `e[k] = (I - L C) Phi e[k-1]`, and the gains below put
+//! all three of its eigenvalues at `beta = exp(-w_o h)`, the image of the continuous triple pole
+//! under `z = exp(s h)`, for every `w_o > 0`.
+
+/// One channel's observer: the estimates `z = [z1, z2, z3]` of `[y, y', xi]` and the gains for
+/// its current bandwidth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leso {
+    /// Sample period `h`, s.
+    h: f64,
+    /// Nominal input gain `b0 = 1 / M_ii` (eq. 24).
+    b0: f64,
+    /// Observer bandwidth `w_o`, rad/s.
+    w_o: f64,
+    /// Current-observer gains for `w_o`.
+    l: [f64; 3],
+    /// `[z1, z2, z3]`: position (m, rad), rate (m/s, rad/s), total disturbance (m/s^2, rad/s^2).
+    z: [f64; 3],
+}
+
+impl Leso {
+    /// An observer at rest at zero. `w_o` (rad/s), `b0` and `h` (s) must be finite and positive
+    /// (the controller config checks them).
+    pub fn new(w_o: f64, b0: f64, h: f64) -> Self {
+        Self {
+            h,
+            b0,
+            w_o,
+            l: current_observer_gains(w_o, h),
+            z: [0.0; 3],
+        }
+    }
+
+    /// Bumpless start from a measured position and the input applied last: `z = [y, 0, -b0 u]`.
+    ///
+    /// A plant at rest held by `u_prev` has `y'' = 0 = b0 u_prev + xi`, so `xi = -b0 u_prev`.
+    /// With this state the next prediction, fed the same `u_prev`, is exactly stationary
+    /// (`z3 + b0 u_prev = 0`), the innovation is zero, and a control law that cancels `z3`
+    /// returns `u_prev`.
+    pub fn reset(&mut self, y: f64, u_prev: f64) {
+        self.z = [y, 0.0, -self.b0 * u_prev];
+    }
+
+    /// Changes the bandwidth; the gains are recomputed only when it actually changes
+    /// (one `exp`, no allocation).
+    pub fn set_bandwidth(&mut self, w_o: f64) {
+        if w_o != self.w_o {
+            self.w_o = w_o;
+            self.l = current_observer_gains(w_o, self.h);
+        }
+    }
+
+    /// One sample: predicts over the last period with the input actually applied (after
+    /// saturation, so the estimate of `xi` is not corrupted by force the actuator never gave),
+    /// then corrects with the measurement `y` taken now. Returns the new `[z1, z2, z3]`.
+    pub fn update(&mut self, y: f64, u_applied: f64) -> [f64; 3] {
+        let h = self.h;
+        let [z1, z2, z3] = self.z;
+        // Phi z + Gamma u: the double integrator driven by z3 + b0 u, held over the period.
+        let acc = z3 + self.b0 * u_applied;
+        let p1 = z1 + h * z2 + 0.5 * h * h * acc;
+        let p2 = z2 + h * acc;
+        let p3 = z3;
+        let innovation = y - p1;
+        self.z = [
+            p1 + self.l[0] * innovation,
+            p2 + self.l[1] * innovation,
+            p3 + self.l[2] * innovation,
+        ];
+        self.z
+    }
+
+    /// `[z1, z2, z3]`.
+    pub fn state(&self) -> [f64; 3] {
+        self.z
+    }
+
+    /// Bandwidth `w_o`, rad/s.
+    pub fn bandwidth(&self) -> f64 {
+        self.w_o
+    }
+
+    /// Nominal input gain `b0`.
+    pub fn b0(&self) -> f64 {
+        self.b0
+    }
+
+    /// The current-observer gains `[l1, l2, l3]` (dimensionless, 1/s, 1/s^2).
+    pub fn gains(&self) -> [f64; 3] {
+        self.l
+    }
+
+    /// The discrete pole `beta = exp(-w_o h)`, the triple eigenvalue of the error dynamics.
+    pub fn pole(&self) -> f64 {
+        (-self.w_o * self.h).exp()
+    }
+
+    /// The error transition matrix `(I - L C) Phi` (row-major), whose eigenvalues are the
+    /// observer's poles; exposed so its spectrum can be checked.
+    pub fn error_transition(&self) -> [[f64; 3]; 3] {
+        let h = self.h;
+        let phi = [[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]];
+        let mut m = phi;
+        for (row, l) in m.iter_mut().zip(self.l) {
+            for (entry, phi_first_row) in row.iter_mut().zip(phi[0]) {
+                *entry -= l * phi_first_row;
+            }
+        }
+        m
+    }
+}
+
+/// Gains of the ZOH current observer with a triple pole at `beta = exp(-w_o h)` (Herbst,
+/// arXiv 1908.04596, Table 1, second-order plant):
+/// `l1 = 1 - beta^3`, `l2 = 3 (1 - beta)^2 (1 + beta) / (2 h)`, `l3 = (1 - beta)^3 / h^2`.
+/// `1 - beta` is formed with `expm1` so that small `w_o h` keeps its precision.
+pub fn current_observer_gains(w_o: f64, h: f64) -> [f64; 3] {
+    let one_minus_beta = -(-w_o * h).exp_m1();
+    let beta = 1.0 - one_minus_beta;
+    [
+        one_minus_beta * (1.0 + beta + beta * beta),
+        1.5 * one_minus_beta * one_minus_beta * (1.0 + beta) / h,
+        one_minus_beta * one_minus_beta * one_minus_beta / (h * h),
+    ]
+}
