@@ -212,7 +212,8 @@ pub fn sampled_centroid<const NI: usize, const NO: usize>(
         let x = spec.output.at(i as f64 / (points - 1) as f64);
         let mut mu: f64 = 0.0;
         for (r, row) in strength.iter().enumerate() {
-            for (c, &w) in row.iter().enumerate() {
+            // A rule that does not fire clips its set to zero and adds nothing to the max.
+            for (c, &w) in row.iter().enumerate().filter(|(_, &w)| w > 0.0) {
                 let set = spec.output.triangle(spec.rules[r][c]);
                 mu = mu.max(w.min(set.membership(x)));
             }
