@@ -139,11 +139,6 @@ impl OutputLimits {
     pub fn clamp(&self, i: usize, u: f64) -> f64 {
         u.clamp(-self.0[i], self.0[i])
     }
-
-    /// Whether `u` presses against channel `i`'s limit in the direction of `push`.
-    pub fn saturates(&self, i: usize, u: f64, push: f64) -> bool {
-        (u >= self.0[i] && push > 0.0) || (u <= -self.0[i] && push < 0.0)
-    }
 }
 
 /// A derivative of a sampled signal through a first-order low-pass `s / (T s + 1)`,

@@ -16,8 +16,8 @@ use crate::reference::ReferenceSample;
 ///   enters the derivative term only through its analytic velocity `y_d'`.
 /// * The integral `I` is kept in force units (`I += ki h e`), so it can be set to the held
 ///   force for a bumpless start and a gain change does not jump the output.
-/// * Anti-windup by clamping: `I` does not grow while the output is saturated in the direction
-///   the error pushes, and stays within the output limit.
+/// * Anti-windup by clamping: `I` grows only until the output reaches its limit, and stays
+///   within the limit itself, so it never holds the output in saturation once the error turns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pid {
     gains: PidGains,
@@ -36,6 +36,21 @@ impl Pid {
             integral: [0.0; CHANNELS],
             rate: gains.derivative_filter_s.map(FilteredDerivative::new),
         }
+    }
+}
+
+impl Pid {
+    /// Clamping anti-windup: the integral may move towards `candidate` only as far as it takes
+    /// the output `pd + I` to its limit, never further, and never beyond the limit itself. It
+    /// is not pulled back when the proportional and derivative terms alone saturate.
+    fn clamped_integral(&self, i: usize, candidate: f64, current: f64, pd: f64) -> f64 {
+        let limit = self.limits.0[i];
+        let bounded = if candidate > current {
+            current.max(candidate.min(limit - pd))
+        } else {
+            current.min(candidate.max(-limit - pd))
+        };
+        self.limits.clamp(i, bounded)
     }
 }
 
@@ -71,10 +86,8 @@ impl Controller for Pid {
             rates[i] = y_dot;
             let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
             // eq. (55), with clamping anti-windup on the integral.
-            let candidate = integral[i] + g.ki[i] * self.h * e;
-            if !self.limits.saturates(i, pd + candidate, e) {
-                integral[i] = self.limits.clamp(i, candidate);
-            }
+            integral[i] =
+                self.clamped_integral(i, integral[i] + g.ki[i] * self.h * e, integral[i], pd);
             u[i] = self.limits.clamp(i, pd + integral[i]);
         }
         check_result("control output", &u)?;

@@ -1,0 +1,432 @@
+//! Every controller in closed loop with a nine-channel double integrator `y'' = b u + d`:
+//! bumpless start, tracking under a step disturbance, how fast FSMADRC and PID reject it, and
+//! what a controller does with bad or extreme input.
+
+mod control_support;
+
+use auvms_daemon::control::cflc::fuzzy_surface;
+use auvms_daemon::control::config::PLACEHOLDER_B0;
+use auvms_daemon::control::{AnyController, Controller, ControllerConfig, ControllerKind};
+use control_support::{hold, run, DoubleIntegrator, Rng, H};
+use ipc_types::CHANNELS;
+
+/// The shipped scenarios' actuator limits (N for x, y, z; N m for the rest).
+const LIMITS: [f64; CHANNELS] = [
+    1000.0, 1000.0, 1000.0, 300.0, 300.0, 300.0, 150.0, 150.0, 150.0,
+];
+/// Task I's start: position, level attitude, joints at (60, 30, 20) degrees.
+const START: [f64; CHANNELS] = [0.012, -4.71, -2.885, 0.0, 0.0, 0.0, 1.0472, 0.5236, 0.3491];
+/// The true input gain is 80% of the nominal one, a model error the controllers must absorb.
+const GAIN_MISMATCH: f64 = 0.8;
+/// A step disturbance per channel, m/s^2 and rad/s^2.
+const DISTURBANCE: [f64; CHANNELS] = [0.5, -0.5, 0.5, 1.0, -1.0, 1.0, 2.0, -2.0, 2.0];
+/// A reference offset per channel from the start (m, rad), inside the tuner's error range.
+const OFFSET: [f64; CHANNELS] = [0.05, -0.05, 0.05, 0.05, -0.05, 0.05, 0.1, -0.1, 0.1];
+
+fn controller(kind: ControllerKind) -> AnyController {
+    AnyController::from_config(&ControllerConfig::default_for(kind), &LIMITS)
+        .expect("the shipped config builds")
+}
+
+fn true_gain() -> [f64; CHANNELS] {
+    PLACEHOLDER_B0.map(|b| GAIN_MISMATCH * b)
+}
+
+fn ticks(seconds: f64) -> usize {
+    (seconds / H).round() as usize
+}
+
+#[test]
+fn starting_on_a_plant_held_at_rest_gives_no_output_step() {
+    // Channels with a constant load (like a payload's weight) held by `u_hold`.
+    let load = DISTURBANCE;
+    let b = true_gain();
+    let u_hold: [f64; CHANNELS] = std::array::from_fn(|i| -load[i] / b[i]);
+    for kind in ControllerKind::ALL {
+        let mut plant = DoubleIntegrator::at_rest(b, START, LIMITS);
+        let mut c = controller(kind);
+        c.reset(&plant.measure(), &u_hold);
+        let mut applied = u_hold;
+        let mut worst_step = 0.0_f64;
+        run(
+            &mut c,
+            &mut plant,
+            &hold(START),
+            &mut applied,
+            500,
+            |_| load,
+            |k, _, out| {
+                for i in 0..CHANNELS {
+                    let step = (out.u[i] - u_hold[i]).abs() / u_hold[i].abs();
+                    if k == 0 {
+                        assert!(
+                            step < 1e-12,
+                            "{kind}: first output on channel {i} jumps by {step:e}"
+                        );
+                    }
+                    worst_step = worst_step.max(step);
+                }
+            },
+        )
+        .expect("finite inputs");
+        assert!(
+            worst_step < 1e-9,
+            "{kind}: output drifts by {worst_step:e} of the holding force"
+        );
+        for i in 0..CHANNELS {
+            assert!(
+                (plant.q[i] - START[i]).abs() < 1e-9,
+                "{kind}: channel {i} moved"
+            );
+        }
+    }
+}
+
+/// Where a PD-type fuzzy law settles under a constant disturbance: `b K_c U(e / e_max, 0) = -d`,
+/// solved by bisection on the controller's own (monotone) surface.
+fn cflc_offset(b: f64, k_c: f64, e_max: f64, d: f64) -> f64 {
+    let (mut lo, mut hi) = (-e_max, e_max);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if b * k_c * fuzzy_surface(mid / e_max, 0.0) + d > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn every_controller_drives_the_plant_to_the_reference_through_a_step_disturbance() {
+    const DISTURBANCE_AT_S: f64 = 2.0;
+    const RUN_S: f64 = 8.0;
+    /// Residual error allowed for the laws with integral action or disturbance estimation.
+    const TOLERANCE: f64 = 1e-4;
+    let target: [f64; CHANNELS] = std::array::from_fn(|i| START[i] + OFFSET[i]);
+    let config = ControllerConfig::default();
+    for kind in ControllerKind::ALL {
+        let mut plant = DoubleIntegrator::at_rest(true_gain(), START, LIMITS);
+        let mut c = controller(kind);
+        let mut applied = [0.0; CHANNELS];
+        c.reset(&plant.measure(), &applied);
+        let on_at = ticks(DISTURBANCE_AT_S);
+        let disturbance = |k: usize| {
+            if k >= on_at {
+                DISTURBANCE
+            } else {
+                [0.0; CHANNELS]
+            }
+        };
+        run(
+            &mut c,
+            &mut plant,
+            &hold(target),
+            &mut applied,
+            ticks(RUN_S),
+            disturbance,
+            |_, _, _| {},
+        )
+        .expect("finite inputs");
+        for i in 0..CHANNELS {
+            let error = target[i] - plant.q[i];
+            assert!(
+                plant.qd[i].abs() < 1e-5,
+                "{kind}: channel {i} still moving at {}",
+                plant.qd[i]
+            );
+            if kind == ControllerKind::Cflc {
+                // No integral action: a small offset where the fuzzy force balances the load.
+                let cflc = &config.cflc;
+                let expected =
+                    cflc_offset(true_gain()[i], cflc.k_c[i], cflc.e_max[i], DISTURBANCE[i]);
+                assert!(
+                    (error - expected).abs() < 1e-4,
+                    "cflc: channel {i} offset {error} vs {expected}"
+                );
+                assert!(
+                    error.abs() < 0.5 * OFFSET[i].abs(),
+                    "cflc: channel {i} offset {error}"
+                );
+            } else {
+                assert!(error.abs() < TOLERANCE, "{kind}: channel {i} error {error}");
+            }
+        }
+    }
+}
+
+/// Peak deviation after a disturbance step on a plant held at its reference, and the time
+/// until the deviation stays below `band`.
+fn disturbance_response(
+    kind: ControllerKind,
+    band: &[f64; CHANNELS],
+) -> ([f64; CHANNELS], [f64; CHANNELS]) {
+    const QUIET_S: f64 = 0.5;
+    const RUN_S: f64 = 5.0;
+    let mut plant = DoubleIntegrator::at_rest(true_gain(), START, LIMITS);
+    let mut c = controller(kind);
+    let mut applied = [0.0; CHANNELS];
+    c.reset(&plant.measure(), &applied);
+    let on_at = ticks(QUIET_S);
+    let mut peak = [0.0_f64; CHANNELS];
+    let mut last_outside = [None; CHANNELS];
+    run(
+        &mut c,
+        &mut plant,
+        &hold(START),
+        &mut applied,
+        ticks(RUN_S),
+        |k| {
+            if k >= on_at {
+                DISTURBANCE
+            } else {
+                [0.0; CHANNELS]
+            }
+        },
+        |k, p, _| {
+            for i in 0..CHANNELS {
+                let deviation = (p.q[i] - START[i]).abs();
+                peak[i] = peak[i].max(deviation);
+                if deviation >= band[i] {
+                    last_outside[i] = Some(k);
+                }
+            }
+        },
+    )
+    .expect("finite inputs");
+    // Zero when the deviation never left the band.
+    let recovery = last_outside.map(|k| k.map_or(0.0, |k| (k + 1 - on_at) as f64 * H));
+    (peak, recovery)
+}
+
+#[test]
+fn fsmadrc_rejects_a_step_disturbance_faster_than_pid_with_the_shipped_gains() {
+    // Margins the comparison must clear, not just the ordering. Measured with the shipped
+    // gains: FSMADRC's peak is 13.7 times smaller and it is back in the band after 0.40 s
+    // against PID's 0.98 s. The observer finds the disturbance within about 20 ms; what is
+    // left is the velocity error let in meanwhile, which decays at the sliding-mode poles
+    // -c and -k (about 10/s), hence the ratio of only 2.5 in recovery time.
+    const PEAK_RATIO: f64 = 5.0;
+    const RECOVERY_RATIO: f64 = 2.0;
+    // The band is a hundredth of PID's peak: tight enough that FSMADRC leaves it too.
+    const BAND_OF_PID_PEAK: f64 = 1e-2;
+    let (pid_peak, _) = disturbance_response(ControllerKind::Pid, &[f64::MAX; CHANNELS]);
+    let band = pid_peak.map(|p| BAND_OF_PID_PEAK * p);
+    let (pid_peak, pid_recovery) = disturbance_response(ControllerKind::Pid, &band);
+    let (fsmadrc_peak, fsmadrc_recovery) = disturbance_response(ControllerKind::Fsmadrc, &band);
+    for i in 0..CHANNELS {
+        eprintln!(
+            "channel {i}: peak PID {:.2e} FSMADRC {:.2e}; back within {:.1e} after PID {:.3} s FSMADRC {:.3} s",
+            pid_peak[i], fsmadrc_peak[i], band[i], pid_recovery[i], fsmadrc_recovery[i]
+        );
+    }
+    for i in 0..CHANNELS {
+        assert!(
+            fsmadrc_peak[i] * PEAK_RATIO < pid_peak[i],
+            "channel {i}: peak {} vs PID {}",
+            fsmadrc_peak[i],
+            pid_peak[i]
+        );
+        assert!(
+            fsmadrc_recovery[i] * RECOVERY_RATIO < pid_recovery[i],
+            "channel {i}: recovery {} s vs PID {} s",
+            fsmadrc_recovery[i],
+            pid_recovery[i]
+        );
+    }
+}
+
+#[test]
+fn fsmadrc_estimates_the_total_disturbance_and_reports_its_gains() {
+    let mut plant = DoubleIntegrator::at_rest(PLACEHOLDER_B0, START, LIMITS);
+    let mut c = controller(ControllerKind::Fsmadrc);
+    let mut applied = [0.0; CHANNELS];
+    c.reset(&plant.measure(), &applied);
+    let mut last = None;
+    run(
+        &mut c,
+        &mut plant,
+        &hold(START),
+        &mut applied,
+        ticks(1.0),
+        |_| DISTURBANCE,
+        |_, _, out| {
+            last = Some(*out);
+        },
+    )
+    .expect("finite inputs");
+    let d = last.expect("ran").diagnostics;
+    for i in 0..CHANNELS {
+        assert!(
+            (d.z3[i] - DISTURBANCE[i]).abs() < 1e-6,
+            "channel {i}: z3 {}",
+            d.z3[i]
+        );
+        assert!((1.0..=15.0).contains(&d.k[i]), "channel {i}: k {}", d.k[i]);
+        assert!(
+            (400.0..=1200.0).contains(&d.w_o[i]),
+            "channel {i}: w_o {}",
+            d.w_o[i]
+        );
+    }
+}
+
+#[test]
+fn a_non_finite_input_is_refused_and_leaves_the_state_unchanged() {
+    for kind in ControllerKind::ALL {
+        let mut plant = DoubleIntegrator::at_rest(true_gain(), START, LIMITS);
+        let mut c = controller(kind);
+        let mut applied = [0.0; CHANNELS];
+        c.reset(&plant.measure(), &applied);
+        run(
+            &mut c,
+            &mut plant,
+            &hold(START),
+            &mut applied,
+            50,
+            |_| DISTURBANCE,
+            |_, _, _| {},
+        )
+        .expect("finite inputs");
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for (what, channel) in [
+                ("q", 4),
+                ("qd", 0),
+                ("pos", 8),
+                ("vel", 2),
+                ("acc", 5),
+                ("u", 7),
+            ] {
+                let mut m = plant.measure();
+                let mut r = hold(START);
+                let mut u = applied;
+                match what {
+                    "q" => m.q[channel] = bad,
+                    "qd" => m.qd[channel] = bad,
+                    "pos" => r.pos[channel] = bad,
+                    "vel" => r.vel[channel] = bad,
+                    "acc" => r.acc[channel] = bad,
+                    _ => u[channel] = bad,
+                }
+                let before = c.clone();
+                let error = c
+                    .step(&m, &r, &u)
+                    .expect_err("a non-finite input is refused");
+                assert_eq!(error.channel, channel, "{kind}: {what}");
+                assert_eq!(c, before, "{kind}: state changed by a refused {what}");
+            }
+        }
+    }
+}
+
+#[test]
+fn extreme_finite_inputs_never_give_a_non_finite_output() {
+    let mut rng = Rng(0xBAD_1257);
+    for kind in ControllerKind::ALL {
+        let mut c = controller(kind);
+        let plant = DoubleIntegrator::at_rest(true_gain(), START, LIMITS);
+        c.reset(&plant.measure(), &[0.0; CHANNELS]);
+        for _ in 0..2000 {
+            let huge = |rng: &mut Rng| rng.uniform(-1.0, 1.0) * 10f64.powf(rng.uniform(0.0, 308.0));
+            let mut m = plant.measure();
+            let mut r = hold(START);
+            let mut u = [0.0; CHANNELS];
+            for i in 0..CHANNELS {
+                m.q[i] = huge(&mut rng);
+                m.qd[i] = huge(&mut rng);
+                r.pos[i] = huge(&mut rng);
+                r.vel[i] = huge(&mut rng);
+                r.acc[i] = huge(&mut rng);
+                u[i] = huge(&mut rng);
+            }
+            let before = c.clone();
+            match c.step(&m, &r, &u) {
+                Ok(out) => {
+                    for i in 0..CHANNELS {
+                        assert!(
+                            out.u[i].is_finite() && out.u[i].abs() <= LIMITS[i],
+                            "{kind}: u {}",
+                            out.u[i]
+                        );
+                    }
+                }
+                Err(_) => assert_eq!(c, before, "{kind}: state changed by a refused step"),
+            }
+        }
+    }
+}
+
+#[test]
+fn the_tighter_of_config_and_actuator_limits_bounds_the_output() {
+    const CONFIG_LIMIT: f64 = 20.0;
+    let far = hold(START.map(|q| q + 100.0));
+    for kind in ControllerKind::ALL {
+        let mut config = ControllerConfig::default_for(kind);
+        let mut config_limits = [1e6; CHANNELS];
+        config_limits[0] = CONFIG_LIMIT;
+        config.output_limits = Some(config_limits);
+        let mut c = AnyController::from_config(&config, &LIMITS).expect("valid");
+        let plant = DoubleIntegrator::at_rest(true_gain(), START, LIMITS);
+        c.reset(&plant.measure(), &[0.0; CHANNELS]);
+        let out = c
+            .step(&plant.measure(), &far, &[0.0; CHANNELS])
+            .expect("finite");
+        assert_eq!(
+            out.u[0], CONFIG_LIMIT,
+            "{kind}: config limit is tighter on channel 0"
+        );
+        for i in 1..CHANNELS {
+            if kind == ControllerKind::Cflc {
+                // Its largest output is K_c times the centroid of a fully fired PB set, 8/9.
+                assert!(
+                    out.u[i] <= LIMITS[i],
+                    "cflc: channel {i} beyond its actuator limit"
+                );
+            } else {
+                assert_eq!(
+                    out.u[i], LIMITS[i],
+                    "{kind}: actuator limit is tighter on channel {i}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn pid_leaves_saturation_as_soon_as_the_error_vanishes() {
+    // A stuck actuator (b = 0) keeps the error up for three seconds with the output pinned at
+    // its limit; the clamped integral must not have wound up meanwhile.
+    const STUCK_S: f64 = 3.0;
+    let mut plant = DoubleIntegrator::at_rest([0.0; CHANNELS], START, LIMITS);
+    let mut c = controller(ControllerKind::Pid);
+    let mut applied = [0.0; CHANNELS];
+    c.reset(&plant.measure(), &applied);
+    let target: [f64; CHANNELS] = std::array::from_fn(|i| START[i] + OFFSET[i]);
+    run(
+        &mut c,
+        &mut plant,
+        &hold(target),
+        &mut applied,
+        ticks(STUCK_S),
+        |_| [0.0; CHANNELS],
+        |_, _, _| {},
+    )
+    .expect("finite inputs");
+    for i in 0..CHANNELS {
+        assert_eq!(
+            applied[i].abs(),
+            LIMITS[i],
+            "channel {i} should be saturated"
+        );
+    }
+    let out = c
+        .step(&plant.measure(), &hold(START), &applied)
+        .expect("finite");
+    for i in 0..CHANNELS {
+        assert!(
+            out.u[i].abs() < LIMITS[i],
+            "channel {i}: still saturated at {}",
+            out.u[i]
+        );
+    }
+}
