@@ -1,6 +1,8 @@
 //! Every controller in closed loop with a nine-channel double integrator `y'' = b u + d`:
 //! bumpless start, tracking under a step disturbance, how fast FSMADRC and PID reject it, and
 //! what a controller does with bad or extreme input.
+// Channel loops index several arrays in step; an index reads best.
+#![allow(clippy::needless_range_loop)]
 
 mod control_support;
 
@@ -9,13 +11,24 @@ use auvms_daemon::control::config::PLACEHOLDER_B0;
 use auvms_daemon::control::{AnyController, Controller, ControllerConfig, ControllerKind};
 use control_support::{hold, run, DoubleIntegrator, Rng, H};
 use ipc_types::CHANNELS;
+use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, PI};
 
 /// The shipped scenarios' actuator limits (N for x, y, z; N m for the rest).
 const LIMITS: [f64; CHANNELS] = [
     1000.0, 1000.0, 1000.0, 300.0, 300.0, 300.0, 150.0, 150.0, 150.0,
 ];
 /// Task I's start: position, level attitude, joints at (60, 30, 20) degrees.
-const START: [f64; CHANNELS] = [0.012, -4.71, -2.885, 0.0, 0.0, 0.0, 1.0472, 0.5236, 0.3491];
+const START: [f64; CHANNELS] = [
+    0.012,
+    -4.71,
+    -2.885,
+    0.0,
+    0.0,
+    0.0,
+    FRAC_PI_3,
+    FRAC_PI_6,
+    PI / 9.0,
+];
 /// The true input gain is 80% of the nominal one, a model error the controllers must absorb.
 const GAIN_MISMATCH: f64 = 0.8;
 /// A step disturbance per channel, m/s^2 and rad/s^2.

@@ -67,12 +67,12 @@ fn zero_error_gives_k_12_667_and_w_o_533_33() {
 fn tables_2_and_3_are_reproduced_at_the_set_centres() {
     let tuner = FuzzyTuner::default();
     let ((k_lo, k_hi), (w_lo, w_hi)) = tuner.output_ranges();
-    for e_dot_set in 0..7 {
-        for e_set in 0..7 {
+    for (e_dot_set, e_dot_name) in INPUT_SETS.iter().enumerate() {
+        for (e_set, e_name) in INPUT_SETS.iter().enumerate() {
             let (e, _) = tuner.input_centres(e_set);
             let (_, e_dot) = tuner.input_centres(e_dot_set);
             let gains = tuner.tune(e, e_dot);
-            let cell = format!("e_dot {}, e {}", INPUT_SETS[e_dot_set], INPUT_SETS[e_set]);
+            let cell = format!("e_dot {e_dot_name}, e {e_name}");
             let k_expected =
                 lone_set_output(paper_label(&PAPER_TABLE_2, e_dot_set, e_set), k_lo, k_hi);
             let w_expected =

@@ -10,6 +10,9 @@ use super::{
 };
 use crate::reference::ReferenceSample;
 
+// Held by value (about 1.7 kB for FSMADRC): boxing the large variant would only put the
+// real-time state behind a pointer.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyController {
     Fsmadrc(Fsmadrc),

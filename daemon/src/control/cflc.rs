@@ -88,8 +88,8 @@ impl Controller for Cflc {
     }
 
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
-        for i in 0..CHANNELS {
-            self.bias[i] = self.limits.clamp(i, u_prev[i]);
+        for (i, &u) in u_prev.iter().enumerate() {
+            self.bias[i] = self.limits.clamp(i, u);
             self.rate[i].reset(measurement.q[i], measurement.qd[i]);
         }
     }

@@ -47,6 +47,8 @@ impl Triangle {
 pub struct Partition<const N: usize> {
     pub lo: f64,
     pub hi: f64,
+    /// `(N - 1) / (hi - lo)`: peaks per unit of input, kept so fuzzifying needs no division.
+    per_unit: f64,
 }
 
 /// The two sets an input belongs to: `index` with membership `1 - upper`, and `index + 1` with
@@ -66,7 +68,11 @@ impl Fuzzified {
 
 impl<const N: usize> Partition<N> {
     pub const fn new(lo: f64, hi: f64) -> Self {
-        Self { lo, hi }
+        Self {
+            lo,
+            hi,
+            per_unit: (N - 1) as f64 / (hi - lo),
+        }
     }
 
     /// Spacing between peaks, which is also each triangle's half-width.
@@ -90,10 +96,10 @@ impl<const N: usize> Partition<N> {
         }
     }
 
-    /// Clamps `x` onto the range and finds its two sets. A NaN input lands on the lowest set.
+    /// Clamps `x` onto the range and finds its two sets. A NaN input lands on the lowest set
+    /// (`f64::max` drops a NaN).
     pub fn fuzzify(&self, x: f64) -> Fuzzified {
-        let position = ((x - self.lo) / self.spacing()).clamp(0.0, (N - 1) as f64);
-        let position = if position.is_nan() { 0.0 } else { position };
+        let position = ((x - self.lo) * self.per_unit).max(0.0).min((N - 1) as f64);
         // Interval index in 0..N-1; the top end belongs to the last interval.
         let index = (position as usize).min(N - 2);
         Fuzzified {
@@ -115,17 +121,13 @@ pub fn partition_centroid<const N: usize>(alpha: &[f64; N]) -> f64 {
     let mut area = 0.0;
     let mut moment = 0.0;
     for j in 0..N - 1 {
-        let (a, b) = (alpha[j], alpha[j + 1]);
-        if a <= 0.0 && b <= 0.0 {
-            continue;
-        }
-        let (segment_area, segment_moment) = clipped_pair_integrals(a, b);
+        let (segment_area, segment_moment) = clipped_pair_integrals(alpha[j], alpha[j + 1]);
         area += segment_area;
         moment += j as f64 * segment_area + segment_moment;
     }
+    // x = (j + u) w on segment j with width w = 1 / (N - 1).
     if area > 0.0 {
-        // x = (j + u) w on segment j with width w = 1 / (N - 1).
-        moment / area / (N - 1) as f64
+        moment / (area * (N - 1) as f64)
     } else {
         0.5
     }
@@ -135,40 +137,35 @@ pub fn partition_centroid<const N: usize>(alpha: &[f64; N]) -> f64 {
 /// aggregate between two neighbouring peaks, the left set falling and clipped at `a`, the right
 /// set rising and clipped at `b`.
 ///
-/// `min(a, 1 - u) - min(b, u)` never increases, so `g` follows the falling side up to one
-/// crossing `u*` and the rising side after it. The crossing height is `min(a, b, 1/2)`; it lies
-/// on the rising ramp (`u* = height`) when `a <= b` and on the falling ramp (`u* = 1 - height`)
-/// otherwise.
+/// Mirroring `u -> 1 - u` swaps `a` and `b`, keeps the area and turns the moment `M` into
+/// `area - M`, so only `a <= b` is worked out. Then `min(a, 1 - u) - min(b, u)` never
+/// increases and the two sides cross once, at height and abscissa `v = min(a, 1/2)`: `g` is
+/// the plateau `a` on `[0, p]` with `p = min(v, 1 - a)`, the ramp `1 - u` on `[p, v]`, the
+/// ramp `u` on `[v, b]` and the plateau `b` on `[b, 1]`. Branch-free apart from the mirror.
 fn clipped_pair_integrals(a: f64, b: f64) -> (f64, f64) {
-    let height = a.min(b).min(0.5);
-    let cross = if a <= b { height } else { 1.0 - height };
-    // Falling side on [0, cross]: plateau `a` on [0, p], then the ramp 1 - u on [p, cross].
-    let p = cross.min(1.0 - a);
-    let (mut area, mut moment) = plateau(a, 0.0, p);
-    let (ra, rm) = falling_ramp(p, cross);
-    area += ra;
-    moment += rm;
-    // Rising side on [cross, 1]: the ramp u on [cross, q], then plateau `b` on [q, 1].
-    let q = cross.max(b);
-    let (ra, rm) = rising_ramp(cross, q);
-    let (pa, pm) = plateau(b, q, 1.0);
-    (area + ra + pa, moment + rm + pm)
-}
-
-/// Area and moment of the constant `c` on `[p, q]`.
-fn plateau(c: f64, p: f64, q: f64) -> (f64, f64) {
-    (c * (q - p), 0.5 * c * (q * q - p * p))
-}
-
-/// Area and moment of `u` on `[p, q]`.
-fn rising_ramp(p: f64, q: f64) -> (f64, f64) {
-    (0.5 * (q * q - p * p), (q * q * q - p * p * p) / 3.0)
-}
-
-/// Area and moment of `1 - u` on `[p, q]`.
-fn falling_ramp(p: f64, q: f64) -> (f64, f64) {
-    let (ramp_area, ramp_moment) = rising_ramp(p, q);
-    (q - p - ramp_area, 0.5 * (q * q - p * p) - ramp_moment)
+    const THIRD: f64 = 1.0 / 3.0;
+    let (low, high) = if a <= b { (a, b) } else { (b, a) };
+    let v = low.min(0.5);
+    let p = v.min(1.0 - low);
+    let (p2, v2, h2) = (p * p, v * v, high * high);
+    let (p3, v3, h3) = (p2 * p, v2 * v, h2 * high);
+    // Plateau `low` on [0, p].
+    let mut area = low * p;
+    let mut moment = 0.5 * low * p2;
+    // Ramp 1 - u on [p, v].
+    area += (v - p) - 0.5 * (v2 - p2);
+    moment += 0.5 * (v2 - p2) - THIRD * (v3 - p3);
+    // Ramp u on [v, high].
+    area += 0.5 * (h2 - v2);
+    moment += THIRD * (h3 - v3);
+    // Plateau `high` on [high, 1].
+    area += high * (1.0 - high);
+    moment += 0.5 * high * (1.0 - h2);
+    if a <= b {
+        (area, moment)
+    } else {
+        (area, area - moment)
+    }
 }
 
 /// A two-input Mamdani system described plainly, for the sampled reference evaluation.

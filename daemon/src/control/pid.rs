@@ -62,8 +62,8 @@ impl Controller for Pid {
     /// The integral takes the held force and the derivative filter the measured rate, so a
     /// plant at rest on its reference sees the same force on the next tick.
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
-        for i in 0..CHANNELS {
-            self.integral[i] = self.limits.clamp(i, u_prev[i]);
+        for (i, &u) in u_prev.iter().enumerate() {
+            self.integral[i] = self.limits.clamp(i, u);
             self.rate[i].reset(measurement.q[i], measurement.qd[i]);
         }
     }
