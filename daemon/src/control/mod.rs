@@ -4,6 +4,27 @@
 //! Every controller is a small state machine over the nine channels behind [`Controller`]:
 //! `reset` from a measured state (bumpless), `step` once per tick. No I/O, no allocation per
 //! step, and nothing that can panic on a finite input.
+//!
+//! | module | what it holds |
+//! |---|---|
+//! | [`leso`] | the per-channel observer, ZOH current-observer form (eq. 26-29) |
+//! | [`sliding`] | the sliding surface and the SMADRC law (eq. 32-33) |
+//! | [`fuzzy`] | Mamdani inference on triangular partitions: exact and sampled centroids |
+//! | [`tuner`] | Tables 2 and 3 and the tuner choosing `k`, `w_o` (section 3.2) |
+//! | [`smadrc`] | [`Fsmadrc`] and the fixed-gain [`Smadrc`] |
+//! | [`ladrc`], [`pid`], [`cflc`] | the ablation and the two baselines (eq. 55) |
+//! | [`config`] | [`ControllerConfig`]: kind, gains, `b0`, limits, validation |
+//! | `any` | [`AnyController`], what the real-time loop holds |
+//!
+//! Contract shared by every law:
+//! * a step with any non-finite input (measured `q` or `q'`, reference, applied input; also
+//!   those a law does not read, since one bad value means the message is broken) returns
+//!   [`NonFiniteInput`] and leaves the state as it was; a step whose result would overflow is
+//!   refused the same way, so the output is always finite;
+//! * the output is clamped per channel to the tighter of the actuator limits the caller passes
+//!   and the config's optional `output_limits`;
+//! * the ADRC family is fed the input actually applied (after the plant's saturation), so its
+//!   disturbance estimate stays honest while saturated.
 
 use ipc_types::CHANNELS;
 
@@ -135,7 +156,7 @@ pub(crate) fn channel_reference(reference: &ReferenceSample, i: usize) -> Channe
 pub struct OutputLimits(pub [f64; CHANNELS]);
 
 impl OutputLimits {
-    /// `u` clamped onto channel `i`'s limit. A NaN stays NaN, for [`check_result`] to catch.
+    /// `u` clamped onto channel `i`'s limit. A NaN stays NaN, for the step's result check to catch.
     pub fn clamp(&self, i: usize, u: f64) -> f64 {
         u.clamp(-self.0[i], self.0[i])
     }
