@@ -107,8 +107,20 @@ fn exact_tuner_agrees_with_the_1001_point_reference_on_100000_random_inputs() {
         let sampled = tuner.tune_sampled(e, e_dot, REFERENCE_POINTS);
         worst_k = worst_k.max((exact.k - sampled.k).abs() / k_span);
         worst_w = worst_w.max((exact.w_o - sampled.w_o).abs() / w_span);
-        assert!((ranges.k_min..=ranges.k_max).contains(&exact.k));
-        assert!((ranges.w_o_min..=ranges.w_o_max).contains(&exact.w_o));
+        // The centroid never reaches the range's ends: a sixth of the range stays out at each.
+        let k_reach = (ranges.k_min + k_span / 6.0 - 1e-9)..=(ranges.k_max - k_span / 6.0 + 1e-9);
+        let w_reach =
+            (ranges.w_o_min + w_span / 6.0 - 1e-9)..=(ranges.w_o_max - w_span / 6.0 + 1e-9);
+        assert!(
+            k_reach.contains(&exact.k),
+            "k {} at e {e} e_dot {e_dot}",
+            exact.k
+        );
+        assert!(
+            w_reach.contains(&exact.w_o),
+            "w_o {} at e {e} e_dot {e_dot}",
+            exact.w_o
+        );
     }
     assert!(
         worst_k < AGREEMENT,

@@ -24,6 +24,8 @@
 pub struct Leso {
     /// Sample period `h`, s.
     h: f64,
+    /// `1 / h`, kept so that retuning needs no division.
+    inv_h: f64,
     /// Nominal input gain `b0 = 1 / M_ii` (eq. 24).
     b0: f64,
     /// Observer bandwidth `w_o`, rad/s.
@@ -40,6 +42,7 @@ impl Leso {
     pub fn new(w_o: f64, b0: f64, h: f64) -> Self {
         Self {
             h,
+            inv_h: 1.0 / h,
             b0,
             w_o,
             l: current_observer_gains(w_o, h),
@@ -62,7 +65,7 @@ impl Leso {
     pub fn set_bandwidth(&mut self, w_o: f64) {
         if w_o != self.w_o {
             self.w_o = w_o;
-            self.l = current_observer_gains(w_o, self.h);
+            self.l = gains_from_pole(w_o * self.h, self.inv_h);
         }
     }
 
@@ -131,11 +134,17 @@ impl Leso {
 /// `l1 = 1 - beta^3`, `l2 = 3 (1 - beta)^2 (1 + beta) / (2 h)`, `l3 = (1 - beta)^3 / h^2`.
 /// `1 - beta` is formed with `expm1` so that small `w_o h` keeps its precision.
 pub fn current_observer_gains(w_o: f64, h: f64) -> [f64; 3] {
-    let one_minus_beta = -(-w_o * h).exp_m1();
+    gains_from_pole(w_o * h, 1.0 / h)
+}
+
+/// The gains from `w_o h` and `1 / h`.
+fn gains_from_pole(w_o_h: f64, inv_h: f64) -> [f64; 3] {
+    let one_minus_beta = -(-w_o_h).exp_m1();
     let beta = 1.0 - one_minus_beta;
+    let cube = one_minus_beta * one_minus_beta * one_minus_beta;
     [
         one_minus_beta * (1.0 + beta + beta * beta),
-        1.5 * one_minus_beta * one_minus_beta * (1.0 + beta) / h,
-        one_minus_beta * one_minus_beta * one_minus_beta / (h * h),
+        1.5 * one_minus_beta * one_minus_beta * (1.0 + beta) * inv_h,
+        cube * inv_h * inv_h,
     ]
 }

@@ -85,6 +85,10 @@ pub struct TunedGains {
 
 /// One channel's Mamdani tuner: seven triangles per input, three per output, min / min / max /
 /// centroid.
+///
+/// With the centroid taken over the output range, the outputs never reach the range's ends: a
+/// lone fully fired S set gives `lo + range/6` and B gives `hi - range/6`, so with the paper's
+/// ranges `k` stays within [3.33, 12.67] and `w_o` within [533.3, 1066.7].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FuzzyTuner {
     e: Partition<7>,
