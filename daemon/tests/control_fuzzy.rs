@@ -122,6 +122,11 @@ fn exact_tuner_agrees_with_the_1001_point_reference_on_100000_random_inputs() {
             exact.w_o
         );
     }
+    eprintln!(
+        "worst difference on {RANDOM_INPUTS} inputs: k {:.4}%, w_o {:.4}% of the range",
+        100.0 * worst_k,
+        100.0 * worst_w
+    );
     assert!(
         worst_k < AGREEMENT,
         "k differs by {:.4}% of its range",
