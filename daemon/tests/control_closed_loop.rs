@@ -443,3 +443,48 @@ fn pid_leaves_saturation_as_soon_as_the_error_vanishes() {
         );
     }
 }
+
+#[test]
+fn fed_the_applied_input_the_observer_keeps_the_disturbance_while_the_actuator_saturates() {
+    // The plant's actuators are far weaker than the controller was told, so every command
+    // toward a reference a metre away saturates at the plant; the observer, fed what was
+    // applied, still sees the true disturbance rather than the force it asked for.
+    const WEAK_AUTHORITY: f64 = 0.1;
+    const SATURATED_S: f64 = 0.5;
+    let load = [0.02; CHANNELS];
+    // Enough force for 0.1 m/s^2 (or rad/s^2): in half a second the plant moves about 1 cm.
+    let weak_limits = PLACEHOLDER_B0.map(|b| WEAK_AUTHORITY / b);
+    let mut plant = DoubleIntegrator::at_rest(PLACEHOLDER_B0, START, weak_limits);
+    let mut c = controller(ControllerKind::Fsmadrc);
+    let mut applied = [0.0; CHANNELS];
+    c.reset(&plant.measure(), &applied);
+    let far = hold(START.map(|q| q + 1.0));
+    let mut last = None;
+    run(
+        &mut c,
+        &mut plant,
+        &far,
+        &mut applied,
+        ticks(SATURATED_S),
+        |_| load,
+        |_, _, out| {
+            last = Some(*out);
+        },
+    )
+    .expect("finite inputs");
+    let out = last.expect("ran");
+    for i in 0..CHANNELS {
+        assert!(
+            out.u[i] > weak_limits[i],
+            "channel {i}: command {} not saturating",
+            out.u[i]
+        );
+        assert_eq!(applied[i], weak_limits[i]);
+        let z3 = out.diagnostics.z3[i];
+        assert!(
+            (z3 - load[i]).abs() < 1e-6,
+            "channel {i}: z3 {z3} vs {}",
+            load[i]
+        );
+    }
+}

@@ -3,7 +3,7 @@
 
 use ipc_types::CHANNELS;
 
-use super::config::CflcGains;
+use super::config::{CflcGains, ControllerKind};
 use super::fuzzy::{partition_centroid, sampled_centroid, MamdaniSpec, Partition};
 use super::{
     check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
@@ -84,7 +84,7 @@ impl Cflc {
 
 impl Controller for Cflc {
     fn name(&self) -> &'static str {
-        "cflc"
+        ControllerKind::Cflc.name()
     }
 
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {

@@ -4,7 +4,7 @@
 use ipc_types::CHANNELS;
 
 use super::adrc::{LawOutput, ObserverBank};
-use super::config::LadrcGains;
+use super::config::{ControllerKind, LadrcGains};
 use super::{ControlOutput, Controller, Measurement, NonFiniteInput, OutputLimits};
 use crate::reference::ReferenceSample;
 
@@ -31,7 +31,7 @@ impl Ladrc {
 
 impl Controller for Ladrc {
     fn name(&self) -> &'static str {
-        "ladrc"
+        ControllerKind::Ladrc.name()
     }
 
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {

@@ -2,7 +2,7 @@
 
 use ipc_types::CHANNELS;
 
-use super::config::PidGains;
+use super::config::{ControllerKind, PidGains};
 use super::{
     check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
     NonFiniteInput, OutputLimits,
@@ -56,7 +56,7 @@ impl Pid {
 
 impl Controller for Pid {
     fn name(&self) -> &'static str {
-        "pid"
+        ControllerKind::Pid.name()
     }
 
     /// The integral takes the held force and the derivative filter the measured rate, so a

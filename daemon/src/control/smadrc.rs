@@ -4,7 +4,7 @@
 use ipc_types::CHANNELS;
 
 use super::adrc::{LawOutput, ObserverBank};
-use super::config::{FsmadrcGains, SmadrcGains};
+use super::config::{ControllerKind, FsmadrcGains, SmadrcGains};
 use super::sliding::SlidingSurface;
 use super::tuner::FuzzyTuner;
 use super::{ControlOutput, Controller, Measurement, NonFiniteInput, OutputLimits};
@@ -46,7 +46,7 @@ impl Fsmadrc {
 
 impl Controller for Fsmadrc {
     fn name(&self) -> &'static str {
-        "fsmadrc"
+        ControllerKind::Fsmadrc.name()
     }
 
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
@@ -99,7 +99,7 @@ impl Smadrc {
 
 impl Controller for Smadrc {
     fn name(&self) -> &'static str {
-        "smadrc"
+        ControllerKind::Smadrc.name()
     }
 
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
