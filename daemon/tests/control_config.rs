@@ -285,3 +285,15 @@ fn the_effective_limit_is_the_tighter_of_config_and_actuator() {
         [500.0, 500.0, 500.0, 300.0, 300.0, 300.0, 100.0, 150.0, 150.0]
     );
 }
+
+#[test]
+fn output_limits_built_directly_must_be_finite_and_positive() {
+    use auvms_daemon::control::OutputLimits;
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let mut limits = LIMITS;
+        limits[2] = bad;
+        let error = OutputLimits::new(limits).expect_err("refused");
+        assert!(message(error).contains("output limit[2]"), "limit {bad}");
+    }
+    assert_eq!(OutputLimits::new(LIMITS).expect("valid").get(6), 150.0);
+}

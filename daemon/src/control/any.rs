@@ -31,7 +31,7 @@ impl AnyController {
         actuator_limits: &[f64; CHANNELS],
     ) -> Result<Self, ConfigError> {
         config.validate()?;
-        let limits = OutputLimits(config.effective_limits(actuator_limits)?);
+        let limits = OutputLimits::new(config.effective_limits(actuator_limits)?)?;
         let (b0, h) = (&config.b0, config.sample_period_s);
         Ok(match config.kind {
             ControllerKind::Fsmadrc => Self::Fsmadrc(Fsmadrc::new(&config.fsmadrc, b0, h, limits)),

@@ -26,7 +26,7 @@
 //! * the ADRC family is fed the input actually applied (after the plant's saturation), so its
 //!   disturbance estimate stays honest while saturated.
 
-use ipc_types::CHANNELS;
+use ipc_types::{check_range, ConfigError, CHANNELS};
 
 use crate::reference::{ChannelSample, ReferenceSample};
 
@@ -151,11 +151,30 @@ pub(crate) fn channel_reference(reference: &ReferenceSample, i: usize) -> Channe
     }
 }
 
-/// Symmetric output limits `|u_i| <= limit_i` (N, N m), each finite and positive.
+/// Symmetric output limits `|u_i| <= limit_i` (N, N m), each finite and positive, which the
+/// constructor guarantees (so clamping can never panic).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OutputLimits(pub [f64; CHANNELS]);
+pub struct OutputLimits([f64; CHANNELS]);
 
 impl OutputLimits {
+    /// Refuses a limit that is not finite and positive, naming its channel.
+    pub fn new(limits: [f64; CHANNELS]) -> Result<Self, ConfigError> {
+        for (i, &limit) in limits.iter().enumerate() {
+            check_range(
+                &format!("output limit[{i}]"),
+                limit,
+                f64::MIN_POSITIVE,
+                f64::MAX,
+            )?;
+        }
+        Ok(Self(limits))
+    }
+
+    /// The limit of channel `i`.
+    pub fn get(&self, i: usize) -> f64 {
+        self.0[i]
+    }
+
     /// `u` clamped onto channel `i`'s limit. A NaN stays NaN, for the step's result check to catch.
     pub fn clamp(&self, i: usize, u: f64) -> f64 {
         u.clamp(-self.0[i], self.0[i])

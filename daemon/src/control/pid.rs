@@ -44,7 +44,7 @@ impl Pid {
     /// the output `pd + I` to its limit, never further, and never beyond the limit itself. It
     /// is not pulled back when the proportional and derivative terms alone saturate.
     fn clamped_integral(&self, i: usize, candidate: f64, current: f64, pd: f64) -> f64 {
-        let limit = self.limits.0[i];
+        let limit = self.limits.get(i);
         let bounded = if candidate > current {
             current.max(candidate.min(limit - pd))
         } else {
