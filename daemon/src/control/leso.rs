@@ -129,8 +129,8 @@ impl Leso {
     }
 }
 
-/// Gains of the ZOH current observer with a triple pole at `beta = exp(-w_o h)` (Herbst,
-/// arXiv 1908.04596, Table 1, second-order plant):
+/// Gains of the ZOH current observer with a triple pole at `beta = exp(-w_o h)` for a
+/// second-order plant (Miklosovic, Radke and Gao 2006; Herbst, arXiv 1908.04596):
 /// `l1 = 1 - beta^3`, `l2 = 3 (1 - beta)^2 (1 + beta) / (2 h)`, `l3 = (1 - beta)^3 / h^2`.
 /// `1 - beta` is formed with `expm1` so that small `w_o h` keeps its precision.
 pub fn current_observer_gains(w_o: f64, h: f64) -> [f64; 3] {
