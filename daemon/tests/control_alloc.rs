@@ -1,9 +1,11 @@
 //! The real-time path allocates nothing: 10,000 closed-loop steps of every controller under a
-//! counting global allocator. (Its own test binary, so no other test allocates meanwhile.)
+//! counting global allocator that counts only the stepping thread (the harness's own threads
+//! allocate as they please).
 
 mod control_support;
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use auvms_daemon::control::{AnyController, Controller, ControllerConfig, ControllerKind};
@@ -15,9 +17,19 @@ struct CountingAllocator;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc(layout) }
     }
@@ -28,7 +40,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: as for `alloc` and `dealloc`.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -44,9 +56,11 @@ const LIMITS: [f64; CHANNELS] = [
 
 #[test]
 fn ten_thousand_steps_of_every_controller_allocate_nothing() {
-    // The counter does count (one test in this binary, so nothing else runs meanwhile).
+    // The counter does count.
     let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
     let probe = std::hint::black_box(vec![0u8; 16]);
+    COUNTING.with(|c| c.set(false));
     assert!(ALLOCATIONS.load(Ordering::Relaxed) > before);
     drop(probe);
 
@@ -59,6 +73,7 @@ fn ten_thousand_steps_of_every_controller_allocate_nothing() {
 
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         controller.reset(&plant.measure(), &applied);
+        COUNTING.with(|c| c.set(true));
         for k in 0..STEPS {
             // A moving reference with large swings, so the tuner, the limits and the
             // anti-windup all see work; a NaN every 1000 ticks exercises the refusal path.
@@ -78,6 +93,7 @@ fn ten_thousand_steps_of_every_controller_allocate_nothing() {
                 Err(_) => refused += 1,
             }
         }
+        COUNTING.with(|c| c.set(false));
         let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
 
         assert_eq!(

@@ -7,7 +7,7 @@
 mod control_support;
 
 use auvms_daemon::control::cflc::fuzzy_surface;
-use auvms_daemon::control::config::PLACEHOLDER_B0;
+use auvms_daemon::control::config::DEFAULT_B0;
 use auvms_daemon::control::{AnyController, Controller, ControllerConfig, ControllerKind};
 use control_support::{hold, run, DoubleIntegrator, Rng, H};
 use ipc_types::CHANNELS;
@@ -42,7 +42,7 @@ fn controller(kind: ControllerKind) -> AnyController {
 }
 
 fn true_gain() -> [f64; CHANNELS] {
-    PLACEHOLDER_B0.map(|b| GAIN_MISMATCH * b)
+    DEFAULT_B0.map(|b| GAIN_MISMATCH * b)
 }
 
 fn ticks(seconds: f64) -> usize {
@@ -251,7 +251,7 @@ fn fsmadrc_rejects_a_step_disturbance_faster_than_pid_with_the_shipped_gains() {
 
 #[test]
 fn fsmadrc_estimates_the_total_disturbance_and_reports_its_gains() {
-    let mut plant = DoubleIntegrator::at_rest(PLACEHOLDER_B0, START, LIMITS);
+    let mut plant = DoubleIntegrator::at_rest(DEFAULT_B0, START, LIMITS);
     let mut c = controller(ControllerKind::Fsmadrc);
     let mut applied = [0.0; CHANNELS];
     c.reset(&plant.measure(), &applied);
@@ -410,8 +410,14 @@ fn pid_leaves_saturation_as_soon_as_the_error_vanishes() {
     // A stuck actuator (b = 0) keeps the error up for three seconds with the output pinned at
     // its limit; the clamped integral must not have wound up meanwhile.
     const STUCK_S: f64 = 3.0;
-    let mut plant = DoubleIntegrator::at_rest([0.0; CHANNELS], START, LIMITS);
-    let mut c = controller(ControllerKind::Pid);
+    // Limits well below what the PID asks for at the offset, so every channel saturates at
+    // once whatever its b0: an acceleration authority of 1 m/s^2 (rad/s^2) per channel.
+    const STUCK_AUTHORITY: f64 = 1.0;
+    let limits = DEFAULT_B0.map(|b| STUCK_AUTHORITY / b);
+    let mut plant = DoubleIntegrator::at_rest([0.0; CHANNELS], START, limits);
+    let mut c =
+        AnyController::from_config(&ControllerConfig::default_for(ControllerKind::Pid), &limits)
+            .expect("valid config");
     let mut applied = [0.0; CHANNELS];
     c.reset(&plant.measure(), &applied);
     let target: [f64; CHANNELS] = std::array::from_fn(|i| START[i] + OFFSET[i]);
@@ -428,7 +434,7 @@ fn pid_leaves_saturation_as_soon_as_the_error_vanishes() {
     for i in 0..CHANNELS {
         assert_eq!(
             applied[i].abs(),
-            LIMITS[i],
+            limits[i],
             "channel {i} should be saturated"
         );
     }
@@ -437,7 +443,7 @@ fn pid_leaves_saturation_as_soon_as_the_error_vanishes() {
         .expect("finite");
     for i in 0..CHANNELS {
         assert!(
-            out.u[i].abs() < LIMITS[i],
+            out.u[i].abs() < limits[i],
             "channel {i}: still saturated at {}",
             out.u[i]
         );
@@ -453,8 +459,8 @@ fn fed_the_applied_input_the_observer_keeps_the_disturbance_while_the_actuator_s
     const SATURATED_S: f64 = 0.5;
     let load = [0.02; CHANNELS];
     // Enough force for 0.1 m/s^2 (or rad/s^2): in half a second the plant moves about 1 cm.
-    let weak_limits = PLACEHOLDER_B0.map(|b| WEAK_AUTHORITY / b);
-    let mut plant = DoubleIntegrator::at_rest(PLACEHOLDER_B0, START, weak_limits);
+    let weak_limits = DEFAULT_B0.map(|b| WEAK_AUTHORITY / b);
+    let mut plant = DoubleIntegrator::at_rest(DEFAULT_B0, START, weak_limits);
     let mut c = controller(ControllerKind::Fsmadrc);
     let mut applied = [0.0; CHANNELS];
     c.reset(&plant.measure(), &applied);

@@ -297,3 +297,19 @@ fn output_limits_built_directly_must_be_finite_and_positive() {
     }
     assert_eq!(OutputLimits::new(LIMITS).expect("valid").get(6), 150.0);
 }
+
+#[test]
+fn default_b0_is_the_models_at_the_task1_start() {
+    let scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+    let model_b0 = plant_sim::nominal_b0(&plant_sim::default_model(), &scenario.initial.q);
+    for (i, (shipped, model)) in auvms_daemon::control::config::DEFAULT_B0
+        .iter()
+        .zip(model_b0)
+        .enumerate()
+    {
+        assert!(
+            ((shipped - model) / model).abs() < 1e-5,
+            "channel {i}: shipped b0 {shipped}, model {model}"
+        );
+    }
+}

@@ -69,15 +69,22 @@ impl std::fmt::Display for ControllerKind {
     }
 }
 
-/// Placeholder nominal input gains `b0_i = 1 / M_ii` (1/kg for x, y, z; 1/(kg m^2) for the
-/// angles and joints): order-of-magnitude guesses for the 60 kg vehicle with its added mass
-/// and arm (about 100 kg, 10 kg m^2, 0.5 kg m^2).
-///
-/// To be replaced by the plant model's values at the initial configuration, which
-/// `auvms-plant b0` prints (DESIGN.md section 3). The ADRC laws tolerate a `b0` off by a
-/// factor (the observer lumps the mismatch into `z3`), but their gains mean what they say only
-/// with the right one.
-pub const PLACEHOLDER_B0: [f64; CHANNELS] = [0.01, 0.01, 0.01, 0.1, 0.1, 0.1, 2.0, 2.0, 2.0];
+/// Nominal input gains `b0_i = 1 / M_ii` (1/kg for x, y, z; 1/(kg m^2) for the angles and
+/// joints) of the default plant model at Task I's initial configuration, as
+/// `auvms-plant b0 --q0 0.012,-4.71,-2.885,0,0,0,1.0472,0.5236,0.3491` prints them
+/// (DESIGN.md section 3; `default_b0_is_the_models_at_the_task1_start` keeps them in step with
+/// the model). Runs of other scenarios take theirs from the model at their own start.
+pub const DEFAULT_B0: [f64; CHANNELS] = [
+    1.230762e-2,
+    8.500776e-3,
+    8.780531e-3,
+    1.724945e-1,
+    1.436733e-1,
+    1.119805e-1,
+    3.312699,
+    2.325197,
+    1.775115e1,
+];
 
 /// Controller sample period, s: the loop's 1 kHz.
 pub const DEFAULT_SAMPLE_PERIOD_S: f64 = 1e-3;
@@ -109,7 +116,7 @@ pub struct ControllerConfig {
     #[serde(default = "default_sample_period")]
     pub sample_period_s: f64,
     /// Nominal input gain `b0_i = 1 / M_ii` per channel (eq. 24), used by the ADRC family.
-    /// Allowed: each in [1e-9, 1e9]. Default [`PLACEHOLDER_B0`].
+    /// Allowed: each in [1e-9, 1e9]. Default [`DEFAULT_B0`].
     #[serde(default = "default_b0")]
     pub b0: [f64; CHANNELS],
     /// Optional extra output limits `|u_i| <= limit_i` (N, N m). The controller clamps to the
@@ -135,7 +142,7 @@ fn default_sample_period() -> f64 {
 }
 
 fn default_b0() -> [f64; CHANNELS] {
-    PLACEHOLDER_B0
+    DEFAULT_B0
 }
 
 /// FSMADRC: the sliding surface and the tuner's ranges per channel (paper sections 3.2, 5).
@@ -252,7 +259,7 @@ impl Default for PidGains {
     /// a triple closed-loop pole at `-w`, `w = 10 rad/s` ([`PidGains::pole_placement`]). A
     /// starting point for the optimiser that tunes the baselines (DESIGN.md section 5).
     fn default() -> Self {
-        Self::pole_placement(&PLACEHOLDER_B0, BASELINE_BANDWIDTH_RAD_S)
+        Self::pole_placement(&DEFAULT_B0, BASELINE_BANDWIDTH_RAD_S)
     }
 }
 
@@ -296,7 +303,7 @@ impl Default for CflcGains {
         Self {
             e_max: per_channel(e_max),
             e_dot_max: per_channel(TunerRanges::default().e_dot_max),
-            k_c: PLACEHOLDER_B0.map(|b| e_max * w * w / b),
+            k_c: DEFAULT_B0.map(|b| e_max * w * w / b),
             derivative_filter_s: per_channel(DEFAULT_DERIVATIVE_FILTER_S),
         }
     }
@@ -314,7 +321,7 @@ impl ControllerConfig {
         Self {
             kind,
             sample_period_s: DEFAULT_SAMPLE_PERIOD_S,
-            b0: PLACEHOLDER_B0,
+            b0: DEFAULT_B0,
             output_limits: None,
             fsmadrc: FsmadrcGains::default(),
             smadrc: SmadrcGains::default(),
