@@ -2,3 +2,4 @@
 
 pub mod control;
 pub mod reference;
+pub mod timing;
