@@ -3,3 +3,4 @@
 pub mod control;
 pub mod reference;
 pub mod timing;
+pub mod config;

@@ -6,6 +6,9 @@
 //! flag and the service definitions.
 
 pub mod clock;
+pub mod mode;
 pub mod rt_setup;
 pub mod services;
 pub mod shutdown;
+
+pub use mode::LoopMode;

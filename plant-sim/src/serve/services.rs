@@ -183,3 +183,69 @@ pub fn port_error(service: &str, error: impl std::fmt::Debug) -> IpcError {
         reason: format!("{error:?}"),
     }
 }
+
+pub type Publisher<T> = iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>;
+pub type Subscriber<T> = iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>;
+pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+pub type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
+
+/// A publish that did not happen; counted by the loops, never logged on the hot path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum PublishError {
+    #[error("no shared-memory sample to loan")]
+    Loan,
+    #[error("sending the sample failed")]
+    Send,
+}
+
+/// Zero-copy publish: loans a sample in shared memory, lets `fill` write the message into it
+/// in place, and sends it. No serialisation, no allocation.
+pub fn publish_with<T>(
+    publisher: &Publisher<T>,
+    fill: impl FnOnce(&mut std::mem::MaybeUninit<T>),
+) -> Result<(), PublishError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+{
+    let mut sample = publisher.loan_uninit().map_err(|_| PublishError::Loan)?;
+    fill(sample.payload_mut());
+    // SAFETY: every `fill` passed in this crate and the daemon writes the whole message with
+    // `MaybeUninit::write`.
+    let sample = unsafe { sample.assume_init() };
+    sample.send().map(|_| ()).map_err(|_| PublishError::Send)
+}
+
+/// The newest message waiting on `subscriber`, older ones dropped (latest-value semantics; with
+/// a buffer of 1 there is at most one).
+pub fn receive_latest<T>(subscriber: &Subscriber<T>) -> Result<Option<T>, ReceiveFailed>
+where
+    T: Copy + std::fmt::Debug + ZeroCopySend + 'static,
+{
+    let mut latest = None;
+    loop {
+        match subscriber.receive() {
+            Ok(Some(sample)) => latest = Some(*sample.payload()),
+            Ok(None) => return Ok(latest),
+            Err(_) => return Err(ReceiveFailed),
+        }
+    }
+}
+
+/// A failed receive (a broken connection); counted, not logged on the hot path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("receiving from the subscriber failed")]
+pub struct ReceiveFailed;
+
+/// Blocks on `listener` for at most `timeout_ns` (never spins) and consumes the pending
+/// notifications. Returns false when the wait failed (a signal interrupted it, or the listener
+/// is broken): the caller re-checks its stop flag and its deadline.
+pub fn wait_for_event(listener: &Listener, timeout_ns: u64) -> bool {
+    listener
+        .timed_wait(|_| {}, std::time::Duration::from_nanos(timeout_ns))
+        .is_ok()
+}
+
+/// Consumes pending notifications without blocking.
+pub fn drain_events(listener: &Listener) {
+    let _ = listener.try_wait(|_| {});
+}

@@ -1,0 +1,216 @@
+//! The controller daemon's config file (`--config`, `--print-config`).
+//!
+//! The defaults are the embedded `auvms-controller.toml`; a config file names only the keys it
+//! changes. Unknown keys are refused, and every error names the file, the key and what is
+//! allowed.
+
+use std::path::{Path, PathBuf};
+
+use ipc_types::{check_range, ConfigError, ServiceNames};
+use plant_sim::serve::rt_setup::RtConfig;
+use plant_sim::serve::LoopMode;
+use serde::{Deserialize, Serialize};
+
+use crate::control::config::ControllerConfig;
+
+/// The embedded default config, as shipped.
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../auvms-controller.toml");
+
+/// Everything `auvms-controller` reads.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DaemonConfig {
+    pub mode: LoopMode,
+    pub service_prefix: String,
+    /// `task1`, `task2` or a scenario file.
+    pub scenario: String,
+    pub rate_hz: f64,
+    pub output_dir: PathBuf,
+    pub timing: TimingConfig,
+    pub thresholds: Thresholds,
+    pub rt: RtConfig,
+    pub controller: ControllerConfig,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimingConfig {
+    /// Length of one `.hlog` interval, s.
+    pub interval_s: f64,
+}
+
+/// When the loop gives up on the plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Thresholds {
+    pub stale_after_ticks: u32,
+    pub phase_lead_us: u64,
+    pub state_wait_us: u64,
+    pub plant_silent_ms: u64,
+}
+
+impl Default for DaemonConfig {
+    fn default() -> Self {
+        Self {
+            mode: LoopMode::Realtime,
+            service_prefix: ipc_types::service::DEFAULT_PREFIX.to_owned(),
+            scenario: "task1".to_owned(),
+            rate_hz: 1000.0,
+            output_dir: PathBuf::from("timing"),
+            timing: TimingConfig::default(),
+            thresholds: Thresholds::default(),
+            rt: RtConfig::default(),
+            controller: ControllerConfig::default(),
+        }
+    }
+}
+
+impl Default for TimingConfig {
+    fn default() -> Self {
+        Self { interval_s: 1.0 }
+    }
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Self {
+            stale_after_ticks: 3,
+            phase_lead_us: 100,
+            state_wait_us: 500,
+            plant_silent_ms: 1000,
+        }
+    }
+}
+
+impl DaemonConfig {
+    /// The embedded default.
+    pub fn embedded() -> Result<Self, ConfigError> {
+        Self::from_toml_str(DEFAULT_CONFIG_TOML, Path::new("<embedded auvms-controller.toml>"))
+    }
+
+    /// Parses and validates `text`; errors name `path`.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let config: Self = ipc_types::parse_toml(text, path)?;
+        config.validate().map_err(|e| e.in_file(path))?;
+        Ok(config)
+    }
+
+    /// Reads and validates a config file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let config: Self = ipc_types::load_toml(path)?;
+        config.validate().map_err(|e| e.in_file(path))?;
+        Ok(config)
+    }
+
+    /// The effective config as TOML (what `--print-config` prints).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
+    }
+
+    /// Loop period, ns.
+    pub fn period_ns(&self) -> u64 {
+        (1e9 / self.rate_hz).round() as u64
+    }
+
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        ServiceNames::new(&self.service_prefix)
+            .map_err(|e| ConfigError::invalid("service_prefix", &self.service_prefix, e.to_string()))?;
+        check_range("rate_hz", self.rate_hz, 10.0, 10_000.0)?;
+        check_range("timing.interval_s", self.timing.interval_s, 0.01, 3600.0)?;
+        let t = &self.thresholds;
+        check_range(
+            "thresholds.stale_after_ticks",
+            f64::from(t.stale_after_ticks),
+            1.0,
+            1000.0,
+        )?;
+        check_range("thresholds.phase_lead_us", t.phase_lead_us as f64, 0.0, 900.0)?;
+        check_range("thresholds.state_wait_us", t.state_wait_us as f64, 10.0, 900.0)?;
+        check_range(
+            "thresholds.plant_silent_ms",
+            t.plant_silent_ms as f64,
+            10.0,
+            600_000.0,
+        )?;
+        self.rt.validate("rt")?;
+        self.controller.validate().map_err(|e| prefixed("controller", e))?;
+        let period_s = 1.0 / self.rate_hz;
+        if (self.controller.sample_period_s - period_s).abs() > 1e-12 {
+            return Err(ConfigError::invalid(
+                "controller.sample_period_s",
+                self.controller.sample_period_s,
+                format!("allowed: 1 / rate_hz = {period_s} s (the loop's period)"),
+            ));
+        }
+        if self.scenario.trim().is_empty() {
+            return Err(ConfigError::invalid(
+                "scenario",
+                "\"\"",
+                "allowed: task1, task2 or a scenario file path",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The same error with its key inside table `table`.
+fn prefixed(table: &str, error: ConfigError) -> ConfigError {
+    match error {
+        ConfigError::Invalid {
+            path,
+            key,
+            value,
+            allowed,
+        } => ConfigError::Invalid {
+            path,
+            key: format!("{table}.{key}"),
+            value,
+            allowed,
+        },
+        other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_config_file_says_what_the_defaults_are() {
+        assert_eq!(DaemonConfig::embedded().unwrap(), DaemonConfig::default());
+    }
+
+    #[test]
+    fn a_printed_config_reads_back_unchanged() {
+        let config = DaemonConfig::default();
+        let text = config.to_toml();
+        let back = DaemonConfig::from_toml_str(&text, Path::new("printed")).unwrap();
+        assert_eq!(back, config);
+    }
+
+    #[test]
+    fn an_unknown_key_is_refused_with_its_name() {
+        let error = DaemonConfig::from_toml_str("rate_hx = 1000.0\n", Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("c.toml") && error.contains("rate_hx"), "{error}");
+    }
+
+    #[test]
+    fn a_controller_gain_out_of_range_is_named_inside_its_table() {
+        let text = "[controller]\nkind = \"smadrc\"\n[controller.smadrc]\nw_o = [-1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n";
+        let error = DaemonConfig::from_toml_str(text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("controller.smadrc.w_o[0]"), "{error}");
+    }
+
+    #[test]
+    fn a_sample_period_that_disagrees_with_the_rate_is_refused() {
+        let error = DaemonConfig::from_toml_str("rate_hz = 500.0\n", Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("controller.sample_period_s"), "{error}");
+    }
+}
