@@ -85,7 +85,10 @@ impl Default for Thresholds {
 impl DaemonConfig {
     /// The embedded default.
     pub fn embedded() -> Result<Self, ConfigError> {
-        Self::from_toml_str(DEFAULT_CONFIG_TOML, Path::new("<embedded auvms-controller.toml>"))
+        Self::from_toml_str(
+            DEFAULT_CONFIG_TOML,
+            Path::new("<embedded auvms-controller.toml>"),
+        )
     }
 
     /// Parses and validates `text`; errors name `path`.
@@ -114,8 +117,9 @@ impl DaemonConfig {
 
     /// Checks every value; the error names the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        ServiceNames::new(&self.service_prefix)
-            .map_err(|e| ConfigError::invalid("service_prefix", &self.service_prefix, e.to_string()))?;
+        ServiceNames::new(&self.service_prefix).map_err(|e| {
+            ConfigError::invalid("service_prefix", &self.service_prefix, e.to_string())
+        })?;
         check_range("rate_hz", self.rate_hz, 10.0, 10_000.0)?;
         check_range("timing.interval_s", self.timing.interval_s, 0.01, 3600.0)?;
         let t = &self.thresholds;
@@ -125,8 +129,18 @@ impl DaemonConfig {
             1.0,
             1000.0,
         )?;
-        check_range("thresholds.phase_lead_us", t.phase_lead_us as f64, 0.0, 900.0)?;
-        check_range("thresholds.state_wait_us", t.state_wait_us as f64, 10.0, 900.0)?;
+        check_range(
+            "thresholds.phase_lead_us",
+            t.phase_lead_us as f64,
+            0.0,
+            900.0,
+        )?;
+        check_range(
+            "thresholds.state_wait_us",
+            t.state_wait_us as f64,
+            10.0,
+            900.0,
+        )?;
         check_range(
             "thresholds.plant_silent_ms",
             t.plant_silent_ms as f64,
@@ -134,7 +148,9 @@ impl DaemonConfig {
             600_000.0,
         )?;
         self.rt.validate("rt")?;
-        self.controller.validate().map_err(|e| prefixed("controller", e))?;
+        self.controller
+            .validate()
+            .map_err(|e| prefixed("controller", e))?;
         let period_s = 1.0 / self.rate_hz;
         if (self.controller.sample_period_s - period_s).abs() > 1e-12 {
             return Err(ConfigError::invalid(
@@ -194,7 +210,10 @@ mod tests {
         let error = DaemonConfig::from_toml_str("rate_hx = 1000.0\n", Path::new("c.toml"))
             .unwrap_err()
             .to_string();
-        assert!(error.contains("c.toml") && error.contains("rate_hx"), "{error}");
+        assert!(
+            error.contains("c.toml") && error.contains("rate_hx"),
+            "{error}"
+        );
     }
 
     #[test]

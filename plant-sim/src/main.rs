@@ -1,5 +1,6 @@
 //! `auvms-plant`: the plant process. `simulate` runs the model open loop and writes a CSV;
-//! `b0` prints the nominal input gains `b0_i = 1 / M_ii`.
+//! `b0` prints the nominal input gains `b0_i = 1 / M_ii`; `serve` runs a scenario against the
+//! controller daemon over iceoryx2.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,6 +24,39 @@ enum Command {
     Simulate(SimulateArgs),
     /// Print the nominal input gain b0_i = 1 / M_ii per channel at a configuration.
     B0(B0Args),
+    /// Run a scenario over iceoryx2 against auvms-controller (realtime or lockstep).
+    Serve(ServeArgs),
+}
+
+#[derive(clap::Args)]
+struct ServeArgs {
+    /// Config file (TOML); keys left out keep the embedded defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print the effective config (after --config and the overrides below) and exit.
+    #[arg(long)]
+    print_config: bool,
+    /// Fail instead of warning when a real-time set-up step is not possible.
+    #[arg(long)]
+    require_rt: bool,
+    /// Overrides `mode` (realtime, lockstep).
+    #[arg(long)]
+    mode: Option<plant_sim::serve::LoopMode>,
+    /// Overrides `service_prefix`.
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Overrides `scenario` (task1, task2 or a file).
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Overrides `duration_s`.
+    #[arg(long)]
+    duration_s: Option<f64>,
+    /// Overrides `run_id`.
+    #[arg(long)]
+    run_id: Option<u64>,
+    /// Overrides `seed`.
+    #[arg(long)]
+    seed: Option<u64>,
 }
 
 #[derive(clap::Args)]
@@ -99,6 +133,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Simulate(args) => simulate(args),
         Command::B0(args) => b0(args),
+        Command::Serve(args) => serve(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -171,5 +206,72 @@ fn b0(args: B0Args) -> anyhow::Result<()> {
     for (i, (name, b)) in NAMES.iter().zip(b0).enumerate() {
         println!("{i} {name:<5} b0 = {b:.6e}  (M_ii = {:.6})", 1.0 / b);
     }
+    Ok(())
+}
+
+fn serve(args: ServeArgs) -> anyhow::Result<()> {
+    use plant_sim::serve::config::PlantConfig;
+
+    let mut config = match &args.config {
+        Some(path) => PlantConfig::load(path)?,
+        None => PlantConfig::embedded()?,
+    };
+    if let Some(mode) = args.mode {
+        config.mode = mode;
+    }
+    if let Some(prefix) = args.prefix {
+        config.service_prefix = prefix;
+    }
+    if let Some(scenario) = args.scenario {
+        config.scenario = scenario;
+    }
+    if let Some(duration) = args.duration_s {
+        config.duration_s = Some(duration);
+    }
+    if let Some(run_id) = args.run_id {
+        config.run_id = run_id;
+    }
+    if let Some(seed) = args.seed {
+        config.seed = Some(seed);
+    }
+    config
+        .validate()
+        .map_err(|e| e.in_file(std::path::Path::new("<command line>")))?;
+    if args.print_config {
+        print!("{}", config.to_toml());
+        return Ok(());
+    }
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .init();
+    plant_sim::serve::shutdown::install_handler().context("installing the SIGTERM handler")?;
+    let summary = plant_sim::serve::process::serve(
+        &config,
+        args.require_rt,
+        plant_sim::serve::shutdown::flag(),
+    )?;
+    if let Some(e) = summary.first_rejection {
+        tracing::error!("refused commands from the controller: {e}");
+    }
+    tracing::info!(
+        "run {} done: {} states, {} missed ticks, {} steps without a fresh command, {} commands \
+         ({} refused), {} publish failures{}",
+        summary.run_id,
+        summary.states_published,
+        summary.missed_ticks,
+        summary.command_timeouts,
+        summary.commands_received,
+        summary.rejected_commands,
+        summary.publish_failures,
+        if summary.interrupted {
+            ", interrupted"
+        } else {
+            ""
+        }
+    );
     Ok(())
 }

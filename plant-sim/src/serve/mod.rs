@@ -6,9 +6,12 @@
 //! flag and the service definitions.
 
 pub mod clock;
+pub mod config;
 pub mod mode;
+pub mod process;
 pub mod rt_setup;
 pub mod services;
 pub mod shutdown;
+pub mod state;
 
 pub use mode::LoopMode;

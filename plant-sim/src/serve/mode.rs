@@ -37,7 +37,9 @@ impl std::str::FromStr for LoopMode {
         match s {
             "realtime" => Ok(Self::Realtime),
             "lockstep" => Ok(Self::Lockstep),
-            other => Err(format!("unknown mode {other:?} (allowed: realtime, lockstep)")),
+            other => Err(format!(
+                "unknown mode {other:?} (allowed: realtime, lockstep)"
+            )),
         }
     }
 }

@@ -18,6 +18,7 @@
 
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
+
 use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
@@ -236,13 +237,65 @@ where
 #[error("receiving from the subscriber failed")]
 pub struct ReceiveFailed;
 
-/// Blocks on `listener` for at most `timeout_ns` (never spins) and consumes the pending
-/// notifications. Returns false when the wait failed (a signal interrupted it, or the listener
-/// is broken): the caller re-checks its stop flag and its deadline.
-pub fn wait_for_event(listener: &Listener, timeout_ns: u64) -> bool {
-    listener
-        .timed_wait(|_| {}, std::time::Duration::from_nanos(timeout_ns))
-        .is_ok()
+/// How a wait for the peer's event ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventWait {
+    /// The peer notified; its notifications are consumed.
+    Notified,
+    /// `deadline_ns` passed without a notification.
+    DeadlineReached,
+    /// A signal interrupted the wait (the caller re-checks its stop flag).
+    Interrupted,
+}
+
+/// Blocks until the peer notifies `listener` or `CLOCK_MONOTONIC` reaches `deadline_ns`,
+/// whichever is first. Never spins.
+///
+/// iceoryx2's own timed waits are too coarse to bound a 1 ms tick on this kernel:
+/// `Listener::timed_wait` rests on `SO_RCVTIMEO` (jiffies; 4 ms at `CONFIG_HZ=250`) and the
+/// WaitSet on `epoll_wait` (whole milliseconds, and it allocates per wait). So this polls the
+/// listener's file descriptor with `ppoll`, whose timeout is a high-resolution timer, and then
+/// consumes the notifications with `try_wait`.
+pub fn wait_for_event_until(
+    listener: &Listener,
+    clock: &impl super::clock::Clock,
+    deadline_ns: u64,
+) -> EventWait {
+    // SAFETY: the descriptor stays open for the listener's lifetime, which outlives this call.
+    let fd = unsafe { listener.file_descriptor().native_handle() };
+    loop {
+        let now = clock.now_ns();
+        if now >= deadline_ns {
+            return EventWait::DeadlineReached;
+        }
+        let remaining = deadline_ns - now;
+        let timeout = libc::timespec {
+            tv_sec: (remaining / super::clock::NS_PER_S) as libc::time_t,
+            tv_nsec: (remaining % super::clock::NS_PER_S) as libc::c_long,
+        };
+        let mut poll_fd = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
+        let rc = unsafe { libc::ppoll(&mut poll_fd, 1, &timeout, std::ptr::null()) };
+        match rc {
+            0 => continue,
+            n if n > 0 => {
+                drain_events(listener);
+                return EventWait::Notified;
+            }
+            _ => {
+                if std::io::Error::last_os_error().raw_os_error() == Some(libc::EINTR) {
+                    return EventWait::Interrupted;
+                }
+                // A broken descriptor: sleep out the deadline instead of spinning on the error.
+                clock.sleep_until_ns(deadline_ns);
+                return EventWait::DeadlineReached;
+            }
+        }
+    }
 }
 
 /// Consumes pending notifications without blocking.
