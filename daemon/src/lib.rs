@@ -2,5 +2,7 @@
 
 pub mod config;
 pub mod control;
+pub mod ipc;
 pub mod reference;
+pub mod rt;
 pub mod timing;

@@ -1,1 +1,155 @@
-fn main() {}
+//! `auvms-controller`: the 1 kHz controller daemon. Serves run after run of a plant over
+//! iceoryx2 and writes each run's timing files; `--baseline` measures the bare timer loop.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use auvms_daemon::config::DaemonConfig;
+use auvms_daemon::rt::control_loop::{self, ServeOptions};
+use auvms_daemon::rt::{baseline, shutdown};
+use auvms_daemon::timing::{report, HistogramSummary};
+use clap::Parser;
+use plant_sim::serve::LoopMode;
+
+#[derive(Parser)]
+#[command(
+    name = "auvms-controller",
+    version,
+    about = "The AUVMS 1 kHz controller daemon"
+)]
+struct Cli {
+    /// Config file (TOML); keys left out keep the embedded defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print the effective config (after --config and the overrides below) and exit.
+    #[arg(long)]
+    print_config: bool,
+    /// Fail instead of warning when a real-time set-up step is not possible.
+    #[arg(long)]
+    require_rt: bool,
+    /// Overrides `mode` (realtime, lockstep).
+    #[arg(long)]
+    mode: Option<LoopMode>,
+    /// Overrides `service_prefix`.
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Overrides `scenario` (task1, task2 or a file).
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Overrides `output_dir`.
+    #[arg(long)]
+    output_dir: Option<PathBuf>,
+    /// Exit after this many runs (default: serve until SIGTERM).
+    #[arg(long)]
+    runs: Option<u64>,
+    /// Instead of serving, run the bare absolute-deadline timer loop for this many seconds
+    /// under the same RT settings and write its wake-up latency to output_dir/baseline.
+    #[arg(long, value_name = "SECONDS")]
+    baseline: Option<f64>,
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("auvms-controller: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    let mut config = match &cli.config {
+        Some(path) => DaemonConfig::load(path)?,
+        None => DaemonConfig::embedded()?,
+    };
+    if let Some(mode) = cli.mode {
+        config.mode = mode;
+    }
+    if let Some(prefix) = cli.prefix {
+        config.service_prefix = prefix;
+    }
+    if let Some(scenario) = cli.scenario {
+        config.scenario = scenario;
+    }
+    if let Some(dir) = cli.output_dir {
+        config.output_dir = dir;
+    }
+    config
+        .validate()
+        .map_err(|e| e.in_file(std::path::Path::new("<command line>")))?;
+    if cli.print_config {
+        print!("{}", config.to_toml());
+        return Ok(());
+    }
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .init();
+    shutdown::install_handler().context("installing the SIGTERM handler")?;
+
+    if let Some(seconds) = cli.baseline {
+        return run_baseline(&config, cli.require_rt, seconds);
+    }
+    let options = ServeOptions {
+        require_rt: cli.require_rt,
+        max_runs: cli.runs,
+    };
+    control_loop::serve(&config, &options, shutdown::flag(), &mut (), |_| {})?;
+    Ok(())
+}
+
+fn run_baseline(config: &DaemonConfig, require_rt: bool, seconds: f64) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0,
+        "--baseline {seconds}: allowed: (0, 86400] s"
+    );
+    let rt = auvms_daemon::rt::apply_to_current_thread(&config.rt, require_rt)?;
+    tracing::info!("real-time set-up: {}", rt.summary());
+    let period_ns = config.period_ns();
+    let ticks = (seconds * 1e9 / period_ns as f64).round() as u64;
+    let (histogram, missed) = baseline::measure_wake_latency(ticks, period_ns, shutdown::flag());
+    drop(rt);
+    let dir = config.output_dir.join("baseline");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::write(
+        dir.join("wake_latency_ns.hgrm"),
+        report::percentile_distribution(&histogram),
+    )?;
+    let summary = HistogramSummary::of(&histogram);
+    let json = serde_json::json!({
+        "ticks": histogram.len(),
+        "missed_deadlines": missed,
+        "histograms": { "wake_latency_ns": summary },
+    });
+    std::fs::write(
+        dir.join("timing.json"),
+        serde_json::to_string_pretty(&json)? + "\n",
+    )?;
+    tracing::info!(
+        "baseline: {} ticks, wake-up latency p50 {} ns, p99 {} ns, p99.9 {} ns, max {} ns, {} missed; files in {}",
+        histogram.len(),
+        summary.p50,
+        summary.p99,
+        summary.p999,
+        summary.max,
+        missed,
+        dir.display()
+    );
+    Ok(())
+}

@@ -102,6 +102,7 @@ fn write_interval_logs(
         {
             let mut builder = IntervalLogWriterBuilder::new();
             builder
+                .add_comment("[Histogram log format version 1.3]")
                 .add_comment(&format!(
                     "auvms-controller {} (ns); untagged intervals, timestamps in s since BaseTime (the run start)",
                     metric.name()

@@ -96,6 +96,15 @@ impl TickSchedule {
         }
     }
 
+    /// The grid through `origin_ns`, its next tick the first one after `now_ns`.
+    pub fn starting_after(origin_ns: u64, period_ns: u64, now_ns: u64) -> Self {
+        let mut schedule = Self::new(origin_ns, period_ns);
+        if now_ns >= origin_ns {
+            schedule.next_tick = (now_ns - origin_ns) / schedule.period_ns + 1;
+        }
+        schedule
+    }
+
     pub fn period_ns(&self) -> u64 {
         self.period_ns
     }
@@ -113,6 +122,12 @@ impl TickSchedule {
     /// Deadline of tick `k`.
     pub fn deadline_ns(&self, k: u64) -> u64 {
         self.origin_ns + k * self.period_ns
+    }
+
+    /// Moves the grid to `origin_ns`, keeping the index of the next tick (a better estimate of
+    /// a peer's grid arrived).
+    pub fn realign(&mut self, origin_ns: u64) {
+        self.origin_ns = origin_ns;
     }
 
     /// Marks the next tick served and moves on to the first tick whose deadline is after
@@ -168,6 +183,14 @@ mod tests {
         let mut schedule = TickSchedule::new(ORIGIN_NS, PERIOD_NS);
         assert_eq!(schedule.advance(ORIGIN_NS + PERIOD_NS), 1);
         assert_eq!(schedule.next_tick(), 2);
+    }
+
+    #[test]
+    fn a_schedule_started_late_begins_at_the_first_future_tick() {
+        let schedule = TickSchedule::starting_after(ORIGIN_NS, PERIOD_NS, ORIGIN_NS + PERIOD_NS);
+        assert_eq!(schedule.next_tick(), 2);
+        let early = TickSchedule::starting_after(ORIGIN_NS, PERIOD_NS, ORIGIN_NS - 1);
+        assert_eq!(early.next_tick(), 0);
     }
 
     #[test]

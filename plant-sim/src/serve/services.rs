@@ -73,6 +73,9 @@ pub enum IpcError {
 /// A node for this process. iceoryx2's signal handling is off (the process installs its own
 /// SIGTERM flag), and the resources of dead nodes — a peer killed with SIGKILL — are removed.
 pub fn create_node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
+    // iceoryx2 warns on stdout about the missing config file; errors still show, and
+    // IOX2_LOG_LEVEL=Debug shows everything.
+    set_log_level_from_env_or(LogLevel::Error);
     let mut builder = NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled);
     if let Ok(node_name) = NodeName::new(name) {
         builder = builder.name(&node_name);

@@ -1,0 +1,606 @@
+//! The controller daemon's loop, top to bottom: set-up, then run after run of
+//!
+//! ```text
+//! every tick:
+//!     realtime: sleep to the tick's absolute deadline (clock_nanosleep TIMER_ABSTIME); the
+//!               deadlines lie on the plant's tick grid, `phase_lead_us` ahead of it
+//!     receive:  the newest state; if it is not there yet, block on the state event (never
+//!               spin) until it comes or `state_wait_us` past the plant's tick (lockstep: until
+//!               `plant_silent_ms`)
+//!     step:     the control law on the fresh state (reset first when the run starts or the
+//!               loop comes back from SAFE)
+//!     publish:  command k (zero-copy) and notify the plant; after `stale_after_ticks` ticks
+//!               without a fresh state, a zero SAFE command instead
+//!     record:   the tick's timing into the pre-allocated histograms, then telemetry
+//!     next:     late? count the missed deadlines and skip to the next future one
+//! ```
+//!
+//! A run starts with the first state of a new run id and ends at the state flagged RUN_END,
+//! when the plant has been silent for `plant_silent_ms`, when a state of another run arrives
+//! (which starts the next run at once), or on SIGTERM. Between runs, and only there, the timing
+//! files are written and the loop logs.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use ipc_types::{
+    CommandMode, ControlCommand, Header, HeaderError, PlantState, ServiceNames, StateFlags,
+    Telemetry, TickTiming, CHANNELS,
+};
+use plant_sim::serve::clock::{Clock, MonotonicClock, TickSchedule};
+use plant_sim::serve::rt_setup::{self, RtSetupError};
+use plant_sim::serve::services::{self, EventWait, IpcError};
+use plant_sim::serve::LoopMode;
+
+use super::law::{ControlLaw, LawOutput};
+use crate::config::DaemonConfig;
+use crate::ipc::ControllerPorts;
+use crate::timing::{report, Metric, RunCounters, RunTiming};
+
+/// Why the daemon could not serve.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    #[error(transparent)]
+    Config(#[from] ipc_types::ConfigError),
+    #[error("real-time set-up (--require-rt): {0}")]
+    Rt(#[from] RtSetupError),
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error("cannot start the timing writer thread: {0}")]
+    Timing(std::io::Error),
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunEnd {
+    /// The plant flagged the last state of the run.
+    Completed,
+    /// No state for `plant_silent_ms`.
+    PlantSilent,
+    /// A state of another run arrived; that run starts next.
+    NewRun,
+    /// SIGTERM / SIGINT (or the caller's stop flag).
+    Stopped,
+}
+
+/// What one run left behind.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunReport {
+    pub run_id: u64,
+    pub mode: LoopMode,
+    pub end: RunEnd,
+    pub counters: RunCounters,
+    pub summary: report::TimingSummary,
+    /// The folder of the timing files, if they could be written.
+    pub timing_dir: Option<PathBuf>,
+}
+
+/// A hook called after every tick, outside the deadline-critical part (tests count
+/// allocations with it; it must not allocate or block in production use).
+pub trait TickObserver {
+    fn on_tick(&mut self, _run_id: u64, _tick: u64) {}
+}
+
+impl TickObserver for () {}
+
+/// Options that are not part of the config file.
+#[derive(Debug, Clone, Default)]
+pub struct ServeOptions {
+    /// Fail when a real-time set-up step is not possible.
+    pub require_rt: bool,
+    /// Return after this many runs (tests); serve forever when `None`.
+    pub max_runs: Option<u64>,
+}
+
+/// Serves runs until `stop` is set (or `options.max_runs` runs are done). Calls `on_run` after
+/// each run, with its files written.
+pub fn serve(
+    config: &DaemonConfig,
+    options: &ServeOptions,
+    stop: &AtomicBool,
+    observer: &mut impl TickObserver,
+    mut on_run: impl FnMut(&RunReport),
+) -> Result<(), ServeError> {
+    // --- set-up: everything that allocates or can fail ---
+    config.validate()?;
+    let scenario = ipc_types::scenario::load_scenario(&config.scenario)?;
+    let mut law = ControlLaw::new(&config.controller, &scenario)?;
+    let names = ServiceNames::new(&config.service_prefix).map_err(IpcError::from)?;
+    let rt = rt_setup::apply_to_current_thread(&config.rt, options.require_rt)?;
+    tracing::info!("real-time set-up: {}", rt.summary());
+    let (_node, ports) = ControllerPorts::open(&names)?;
+    let clock = MonotonicClock::new();
+    let interval_ns = (config.timing.interval_s * 1e9).round() as u64;
+    tracing::info!(
+        "serving {} mode on {} ({} at {} Hz, scenario {})",
+        config.mode,
+        names.prefix(),
+        law.controller().kind(),
+        config.rate_hz,
+        scenario.name
+    );
+
+    let mut loop_state = Loop {
+        config,
+        ports: &ports,
+        clock: &clock,
+        stop,
+        first_rejection: None,
+    };
+    let mut pending: Option<PlantState> = None;
+    let mut last_run_id = 0;
+    let mut runs = 0;
+    while !stop.load(Ordering::Relaxed) && options.max_runs.is_none_or(|max| runs < max) {
+        let mut timing = RunTiming::new(interval_ns).map_err(ServeError::Timing)?;
+        let first = match pending.take() {
+            Some(state) => state,
+            None => match loop_state.wait_for_new_run(last_run_id) {
+                Some(state) => state,
+                None => break,
+            },
+        };
+        let run_id = first.header.run_id;
+        tracing::info!("run {run_id} started");
+        let (end, next) = loop_state.run(first, &mut law, &mut timing, observer);
+        pending = next;
+        last_run_id = run_id;
+        runs += 1;
+
+        // --- between runs: files and logs ---
+        let finished = timing.finish(clock.now_ns());
+        let timing_dir = match report::write_run_files(
+            &config.output_dir,
+            run_id,
+            config.mode.name(),
+            &finished,
+        ) {
+            Ok(dir) => Some(dir),
+            Err(e) => {
+                tracing::error!(
+                    "run {run_id}: cannot write timing files in {}: {e}",
+                    config.output_dir.display()
+                );
+                None
+            }
+        };
+        if let Some(e) = loop_state.first_rejection.take() {
+            tracing::error!("refused states from the plant: {e}");
+        }
+        let run = RunReport {
+            run_id,
+            mode: config.mode,
+            end,
+            counters: finished.summary.counters,
+            summary: finished.summary.clone(),
+            timing_dir,
+        };
+        log_run(&run);
+        on_run(&run);
+    }
+    drop(rt);
+    Ok(())
+}
+
+fn log_run(run: &RunReport) {
+    let c = &run.counters;
+    let h = |m: Metric| run.summary.histogram(m);
+    tracing::info!(
+        "run {} ended ({:?}): {} ticks, {} missed deadlines, {} stale ticks, {} SAFE ticks, \
+         {} refused states; wake-up p99 {} ns, round trip p50 {} ns / p99 {} ns; files in {}",
+        run.run_id,
+        run.end,
+        c.ticks,
+        c.missed_deadlines,
+        c.stale_ticks,
+        c.safe_ticks,
+        c.rejected_states,
+        h(Metric::WakeLatency).p99,
+        h(Metric::RoundTrip).p50,
+        h(Metric::RoundTrip).p99,
+        run.timing_dir
+            .as_ref()
+            .map_or("(none)".to_owned(), |d| d.display().to_string()),
+    );
+}
+
+/// A state as the loop sees it.
+enum Incoming {
+    /// Newer than the last one used, of this run.
+    Fresh(PlantState),
+    /// Of another run.
+    OtherRun(PlantState),
+    /// Nothing new before the wait limit.
+    Nothing,
+}
+
+/// The phase of the plant's tick grid, estimated from its publish times.
+///
+/// The plant publishes state k shortly after its tick `t_0 + k T` (its wake-up and one step
+/// later), so `publish_time - k T` over-estimates `t_0` by that delay; the smallest value seen
+/// over the first ticks is the best estimate. Only the first [`PhaseEstimate::ALIGN_TICKS`]
+/// states refine it, so the schedule settles and then stays put.
+struct PhaseEstimate {
+    first_seq: u64,
+    origin_ns: u64,
+    period_ns: u64,
+}
+
+impl PhaseEstimate {
+    const ALIGN_TICKS: u64 = 100;
+
+    fn new(first: &PlantState, period_ns: u64) -> Self {
+        Self {
+            first_seq: first.header.seq,
+            origin_ns: first.header.publish_time_ns,
+            period_ns,
+        }
+    }
+
+    /// Refines the estimate with `state`; true when it moved.
+    fn refine(&mut self, state: &PlantState) -> bool {
+        let k = state.header.seq.saturating_sub(self.first_seq);
+        if k == 0 || k > Self::ALIGN_TICKS {
+            return false;
+        }
+        let candidate = state
+            .header
+            .publish_time_ns
+            .saturating_sub(k * self.period_ns);
+        if candidate < self.origin_ns {
+            self.origin_ns = candidate;
+            true
+        } else {
+            false
+        }
+    }
+
+    /// The controller's tick 0 (the plant's next tick after the first state), `lead_ns` early.
+    fn schedule_origin_ns(&self, lead_ns: u64) -> u64 {
+        (self.origin_ns + self.period_ns).saturating_sub(lead_ns)
+    }
+}
+
+/// What one tick did, for the statistics and the telemetry.
+#[derive(Clone, Copy, Default)]
+struct TickView {
+    state_seq: u64,
+    state_publish_ns: u64,
+    sim_time_ns: u64,
+    state_flags: u32,
+    q: [f64; CHANNELS],
+    qd: [f64; CHANNELS],
+    disturbance_true: [f64; CHANNELS],
+    law: LawOutput,
+    mode: u32,
+}
+
+struct Loop<'a> {
+    config: &'a DaemonConfig,
+    ports: &'a ControllerPorts,
+    clock: &'a MonotonicClock,
+    stop: &'a AtomicBool,
+    /// The first header mismatch seen, logged between runs.
+    first_rejection: Option<HeaderError>,
+}
+
+impl Loop<'_> {
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
+    /// Idle until a plant starts a run other than `last_run_id`. Not on the hot path.
+    fn wait_for_new_run(&mut self, last_run_id: u64) -> Option<PlantState> {
+        const IDLE_WAIT_NS: u64 = 100_000_000;
+        let silent_ns = self.config.thresholds.plant_silent_ms * 1_000_000;
+        let mut rejected = 0_u64;
+        while !self.stopped() {
+            if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
+                match state.header.check::<PlantState>() {
+                    Err(e) => {
+                        rejected += 1;
+                        if rejected == 1 {
+                            tracing::error!("refusing states on the state service: {e}");
+                        }
+                    }
+                    Ok(()) => {
+                        let age = self
+                            .clock
+                            .now_ns()
+                            .saturating_sub(state.header.publish_time_ns);
+                        let new_run =
+                            state.header.run_id != 0 && state.header.run_id != last_run_id;
+                        let ended = StateFlags(state.flags).contains(StateFlags::RUN_END);
+                        // The history sample of a run that ended before this daemon looked is
+                        // not a run start.
+                        if new_run && !ended && age < silent_ns {
+                            return Some(state);
+                        }
+                    }
+                }
+            }
+            let deadline = self.clock.now_ns() + IDLE_WAIT_NS;
+            services::wait_for_event_until(&self.ports.state_listener, self.clock, deadline);
+        }
+        None
+    }
+
+    /// The newest usable state, waiting on the state event until `give_up_ns`.
+    fn receive(
+        &mut self,
+        run_id: u64,
+        last_seq: u64,
+        give_up_ns: u64,
+        counters: &mut RunCounters,
+    ) -> Incoming {
+        loop {
+            if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
+                services::drain_events(&self.ports.state_listener);
+                match classify(&state, run_id, last_seq) {
+                    Ok(Some(incoming)) => return incoming,
+                    Ok(None) => {}
+                    Err(rejection) => {
+                        counters.rejected_states += 1;
+                        if let Some(e) = rejection {
+                            self.first_rejection.get_or_insert(e);
+                        }
+                    }
+                }
+            }
+            if self.stopped() {
+                return Incoming::Nothing;
+            }
+            let woke =
+                services::wait_for_event_until(&self.ports.state_listener, self.clock, give_up_ns);
+            if woke == EventWait::DeadlineReached {
+                // One last look: the state may have landed with the deadline.
+                return match services::receive_latest(&self.ports.state) {
+                    Ok(Some(state)) => match classify(&state, run_id, last_seq) {
+                        Ok(Some(incoming)) => incoming,
+                        Ok(None) => Incoming::Nothing,
+                        Err(_) => {
+                            counters.rejected_states += 1;
+                            Incoming::Nothing
+                        }
+                    },
+                    _ => Incoming::Nothing,
+                };
+            }
+        }
+    }
+
+    /// One run, from its first state. Returns how it ended and, when a state of another run
+    /// ended it, that state.
+    fn run(
+        &mut self,
+        first: PlantState,
+        law: &mut ControlLaw,
+        timing: &mut RunTiming,
+        observer: &mut impl TickObserver,
+    ) -> (RunEnd, Option<PlantState>) {
+        let config = self.config;
+        let clock = self.clock;
+        let mode = config.mode;
+        let period_ns = config.period_ns();
+        let lead_ns = config.thresholds.phase_lead_us * 1_000;
+        let state_wait_ns = config.thresholds.state_wait_us * 1_000;
+        let silent_ns = config.thresholds.plant_silent_ms * 1_000_000;
+        let stale_after = u64::from(config.thresholds.stale_after_ticks);
+
+        let run_id = first.header.run_id;
+        let mut phase = PhaseEstimate::new(&first, period_ns);
+        let mut schedule = TickSchedule::new(phase.schedule_origin_ns(lead_ns), period_ns);
+        let mut in_hand = Some(first);
+        let mut needs_reset = true;
+        let mut last_seq = 0;
+        let mut last_fresh_ns = clock.now_ns();
+        let mut stale_in_a_row = 0_u64;
+        let mut previous_wake_ns: Option<u64> = None;
+        let mut view = TickView::default();
+        timing.start(clock.now_ns());
+
+        let mut tick = 0_u64;
+        loop {
+            // --- wake ---
+            // The run's first tick answers the state in hand at once; realtime ticks after it
+            // sleep to their absolute deadline.
+            let scheduled = mode == LoopMode::Realtime && tick > 0;
+            let deadline_ns = schedule.next_deadline_ns();
+            let wake_ns = if scheduled {
+                clock.sleep_until_ns(deadline_ns)
+            } else {
+                clock.now_ns()
+            };
+            if self.stopped() {
+                return (RunEnd::Stopped, None);
+            }
+
+            // --- receive ---
+            let give_up_ns = match mode {
+                LoopMode::Realtime if scheduled => deadline_ns + lead_ns + state_wait_ns,
+                LoopMode::Realtime => wake_ns,
+                LoopMode::Lockstep => wake_ns + silent_ns,
+            };
+            let incoming = match in_hand.take() {
+                Some(state) => Incoming::Fresh(state),
+                None => self.receive(run_id, last_seq, give_up_ns, timing.counters_mut()),
+            };
+            let state_ns = clock.now_ns();
+
+            // --- step and publish ---
+            let mut fresh: Option<PlantState> = None;
+            match incoming {
+                Incoming::OtherRun(state) => return (RunEnd::NewRun, Some(state)),
+                Incoming::Fresh(state) => {
+                    if needs_reset {
+                        law.reset(&state);
+                    }
+                    match law.step(&state) {
+                        Ok(out) => {
+                            needs_reset = false;
+                            stale_in_a_row = 0;
+                            last_seq = state.header.seq;
+                            last_fresh_ns = state_ns;
+                            view = TickView {
+                                state_seq: state.header.seq,
+                                state_publish_ns: state.header.publish_time_ns,
+                                sim_time_ns: state.sim_time_ns,
+                                state_flags: state.flags,
+                                q: state.q,
+                                qd: state.qd,
+                                disturbance_true: state.disturbance_true,
+                                law: out,
+                                mode: CommandMode::Normal as u32,
+                            };
+                            fresh = Some(state);
+                        }
+                        Err(_) => timing.counters_mut().rejected_states += 1,
+                    }
+                }
+                Incoming::Nothing => {}
+            }
+            if fresh.is_none() {
+                timing.counters_mut().stale_ticks += 1;
+                stale_in_a_row += 1;
+                if stale_in_a_row >= stale_after {
+                    // SAFE: zero force until fresh states come back, then a bumpless restart.
+                    needs_reset = true;
+                    view.law.output.u = [0.0; CHANNELS];
+                    view.mode = CommandMode::Safe as u32;
+                    timing.counters_mut().safe_ticks += 1;
+                }
+            }
+            let publish_command = fresh.is_some() || view.mode == CommandMode::Safe as u32;
+            if publish_command {
+                self.publish_command(run_id, tick, &view);
+            }
+            let published_ns = clock.now_ns();
+
+            // --- record (after the deadline-critical part) ---
+            timing.counters_mut().ticks += 1;
+            let mut tick_timing = TickTiming {
+                missed_deadlines: timing.counters().missed_deadlines,
+                stale_ticks: timing.counters().stale_ticks,
+                ..TickTiming::default()
+            };
+            if scheduled {
+                let latency = wake_ns.saturating_sub(deadline_ns);
+                timing.record(Metric::WakeLatency, latency);
+                tick_timing.wake_latency_ns = wake_ns as i64 - deadline_ns as i64;
+                if let Some(previous) = previous_wake_ns {
+                    timing.record(Metric::LoopPeriod, wake_ns - previous);
+                }
+                previous_wake_ns = Some(wake_ns);
+            }
+            if let Some(state) = &fresh {
+                let compute = published_ns - state_ns;
+                let age = state_ns.saturating_sub(state.header.publish_time_ns);
+                timing.record(Metric::Compute, compute);
+                timing.record(Metric::StateAge, age);
+                tick_timing.compute_ns = compute;
+                tick_timing.state_age_ns = age;
+                if state.last_round_trip_ns != 0 {
+                    timing.record(Metric::RoundTrip, state.last_round_trip_ns);
+                    tick_timing.round_trip_ns = state.last_round_trip_ns;
+                }
+                if state.last_command_age_ns != u64::MAX {
+                    timing.record(Metric::CommandAge, state.last_command_age_ns);
+                }
+                if mode == LoopMode::Realtime && phase.refine(state) {
+                    schedule.realign(phase.schedule_origin_ns(lead_ns));
+                }
+            }
+            self.publish_telemetry(run_id, tick, &view, &tick_timing);
+            observer.on_tick(run_id, tick);
+
+            // --- end of run? ---
+            if fresh.is_some_and(|s| StateFlags(s.flags).contains(StateFlags::RUN_END)) {
+                return (RunEnd::Completed, None);
+            }
+            let now = clock.now_ns();
+            if now.saturating_sub(last_fresh_ns) > silent_ns {
+                return (RunEnd::PlantSilent, None);
+            }
+
+            // --- next deadline: skip the missed ones, no burst ---
+            if scheduled {
+                timing.counters_mut().missed_deadlines += schedule.advance(now);
+            } else if mode == LoopMode::Realtime {
+                // The run's first tick was not on the schedule: start at the first future
+                // deadline of the plant's grid.
+                schedule =
+                    TickSchedule::starting_after(phase.schedule_origin_ns(lead_ns), period_ns, now);
+            }
+            timing.maybe_rotate(now);
+            tick += 1;
+        }
+    }
+
+    fn publish_command(&self, run_id: u64, tick: u64, view: &TickView) {
+        let clock = self.clock;
+        let sent = services::publish_with(&self.ports.command, |slot| {
+            slot.write(ControlCommand {
+                header: Header::new::<ControlCommand>(run_id, tick, clock.now_ns()),
+                state_seq: view.state_seq,
+                state_publish_time_ns: view.state_publish_ns,
+                u: view.law.output.u,
+                mode: view.mode,
+                reserved: 0,
+            });
+        });
+        if sent.is_ok() {
+            let _ = self.ports.command_notifier.notify();
+        }
+    }
+
+    fn publish_telemetry(&self, run_id: u64, tick: u64, view: &TickView, timing: &TickTiming) {
+        let clock = self.clock;
+        let d = &view.law.output.diagnostics;
+        let r = &view.law.reference;
+        let _ = services::publish_with(&self.ports.telemetry, |slot| {
+            slot.write(Telemetry {
+                header: Header::new::<Telemetry>(run_id, tick, clock.now_ns()),
+                state_seq: view.state_seq,
+                sim_time_ns: view.sim_time_ns,
+                reference_pos: r.pos,
+                reference_vel: r.vel,
+                reference_acc: r.acc,
+                q: view.q,
+                qd: view.qd,
+                u: view.law.output.u,
+                z1: d.z1,
+                z2: d.z2,
+                z3: d.z3,
+                k: d.k,
+                w_o: d.w_o,
+                disturbance_true: view.disturbance_true,
+                timing: *timing,
+                mode: view.mode,
+                state_flags: view.state_flags,
+            });
+        });
+    }
+}
+
+/// Sorts a received state: `Ok(Some)` usable, `Ok(None)` not newer than the last one used,
+/// `Err` refused (with the header error, if that was the reason).
+fn classify(
+    state: &PlantState,
+    run_id: u64,
+    last_seq: u64,
+) -> Result<Option<Incoming>, Option<HeaderError>> {
+    state.header.check::<PlantState>().map_err(Some)?;
+    if state.header.run_id == 0 {
+        return Err(None);
+    }
+    if state.header.run_id != run_id {
+        return Ok(Some(Incoming::OtherRun(*state)));
+    }
+    if state.header.seq <= last_seq {
+        return Ok(None);
+    }
+    let finite = state.q.iter().chain(&state.qd).all(|v| v.is_finite());
+    if !finite {
+        return Err(None);
+    }
+    Ok(Some(Incoming::Fresh(*state)))
+}
