@@ -2,6 +2,7 @@
 
 pub mod config;
 pub mod control;
+pub mod inprocess;
 pub mod ipc;
 pub mod reference;
 pub mod rt;

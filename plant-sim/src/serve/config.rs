@@ -26,7 +26,8 @@ pub struct PlantConfig {
     pub scenario: String,
     /// Overrides the scenario's seed.
     pub seed: Option<u64>,
-    /// Overrides the scenario's duration, s.
+    /// Overrides the scenario's duration, s; payload events that would begin after it are
+    /// dropped.
     pub duration_s: Option<f64>,
     /// 0: a fresh id per start.
     pub run_id: u64,
@@ -105,7 +106,9 @@ impl PlantConfig {
             scenario.seed = seed;
         }
         if let Some(duration) = self.duration_s {
+            // A shortened run keeps the payload events that begin within it.
             scenario.duration_s = duration;
+            scenario.payload.retain(|p| p.attach_s <= duration);
         }
         scenario
             .validate()

@@ -1,0 +1,82 @@
+//! A lockstep Task I run over iceoryx2 gives the same trajectory, bit for bit, as the same run
+//! in one process.
+
+use std::time::Duration;
+
+use auvms_daemon::control::config::ControllerConfig;
+use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir, TelemetryRecorder};
+
+const TASK1_TICKS: usize = 15_001;
+
+#[test]
+fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
+    let prefix = unique_prefix("lockstep-bits");
+    let dir = ScratchDir::new("lockstep-bits");
+    let out = dir.path().join("timing");
+    let mut recorder = TelemetryRecorder::new(&prefix);
+
+    let mut controller = ChildGuard::spawn(
+        &binary("auvms-controller"),
+        &[
+            "--mode",
+            "lockstep",
+            "--prefix",
+            &prefix,
+            "--scenario",
+            "task1",
+            "--runs",
+            "1",
+            "--output-dir",
+            out.to_str().unwrap(),
+        ],
+        &dir.path().join("controller.log"),
+    );
+    controller.wait_for_log("serving lockstep", Duration::from_secs(10));
+    let mut plant = ChildGuard::spawn(
+        &binary("auvms-plant"),
+        &[
+            "serve",
+            "--mode",
+            "lockstep",
+            "--prefix",
+            &prefix,
+            "--scenario",
+            "task1",
+        ],
+        &dir.path().join("plant.log"),
+    );
+    recorder.record_until(Duration::from_secs(60), |s| s.len() >= TASK1_TICKS);
+    assert!(
+        plant.wait_exit(Duration::from_secs(30)).success(),
+        "{}",
+        plant.stderr()
+    );
+    assert!(
+        controller.wait_exit(Duration::from_secs(10)).success(),
+        "{}",
+        controller.stderr()
+    );
+
+    let scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+    let expected = auvms_daemon::inprocess::run(
+        &plant_sim::default_model(),
+        &scenario,
+        &ControllerConfig::default(),
+    )
+    .unwrap();
+
+    let over_ipc = &recorder.samples;
+    assert_eq!(over_ipc.len(), TASK1_TICKS, "telemetry of every tick");
+    assert_eq!(expected.ticks.len(), TASK1_TICKS);
+    let bits = |v: &[f64; 9]| v.map(f64::to_bits);
+    for (k, (ipc, local)) in over_ipc.iter().zip(&expected.ticks).enumerate() {
+        assert_eq!(
+            ipc.state_seq, k as u64,
+            "tick {k} answered state {}",
+            ipc.state_seq
+        );
+        assert_eq!(bits(&ipc.q), bits(&local.q), "q differs at tick {k}");
+        assert_eq!(bits(&ipc.qd), bits(&local.qd), "q' differs at tick {k}");
+        assert_eq!(bits(&ipc.u), bits(&local.u), "u differs at tick {k}");
+    }
+}
