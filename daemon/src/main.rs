@@ -12,6 +12,12 @@ use auvms_daemon::timing::{report, HistogramSummary};
 use clap::Parser;
 use plant_sim::serve::LoopMode;
 
+/// Small blocks freed on the loop thread are reused there, so its steady state makes no heap
+/// allocation (iceoryx2 0.10 boxes a sample state per loan; see `rt::alloc`).
+#[global_allocator]
+static ALLOCATOR: auvms_daemon::rt::alloc::RecyclingAllocator =
+    auvms_daemon::rt::alloc::RecyclingAllocator::system();
+
 #[derive(Parser)]
 #[command(
     name = "auvms-controller",

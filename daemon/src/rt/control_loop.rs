@@ -108,6 +108,9 @@ pub fn serve(
     let names = ServiceNames::new(&config.service_prefix).map_err(IpcError::from)?;
     let rt = rt_setup::apply_to_current_thread(&config.rt, options.require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
+    // iceoryx2's per-loan boxes are recycled on this thread (when the binary installs
+    // `rt::alloc::RecyclingAllocator`), so the steady-state loop does not touch the heap.
+    super::alloc::recycle_on_this_thread();
     let (_node, ports) = ControllerPorts::open(&names)?;
     let clock = MonotonicClock::new();
     let interval_ns = (config.timing.interval_s * 1e9).round() as u64;

@@ -4,6 +4,7 @@
 //! The clock, the tick schedule, the real-time set-up and the SIGTERM flag are shared with the
 //! plant process and live in the lower crate, [`plant_sim::serve`]; they are re-exported here.
 
+pub mod alloc;
 pub mod baseline;
 pub mod control_loop;
 pub mod law;

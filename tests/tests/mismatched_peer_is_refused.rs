@@ -1,0 +1,107 @@
+//! A peer with another protocol version or message layout is refused with an error that says so.
+
+use std::time::Duration;
+
+use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir};
+use iceoryx2::prelude::*;
+use ipc_types::{Header, PlantState, ServiceNames, PROTOCOL_VERSION};
+use plant_sim::serve::services;
+
+/// What a future plant might publish: a new version of the state with another layout.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("auvms::PlantState.v2")]
+#[repr(C)]
+struct FuturePlantState {
+    header: Header,
+    q: [f64; 12],
+}
+
+const FOREIGN_VERSION: u32 = PROTOCOL_VERSION + 98;
+
+#[test]
+fn a_state_service_of_another_message_layout_is_refused_at_start_up() {
+    let prefix = unique_prefix("layout-mismatch");
+    let dir = ScratchDir::new("layout-mismatch");
+    let names = ServiceNames::new(&prefix).unwrap();
+    let node = services::create_node("future-plant").unwrap();
+    let _future_state = node
+        .service_builder(&ServiceName::new(&names.plant_state()).unwrap())
+        .publish_subscribe::<FuturePlantState>()
+        .history_size(1)
+        .subscriber_max_buffer_size(1)
+        .open_or_create()
+        .unwrap();
+
+    let mut controller = ChildGuard::spawn(
+        &binary("auvms-controller"),
+        &["--prefix", &prefix, "--runs", "1"],
+        &dir.path().join("controller.log"),
+    );
+    let status = controller.wait_exit(Duration::from_secs(10));
+    let log = controller.stderr();
+    assert_eq!(status.code(), Some(2), "{log}");
+    assert!(
+        log.contains("different protocol version or message layout"),
+        "{log}"
+    );
+    assert!(log.contains(&names.plant_state()), "{log}");
+
+    let mut plant = ChildGuard::spawn(
+        &binary("auvms-plant"),
+        &["serve", "--prefix", &prefix, "--duration-s", "1"],
+        &dir.path().join("plant.log"),
+    );
+    let status = plant.wait_exit(Duration::from_secs(10));
+    let log = plant.stderr();
+    assert_eq!(status.code(), Some(2), "{log}");
+    assert!(
+        log.contains("different protocol version or message layout"),
+        "{log}"
+    );
+}
+
+#[test]
+fn a_state_stamped_with_another_protocol_version_is_refused_with_that_version_named() {
+    let prefix = unique_prefix("version-mismatch");
+    let dir = ScratchDir::new("version-mismatch");
+    let names = ServiceNames::new(&prefix).unwrap();
+    let mut controller = ChildGuard::spawn(
+        &binary("auvms-controller"),
+        &["--mode", "lockstep", "--prefix", &prefix],
+        &dir.path().join("controller.log"),
+    );
+    controller.wait_for_log("serving lockstep", Duration::from_secs(10));
+
+    let node = services::create_node("foreign-plant").unwrap();
+    let s = services::open_services(&node, &names).unwrap();
+    let publisher = s.state.publisher_builder().create().unwrap();
+    let notifier = s.state_event.notifier_builder().create().unwrap();
+    let mut header = Header::new::<PlantState>(7, 0, plant_sim::serve::clock::monotonic_now_ns());
+    header.protocol_version = FOREIGN_VERSION;
+    let state = PlantState {
+        header,
+        sim_time_ns: 0,
+        q: [0.0; 9],
+        qd: [0.0; 9],
+        qdd_true: [0.0; 9],
+        disturbance_true: [0.0; 9],
+        u_applied: [0.0; 9],
+        last_round_trip_ns: 0,
+        last_command_age_ns: u64::MAX,
+        flags: 0,
+        reserved: 0,
+    };
+    services::publish_with(&publisher, |slot| {
+        slot.write(state);
+    })
+    .unwrap();
+    notifier.notify().unwrap();
+
+    controller.wait_for_log(
+        &format!(
+            "peer speaks protocol version {FOREIGN_VERSION}, this build speaks {PROTOCOL_VERSION}"
+        ),
+        Duration::from_secs(10),
+    );
+    assert!(!controller.stderr().contains("run 7 started"));
+}
