@@ -10,6 +10,12 @@ use clap::{Parser, Subcommand};
 use ipc_types::ModelParams;
 use plant_sim::simulate::{write_csv, OpenLoopRun};
 
+/// Small blocks freed on the serving loop's thread are reused there, so its steady state makes
+/// no heap allocation (iceoryx2 0.10 boxes a sample state per loan).
+#[global_allocator]
+static ALLOCATOR: plant_sim::serve::alloc::RecyclingAllocator =
+    plant_sim::serve::alloc::RecyclingAllocator::system();
+
 #[derive(Parser)]
 #[command(name = "auvms-plant", version, about = "The coupled 9-DOF AUVMS plant")]
 struct Cli {

@@ -13,9 +13,9 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use auvms_daemon::config::DaemonConfig;
-use auvms_daemon::rt::alloc::RecyclingAllocator;
 use auvms_daemon::rt::control_loop::{self, ServeOptions, TickObserver};
 use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir};
+use plant_sim::serve::alloc::RecyclingAllocator;
 use plant_sim::serve::LoopMode;
 
 thread_local! {

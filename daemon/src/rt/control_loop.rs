@@ -109,8 +109,8 @@ pub fn serve(
     let rt = rt_setup::apply_to_current_thread(&config.rt, options.require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
     // iceoryx2's per-loan boxes are recycled on this thread (when the binary installs
-    // `rt::alloc::RecyclingAllocator`), so the steady-state loop does not touch the heap.
-    super::alloc::recycle_on_this_thread();
+    // `RecyclingAllocator`), so the steady-state loop does not touch the heap.
+    plant_sim::serve::alloc::recycle_on_this_thread();
     let (_node, ports) = ControllerPorts::open(&names)?;
     let clock = MonotonicClock::new();
     let interval_ns = (config.timing.interval_s * 1e9).round() as u64;

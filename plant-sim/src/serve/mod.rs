@@ -2,9 +2,10 @@
 //! applies the controller's commands, in real time (its own 1 kHz clock) or in lockstep.
 //!
 //! Also home of what both processes share and the plant crate, being the lower crate of the
-//! two, can offer the daemon: the clock and tick schedule, the real-time set-up, the SIGTERM
-//! flag and the service definitions.
+//! two, can offer the daemon: the clock and tick schedule, the real-time set-up, the recycling
+//! allocator, the SIGTERM flag and the service definitions.
 
+pub mod alloc;
 pub mod clock;
 pub mod config;
 pub mod mode;

@@ -200,6 +200,7 @@ pub fn serve(
     };
     let rt = rt_setup::apply_to_current_thread(&config.rt, require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
+    super::alloc::recycle_on_this_thread();
     let (_node, ports) = PlantPorts::open(&names)?;
     let clock = MonotonicClock::new();
 
