@@ -6,7 +6,7 @@
 //! histogram (V2, deflate-compressed, as HdrHistogram's Java `HistogramLogWriter` writes them)
 //! into an in-memory interval log per metric, and returns the texts when the run ends.
 
-use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError};
+use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
 use hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder;
@@ -48,10 +48,7 @@ impl Collector {
 
     /// A reset batch, if the writer has one back.
     pub fn try_take_spare(&mut self) -> Option<Box<IntervalBatch>> {
-        match self.spares.try_recv() {
-            Ok(batch) => Some(batch),
-            Err(TryRecvError::Empty | TryRecvError::Disconnected) => None,
-        }
+        self.spares.try_recv().ok()
     }
 
     /// Gives a full batch to the writer. The channel holds every batch in circulation, so this

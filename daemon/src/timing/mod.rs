@@ -118,7 +118,7 @@ impl RunTiming {
     /// Allocates every histogram of a run and starts the `.hlog` writer thread; `interval_ns` is
     /// the span of one `.hlog` interval.
     pub fn new(interval_ns: u64) -> std::io::Result<Self> {
-        let collector = collector::Collector::start(INTERVAL_POOL - 1, || IntervalBatch::new())?;
+        let collector = collector::Collector::start(INTERVAL_POOL - 1, IntervalBatch::new)?;
         Ok(Self {
             totals: std::array::from_fn(|_| new_histogram()),
             current: Some(IntervalBatch::new()),
