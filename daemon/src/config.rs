@@ -107,7 +107,7 @@ impl DaemonConfig {
 
     /// The effective config as TOML (what `--print-config` prints).
     pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
     }
 
     /// Loop period, ns.

@@ -77,7 +77,7 @@ impl PlantConfig {
 
     /// The effective config as TOML (what `--print-config` prints).
     pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
     }
 
     pub fn validate(&self) -> Result<(), ConfigError> {
