@@ -328,17 +328,11 @@ impl Loop<'_> {
     }
 
     /// The newest usable state, waiting on the state event until `give_up_ns`.
-    fn receive(
-        &mut self,
-        run_id: u64,
-        last_seq: u64,
-        give_up_ns: u64,
-        counters: &mut RunCounters,
-    ) -> Incoming {
+    fn receive(&mut self, wanted: Wanted, give_up_ns: u64, counters: &mut RunCounters) -> Incoming {
         loop {
             if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
                 services::drain_events(&self.ports.state_listener);
-                match classify(&state, run_id, last_seq) {
+                match classify(&state, &wanted) {
                     Ok(Some(incoming)) => return incoming,
                     Ok(None) => {}
                     Err(rejection) => {
@@ -357,7 +351,7 @@ impl Loop<'_> {
             if woke == EventWait::DeadlineReached {
                 // One last look: the state may have landed with the deadline.
                 return match services::receive_latest(&self.ports.state) {
-                    Ok(Some(state)) => match classify(&state, run_id, last_seq) {
+                    Ok(Some(state)) => match classify(&state, &wanted) {
                         Ok(Some(incoming)) => incoming,
                         Ok(None) => Incoming::Nothing,
                         Err(_) => {
@@ -425,7 +419,20 @@ impl Loop<'_> {
             };
             let incoming = match in_hand.take() {
                 Some(state) => Incoming::Fresh(state),
-                None => self.receive(run_id, last_seq, give_up_ns, timing.counters_mut()),
+                None => {
+                    // realtime: a state published more than half a period before this tick's
+                    // plant tick belongs to an earlier tick (this loop was late for it);
+                    // answering it now would lock the loop one tick behind the plant, so wait
+                    // for this tick's state instead.
+                    let not_before_ns =
+                        scheduled.then(|| (deadline_ns + lead_ns).saturating_sub(period_ns / 2));
+                    let wanted = Wanted {
+                        run_id,
+                        after_seq: last_seq,
+                        not_before_ns,
+                    };
+                    self.receive(wanted, give_up_ns, timing.counters_mut())
+                }
             };
             let state_ns = clock.now_ns();
 
@@ -584,21 +591,34 @@ impl Loop<'_> {
     }
 }
 
-/// Sorts a received state: `Ok(Some)` usable, `Ok(None)` not newer than the last one used,
-/// `Err` refused (with the header error, if that was the reason).
-fn classify(
-    state: &PlantState,
+/// Which state a tick waits for.
+struct Wanted {
     run_id: u64,
-    last_seq: u64,
-) -> Result<Option<Incoming>, Option<HeaderError>> {
+    /// Only states after this sequence number are fresh.
+    after_seq: u64,
+    /// Only states published at or after this time are this tick's.
+    not_before_ns: Option<u64>,
+}
+
+/// Sorts a received state: `Ok(Some)` usable, `Ok(None)` not the one this tick waits for,
+/// `Err` refused (with the header error, if that was the reason).
+fn classify(state: &PlantState, wanted: &Wanted) -> Result<Option<Incoming>, Option<HeaderError>> {
     state.header.check::<PlantState>().map_err(Some)?;
     if state.header.run_id == 0 {
         return Err(None);
     }
-    if state.header.run_id != run_id {
+    if state.header.run_id != wanted.run_id {
         return Ok(Some(Incoming::OtherRun(*state)));
     }
-    if state.header.seq <= last_seq {
+    if state.header.seq <= wanted.after_seq {
+        return Ok(None);
+    }
+    let last_of_run = StateFlags(state.flags).contains(StateFlags::RUN_END);
+    if !last_of_run
+        && wanted
+            .not_before_ns
+            .is_some_and(|t| state.header.publish_time_ns < t)
+    {
         return Ok(None);
     }
     let finite = state.q.iter().chain(&state.qd).all(|v| v.is_finite());
