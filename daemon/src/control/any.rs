@@ -10,6 +10,9 @@ use super::{
 };
 use crate::reference::ReferenceSample;
 
+// Held by value (about 1.7 kB for FSMADRC): boxing the large variant would only put the
+// real-time state behind a pointer.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyController {
     Fsmadrc(Fsmadrc),
@@ -28,7 +31,7 @@ impl AnyController {
         actuator_limits: &[f64; CHANNELS],
     ) -> Result<Self, ConfigError> {
         config.validate()?;
-        let limits = OutputLimits(config.effective_limits(actuator_limits)?);
+        let limits = OutputLimits::new(config.effective_limits(actuator_limits)?)?;
         let (b0, h) = (&config.b0, config.sample_period_s);
         Ok(match config.kind {
             ControllerKind::Fsmadrc => Self::Fsmadrc(Fsmadrc::new(&config.fsmadrc, b0, h, limits)),
