@@ -7,7 +7,7 @@
 //! ```toml
 //! kind = "fsmadrc"              # fsmadrc | smadrc | ladrc | pid | cflc
 //! sample_period_s = 0.001
-//! b0 = [0.01, 0.01, 0.01, 0.1, 0.1, 0.1, 2.0, 2.0, 2.0]
+//! b0 = [1.23e-2, 8.50e-3, 8.78e-3, 0.172, 0.144, 0.112, 3.31, 2.33, 17.8]
 //! # output_limits = [...]     # optional; the tighter of these and the actuator limits wins
 //!
 //! [fsmadrc]
