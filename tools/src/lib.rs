@@ -4,3 +4,6 @@
 pub mod metrics;
 pub mod plot;
 pub mod trace;
+pub mod csv;
+pub mod report;
+pub mod timing;
