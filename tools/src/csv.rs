@@ -17,7 +17,13 @@ pub fn header() -> String {
         columns.extend(CHANNEL_NAMES.iter().map(|c| format!("{group}_{c}")));
     }
     columns.extend(
-        ["wake_latency_ns", "compute_ns", "round_trip_ns", "missed_deadlines"].map(String::from),
+        [
+            "wake_latency_ns",
+            "compute_ns",
+            "round_trip_ns",
+            "missed_deadlines",
+        ]
+        .map(String::from),
     );
     columns.join(",")
 }

@@ -1,9 +1,10 @@
 //! The `auvms` command's library: running the paper's tasks, recording, reporting, plotting,
 //! benchmarking, tuning and sweeping. `main.rs` only parses arguments and maps errors.
 
+pub mod csv;
+pub mod figures;
 pub mod metrics;
 pub mod plot;
-pub mod trace;
-pub mod csv;
 pub mod report;
 pub mod timing;
+pub mod trace;

@@ -121,8 +121,5 @@ impl TimingHistograms {
 
 /// Missed deadlines of a run: the controller's running count at its last tick.
 pub fn missed_deadlines(trace: &Trace) -> u64 {
-    trace
-        .ticks
-        .last()
-        .map_or(0, |t| t.timing.missed_deadlines)
+    trace.ticks.last().map_or(0, |t| t.timing.missed_deadlines)
 }
