@@ -11,7 +11,12 @@ use plotters::style::RGBColor;
 const DEPTH: f64 = 5.0;
 const STEPS: usize = 200;
 
+/// Labels the whole decades only (p0, p90, p99, ...): the axis is `-log10(1 - p)`.
 fn percentile_label(x: f64) -> String {
+    if (x - x.round()).abs() > 1e-6 || x < -1e-6 {
+        return String::new();
+    }
+    let x = x.round();
     let p = 100.0 * (1.0 - 10f64.powf(-x));
     if p >= 99.0 {
         format!("p{p:.3}")

@@ -86,6 +86,7 @@ fn draw_panel<DB: DrawingBackend>(
             .y_desc(&panel.y_label)
             .x_label_formatter(&x_fmt)
             .label_style(label_style)
+            .light_line_style(WHITE)
             .draw()?;
         for s in &panel.series {
             draw_series(&mut chart, s)?;
@@ -101,6 +102,7 @@ fn draw_panel<DB: DrawingBackend>(
             .y_desc(&panel.y_label)
             .x_label_formatter(&x_fmt)
             .label_style(label_style)
+            .light_line_style(WHITE)
             .draw()?;
         for s in &panel.series {
             draw_series(&mut chart, s)?;
