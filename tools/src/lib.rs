@@ -1,9 +1,11 @@
 //! The `auvms` command's library: running the paper's tasks, recording, reporting, plotting,
 //! benchmarking, tuning and sweeping. `main.rs` only parses arguments and maps errors.
 
+pub mod cost;
 pub mod csv;
 pub mod figures;
 pub mod metrics;
+pub mod nelder_mead;
 pub mod plot;
 pub mod report;
 pub mod timing;

@@ -229,3 +229,17 @@ mod tests {
         assert_eq!(metrics.rms_joint_error_rad, 0.0);
     }
 }
+
+/// Per-channel rms tracking error over a run (m or rad; angles wrapped).
+pub fn rms_channel_errors(trace: &Trace) -> [f64; CHANNELS] {
+    let n = trace.ticks.len().max(1) as f64;
+    std::array::from_fn(|i| {
+        (trace
+            .ticks
+            .iter()
+            .map(|t| tracking_error(t, i).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt()
+    })
+}
