@@ -10,3 +10,4 @@ pub mod plot;
 pub mod report;
 pub mod timing;
 pub mod trace;
+pub mod outputs;

@@ -1,0 +1,105 @@
+//! Everything written for one `auvms run` from its traces: metrics, `report.json`,
+//! `report.md`, one telemetry CSV per controller, the task's figures and one latency plot per
+//! run.
+
+use std::path::Path;
+
+use ipc_types::scenario::Scenario;
+
+use crate::figures::{self, latency_figure, FigureSet};
+use crate::metrics::{self, EndEffectorFn};
+use crate::report::{ControllerReport, Report};
+use crate::timing::{missed_deadlines, Mode, TimingHistograms};
+use crate::trace::Trace;
+
+/// Why the outputs could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error("{path}: {source}")]
+    Io {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Figure(#[from] figures::FigureError),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+/// The report of a set of runs on one scenario (no files written).
+pub fn build_report(
+    scenario: &Scenario,
+    mode: Mode,
+    seed: u64,
+    traces: &[Trace],
+    end_effector: EndEffectorFn,
+) -> Report {
+    let controllers = traces
+        .iter()
+        .map(|trace| {
+            let metrics = metrics::compute(trace, &scenario.actuator_limits, end_effector);
+            let timing = TimingHistograms::from_trace(trace).report(mode, missed_deadlines(trace));
+            (trace.controller.clone(), ControllerReport { metrics, timing })
+        })
+        .collect();
+    Report {
+        task: scenario.name.clone(),
+        mode,
+        seed,
+        controllers,
+    }
+}
+
+/// Writes every output file into `dir` (created if missing) and returns the report.
+pub fn write_all(
+    dir: &Path,
+    scenario: &Scenario,
+    mode: Mode,
+    seed: u64,
+    traces: &[Trace],
+    end_effector: EndEffectorFn,
+) -> Result<Report, OutputError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let report = build_report(scenario, mode, seed, traces, end_effector);
+    for trace in traces {
+        let path = dir.join(format!("telemetry_{}.csv", trace.controller));
+        crate::csv::write_file(trace, &path).map_err(io(&path))?;
+    }
+    let set = FigureSet {
+        task: &scenario.name,
+        traces,
+        limits: &scenario.actuator_limits,
+        end_effector,
+    };
+    let mut written = if is_hover_task(scenario) {
+        figures::task2_figures(&set, dir)?
+    } else {
+        figures::task1_figures(&set, dir)?
+    };
+    for trace in traces {
+        let figure = latency_figure(
+            &trace.controller,
+            mode.name(),
+            &TimingHistograms::from_trace(trace),
+            mode == Mode::Realtime,
+        );
+        figures::render(&figure, dir)?;
+        written.push((figure.title, format!("{}.png", figure.file_stem)));
+    }
+    report.write(dir, &written).map_err(io(dir))?;
+    Ok(report)
+}
+
+/// Task II-like scenarios (the vehicle holds still, only the joints move) get the paper's
+/// Task II figures; every other scenario gets the Task I set.
+pub fn is_hover_task(scenario: &Scenario) -> bool {
+    use ipc_types::scenario::ChannelTrajectory;
+    scenario.reference[..6]
+        .iter()
+        .all(|r| matches!(r, ChannelTrajectory::Constant { .. }))
+}
