@@ -11,3 +11,5 @@ pub mod report;
 pub mod timing;
 pub mod trace;
 pub mod outputs;
+pub mod clock;
+pub mod selection;
