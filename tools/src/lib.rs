@@ -1,15 +1,16 @@
 //! The `auvms` command's library: running the paper's tasks, recording, reporting, plotting,
 //! benchmarking, tuning and sweeping. `main.rs` only parses arguments and maps errors.
 
+pub mod clock;
 pub mod cost;
 pub mod csv;
 pub mod figures;
 pub mod metrics;
 pub mod nelder_mead;
+pub mod outputs;
 pub mod plot;
 pub mod report;
+pub mod selection;
+pub mod sweep;
 pub mod timing;
 pub mod trace;
-pub mod outputs;
-pub mod clock;
-pub mod selection;

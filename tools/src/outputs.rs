@@ -44,7 +44,10 @@ pub fn build_report(
         .map(|trace| {
             let metrics = metrics::compute(trace, &scenario.actuator_limits, end_effector);
             let timing = TimingHistograms::from_trace(trace).report(mode, missed_deadlines(trace));
-            (trace.controller.clone(), ControllerReport { metrics, timing })
+            (
+                trace.controller.clone(),
+                ControllerReport { metrics, timing },
+            )
         })
         .collect();
     Report {

@@ -1,0 +1,125 @@
+//! The real `auvms-plant` and `auvms-controller` processes of a run: found next to the `auvms`
+//! executable, started with arguments, stopped with SIGTERM (so the daemon writes its timing
+//! files) and reaped, also when the run fails half-way.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use super::RunError;
+
+/// The plant simulator binary.
+pub const PLANT_BIN: &str = "auvms-plant";
+/// The controller daemon binary.
+pub const CONTROLLER_BIN: &str = "auvms-controller";
+
+/// How long a process gets to exit after SIGTERM before it is killed.
+const TERM_GRACE: Duration = Duration::from_secs(5);
+
+/// `name` in the folder of the running executable (cargo puts all of a workspace's binaries in
+/// one target folder).
+pub fn sibling_binary(name: &str) -> Result<PathBuf, RunError> {
+    let exe = std::env::current_exe().map_err(|e| RunError::Binary {
+        name: name.into(),
+        reason: format!("cannot locate the running executable: {e}"),
+    })?;
+    let dir = exe.parent().unwrap_or(Path::new("."));
+    // Test binaries live one level down, in `deps/`.
+    let candidates = [dir.join(name), dir.join("..").join(name)];
+    candidates
+        .iter()
+        .find(|p| p.is_file())
+        .cloned()
+        .ok_or_else(|| RunError::Binary {
+            name: name.into(),
+            reason: format!(
+                "not found next to {} (build it: cargo build --release --workspace --bins)",
+                exe.display()
+            ),
+        })
+}
+
+/// A child process that is terminated and reaped when dropped.
+pub struct Managed {
+    name: String,
+    child: Option<Child>,
+}
+
+impl Managed {
+    /// Starts `binary` with `args`; its stderr goes to `log` (one file per process in the
+    /// output folder), its stdout is discarded.
+    pub fn spawn(binary: &Path, args: &[String], log: &Path) -> Result<Self, RunError> {
+        let name = binary
+            .file_name()
+            .map_or_else(|| binary.display().to_string(), |n| n.to_string_lossy().into());
+        let stderr = std::fs::File::create(log).map_err(|e| RunError::Io {
+            path: log.to_owned(),
+            source: e,
+        })?;
+        let child = Command::new(binary)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(stderr)
+            .spawn()
+            .map_err(|e| RunError::Binary {
+                name: name.clone(),
+                reason: format!("cannot start {}: {e}", binary.display()),
+            })?;
+        Ok(Self {
+            name,
+            child: Some(child),
+        })
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The exit status if the process has ended.
+    pub fn try_status(&mut self) -> Option<ExitStatus> {
+        self.child.as_mut()?.try_wait().ok().flatten()
+    }
+
+    /// Sends SIGTERM, waits up to the grace period, then kills; returns the exit status.
+    pub fn terminate(&mut self) -> Option<ExitStatus> {
+        let mut child = self.child.take()?;
+        if let Ok(Some(status)) = child.try_wait() {
+            return Some(status);
+        }
+        if let Ok(pid) = i32::try_from(child.id()) {
+            // SAFETY: plain syscall on our own child's pid, which has not been reaped yet.
+            unsafe {
+                libc::kill(pid, libc::SIGTERM);
+            }
+        }
+        let deadline = Instant::now() + TERM_GRACE;
+        while Instant::now() < deadline {
+            if let Ok(Some(status)) = child.try_wait() {
+                return Some(status);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = child.kill();
+        child.wait().ok()
+    }
+}
+
+impl Drop for Managed {
+    fn drop(&mut self) {
+        self.terminate();
+    }
+}
+
+/// The last non-empty line of a process's log, for error messages.
+pub fn last_log_line(log: &Path) -> String {
+    std::fs::read_to_string(log)
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .map(str::to_owned)
+        })
+        .unwrap_or_default()
+}
