@@ -14,3 +14,4 @@ pub mod selection;
 pub mod sweep;
 pub mod timing;
 pub mod trace;
+pub mod tune;

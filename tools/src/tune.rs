@@ -1,0 +1,138 @@
+//! `auvms tune`: derivative-free tuning of a controller's gains on in-process runs, with the
+//! one cost of [`crate::cost`], so that every controller is tuned by the same measure.
+//!
+//! Gains are tuned per channel group (translation x, y, z; rotation phi, theta, psi; joints
+//! th1..th3), which share units and roughly their dynamics: 3 x (gains per channel) unknowns
+//! instead of 9 x. The optimiser works on the logarithm of each gain (gains are positive and
+//! span decades), starting from the controller's shipped defaults, with Nelder-Mead.
+
+use auvms_daemon::control::config::{ControllerConfig, ControllerKind};
+use ipc_types::CHANNELS;
+
+use crate::nelder_mead::{minimise, Minimum};
+
+/// The channel groups: translation, rotation, joints.
+pub const GROUPS: [[usize; 3]; 3] = [[0, 1, 2], [3, 4, 5], [6, 7, 8]];
+pub const GROUP_NAMES: [&str; 3] = ["translation", "rotation", "joints"];
+
+/// Initial simplex step in log space: a factor of e^0.7 = 2 either way.
+const LOG_STEP: f64 = 0.7;
+/// Stop when the simplex's costs agree to this relative tolerance.
+const TOLERANCE: f64 = 1e-4;
+
+/// A gain array of a config section, by name, for reading and writing.
+type GainArray = (
+    &'static str,
+    fn(&ControllerConfig) -> [f64; CHANNELS],
+    fn(&mut ControllerConfig) -> &mut [f64; CHANNELS],
+);
+
+/// The gains `auvms tune` adjusts for `kind`; FSMADRC's are the paper's and are not tuned.
+pub fn tuned_gains(kind: ControllerKind) -> &'static [GainArray] {
+    match kind {
+        ControllerKind::Pid => &[
+            ("kp", |c| c.pid.kp, |c| &mut c.pid.kp),
+            ("ki", |c| c.pid.ki, |c| &mut c.pid.ki),
+            ("kd", |c| c.pid.kd, |c| &mut c.pid.kd),
+        ],
+        ControllerKind::Cflc => &[
+            ("k_c", |c| c.cflc.k_c, |c| &mut c.cflc.k_c),
+            ("e_max", |c| c.cflc.e_max, |c| &mut c.cflc.e_max),
+            ("e_dot_max", |c| c.cflc.e_dot_max, |c| &mut c.cflc.e_dot_max),
+        ],
+        ControllerKind::Smadrc => &[
+            ("c", |c| c.smadrc.c, |c| &mut c.smadrc.c),
+            ("k", |c| c.smadrc.k, |c| &mut c.smadrc.k),
+            ("w_o", |c| c.smadrc.w_o, |c| &mut c.smadrc.w_o),
+        ],
+        ControllerKind::Ladrc => &[
+            ("w_c", |c| c.ladrc.w_c, |c| &mut c.ladrc.w_c),
+            ("w_o", |c| c.ladrc.w_o, |c| &mut c.ladrc.w_o),
+        ],
+        ControllerKind::Fsmadrc => &[],
+    }
+}
+
+/// The log-space point of `config`: per gain array, per group, the log of the group's mean.
+pub fn to_point(kind: ControllerKind, config: &ControllerConfig) -> Vec<f64> {
+    let mut x = Vec::new();
+    for (_, get, _) in tuned_gains(kind) {
+        let values = get(config);
+        for group in GROUPS {
+            let mean = group.iter().map(|&i| values[i]).sum::<f64>() / group.len() as f64;
+            x.push(mean.max(1e-12).ln());
+        }
+    }
+    x
+}
+
+/// `base` with the gains of point `x` (each group's channels set to `exp(x)`).
+pub fn from_point(kind: ControllerKind, base: &ControllerConfig, x: &[f64]) -> ControllerConfig {
+    let mut config = base.clone();
+    let mut values = x.iter();
+    for (_, _, set) in tuned_gains(kind) {
+        for group in GROUPS {
+            let v = values.next().map_or(1.0, |l| l.exp());
+            for &i in &group {
+                set(&mut config)[i] = v;
+            }
+        }
+    }
+    config
+}
+
+/// Tunes `base`'s gains for its kind; `cost` runs the scenario with a config and scores it.
+pub fn tune(
+    base: &ControllerConfig,
+    budget: usize,
+    mut cost: impl FnMut(&ControllerConfig) -> f64,
+) -> (ControllerConfig, Minimum) {
+    let kind = base.kind;
+    let start = to_point(kind, base);
+    let step = vec![LOG_STEP; start.len()];
+    let minimum = minimise(
+        |x| cost(&from_point(kind, base, x)),
+        &start,
+        &step,
+        budget,
+        TOLERANCE,
+    );
+    (from_point(kind, base, &minimum.x), minimum)
+}
+
+/// The tuned gains of `config` as the TOML section of its kind (`[pid]` with `kp = [...]`),
+/// the format of the shipped tuned-gains file.
+pub fn gains_toml(config: &ControllerConfig) -> String {
+    let kind = config.kind;
+    let mut out = format!("[{}]\n", kind.name());
+    for (name, get, _) in tuned_gains(kind) {
+        let values = get(config).map(|v| format!("{v:.6e}"));
+        out.push_str(&format!("{name} = [{}]\n", values.join(", ")));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_point_maps_back_to_the_same_gains() {
+        let base = ControllerConfig::default_for(ControllerKind::Pid);
+        let x = to_point(ControllerKind::Pid, &base);
+        assert_eq!(x.len(), 9);
+        let config = from_point(ControllerKind::Pid, &base, &x);
+        for i in 0..CHANNELS {
+            assert!((config.pid.kp[i] / base.pid.kp[i] - 1.0).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn the_gains_toml_parses_as_a_controller_config() {
+        let config = ControllerConfig::default_for(ControllerKind::Cflc);
+        let text = format!("kind = \"cflc\"\n{}", gains_toml(&config));
+        let parsed =
+            ControllerConfig::from_toml_str(&text, std::path::Path::new("t.toml")).unwrap();
+        assert!((parsed.cflc.k_c[0] / config.cflc.k_c[0] - 1.0).abs() < 1e-5);
+    }
+}
