@@ -15,3 +15,4 @@ pub mod sweep;
 pub mod timing;
 pub mod trace;
 pub mod tune;
+pub mod run;

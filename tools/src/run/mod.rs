@@ -1,0 +1,111 @@
+//! `auvms run`: every chosen controller in turn on one scenario and seed, then the report.
+//!
+//! Over IPC (realtime and lockstep modes) each run starts the real `auvms-controller` and
+//! `auvms-plant` processes with a service prefix unique to this invocation, and records the
+//! controller's telemetry through this process's own iceoryx2 subscriber. In `inprocess` mode
+//! the plant and the controller run in this process (no IPC, no timing beyond compute time).
+
+mod processes;
+
+use std::path::PathBuf;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use ipc_types::scenario::Scenario;
+
+use crate::metrics::EndEffectorFn;
+use crate::outputs::{self, OutputError};
+use crate::report::Report;
+use crate::timing::Mode;
+use crate::trace::Trace;
+
+pub use processes::{last_log_line, sibling_binary, Managed, CONTROLLER_BIN, PLANT_BIN};
+
+/// Why a run failed. Each variant prints as one line that says what to do.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("{name}: {reason}")]
+    Binary { name: String, reason: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{0}")]
+    Config(#[from] ipc_types::ConfigError),
+    #[error("iceoryx2: {0}")]
+    Ipc(String),
+    #[error("{controller} run: {reason}")]
+    Failed { controller: String, reason: String },
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+/// Produces one controller's trace on the plan's scenario.
+pub trait TraceSource {
+    /// Runs `controller`; `progress` receives the simulated time reached, s.
+    fn run(
+        &mut self,
+        controller: &str,
+        scenario: &Scenario,
+        progress: &dyn Fn(f64),
+    ) -> Result<Trace, RunError>;
+}
+
+/// What `auvms run` does.
+pub struct RunPlan {
+    /// The scenario, with `seed` already set to the run's seed.
+    pub scenario: Scenario,
+    pub mode: Mode,
+    pub controllers: Vec<&'static str>,
+    pub out: PathBuf,
+    /// Draw progress bars (off for `--json` and when stderr is not a terminal).
+    pub show_progress: bool,
+}
+
+fn progress_bar(plan: &RunPlan, controller: &str) -> ProgressBar {
+    if !plan.show_progress {
+        return ProgressBar::hidden();
+    }
+    let ticks = (plan.scenario.duration_s * 1000.0).round() as u64;
+    let bar = ProgressBar::new(ticks);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>8} [{bar:40}] {msg} simulated ({elapsed_precise})",
+        )
+        .expect("constant template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(controller.to_owned());
+    bar
+}
+
+/// Runs every controller of `plan` through `source` and writes all outputs into `plan.out`.
+pub fn execute(
+    plan: &RunPlan,
+    source: &mut dyn TraceSource,
+    end_effector: EndEffectorFn,
+) -> Result<Report, RunError> {
+    std::fs::create_dir_all(&plan.out).map_err(|source| RunError::Io {
+        path: plan.out.clone(),
+        source,
+    })?;
+    let mut traces = Vec::with_capacity(plan.controllers.len());
+    for &controller in &plan.controllers {
+        let bar = progress_bar(plan, controller);
+        let duration = plan.scenario.duration_s;
+        let trace = source.run(controller, &plan.scenario, &|t_s| {
+            bar.set_position((t_s * 1000.0).round() as u64);
+            bar.set_message(format!("{t_s:.1} / {duration:.1} s"));
+        })?;
+        bar.finish();
+        traces.push(trace);
+    }
+    Ok(outputs::write_all(
+        &plan.out,
+        &plan.scenario,
+        plan.mode,
+        plan.scenario.seed,
+        &traces,
+        end_effector,
+    )?)
+}
