@@ -2,17 +2,20 @@
 //! benchmarking, tuning and sweeping. `main.rs` only parses arguments and maps errors.
 
 pub mod clock;
+pub mod commands;
+pub mod configs;
 pub mod cost;
 pub mod csv;
 pub mod figures;
+pub mod kinematics;
 pub mod metrics;
 pub mod nelder_mead;
 pub mod outputs;
 pub mod plot;
 pub mod report;
+pub mod run;
 pub mod selection;
 pub mod sweep;
 pub mod timing;
 pub mod trace;
 pub mod tune;
-pub mod run;

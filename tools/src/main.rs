@@ -1,1 +1,61 @@
-fn main() {}
+//! `auvms`: run the paper's tasks end to end, tune the baselines, sweep, inspect the model.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use auvms_tools::commands;
+
+#[derive(Parser)]
+#[command(
+    name = "auvms",
+    version,
+    about = "Run, compare, tune and sweep the AUVMS controllers"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a task with one or more controllers over the real processes and report.
+    Run(commands::RunArgs),
+    /// Tune a baseline's gains on in-process runs with the common cost.
+    Tune(commands::TuneArgs),
+    /// Monte Carlo over current seeds, payload mass and b0 error, in parallel.
+    Sweep(commands::SweepArgs),
+    /// Inspect the plant model.
+    #[command(subcommand)]
+    Model(ModelCommand),
+}
+
+#[derive(Subcommand)]
+enum ModelCommand {
+    /// Print b0_i = 1 / M_ii per channel at a scenario's initial configuration.
+    B0(commands::B0Args),
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("AUVMS_LOG")
+                .unwrap_or_else(|_| "warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Run(args) => commands::run(args),
+        Command::Tune(args) => commands::tune(args),
+        Command::Sweep(args) => commands::sweep(args),
+        Command::Model(ModelCommand::B0(args)) => commands::model_b0(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("auvms: error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -79,16 +79,20 @@ impl Report {
         out
     }
 
+    /// One line naming the task, the mode and the seed.
+    pub fn markdown_title(&self) -> String {
+        format!(
+            "# {} ({} mode, seed {})",
+            self.task,
+            self.mode.name(),
+            self.seed
+        )
+    }
+
     /// `report.md`: the table, then the figures found in the output folder (`figures` are file
     /// names relative to it, PNG).
     pub fn markdown(&self, figures: &[(String, String)]) -> String {
-        let mut out = format!(
-            "# {} ({} mode, seed {})\n\n{}\n",
-            self.task,
-            self.mode.name(),
-            self.seed,
-            self.table()
-        );
+        let mut out = format!("{}\n\n{}\n", self.markdown_title(), self.table());
         out.push_str(
             "Errors are rms / max over ticks of the Euclidean norm of the position, attitude, \
              joint and end-effector error vectors; energy is the integral of sum |u_i q_i'|, \

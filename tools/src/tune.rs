@@ -112,6 +112,38 @@ pub fn gains_toml(config: &ControllerConfig) -> String {
     out
 }
 
+/// Replaces (or adds) `config`'s section in the tuned-gains file at `path`, with a comment
+/// line `note` above it saying how it was found.
+pub fn write_section(
+    path: &std::path::Path,
+    config: &ControllerConfig,
+    note: &str,
+) -> std::io::Result<()> {
+    let text = std::fs::read_to_string(path)?;
+    let header = format!("[{}]", config.kind.name());
+    let mut kept = Vec::new();
+    let mut skipping = false;
+    let lines: Vec<&str> = text.lines().collect();
+    for (i, line) in lines.iter().enumerate() {
+        let trimmed = line.trim();
+        // A section starts at its header; the comment line right above belongs to it.
+        let next_is_header = lines.get(i + 1).is_some_and(|l| l.trim() == header);
+        if trimmed == header || (trimmed.starts_with("# auvms tune") && next_is_header) {
+            skipping = true;
+            continue;
+        }
+        if skipping && trimmed.starts_with('[') {
+            skipping = false;
+        }
+        if !skipping {
+            kept.push(*line);
+        }
+    }
+    let mut out = kept.join("\n").trim_end().to_string();
+    out.push_str(&format!("\n\n# {note}\n{}", gains_toml(config)));
+    std::fs::write(path, out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

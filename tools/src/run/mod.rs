@@ -5,6 +5,7 @@
 //! controller's telemetry through this process's own iceoryx2 subscriber. In `inprocess` mode
 //! the plant and the controller run in this process (no IPC, no timing beyond compute time).
 
+pub mod inprocess;
 mod processes;
 
 use std::path::PathBuf;
@@ -69,11 +70,9 @@ fn progress_bar(plan: &RunPlan, controller: &str) -> ProgressBar {
     let ticks = (plan.scenario.duration_s * 1000.0).round() as u64;
     let bar = ProgressBar::new(ticks);
     bar.set_style(
-        ProgressStyle::with_template(
-            "{prefix:>8} [{bar:40}] {msg} simulated ({elapsed_precise})",
-        )
-        .expect("constant template")
-        .progress_chars("=> "),
+        ProgressStyle::with_template("{prefix:>8} [{bar:40}] {msg} simulated ({elapsed_precise})")
+            .expect("constant template")
+            .progress_chars("=> "),
     );
     bar.set_prefix(controller.to_owned());
     bar

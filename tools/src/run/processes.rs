@@ -49,9 +49,10 @@ impl Managed {
     /// Starts `binary` with `args`; its stderr goes to `log` (one file per process in the
     /// output folder), its stdout is discarded.
     pub fn spawn(binary: &Path, args: &[String], log: &Path) -> Result<Self, RunError> {
-        let name = binary
-            .file_name()
-            .map_or_else(|| binary.display().to_string(), |n| n.to_string_lossy().into());
+        let name = binary.file_name().map_or_else(
+            || binary.display().to_string(),
+            |n| n.to_string_lossy().into(),
+        );
         let stderr = std::fs::File::create(log).map_err(|e| RunError::Io {
             path: log.to_owned(),
             source: e,

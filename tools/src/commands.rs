@@ -1,0 +1,262 @@
+//! The subcommands of `auvms`, as library functions over parsed arguments (`main.rs` only
+//! parses and maps errors to one line and an exit code).
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use auvms_daemon::control::config::ControllerKind;
+use ipc_types::scenario::{load_scenario, Scenario};
+use ipc_types::ModelParams;
+use rayon::prelude::*;
+
+use crate::configs::{self, kind_of};
+use crate::cost::tuning_cost;
+use crate::kinematics::EndEffector;
+use crate::metrics;
+use crate::run::{self, inprocess, RunPlan};
+use crate::selection::ControllerChoice;
+use crate::sweep;
+use crate::timing::Mode;
+
+/// The model every command uses: a file, or the embedded default.
+fn model(path: &Option<PathBuf>) -> anyhow::Result<ModelParams> {
+    Ok(match path {
+        Some(p) => plant_sim::load_model(p)?,
+        None => plant_sim::default_model(),
+    })
+}
+
+fn kind(name: &str) -> anyhow::Result<ControllerKind> {
+    kind_of(name).with_context(|| format!("unknown controller {name:?}"))
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// `task1`, `task2` or a scenario file.
+    #[arg(default_value = "task1")]
+    pub scenario: String,
+    /// Controllers to compare; `paper` is fsmadrc, pid and cflc.
+    #[arg(long, value_enum, default_value = "paper")]
+    pub controller: ControllerChoice,
+    #[arg(long, value_enum, default_value = "realtime")]
+    pub mode: Mode,
+    /// Seed of the current and the disturbance; the scenario's own when omitted.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output folder; `runs/<UTC timestamp>` when omitted.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the report JSON to stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Plant model file; the embedded default when omitted.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+}
+
+/// `auvms run`.
+pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let mut scenario = load_scenario(&args.scenario)?;
+    if let Some(seed) = args.seed {
+        scenario.seed = seed;
+    }
+    let model = model(&args.model)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(crate::clock::now_utc()));
+    let plan = RunPlan {
+        scenario,
+        mode: args.mode,
+        controllers: args.controller.names(),
+        out,
+        show_progress: !args.json && std::io::stderr().is_terminal(),
+    };
+    let end_effector = EndEffector::new(&model);
+    let fk = |q: &[f64; ipc_types::CHANNELS]| end_effector.position_ned_m(q);
+    let report = match args.mode {
+        Mode::Inprocess => {
+            let mut source = inprocess::Source { model: &model };
+            run::execute(&plan, &mut source, &fk)?
+        }
+        Mode::Realtime | Mode::Lockstep => {
+            bail!("realtime and lockstep runs over IPC: not built yet")
+        }
+    };
+    if args.json {
+        println!("{}", report.to_json());
+    } else {
+        println!("{}", report.markdown_title());
+        println!("{}", report.table());
+        println!("outputs in {}", plan.out.display());
+    }
+    Ok(())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct TuneArgs {
+    /// The controller whose gains are tuned.
+    #[arg(long, value_parser = ["pid", "cflc", "smadrc", "ladrc"])]
+    pub controller: String,
+    /// Scenario the cost is measured on.
+    #[arg(long, default_value = "task1")]
+    pub task: String,
+    /// Cost evaluations (in-process runs) allowed.
+    #[arg(long, default_value_t = 150)]
+    pub budget: usize,
+    /// Write the tuned section into this tuned-gains file (normally daemon/src/control/tuned.toml).
+    #[arg(long)]
+    pub write: Option<PathBuf>,
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+}
+
+/// `auvms tune`.
+pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
+    let scenario = load_scenario(&args.task)?;
+    let model = model(&args.model)?;
+    let base = configs::for_run(kind(&args.controller)?, &model, &scenario)?;
+    let started = Instant::now();
+    let score = |config: &_| match inprocess::run(&model, &scenario, config, &|_| {}) {
+        Ok(trace) => tuning_cost(&trace, &scenario.actuator_limits, scenario.duration_s),
+        Err(_) => crate::cost::DIVERGED,
+    };
+    let start_cost = score(&base);
+    let (tuned, minimum) = crate::tune::tune(&base, args.budget, score);
+    let section = crate::tune::gains_toml(&tuned);
+    println!(
+        "# auvms tune --controller {} --task {} --budget {}\n# cost {:.5} -> {:.5} after {} runs ({:.1} s)\n{section}",
+        args.controller,
+        args.task,
+        args.budget,
+        start_cost,
+        minimum.cost,
+        minimum.evaluations,
+        started.elapsed().as_secs_f64()
+    );
+    if let Some(path) = &args.write {
+        crate::tune::write_section(
+            path,
+            &tuned,
+            &format!(
+            "auvms tune --controller {} --task {} --budget {}: cost {:.5} -> {:.5} after {} runs",
+            args.controller, args.task, args.budget, start_cost, minimum.cost, minimum.evaluations
+        ),
+        )
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
+    Ok(())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    #[arg(long, default_value = "task1")]
+    pub task: String,
+    /// Monte Carlo samples per controller.
+    #[arg(long, default_value_t = 50)]
+    pub seeds: usize,
+    #[arg(long, value_enum, default_value = "paper")]
+    pub controller: ControllerChoice,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+}
+
+/// One sweep sample's scenario and config.
+fn perturbed(
+    scenario: &Scenario,
+    config: &auvms_daemon::control::config::ControllerConfig,
+    sample: &sweep::Sample,
+) -> (Scenario, auvms_daemon::control::config::ControllerConfig) {
+    let mut scenario = scenario.clone();
+    scenario.seed = sample.seed;
+    for p in &mut scenario.payload {
+        p.mass_kg *= sample.payload_mass_factor;
+    }
+    let mut config = config.clone();
+    for (b, f) in config.b0.iter_mut().zip(sample.b0_factor) {
+        *b *= f;
+    }
+    (scenario, config)
+}
+
+/// `auvms sweep`.
+pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
+    if args.seeds == 0 {
+        bail!("--seeds 0: allowed at least 1");
+    }
+    let scenario = load_scenario(&args.task)?;
+    let model = model(&args.model)?;
+    let end_effector = EndEffector::new(&model);
+    let fk = |q: &[f64; ipc_types::CHANNELS]| end_effector.position_ned_m(q);
+    let samples = sweep::samples(args.seeds, scenario.seed);
+    let started = Instant::now();
+    let mut summaries = Vec::new();
+    for name in args.controller.names() {
+        let config = configs::for_run(kind(name)?, &model, &scenario)?;
+        let results: Vec<Option<metrics::Metrics>> = samples
+            .par_iter()
+            .map(|sample| {
+                let (scenario, config) = perturbed(&scenario, &config, sample);
+                inprocess::run(&model, &scenario, &config, &|_| {})
+                    .ok()
+                    .map(|trace| metrics::compute(&trace, &scenario.actuator_limits, &fk))
+            })
+            .collect();
+        summaries.push(sweep::summarise(name, &results));
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "task": scenario.name, "seeds": args.seeds, "wall_time_s": wall_s,
+                "threads": rayon::current_num_threads(), "controllers": summaries,
+            }))?
+        );
+    } else {
+        println!(
+            "# sweep: {} ({} samples per controller: current seeds {}.., payload mass +-{:.0}%, b0 +-{:.0}%)\n",
+            scenario.name,
+            args.seeds,
+            scenario.seed,
+            100.0 * sweep::PAYLOAD_MASS_SPREAD,
+            100.0 * sweep::B0_SPREAD
+        );
+        println!("{}", sweep::table(&summaries));
+        println!(
+            "wall time {wall_s:.1} s on {} threads",
+            rayon::current_num_threads()
+        );
+    }
+    Ok(())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct B0Args {
+    /// Scenario whose initial configuration is used.
+    #[arg(long, default_value = "task1")]
+    pub task: String,
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+}
+
+/// `auvms model b0`.
+pub fn model_b0(args: &B0Args) -> anyhow::Result<()> {
+    let scenario = load_scenario(&args.task)?;
+    let b0 = plant_sim::nominal_b0(&model(&args.model)?, &scenario.initial.q);
+    println!(
+        "# b0_i = 1 / M_ii at the initial configuration of {}",
+        scenario.name
+    );
+    println!("# (1/kg for x, y, z; 1/(kg m^2) for the angles and joints)");
+    for (name, b) in crate::trace::CHANNEL_NAMES.iter().zip(b0) {
+        println!("{name:>6} {b:.6e}");
+    }
+    println!("b0 = [{}]", b0.map(|b| format!("{b:.6e}")).join(", "));
+    Ok(())
+}
