@@ -12,6 +12,7 @@
 //! * [`current`]: the Gauss-Markov ocean current (eq. 5); [`disturbance`]: `tau_o` (eq. 9).
 //! * [`integrator`]: RK4; [`simulator`]: one control period per `step`.
 //! * [`simulate`]: open-loop runs written as CSV (`auvms-plant simulate`).
+//! * [`serve`]: the plant process over iceoryx2 (`auvms-plant serve`).
 
 pub mod current;
 pub mod disturbance;
@@ -21,6 +22,7 @@ pub mod integrator;
 pub mod kinematics;
 pub mod model;
 mod rng;
+pub mod serve;
 pub mod simulate;
 pub mod simulator;
 pub mod spatial;
