@@ -82,7 +82,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             run::execute(&plan, &mut source, &fk)?
         }
         Mode::Realtime | Mode::Lockstep => {
-            bail!("realtime and lockstep runs over IPC: not built yet")
+            let mut source = run::ipc::Source::new(&model, plan.mode, &plan.out)?;
+            run::execute(&plan, &mut source, &fk)?
         }
     };
     if args.json {

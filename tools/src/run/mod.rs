@@ -6,6 +6,7 @@
 //! the plant and the controller run in this process (no IPC, no timing beyond compute time).
 
 pub mod inprocess;
+pub mod ipc;
 mod processes;
 
 use std::path::PathBuf;

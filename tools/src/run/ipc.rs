@@ -1,0 +1,269 @@
+//! Runs over IPC: for each controller, the real `auvms-controller` daemon and `auvms-plant
+//! serve` processes, a service prefix unique to this invocation, and this process's own
+//! iceoryx2 subscriber recording the controller's telemetry.
+//!
+//! Order of a run: open the deployment's services and subscribe to telemetry (history 0, so the
+//! recorder must exist before the first tick), start the daemon and wait until it publishes,
+//! start the plant, record until the plant has exited and the telemetry is drained, then stop
+//! the daemon with SIGTERM so that it writes its timing files.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use auvms_daemon::config::DaemonConfig;
+use iceoryx2::prelude::*;
+use ipc_types::scenario::Scenario;
+use ipc_types::{ModelParams, ServiceNames, StateFlags, Telemetry};
+use plant_sim::serve::config::PlantConfig;
+use plant_sim::serve::services::{create_node, open_services, Subscriber};
+use plant_sim::serve::LoopMode;
+
+use super::processes::{last_log_line, sibling_binary, Managed, CONTROLLER_BIN, PLANT_BIN};
+use super::{RunError, TraceSource};
+use crate::timing::Mode;
+use crate::trace::Trace;
+
+/// How long the daemon gets to come up and publish its telemetry port.
+const DAEMON_START_TIMEOUT: Duration = Duration::from_secs(10);
+/// Idle poll of the recorder: well inside the telemetry buffer (4 s at 1 kHz).
+const POLL: Duration = Duration::from_millis(2);
+/// After the plant exits, telemetry still in flight is read for this long.
+const DRAIN: Duration = Duration::from_millis(200);
+
+fn ipc_error(e: impl std::fmt::Display) -> RunError {
+    RunError::Ipc(e.to_string())
+}
+
+/// [`TraceSource`] over the real processes.
+pub struct Source<'a> {
+    model: &'a ModelParams,
+    mode: Mode,
+    out: PathBuf,
+    plant_bin: PathBuf,
+    controller_bin: PathBuf,
+    /// Prefix of this invocation; each run adds its controller's name.
+    prefix: String,
+}
+
+impl<'a> Source<'a> {
+    /// Finds both binaries next to this executable and picks this invocation's prefix.
+    pub fn new(model: &'a ModelParams, mode: Mode, out: &Path) -> Result<Self, RunError> {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() % 1_000_000_000_000);
+        Ok(Self {
+            model,
+            mode,
+            out: out.to_owned(),
+            plant_bin: sibling_binary(PLANT_BIN)?,
+            controller_bin: sibling_binary(CONTROLLER_BIN)?,
+            prefix: format!("auvms-run-{}-{nanos}", std::process::id()),
+        })
+    }
+
+    fn loop_mode(&self) -> LoopMode {
+        match self.mode {
+            Mode::Lockstep => LoopMode::Lockstep,
+            Mode::Realtime | Mode::Inprocess => LoopMode::Realtime,
+        }
+    }
+
+    fn write(&self, path: &Path, text: &str) -> Result<(), RunError> {
+        std::fs::write(path, text).map_err(|source| RunError::Io {
+            path: path.to_owned(),
+            source,
+        })
+    }
+}
+
+/// Subscribes before any process starts; refuses a prefix another deployment is using.
+fn subscribe(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+) -> Result<Subscriber<Telemetry>, RunError> {
+    let services = open_services(node, names).map_err(ipc_error)?;
+    let publishers = services.state.dynamic_config().number_of_publishers()
+        + services.telemetry.dynamic_config().number_of_publishers();
+    if publishers > 0 {
+        return Err(RunError::Ipc(format!(
+            "service prefix {:?} is in use by another deployment",
+            names.prefix()
+        )));
+    }
+    let subscriber = services
+        .telemetry
+        .subscriber_builder()
+        .create()
+        .map_err(|e| {
+            RunError::Ipc(format!(
+                "cannot subscribe to {}: {e:?}",
+                names.controller_telemetry()
+            ))
+        })?;
+    // The port keeps the service open; the factories may go.
+    Ok(subscriber)
+}
+
+fn telemetry_publishers(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+) -> Result<usize, RunError> {
+    let services = open_services(node, names).map_err(ipc_error)?;
+    Ok(services.telemetry.dynamic_config().number_of_publishers())
+}
+
+fn exited_early(process: &mut Managed, log: &Path) -> Option<RunError> {
+    let status = process.try_status()?;
+    Some(RunError::Binary {
+        name: process.name().to_owned(),
+        reason: format!(
+            "exited ({status}) before the run ended: {}",
+            last_log_line(log)
+        ),
+    })
+}
+
+impl TraceSource for Source<'_> {
+    fn run(
+        &mut self,
+        controller: &str,
+        scenario: &Scenario,
+        progress: &dyn Fn(f64),
+    ) -> Result<Trace, RunError> {
+        let kind = crate::configs::kind_of(controller).ok_or_else(|| RunError::Failed {
+            controller: controller.into(),
+            reason: "unknown controller".into(),
+        })?;
+        let names =
+            ServiceNames::new(&format!("{}-{controller}", self.prefix)).map_err(ipc_error)?;
+
+        // The exact scenario (seed included), the daemon's and the plant's configs, as files
+        // in the output folder: what ran is on disk.
+        let scenario_path = self.out.join("scenario.toml");
+        let scenario_text = toml::to_string_pretty(scenario).map_err(ipc_error)?;
+        self.write(&scenario_path, &scenario_text)?;
+        let scenario_arg = scenario_path.to_string_lossy().into_owned();
+
+        let mut daemon = DaemonConfig::embedded()?;
+        daemon.mode = self.loop_mode();
+        daemon.service_prefix = names.prefix().to_owned();
+        daemon.scenario = scenario_arg.clone();
+        daemon.output_dir = self.out.join("timing").join(controller);
+        daemon.controller = crate::configs::for_run(kind, self.model, scenario)?;
+        let daemon_config = self.out.join(format!("controller_{controller}.toml"));
+        self.write(&daemon_config, &daemon.to_toml())?;
+
+        let mut plant = PlantConfig::embedded()?;
+        plant.mode = self.loop_mode();
+        plant.service_prefix = names.prefix().to_owned();
+        plant.scenario = scenario_arg;
+        plant.seed = Some(scenario.seed);
+        let plant_config = self.out.join(format!("plant_{controller}.toml"));
+        self.write(&plant_config, &plant.to_toml())?;
+
+        let node = create_node("auvms-recorder").map_err(ipc_error)?;
+        let subscriber = subscribe(&node, &names)?;
+
+        let daemon_log = self.out.join(format!("controller_{controller}.log"));
+        let mut daemon_process = Managed::spawn(
+            &self.controller_bin,
+            &[
+                "--config".into(),
+                daemon_config.to_string_lossy().into_owned(),
+            ],
+            &daemon_log,
+        )?;
+        let started = Instant::now();
+        while telemetry_publishers(&node, &names)? == 0 {
+            if let Some(e) = exited_early(&mut daemon_process, &daemon_log) {
+                return Err(e);
+            }
+            if started.elapsed() > DAEMON_START_TIMEOUT {
+                return Err(RunError::Binary {
+                    name: CONTROLLER_BIN.into(),
+                    reason: format!(
+                        "did not open its telemetry within {} s: {}",
+                        DAEMON_START_TIMEOUT.as_secs(),
+                        last_log_line(&daemon_log)
+                    ),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+
+        let plant_log = self.out.join(format!("plant_{controller}.log"));
+        let mut plant_process = Managed::spawn(
+            &self.plant_bin,
+            &[
+                "serve".into(),
+                "--config".into(),
+                plant_config.to_string_lossy().into_owned(),
+            ],
+            &plant_log,
+        )?;
+
+        let mut ticks: Vec<Telemetry> =
+            Vec::with_capacity((scenario.duration_s * 1000.0) as usize + 16);
+        let mut plant_done_at: Option<Instant> = None;
+        let mut run_id = 0u64;
+        loop {
+            let mut got = false;
+            loop {
+                match subscriber.receive() {
+                    Ok(Some(sample)) => {
+                        let tick = *sample.payload();
+                        got = true;
+                        if run_id == 0 {
+                            run_id = tick.header.run_id;
+                        }
+                        if tick.header.run_id == run_id {
+                            ticks.push(tick);
+                        }
+                    }
+                    Ok(None) => break,
+                    Err(e) => return Err(RunError::Ipc(format!("telemetry receive: {e:?}"))),
+                }
+            }
+            if let Some(last) = ticks.last() {
+                progress(last.sim_time_ns as f64 * 1e-9);
+                if StateFlags(last.state_flags).contains(StateFlags::RUN_END)
+                    && plant_done_at.is_none()
+                {
+                    plant_done_at = Some(Instant::now());
+                }
+            }
+            if plant_done_at.is_none() {
+                if let Some(status) = plant_process.try_status() {
+                    if !status.success() {
+                        return Err(RunError::Binary {
+                            name: PLANT_BIN.into(),
+                            reason: format!("exited ({status}): {}", last_log_line(&plant_log)),
+                        });
+                    }
+                    plant_done_at = Some(Instant::now());
+                }
+            }
+            if let Some(e) = exited_early(&mut daemon_process, &daemon_log) {
+                return Err(e);
+            }
+            if plant_done_at.is_some_and(|t| t.elapsed() > DRAIN) {
+                break;
+            }
+            if !got {
+                std::thread::sleep(POLL);
+            }
+        }
+        plant_process.terminate();
+        daemon_process.terminate();
+        if ticks.is_empty() {
+            return Err(RunError::Failed {
+                controller: controller.into(),
+                reason: format!(
+                    "no telemetry recorded (controller log: {})",
+                    last_log_line(&daemon_log)
+                ),
+            });
+        }
+        Ok(Trace::new(controller, ticks))
+    }
+}
