@@ -35,7 +35,8 @@ pub fn run(
     let mut controller = AnyController::from_config(config, &scenario.actuator_limits)?;
     let reference = Reference::new(scenario.reference.clone());
     let period_s = plant.period_s();
-    let ticks = (scenario.duration_s / period_s).round() as usize;
+    // States 0..=N, as the plant process publishes them.
+    let ticks = (scenario.duration_s / period_s).round() as usize + 1;
 
     let first = plant.snapshot();
     controller.reset(

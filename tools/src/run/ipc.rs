@@ -25,6 +25,8 @@ use crate::trace::Trace;
 
 /// How long the daemon gets to come up and publish its telemetry port.
 const DAEMON_START_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long the daemon gets to finish its run and exit by itself.
+const DAEMON_EXIT_TIMEOUT: Duration = Duration::from_secs(5);
 /// Idle poll of the recorder: well inside the telemetry buffer (4 s at 1 kHz).
 const POLL: Duration = Duration::from_millis(2);
 /// After the plant exits, telemetry still in flight is read for this long.
@@ -170,6 +172,9 @@ impl TraceSource for Source<'_> {
             &[
                 "--config".into(),
                 daemon_config.to_string_lossy().into_owned(),
+                // One run, then the daemon writes its timing files and exits by itself.
+                "--runs".into(),
+                "1".into(),
             ],
             &daemon_log,
         )?;
@@ -243,8 +248,16 @@ impl TraceSource for Source<'_> {
                     plant_done_at = Some(Instant::now());
                 }
             }
-            if let Some(e) = exited_early(&mut daemon_process, &daemon_log) {
-                return Err(e);
+            // With `--runs 1` the daemon exits by itself once the run is over, which in lockstep
+            // can be before the last samples are read here; only a failure is an error.
+            if let Some(status) = daemon_process.try_status() {
+                if !status.success() {
+                    return Err(RunError::Binary {
+                        name: CONTROLLER_BIN.into(),
+                        reason: format!("exited ({status}): {}", last_log_line(&daemon_log)),
+                    });
+                }
+                plant_done_at.get_or_insert_with(Instant::now);
             }
             if plant_done_at.is_some_and(|t| t.elapsed() > DRAIN) {
                 break;
@@ -254,7 +267,22 @@ impl TraceSource for Source<'_> {
             }
         }
         plant_process.terminate();
+        // The daemon ends its one run (RUN_END seen, or the plant silent) and exits; SIGTERM
+        // only if it does not.
+        daemon_process.wait_for(DAEMON_EXIT_TIMEOUT);
         daemon_process.terminate();
+        let lost = ticks
+            .windows(2)
+            .filter(|w| w[1].header.seq != w[0].header.seq + 1)
+            .count();
+        if lost > 0 {
+            return Err(RunError::Failed {
+                controller: controller.into(),
+                reason: format!(
+                    "the recorder fell behind the telemetry and lost samples at {lost} places                      (is the machine overloaded?)"
+                ),
+            });
+        }
         if ticks.is_empty() {
             return Err(RunError::Failed {
                 controller: controller.into(),

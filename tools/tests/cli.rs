@@ -1,0 +1,172 @@
+//! The `auvms` command end to end: scenario files good and bad, and the report schema of a short
+//! run, in process and in lockstep over IPC with the real daemon and plant.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use ipc_types::scenario::builtin;
+use serde_json::Value;
+
+const AUVMS: &str = env!("CARGO_BIN_EXE_auvms");
+
+/// Task II cut to a fraction of a second: long enough for every metric, short for a test.
+const SHORT_DURATION: &str = "duration_s = 0.3";
+
+fn auvms(args: &[&str]) -> Output {
+    Command::new(AUVMS).args(args).output().expect("auvms runs")
+}
+
+fn short_task2(dir: &Path) -> String {
+    let text = builtin::TASK2_TOML.replace("duration_s = 5.0", SHORT_DURATION);
+    let path = dir.join("short.toml");
+    std::fs::write(&path, text).unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+#[test]
+fn a_scenario_with_an_unknown_key_fails_with_one_line_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, format!("{}\nbogus_key = 1\n", builtin::TASK1_TOML)).unwrap();
+    let output = auvms(&["run", path.to_str().unwrap(), "--mode", "inprocess"]);
+    assert!(!output.status.success());
+    let err = stderr(&output);
+    assert!(err.contains("bogus_key"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}
+
+#[test]
+fn a_scenario_with_an_out_of_range_value_names_the_file_and_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    let text = builtin::TASK1_TOML.replace("duration_s = 15.0", "duration_s = -1.0");
+    std::fs::write(&path, text).unwrap();
+    let output = auvms(&["model", "b0", "--task", path.to_str().unwrap()]);
+    assert!(!output.status.success());
+    let err = stderr(&output);
+    assert!(
+        err.contains("duration_s") && err.contains("bad.toml"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_missing_scenario_file_is_a_clear_error() {
+    let output = auvms(&["run", "/nonexistent/scenario.toml", "--mode", "inprocess"]);
+    assert!(!output.status.success());
+    assert!(stderr(&output).contains("/nonexistent/scenario.toml"));
+}
+
+/// Every field of the schema, present and finite, for every controller.
+fn assert_report_schema(report: &Value, mode: &str, controllers: &[&str]) {
+    assert_eq!(report["task"], "task2");
+    assert_eq!(report["mode"], mode);
+    assert!(report["seed"].is_u64());
+    for name in controllers {
+        let c = &report["controllers"][name];
+        for key in [
+            "rms_pos_error_m",
+            "max_pos_error_m",
+            "rms_att_error_rad",
+            "rms_joint_error_rad",
+            "max_joint_error_rad",
+            "rms_ee_error_m",
+            "energy_j",
+            "effort_n2s",
+            "saturated_fraction",
+        ] {
+            let v = c[key]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{name}.{key} missing: {c}"));
+            assert!(v.is_finite() && v >= 0.0, "{name}.{key} = {v}");
+        }
+        let d = c["rms_disturbance_error"]
+            .as_array()
+            .expect("rms_disturbance_error");
+        assert_eq!(d.len(), 9);
+        assert!(d.iter().all(|v| v.as_f64().is_some_and(f64::is_finite)));
+        let timing = &c["timing"];
+        assert!(timing["missed_deadlines"].is_u64(), "{timing}");
+        let mut measured = vec!["compute_ns"];
+        if mode == "lockstep" {
+            measured.push("round_trip_ns");
+        }
+        for figure in measured {
+            for key in ["count", "p50", "p99", "p999", "max"] {
+                assert!(
+                    timing[figure][key].is_u64(),
+                    "{name}.timing.{figure}.{key}: {timing}"
+                );
+            }
+            assert!(timing[figure]["count"].as_u64().unwrap() > 0);
+        }
+        assert!(
+            timing.get("wake_latency_ns").is_none(),
+            "no schedule in {mode} mode"
+        );
+    }
+}
+
+fn run_json(mode: &str, controllers: &str, dir: &Path) -> Value {
+    let scenario = short_task2(dir);
+    let out = dir.join("out");
+    let output = auvms(&[
+        "run",
+        &scenario,
+        "--mode",
+        mode,
+        "--controller",
+        controllers,
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        output.status.success(),
+        "auvms run failed: {}",
+        stderr(&output)
+    );
+    let report: Value = serde_json::from_slice(&output.stdout).expect("stdout is the report JSON");
+    let on_disk: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report, on_disk);
+    report
+}
+
+#[test]
+fn an_inprocess_run_reports_every_field_finite_for_all_five_controllers() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = run_json("inprocess", "all", dir.path());
+    assert_report_schema(
+        &report,
+        "inprocess",
+        &["fsmadrc", "smadrc", "ladrc", "pid", "cflc"],
+    );
+}
+
+#[test]
+fn a_lockstep_run_over_ipc_reports_every_field_finite_and_writes_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = run_json("lockstep", "paper", dir.path());
+    assert_report_schema(&report, "lockstep", &["fsmadrc", "pid", "cflc"]);
+    let out = dir.path().join("out");
+    for file in [
+        "report.md",
+        "telemetry_fsmadrc.csv",
+        "fig13_end_effector_error.png",
+        "latency_pid.svg",
+    ] {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
+    let timing_files = std::fs::read_dir(out.join("timing").join("pid"))
+        .map(|d| d.count())
+        .unwrap_or(0);
+    assert!(
+        timing_files > 0,
+        "the daemon's timing files are in the output folder"
+    );
+}
