@@ -98,8 +98,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
-    /// The controller whose gains are tuned.
-    #[arg(long, value_parser = ["pid", "cflc", "smadrc", "ladrc"])]
+    /// The controller whose gains are tuned (fsmadrc has the paper's gains: with it, or with
+    /// `--budget 0`, the shipped config's cost is only measured).
+    #[arg(long, value_parser = ["pid", "cflc", "smadrc", "ladrc", "fsmadrc"])]
     pub controller: String,
     /// Scenario the cost is measured on.
     #[arg(long, default_value = "task1")]
@@ -125,6 +126,13 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
         Err(_) => crate::cost::DIVERGED,
     };
     let start_cost = score(&base);
+    if args.budget == 0 || base.kind == ControllerKind::Fsmadrc {
+        println!(
+            "# {} on {}: cost {start_cost:.5} with the shipped gains (not tuned)",
+            args.controller, args.task
+        );
+        return Ok(());
+    }
     let (tuned, minimum) = crate::tune::tune(&base, args.budget, score);
     let section = crate::tune::gains_toml(&tuned);
     println!(
