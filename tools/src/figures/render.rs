@@ -38,7 +38,8 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         return if log { (1.0, 10.0) } else { (-1.0, 1.0) };
     }
     if log {
-        return (lo / 1.5, hi * 1.5);
+        // Four decades below the top at most: a few near-zero samples would squash the rest.
+        return ((lo / 1.5).max(hi * 1e-4), hi * 1.5);
     }
     let span = (hi - lo).max(1e-9 * hi.abs().max(1.0)).max(1e-6);
     (lo - 0.05 * span, hi + 0.05 * span)
@@ -122,7 +123,9 @@ where
     DB: DrawingBackend + 'a,
     CT: CoordTranslate<From = (f64, f64)>,
 {
-    let style = ShapeStyle::from(&s.color).stroke_width(2);
+    // One pixel: plotters joins thicker polylines with mitres, which shoot far past the data
+    // at the sharp spikes of a 1 kHz signal.
+    let style = ShapeStyle::from(&s.color).stroke_width(1);
     let color = s.color;
     let anno = if s.dashed {
         chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6, 4, style))?
@@ -204,7 +207,7 @@ fn draw_3d<DB: DrawingBackend>(
         .map_err(|e| e.to_string())?;
     for (s, pts) in paths.iter().zip(&all) {
         let color = s.color;
-        let style = ShapeStyle::from(&color).stroke_width(2);
+        let style = ShapeStyle::from(&color).stroke_width(1);
         let projected = pts.iter().map(|&(x, y, z)| (x, -z, y));
         let anno = if s.dashed {
             chart.draw_series(DashedLineSeries::new(projected, 6, 4, style))
