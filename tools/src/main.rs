@@ -28,6 +28,8 @@ enum Command {
     /// Inspect the plant model.
     #[command(subcommand)]
     Model(ModelCommand),
+    // `Bench(auvms_tools::bench::BenchArgs)`, dispatched to `auvms_tools::bench::run`, joins
+    // here with the `bench` module.
 }
 
 #[derive(Subcommand)]

@@ -154,6 +154,20 @@ pub fn compute(trace: &Trace, limits: &[f64; CHANNELS], fk: EndEffectorFn) -> Me
     }
 }
 
+/// Per-channel rms tracking error over a run (m or rad; angles wrapped).
+pub fn rms_channel_errors(trace: &Trace) -> [f64; CHANNELS] {
+    let n = trace.ticks.len().max(1) as f64;
+    std::array::from_fn(|i| {
+        (trace
+            .ticks
+            .iter()
+            .map(|t| tracking_error(t, i).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt()
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -228,18 +242,4 @@ mod tests {
         assert!((metrics.max_pos_error_m - 5.0).abs() < 1e-12);
         assert_eq!(metrics.rms_joint_error_rad, 0.0);
     }
-}
-
-/// Per-channel rms tracking error over a run (m or rad; angles wrapped).
-pub fn rms_channel_errors(trace: &Trace) -> [f64; CHANNELS] {
-    let n = trace.ticks.len().max(1) as f64;
-    std::array::from_fn(|i| {
-        (trace
-            .ticks
-            .iter()
-            .map(|t| tracking_error(t, i).powi(2))
-            .sum::<f64>()
-            / n)
-            .sqrt()
-    })
 }

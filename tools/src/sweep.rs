@@ -84,8 +84,11 @@ impl Spread {
     }
 }
 
-/// The metrics summarised by a sweep, by their `report.json` names.
-pub const SWEPT_METRICS: [(&str, fn(&Metrics) -> f64); 8] = [
+/// A metric by its `report.json` name, and how to read it.
+pub type NamedMetric = (&'static str, fn(&Metrics) -> f64);
+
+/// The metrics summarised by a sweep.
+pub const SWEPT_METRICS: [NamedMetric; 8] = [
     ("rms_pos_error_m", |m| m.rms_pos_error_m),
     ("max_pos_error_m", |m| m.max_pos_error_m),
     ("rms_att_error_rad", |m| m.rms_att_error_rad),
