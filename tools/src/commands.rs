@@ -20,6 +20,25 @@ use crate::selection::ControllerChoice;
 use crate::sweep;
 use crate::timing::Mode;
 
+/// Writes `text` and a newline to stdout; a closed pipe (`auvms run --json | head`) ends the
+/// output quietly instead of panicking.
+fn print_out(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
+}
+
+/// A scenario by built-in name or path, with an error that says which names exist.
+fn scenario(name: &str) -> anyhow::Result<Scenario> {
+    if ipc_types::scenario::builtin::toml(name).is_none() && !std::path::Path::new(name).exists() {
+        bail!("scenario {name:?}: neither a built-in scenario (task1, task2) nor an existing file");
+    }
+    Ok(load_scenario(name)?)
+}
+
 /// The model every command uses: a file, or the embedded default.
 fn model(path: &Option<PathBuf>) -> anyhow::Result<ModelParams> {
     Ok(match path {
@@ -58,7 +77,7 @@ pub struct RunArgs {
 
 /// `auvms run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
-    let mut scenario = load_scenario(&args.scenario)?;
+    let mut scenario = scenario(&args.scenario)?;
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
@@ -87,13 +106,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         }
     };
     if args.json {
-        println!("{}", report.to_json());
+        print_out(&report.to_json())
     } else {
-        println!("{}", report.markdown_title());
-        println!("{}", report.table());
-        println!("outputs in {}", plan.out.display());
+        print_out(&format!(
+            "{}\n{}\noutputs in {}",
+            report.markdown_title(),
+            report.table(),
+            plan.out.display()
+        ))
     }
-    Ok(())
 }
 
 #[derive(Debug, clap::Args)]
@@ -117,7 +138,7 @@ pub struct TuneArgs {
 
 /// `auvms tune`.
 pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
-    let scenario = load_scenario(&args.task)?;
+    let scenario = scenario(&args.task)?;
     let model = model(&args.model)?;
     let base = configs::for_run(kind(&args.controller)?, &model, &scenario)?;
     let started = Instant::now();
@@ -198,7 +219,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
     if args.seeds == 0 {
         bail!("--seeds 0: allowed at least 1");
     }
-    let scenario = load_scenario(&args.task)?;
+    let scenario = scenario(&args.task)?;
     let model = model(&args.model)?;
     let end_effector = EndEffector::new(&model);
     let fk = |q: &[f64; ipc_types::CHANNELS]| end_effector.position_ned_m(q);
@@ -256,7 +277,7 @@ pub struct B0Args {
 
 /// `auvms model b0`.
 pub fn model_b0(args: &B0Args) -> anyhow::Result<()> {
-    let scenario = load_scenario(&args.task)?;
+    let scenario = scenario(&args.task)?;
     let b0 = plant_sim::nominal_b0(&model(&args.model)?, &scenario.initial.q);
     println!(
         "# b0_i = 1 / M_ii at the initial configuration of {}",
