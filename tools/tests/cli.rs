@@ -13,7 +13,12 @@ const AUVMS: &str = env!("CARGO_BIN_EXE_auvms");
 const SHORT_DURATION: &str = "duration_s = 0.3";
 
 fn auvms(args: &[&str]) -> Output {
-    Command::new(AUVMS).args(args).output().expect("auvms runs")
+    // Never let `auvms` start a nested cargo build from inside `cargo test`.
+    Command::new(AUVMS)
+        .args(args)
+        .env("AUVMS_NO_BUILD", "1")
+        .output()
+        .expect("auvms runs")
 }
 
 fn short_task2(dir: &Path) -> String {

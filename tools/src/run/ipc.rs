@@ -53,6 +53,7 @@ impl<'a> Source<'a> {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_nanos() % 1_000_000_000_000);
+        super::processes::build_missing_binaries()?;
         Ok(Self {
             model,
             mode,
