@@ -2,7 +2,7 @@
 
 use ipc_types::CHANNELS;
 
-use super::config::PidGains;
+use super::config::{ControllerKind, PidGains};
 use super::{
     check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
     NonFiniteInput, OutputLimits,
@@ -44,7 +44,7 @@ impl Pid {
     /// the output `pd + I` to its limit, never further, and never beyond the limit itself. It
     /// is not pulled back when the proportional and derivative terms alone saturate.
     fn clamped_integral(&self, i: usize, candidate: f64, current: f64, pd: f64) -> f64 {
-        let limit = self.limits.0[i];
+        let limit = self.limits.get(i);
         let bounded = if candidate > current {
             current.max(candidate.min(limit - pd))
         } else {
@@ -56,7 +56,7 @@ impl Pid {
 
 impl Controller for Pid {
     fn name(&self) -> &'static str {
-        "pid"
+        ControllerKind::Pid.name()
     }
 
     /// The integral takes the held force and the derivative filter the measured rate, so a
