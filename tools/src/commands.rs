@@ -142,7 +142,7 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
     let model = model(&args.model)?;
     let base = configs::for_run(kind(&args.controller)?, &model, &scenario)?;
     let started = Instant::now();
-    let score = |config: &_| match inprocess::run(&model, &scenario, config, &|_| {}) {
+    let score = |config: &_| match inprocess::run(&model, &scenario, config) {
         Ok(trace) => tuning_cost(&trace, &scenario.actuator_limits, scenario.duration_s),
         Err(_) => crate::cost::DIVERGED,
     };
@@ -232,7 +232,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
             .par_iter()
             .map(|sample| {
                 let (scenario, config) = perturbed(&scenario, &config, sample);
-                inprocess::run(&model, &scenario, &config, &|_| {})
+                inprocess::run(&model, &scenario, &config)
                     .ok()
                     .map(|trace| metrics::compute(&trace, &scenario.actuator_limits, &fk))
             })

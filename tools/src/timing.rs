@@ -1,6 +1,5 @@
 //! Timing summaries for `report.json`: percentiles of the per-tick timing the controller
-//! publishes in its telemetry, recorded into HdrHistograms (3 significant digits, as the
-//! daemon's own histograms).
+//! publishes in its telemetry, recorded into HdrHistograms of the daemon's own shape.
 
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
@@ -73,9 +72,9 @@ pub struct TimingHistograms {
     pub compute_ns: Histogram<u64>,
 }
 
+/// The daemon's histogram shape, so in-process histograms add into it exactly.
 fn histogram() -> Histogram<u64> {
-    // 1 ns to 10 s at 3 significant digits; `saturating_record` keeps outliers at the top.
-    Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("constant, valid bounds")
+    auvms_daemon::timing::new_histogram()
 }
 
 impl TimingHistograms {
@@ -97,6 +96,10 @@ impl TimingHistograms {
             if t.compute_ns > 0 {
                 out.compute_ns.saturating_record(t.compute_ns);
             }
+        }
+        if let Some(compute) = &trace.compute_ns {
+            // Same bounds, so adding cannot fail.
+            let _ = out.compute_ns.add(compute);
         }
         out
     }

@@ -22,6 +22,9 @@ pub struct Trace {
     /// Controller name (`fsmadrc`, `pid`, ...).
     pub controller: String,
     pub ticks: Vec<Telemetry>,
+    /// Compute time of every step, ns, where the source keeps it as a histogram rather than
+    /// per tick (in-process runs).
+    pub compute_ns: Option<hdrhistogram::Histogram<u64>>,
 }
 
 impl Trace {
@@ -29,6 +32,7 @@ impl Trace {
         Self {
             controller: controller.into(),
             ticks,
+            compute_ns: None,
         }
     }
 

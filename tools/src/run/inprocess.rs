@@ -1,91 +1,55 @@
-//! In-process runs: the plant simulator and one controller stepped in this thread, no IPC.
-//! Used by `auvms run --mode inprocess`, `auvms tune` and `auvms sweep`.
-//!
-//! The loop is the daemon's: at tick k the controller reads state k and the reference at t_k,
-//! with the input the plant applied over the previous period, and its command is held by the
-//! plant over [t_k, t_k+1). The controller is reset bumplessly from state 0 with a zero input.
-
-use std::time::Instant;
+//! In-process runs (`auvms_daemon::inprocess`: the plant and one controller in this thread, no
+//! IPC, the same order of operations as lockstep over IPC), recorded as a [`Trace`]. Used by
+//! `auvms run --mode inprocess`, `auvms tune` and `auvms sweep`.
 
 use auvms_daemon::control::config::ControllerConfig;
-use auvms_daemon::control::{AnyController, Controller, Measurement};
-use auvms_daemon::reference::Reference;
+use auvms_daemon::inprocess::{self, RunRecord, IN_PROCESS_RUN_ID};
 use ipc_types::scenario::Scenario;
-use ipc_types::{ModelParams, Telemetry, CHANNELS};
-use plant_sim::Simulator;
+use ipc_types::{ModelParams, Telemetry};
 
 use super::RunError;
 use crate::trace::{blank_telemetry, Trace};
 
-/// How often progress is reported, ticks.
-const PROGRESS_EVERY: usize = 250;
+/// The run's ticks as telemetry records, so every output reads one type.
+fn to_trace(name: &str, record: RunRecord) -> Trace {
+    let ticks: Vec<Telemetry> = record
+        .ticks
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let mut tick = blank_telemetry();
+            tick.header.run_id = IN_PROCESS_RUN_ID;
+            tick.header.seq = k as u64;
+            tick.state_seq = k as u64;
+            tick.sim_time_ns = (r.time_s * 1e9).round() as u64;
+            tick.reference_pos = r.reference.pos;
+            tick.reference_vel = r.reference.vel;
+            tick.reference_acc = r.reference.acc;
+            tick.q = r.q;
+            tick.qd = r.qd;
+            tick.u = r.u;
+            let d = &r.diagnostics;
+            (tick.z1, tick.z2, tick.z3, tick.k, tick.w_o) = (d.z1, d.z2, d.z3, d.k, d.w_o);
+            tick.disturbance_true = r.disturbance_true;
+            tick
+        })
+        .collect();
+    let mut trace = Trace::new(name, ticks);
+    trace.compute_ns = Some(record.compute_ns);
+    trace
+}
 
-/// One in-process run of `config` on `scenario`; `progress` gets the simulated time, s.
+/// One in-process run of `config` on `scenario`.
 pub fn run(
     model: &ModelParams,
     scenario: &Scenario,
     config: &ControllerConfig,
-    progress: &dyn Fn(f64),
 ) -> Result<Trace, RunError> {
-    let failed = |reason: String| RunError::Failed {
+    let record = inprocess::run(model, scenario, config).map_err(|e| RunError::Failed {
         controller: config.kind.name().into(),
-        reason,
-    };
-    let mut plant = Simulator::new(model, scenario).map_err(|e| failed(e.to_string()))?;
-    let mut controller = AnyController::from_config(config, &scenario.actuator_limits)?;
-    let reference = Reference::new(scenario.reference.clone());
-    let period_s = plant.period_s();
-    // States 0..=N, as the plant process publishes them.
-    let ticks = (scenario.duration_s / period_s).round() as usize + 1;
-
-    let first = plant.snapshot();
-    controller.reset(
-        &Measurement {
-            q: first.q,
-            qd: first.qd,
-        },
-        &[0.0; CHANNELS],
-    );
-    let mut records: Vec<Telemetry> = Vec::with_capacity(ticks);
-    for k in 0..ticks {
-        let state = plant.snapshot();
-        let t_s = k as f64 * period_s;
-        let sample = reference.sample(t_s);
-        let measurement = Measurement {
-            q: state.q,
-            qd: state.qd,
-        };
-        let started = Instant::now();
-        let output = controller
-            .step(&measurement, &sample, &state.u_applied)
-            .map_err(|e| failed(format!("at t = {t_s:.3} s: {e}")))?;
-        let compute_ns = started.elapsed().as_nanos() as u64;
-        plant.step(&output.u);
-
-        let mut tick = blank_telemetry();
-        tick.header.seq = k as u64;
-        tick.state_seq = k as u64;
-        tick.sim_time_ns = (t_s * 1e9).round() as u64;
-        tick.reference_pos = sample.pos;
-        tick.reference_vel = sample.vel;
-        tick.reference_acc = sample.acc;
-        tick.q = state.q;
-        tick.qd = state.qd;
-        tick.u = output.u;
-        let d = &output.diagnostics;
-        (tick.z1, tick.z2, tick.z3, tick.k, tick.w_o) = (d.z1, d.z2, d.z3, d.k, d.w_o);
-        tick.disturbance_true = state.disturbance_true;
-        tick.timing.compute_ns = compute_ns;
-        records.push(tick);
-        if k % PROGRESS_EVERY == 0 {
-            progress(t_s);
-        }
-        if plant.diverged() {
-            return Err(failed(format!("the plant diverged at t = {t_s:.3} s")));
-        }
-    }
-    progress(scenario.duration_s);
-    Ok(Trace::new(config.kind.name(), records))
+        reason: e.to_string(),
+    })?;
+    Ok(to_trace(config.kind.name(), record))
 }
 
 /// [`super::TraceSource`] running each controller in process with its run config.
@@ -105,6 +69,8 @@ impl super::TraceSource for Source<'_> {
             reason: "unknown controller".into(),
         })?;
         let config = crate::configs::for_run(kind, self.model, scenario)?;
-        run(self.model, scenario, &config, progress)
+        let trace = run(self.model, scenario, &config)?;
+        progress(scenario.duration_s);
+        Ok(trace)
     }
 }
