@@ -39,3 +39,28 @@ pub fn for_run(
     config.sample_period_s = model.integrator.period_s;
     Ok(config)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_tuned_gains_parse_and_replace_the_pole_placement_defaults() {
+        let tuned = tuned().unwrap();
+        let untuned = ControllerConfig::default_for(ControllerKind::Pid);
+        assert_ne!(tuned.pid, untuned.pid);
+        assert_ne!(tuned.cflc, untuned.cflc);
+    }
+
+    #[test]
+    fn a_run_config_takes_b0_from_the_model_at_the_initial_configuration() {
+        let model = plant_sim::default_model();
+        let scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+        let config = for_run(ControllerKind::Fsmadrc, &model, &scenario).unwrap();
+        assert_eq!(
+            config.b0,
+            plant_sim::nominal_b0(&model, &scenario.initial.q)
+        );
+        assert_eq!(config.kind, ControllerKind::Fsmadrc);
+    }
+}
