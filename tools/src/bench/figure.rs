@@ -1,0 +1,173 @@
+//! One measured figure: its histogram, its percentiles, and its ratio to a baseline.
+
+use hdrhistogram::Histogram;
+use serde::Serialize;
+
+/// Largest latency a histogram holds, ns; larger samples saturate here (a 10 s stall is
+/// already far beyond anything a 1 kHz loop could survive).
+pub const HIGHEST_TRACKABLE_NS: u64 = 10_000_000_000;
+/// Three significant digits: 0.1 % value resolution, the HdrHistogram default.
+pub const SIGNIFICANT_DIGITS: u8 = 3;
+
+/// A pre-allocated latency histogram in ns; recording never allocates.
+pub fn latency_histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, HIGHEST_TRACKABLE_NS, SIGNIFICANT_DIGITS)
+        .expect("constant histogram bounds are valid")
+}
+
+/// Records a sample, clamped into the histogram's range (0 becomes 1 ns, the lowest
+/// discernible value).
+pub fn record(histogram: &mut Histogram<u64>, value_ns: u64) {
+    histogram.saturating_record(value_ns.max(1));
+}
+
+/// The columns of the table, ns.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Percentiles {
+    pub count: u64,
+    pub min_ns: u64,
+    pub p50_ns: u64,
+    pub p99_ns: u64,
+    pub p999_ns: u64,
+    pub max_ns: u64,
+}
+
+impl Percentiles {
+    pub fn of(histogram: &Histogram<u64>) -> Self {
+        Self {
+            count: histogram.len(),
+            min_ns: histogram.min(),
+            p50_ns: histogram.value_at_quantile(0.50),
+            p99_ns: histogram.value_at_quantile(0.99),
+            p999_ns: histogram.value_at_quantile(0.999),
+            max_ns: histogram.max(),
+        }
+    }
+}
+
+/// Each percentile of a figure divided by the same percentile of its baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ratios {
+    pub p50: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+}
+
+impl Ratios {
+    pub fn between(figure: &Percentiles, baseline: &Percentiles) -> Self {
+        // Percentiles of a non-empty histogram are at least 1 ns, so no division by zero.
+        let ratio = |a: u64, b: u64| a as f64 / b.max(1) as f64;
+        Self {
+            p50: ratio(figure.p50_ns, baseline.p50_ns),
+            p99: ratio(figure.p99_ns, baseline.p99_ns),
+            p999: ratio(figure.p999_ns, baseline.p999_ns),
+            max: ratio(figure.max_ns, baseline.max_ns),
+        }
+    }
+}
+
+/// What a figure measures, for grouping in the table and the plot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// Wake-up latency of a periodic timer loop (actual wake minus deadline).
+    WakeLatency,
+    /// Message out to answer back.
+    RoundTrip,
+    /// CPU time of one in-process computation step.
+    Compute,
+}
+
+/// One row of the table.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    /// Stable identifier, also the `.hgrm` file name (`timer`, `ipc_event`, ...).
+    pub id: String,
+    /// Human-readable name for the table and plot legend.
+    pub label: String,
+    pub kind: Kind,
+    /// Measured with the CPU hog running on the other core.
+    pub under_load: bool,
+    pub histogram: Histogram<u64>,
+    /// `id` of the figure this one is compared with.
+    pub baseline: Option<String>,
+}
+
+impl Figure {
+    pub fn new(id: &str, label: &str, kind: Kind, histogram: Histogram<u64>) -> Self {
+        Self {
+            id: id.to_owned(),
+            label: label.to_owned(),
+            kind,
+            under_load: false,
+            histogram,
+            baseline: None,
+        }
+    }
+
+    pub fn compared_with(mut self, baseline_id: &str) -> Self {
+        self.baseline = Some(baseline_id.to_owned());
+        self
+    }
+
+    pub fn percentiles(&self) -> Percentiles {
+        Percentiles::of(&self.histogram)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MICROSECOND_NS: u64 = 1_000;
+
+    #[test]
+    fn percentiles_of_a_uniform_ramp_fall_on_their_ranks() {
+        let mut histogram = latency_histogram();
+        for us in 1..=1000 {
+            record(&mut histogram, us * MICROSECOND_NS);
+        }
+        let p = Percentiles::of(&histogram);
+        let close = |value: u64, expected_us: u64| {
+            let expected = expected_us * MICROSECOND_NS;
+            value.abs_diff(expected) <= expected / 500
+        };
+        assert_eq!(p.count, 1000);
+        assert!(close(p.p50_ns, 500), "p50 {}", p.p50_ns);
+        assert!(close(p.p99_ns, 990), "p99 {}", p.p99_ns);
+        assert!(close(p.p999_ns, 999), "p99.9 {}", p.p999_ns);
+        assert!(close(p.max_ns, 1000), "max {}", p.max_ns);
+    }
+
+    #[test]
+    fn a_sample_beyond_the_range_saturates_instead_of_being_lost() {
+        let mut histogram = latency_histogram();
+        record(&mut histogram, u64::MAX);
+        record(&mut histogram, 0);
+        assert_eq!(histogram.len(), 2);
+        assert!(histogram.max() >= HIGHEST_TRACKABLE_NS);
+        assert_eq!(histogram.min(), 1);
+    }
+
+    #[test]
+    fn ratios_divide_each_percentile_by_the_baselines() {
+        let base = Percentiles {
+            count: 1,
+            min_ns: 1,
+            p50_ns: 10,
+            p99_ns: 20,
+            p999_ns: 40,
+            max_ns: 80,
+        };
+        let figure = Percentiles {
+            p50_ns: 15,
+            p99_ns: 20,
+            p999_ns: 20,
+            max_ns: 160,
+            ..base
+        };
+        let r = Ratios::between(&figure, &base);
+        assert_eq!((r.p50, r.p99, r.p999, r.max), (1.5, 1.0, 0.5, 2.0));
+    }
+}

@@ -1,0 +1,419 @@
+//! The IPC baseline: a bare iceoryx2 ping-pong between two processes, with payloads of the
+//! project's message sizes (a [`PlantState`]-sized ping, a [`ControlCommand`]-sized pong), so
+//! the project's round trip can be compared with what iceoryx2 itself costs on this machine.
+//!
+//! Two variants, paced at the control rate like the real loop:
+//! * **busy-poll**: both sides spin on `receive()`, at normal priority (a spinning SCHED_FIFO
+//!   thread is throttled by the kernel); the floor of shared-memory latency;
+//! * **event-driven**: both sides sleep in an event `Listener` and are woken by the peer's
+//!   `Notifier`, at SCHED_FIFO; the mechanism the daemon uses, and its baseline.
+//!
+//! The peer is this same executable started with the hidden `bench --ipc-peer` option.
+
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use hdrhistogram::Histogram;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use ipc_types::{ControlCommand, PlantState};
+
+use super::figure::{latency_histogram, record};
+use super::rt::{apply_to_current_thread, monotonic_ns, RtSettings, Schedule};
+use super::timer::PERIOD_NS;
+
+const SEQ_BYTES: usize = 2 * size_of::<u64>();
+
+/// Sent by the measuring side; as large as a [`PlantState`].
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("auvms::bench::Ping.v1")]
+#[repr(C)]
+pub struct Ping {
+    pub seq: u64,
+    pub sent_ns: u64,
+    pub padding: [u8; size_of::<PlantState>() - SEQ_BYTES],
+}
+
+/// The peer's answer; as large as a [`ControlCommand`].
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("auvms::bench::Pong.v1")]
+#[repr(C)]
+pub struct Pong {
+    pub seq: u64,
+    pub ping_sent_ns: u64,
+    pub padding: [u8; size_of::<ControlCommand>() - SEQ_BYTES],
+}
+
+const _: () = assert!(size_of::<Ping>() == size_of::<PlantState>());
+const _: () = assert!(size_of::<Pong>() == size_of::<ControlCommand>());
+
+/// Tells the peer to exit.
+const STOP_SEQ: u64 = u64::MAX;
+/// How long the measuring side waits for one answer before counting it lost.
+const ANSWER_TIMEOUT: Duration = Duration::from_millis(100);
+/// How long the peer may take to start and connect.
+const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
+/// A peer that hears nothing for this long assumes the measuring side is gone and exits.
+const PEER_IDLE_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// How the two sides wait for each other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Waiting {
+    /// Spin on `receive()`, normal priority.
+    BusyPoll,
+    /// Sleep in an event listener, woken by the peer, SCHED_FIFO.
+    EventDriven,
+}
+
+/// Why the ping-pong failed.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcBenchError {
+    #[error("iceoryx2: {what}: {cause}")]
+    Iceoryx { what: &'static str, cause: String },
+    #[error("starting the ping-pong peer {exe}: {source}")]
+    SpawnPeer {
+        exe: String,
+        source: std::io::Error,
+    },
+    #[error("the ping-pong peer did not answer within {0:?}")]
+    PeerSilent(Duration),
+    #[error("the ping-pong measuring thread panicked")]
+    Panicked,
+}
+
+fn iox<E: std::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> IpcBenchError {
+    move |e| IpcBenchError::Iceoryx {
+        what,
+        cause: format!("{e:?}"),
+    }
+}
+
+/// What a ping-pong run measured.
+#[derive(Debug)]
+pub struct PingPongRun {
+    /// Ping sent to pong received, ns.
+    pub round_trip: Histogram<u64>,
+    /// Pings that got no answer within [`ANSWER_TIMEOUT`].
+    pub lost: u64,
+    pub warnings: Vec<String>,
+}
+
+/// The four services of one ping-pong pair, under a prefix of its own.
+struct Names {
+    ping: ServiceName,
+    pong: ServiceName,
+    ping_event: ServiceName,
+    pong_event: ServiceName,
+}
+
+impl Names {
+    fn new(prefix: &str) -> Result<Self, IpcBenchError> {
+        let name = |suffix: &str| {
+            ServiceName::new(&format!("{prefix}/{suffix}")).map_err(iox("service name"))
+        };
+        Ok(Self {
+            ping: name("ping")?,
+            pong: name("pong")?,
+            ping_event: name("ping/event")?,
+            pong_event: name("pong/event")?,
+        })
+    }
+}
+
+/// One side's ports: it publishes `Out`, receives `In`, and notifies/listens for wake-ups.
+struct Ports<Out: std::fmt::Debug + ZeroCopySend + 'static, In: std::fmt::Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<ipc::Service, Out, ()>,
+    subscriber: Subscriber<ipc::Service, In, ()>,
+    notifier: Notifier<ipc::Service>,
+    listener: Listener<ipc::Service>,
+    // Dropped last: the ports refer to the node's resources.
+    _node: Node<ipc::Service>,
+}
+
+impl<Out, In> Ports<Out, In>
+where
+    Out: std::fmt::Debug + ZeroCopySend + 'static,
+    In: std::fmt::Debug + ZeroCopySend + 'static,
+{
+    fn open(
+        out: &ServiceName,
+        inbound: &ServiceName,
+        notify: &ServiceName,
+        listen: &ServiceName,
+    ) -> Result<Self, IpcBenchError> {
+        let node = NodeBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(iox("creating the node"))?;
+        let out_service = node
+            .service_builder(out)
+            .publish_subscribe::<Out>()
+            .subscriber_max_buffer_size(1)
+            .history_size(0)
+            .open_or_create()
+            .map_err(iox("opening the outbound service"))?;
+        let in_service = node
+            .service_builder(inbound)
+            .publish_subscribe::<In>()
+            .subscriber_max_buffer_size(1)
+            .history_size(0)
+            .open_or_create()
+            .map_err(iox("opening the inbound service"))?;
+        let notify_service = node
+            .service_builder(notify)
+            .event()
+            .open_or_create()
+            .map_err(iox("opening the outbound event"))?;
+        let listen_service = node
+            .service_builder(listen)
+            .event()
+            .open_or_create()
+            .map_err(iox("opening the inbound event"))?;
+        Ok(Self {
+            publisher: out_service
+                .publisher_builder()
+                .create()
+                .map_err(iox("creating the publisher"))?,
+            subscriber: in_service
+                .subscriber_builder()
+                .create()
+                .map_err(iox("creating the subscriber"))?,
+            notifier: notify_service
+                .notifier_builder()
+                .create()
+                .map_err(iox("creating the notifier"))?,
+            listener: listen_service
+                .listener_builder()
+                .create()
+                .map_err(iox("creating the listener"))?,
+            _node: node,
+        })
+    }
+
+    /// Writes `message` into a loaned sample, sends it, and (event-driven) wakes the peer.
+    fn send(&self, message: Out, waiting: Waiting) -> Result<(), IpcBenchError> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(iox("loaning a sample"))?;
+        sample
+            .write_payload(message)
+            .send()
+            .map_err(iox("sending"))?;
+        if waiting == Waiting::EventDriven {
+            self.notifier.notify().map_err(iox("notifying"))?;
+        }
+        Ok(())
+    }
+
+    /// The newest message received until `deadline_ns` that `accept` takes, spinning or
+    /// sleeping in the listener as `waiting` says.
+    fn receive_until(
+        &self,
+        waiting: Waiting,
+        deadline_ns: u64,
+        mut accept: impl FnMut(&In) -> bool,
+    ) -> Result<Option<In>, IpcBenchError>
+    where
+        In: Copy,
+    {
+        loop {
+            while let Some(sample) = self.subscriber.receive().map_err(iox("receiving"))? {
+                if accept(sample.payload()) {
+                    return Ok(Some(*sample.payload()));
+                }
+            }
+            let now = monotonic_ns();
+            if now >= deadline_ns {
+                return Ok(None);
+            }
+            match waiting {
+                Waiting::BusyPoll => std::hint::spin_loop(),
+                Waiting::EventDriven => {
+                    let timeout = Duration::from_nanos(deadline_ns - now);
+                    self.listener
+                        .timed_wait(|_| {}, timeout)
+                        .map_err(iox("waiting for the peer"))?;
+                }
+            }
+        }
+    }
+}
+
+/// Runs the ping-pong for `duration` at the control rate: the measuring thread is set up with
+/// `settings` (its priority dropped for busy-poll), the peer with `peer_settings`.
+pub fn run(
+    waiting: Waiting,
+    settings: RtSettings,
+    peer_settings: RtSettings,
+    duration: Duration,
+) -> Result<PingPongRun, IpcBenchError> {
+    let prefix = format!(
+        "auvms-bench-{}-{}-{}",
+        std::process::id(),
+        match waiting {
+            Waiting::BusyPoll => "busy",
+            Waiting::EventDriven => "event",
+        },
+        monotonic_ns()
+    );
+    let (settings, peer_settings) = match waiting {
+        Waiting::BusyPoll => (settings.without_fifo(), peer_settings.without_fifo()),
+        Waiting::EventDriven => (settings, peer_settings),
+    };
+    let mut peer = spawn_peer(waiting, &prefix, peer_settings)?;
+    let result = std::thread::Builder::new()
+        .name("bench-ping".into())
+        .spawn(move || measure(waiting, &prefix, settings, duration))
+        .map_err(|source| IpcBenchError::SpawnPeer {
+            exe: "measuring thread".into(),
+            source,
+        })?
+        .join()
+        .map_err(|_| IpcBenchError::Panicked)
+        .and_then(|r| r);
+    if result.is_err() {
+        // SAFETY: signalling our own child by its pid.
+        unsafe { libc::kill(peer.id() as libc::pid_t, libc::SIGTERM) };
+    }
+    let _ = peer.wait();
+    result
+}
+
+impl RtSettings {
+    fn without_fifo(self) -> Self {
+        Self {
+            fifo_priority: None,
+            ..self
+        }
+    }
+}
+
+fn spawn_peer(
+    waiting: Waiting,
+    prefix: &str,
+    settings: RtSettings,
+) -> Result<Child, IpcBenchError> {
+    let exe = std::env::current_exe().map_err(|source| IpcBenchError::SpawnPeer {
+        exe: "the current executable".into(),
+        source,
+    })?;
+    let mut command = Command::new(&exe);
+    command.args(["bench", "--ipc-peer", waiting_arg(waiting), "--ipc-prefix", prefix]);
+    if let Some(cpu) = settings.cpu {
+        command.args(["--cpu", &cpu.to_string()]);
+    }
+    if let Some(priority) = settings.fifo_priority {
+        command.args(["--priority", &priority.to_string()]);
+    }
+    command
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .spawn()
+        .map_err(|source| IpcBenchError::SpawnPeer {
+            exe: exe.display().to_string(),
+            source,
+        })
+}
+
+fn waiting_arg(waiting: Waiting) -> &'static str {
+    match waiting {
+        Waiting::BusyPoll => "busy-poll",
+        Waiting::EventDriven => "event-driven",
+    }
+}
+
+fn ping(seq: u64) -> Ping {
+    Ping {
+        seq,
+        sent_ns: monotonic_ns(),
+        padding: [0; size_of::<PlantState>() - SEQ_BYTES],
+    }
+}
+
+fn measure(
+    waiting: Waiting,
+    prefix: &str,
+    settings: RtSettings,
+    duration: Duration,
+) -> Result<PingPongRun, IpcBenchError> {
+    let names = Names::new(prefix)?;
+    let ports = Ports::<Ping, Pong>::open(
+        &names.ping,
+        &names.pong,
+        &names.ping_event,
+        &names.pong_event,
+    )?;
+    // Ports first, RT set-up second: mlockall then covers the shared memory just mapped.
+    let guard = apply_to_current_thread(settings);
+
+    // Until the peer has connected, pings are lost; repeat the first one until it answers.
+    let connect_deadline = monotonic_ns() + CONNECT_TIMEOUT.as_nanos() as u64;
+    loop {
+        ports.send(ping(0), waiting)?;
+        let wait_ns = monotonic_ns() + PERIOD_NS * 10;
+        if ports.receive_until(waiting, wait_ns, |p| p.seq == 0)?.is_some() {
+            break;
+        }
+        if monotonic_ns() > connect_deadline {
+            return Err(IpcBenchError::PeerSilent(CONNECT_TIMEOUT));
+        }
+    }
+
+    let mut round_trip = latency_histogram();
+    let mut lost = 0;
+    let ticks = duration.as_nanos() as u64 / PERIOD_NS;
+    let mut schedule = Schedule::starting_now(PERIOD_NS);
+    for seq in 1..=ticks {
+        schedule.wait_next();
+        let sent = ping(seq);
+        ports.send(sent, waiting)?;
+        let answer_deadline = sent.sent_ns + ANSWER_TIMEOUT.as_nanos() as u64;
+        match ports.receive_until(waiting, answer_deadline, |p| p.seq == seq)? {
+            Some(_) => record(&mut round_trip, monotonic_ns() - sent.sent_ns),
+            None => lost += 1,
+        }
+    }
+    ports.send(ping(STOP_SEQ), waiting)?;
+    Ok(PingPongRun {
+        round_trip,
+        lost,
+        warnings: guard.warnings.clone(),
+    })
+}
+
+/// The peer's side (`auvms bench --ipc-peer ...`): answers every ping with a pong until told
+/// to stop, or until the measuring side has been silent for [`PEER_IDLE_TIMEOUT`].
+pub fn serve_peer(
+    waiting: Waiting,
+    prefix: &str,
+    settings: RtSettings,
+) -> Result<(), IpcBenchError> {
+    let names = Names::new(prefix)?;
+    let ports = Ports::<Pong, Ping>::open(
+        &names.pong,
+        &names.ping,
+        &names.pong_event,
+        &names.ping_event,
+    )?;
+    let _guard = apply_to_current_thread(settings);
+    loop {
+        let idle_deadline = monotonic_ns() + PEER_IDLE_TIMEOUT.as_nanos() as u64;
+        let Some(ping) = ports.receive_until(waiting, idle_deadline, |_| true)? else {
+            return Ok(());
+        };
+        if ping.seq == STOP_SEQ {
+            return Ok(());
+        }
+        ports.send(
+            Pong {
+                seq: ping.seq,
+                ping_sent_ns: ping.sent_ns,
+                padding: [0; size_of::<ControlCommand>() - SEQ_BYTES],
+            },
+            waiting,
+        )?;
+    }
+}
