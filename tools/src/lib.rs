@@ -1,4 +1,9 @@
 //! The `auvms` command's library: running the paper's tasks, recording, reporting, plotting,
 //! benchmarking, tuning and sweeping. `main.rs` only parses arguments and maps errors.
 
+pub mod metrics;
 pub mod plot;
+pub mod trace;
+pub mod csv;
+pub mod report;
+pub mod timing;
