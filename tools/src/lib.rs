@@ -7,3 +7,4 @@ pub mod trace;
 pub mod csv;
 pub mod report;
 pub mod timing;
+pub mod bench;

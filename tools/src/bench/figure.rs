@@ -3,6 +3,8 @@
 use hdrhistogram::Histogram;
 use serde::Serialize;
 
+pub use crate::timing::Percentiles;
+
 /// Largest latency a histogram holds, ns; larger samples saturate here (a 10 s stall is
 /// already far beyond anything a 1 kHz loop could survive).
 pub const HIGHEST_TRACKABLE_NS: u64 = 10_000_000_000;
@@ -21,30 +23,6 @@ pub fn record(histogram: &mut Histogram<u64>, value_ns: u64) {
     histogram.saturating_record(value_ns.max(1));
 }
 
-/// The columns of the table, ns.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Percentiles {
-    pub count: u64,
-    pub min_ns: u64,
-    pub p50_ns: u64,
-    pub p99_ns: u64,
-    pub p999_ns: u64,
-    pub max_ns: u64,
-}
-
-impl Percentiles {
-    pub fn of(histogram: &Histogram<u64>) -> Self {
-        Self {
-            count: histogram.len(),
-            min_ns: histogram.min(),
-            p50_ns: histogram.value_at_quantile(0.50),
-            p99_ns: histogram.value_at_quantile(0.99),
-            p999_ns: histogram.value_at_quantile(0.999),
-            max_ns: histogram.max(),
-        }
-    }
-}
-
 /// Each percentile of a figure divided by the same percentile of its baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Ratios {
@@ -59,10 +37,10 @@ impl Ratios {
         // Percentiles of a non-empty histogram are at least 1 ns, so no division by zero.
         let ratio = |a: u64, b: u64| a as f64 / b.max(1) as f64;
         Self {
-            p50: ratio(figure.p50_ns, baseline.p50_ns),
-            p99: ratio(figure.p99_ns, baseline.p99_ns),
-            p999: ratio(figure.p999_ns, baseline.p999_ns),
-            max: ratio(figure.max_ns, baseline.max_ns),
+            p50: ratio(figure.p50, baseline.p50),
+            p99: ratio(figure.p99, baseline.p99),
+            p999: ratio(figure.p999, baseline.p999),
+            max: ratio(figure.max, baseline.max),
         }
     }
 }
@@ -134,10 +112,10 @@ mod tests {
             value.abs_diff(expected) <= expected / 500
         };
         assert_eq!(p.count, 1000);
-        assert!(close(p.p50_ns, 500), "p50 {}", p.p50_ns);
-        assert!(close(p.p99_ns, 990), "p99 {}", p.p99_ns);
-        assert!(close(p.p999_ns, 999), "p99.9 {}", p.p999_ns);
-        assert!(close(p.max_ns, 1000), "max {}", p.max_ns);
+        assert!(close(p.p50, 500), "p50 {}", p.p50);
+        assert!(close(p.p99, 990), "p99 {}", p.p99);
+        assert!(close(p.p999, 999), "p99.9 {}", p.p999);
+        assert!(close(p.max, 1000), "max {}", p.max);
     }
 
     #[test]
@@ -154,17 +132,16 @@ mod tests {
     fn ratios_divide_each_percentile_by_the_baselines() {
         let base = Percentiles {
             count: 1,
-            min_ns: 1,
-            p50_ns: 10,
-            p99_ns: 20,
-            p999_ns: 40,
-            max_ns: 80,
+            p50: 10,
+            p99: 20,
+            p999: 40,
+            max: 80,
         };
         let figure = Percentiles {
-            p50_ns: 15,
-            p99_ns: 20,
-            p999_ns: 20,
-            max_ns: 160,
+            p50: 15,
+            p99: 20,
+            p999: 20,
+            max: 160,
             ..base
         };
         let r = Ratios::between(&figure, &base);

@@ -1,6 +1,8 @@
 //! Plotting shared by every figure: an embedded font, so that no system font is needed
 //! (plotters renders text with `ab_glyph` from registered font bytes), and common styling.
 
+pub mod percentile;
+
 use std::sync::Once;
 
 /// DejaVu Sans (Bitstream Vera license, `tools/assets/fonts/LICENSE-DejaVu.txt`).

@@ -1,0 +1,246 @@
+//! `auvms bench`: the stack's latency and jitter, side by side with this machine's own limits
+//! measured in the same run, as ratios (absolute figures on a shared VM drift from run to run).
+//!
+//! Steps, in order, each with the daemon's RT settings:
+//! 1. timer baseline: a cyclictest-style 1 kHz loop, and `cyclictest` itself when installed;
+//! 2. the daemon: a realtime run of the controller against the plant, its wake-up latency;
+//! 3. the IPC baseline: bare iceoryx2 ping-pong with the project's message sizes, busy-poll
+//!    and event-driven;
+//! 4. the project's round trip (state k published to command k received), from step 2;
+//! 5. compute: one nine-channel step of each controller and one plant step, in-process.
+//!
+//! With `--load`, steps 1-4 run again with a CPU hog on the other core(s).
+
+pub mod cyclictest;
+pub mod figure;
+pub mod hgrm;
+pub mod ipc;
+pub mod load;
+pub mod report;
+pub mod rt;
+pub mod timer;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use figure::{Figure, Kind};
+use ipc::Waiting;
+use report::{BenchReport, Settings};
+use rt::RtSettings;
+
+/// `auvms bench` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchArgs {
+    /// Seconds each latency step runs (timer, cyclictest, daemon, each IPC variant).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub secs: u64,
+    /// Repeat the latency steps with a CPU hog on the other core(s) and report both.
+    #[arg(long)]
+    pub load: bool,
+    /// Print `bench.json` on stdout instead of the table (the table goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+    /// Folder for bench.json, the .hgrm tables and latency.png/.svg.
+    #[arg(long, default_value = "bench-results")]
+    pub out: PathBuf,
+    /// SCHED_FIFO priority of the measuring threads (the daemon's default).
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u8).range(1..=99))]
+    pub priority: u8,
+    /// Core of the measuring threads; default the last core. Peers and load use the others.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Internal: run as the IPC ping-pong peer.
+    #[arg(long, hide = true, requires = "ipc_prefix")]
+    pub ipc_peer: Option<Waiting>,
+    /// Internal: service prefix of the ping-pong peer.
+    #[arg(long, hide = true)]
+    pub ipc_prefix: Option<String>,
+}
+
+/// Why the benchmark failed.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error("--cpu {cpu}: this machine has CPUs 0 to {}", available - 1)]
+    NoSuchCpu { cpu: usize, available: usize },
+    #[error("timer baseline: {0}")]
+    Timer(std::io::Error),
+    #[error("IPC baseline: {0}")]
+    Ipc(#[from] ipc::IpcBenchError),
+    #[error(transparent)]
+    Write(#[from] report::WriteError),
+}
+
+/// Where the measuring and the other threads run.
+#[derive(Debug, Clone)]
+struct Placement {
+    cpu: usize,
+    other_cpus: Vec<usize>,
+    priority: u8,
+}
+
+impl Placement {
+    fn from_args(args: &BenchArgs) -> Result<Self, BenchError> {
+        let available = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let cpu = args.cpu.unwrap_or(available - 1);
+        if cpu >= available {
+            return Err(BenchError::NoSuchCpu { cpu, available });
+        }
+        let mut other_cpus: Vec<usize> = (0..available).filter(|&c| c != cpu).collect();
+        if other_cpus.is_empty() {
+            other_cpus.push(cpu);
+        }
+        Ok(Self {
+            cpu,
+            other_cpus,
+            priority: args.priority,
+        })
+    }
+
+    fn measuring(&self) -> RtSettings {
+        RtSettings {
+            fifo_priority: Some(self.priority),
+            cpu: Some(self.cpu),
+        }
+    }
+
+    fn peer(&self) -> RtSettings {
+        RtSettings {
+            fifo_priority: Some(self.priority),
+            cpu: Some(self.other_cpus[0]),
+        }
+    }
+}
+
+/// Runs `auvms bench`.
+pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
+    if let (Some(waiting), Some(prefix)) = (args.ipc_peer, &args.ipc_prefix) {
+        let settings = RtSettings {
+            fifo_priority: Some(args.priority),
+            cpu: args.cpu,
+        };
+        return Ok(ipc::serve_peer(waiting, prefix, settings)?);
+    }
+    let placement = Placement::from_args(args)?;
+    let duration = Duration::from_secs(args.secs);
+    let cyclictest_installed = cyclictest::is_installed();
+    let mut figures = Vec::new();
+    let mut warnings = Vec::new();
+
+    latency_steps(
+        &placement,
+        duration,
+        cyclictest_installed,
+        "",
+        &mut figures,
+        &mut warnings,
+    )?;
+    let mut load = None;
+    if args.load {
+        let hog = load::CpuHog::start(&placement.other_cpus);
+        load = Some(hog.describe().to_owned());
+        tracing::info!("load: {}", hog.describe());
+        latency_steps(
+            &placement,
+            duration,
+            cyclictest_installed,
+            "_load",
+            &mut figures,
+            &mut warnings,
+        )?;
+    }
+    warnings.dedup();
+
+    let settings = Settings {
+        secs_per_step: args.secs,
+        period_ns: timer::PERIOD_NS,
+        fifo_priority: placement.priority,
+        cpu: placement.cpu,
+        other_cpus: placement.other_cpus.clone(),
+        load,
+        cyclictest: cyclictest_installed,
+    };
+    let report = BenchReport::new(settings, &figures, warnings);
+    report::write_all(&args.out, &report, &figures)?;
+    if args.json {
+        eprint!("{}", report.table());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).expect("the report serialises")
+        );
+    } else {
+        print!("{}", report.table());
+        println!("results in {}", args.out.display());
+    }
+    Ok(())
+}
+
+/// Steps 1-4; `suffix` tells the loaded repetition's figures apart.
+fn latency_steps(
+    placement: &Placement,
+    duration: Duration,
+    cyclictest_installed: bool,
+    suffix: &str,
+    figures: &mut Vec<Figure>,
+    warnings: &mut Vec<String>,
+) -> Result<(), BenchError> {
+    let under_load = !suffix.is_empty();
+    let load_label = if under_load { ", load" } else { "" };
+    let id = |base: &str| format!("{base}{suffix}");
+    let mut push = |figure: Figure| {
+        figures.push(Figure {
+            under_load,
+            ..figure
+        })
+    };
+
+    tracing::info!("timer baseline{load_label}: {duration:?}");
+    let timer = timer::run(placement.measuring(), duration).map_err(BenchError::Timer)?;
+    warnings.extend(timer.warnings);
+    if timer.missed_deadlines > 0 {
+        warnings.push(format!(
+            "timer baseline{load_label}: {} missed deadlines",
+            timer.missed_deadlines
+        ));
+    }
+    push(Figure::new(
+        &id("timer"),
+        &format!("timer wake-up (1 kHz loop){load_label}"),
+        Kind::WakeLatency,
+        timer.wake_latency,
+    ));
+
+    if cyclictest_installed {
+        tracing::info!("cyclictest{load_label}: {duration:?}");
+        match cyclictest::run(placement.priority, Some(placement.cpu), duration) {
+            Ok(histogram) => push(
+                Figure::new(
+                    &id("cyclictest"),
+                    &format!("cyclictest wake-up{load_label}"),
+                    Kind::WakeLatency,
+                    histogram,
+                )
+                .compared_with(&id("timer")),
+            ),
+            Err(e) => warnings.push(format!("cyclictest{load_label}: {e}")),
+        }
+    }
+
+    for (waiting, base, label) in [
+        (Waiting::BusyPoll, "ipc_busy_poll", "iceoryx2 round trip, busy-poll"),
+        (Waiting::EventDriven, "ipc_event", "iceoryx2 round trip, event"),
+    ] {
+        tracing::info!("{label}{load_label}: {duration:?}");
+        let run = ipc::run(waiting, placement.measuring(), placement.peer(), duration)?;
+        warnings.extend(run.warnings);
+        if run.lost > 0 {
+            warnings.push(format!("{label}{load_label}: {} pings unanswered", run.lost));
+        }
+        push(Figure::new(
+            &id(base),
+            &format!("{label}{load_label}"),
+            Kind::RoundTrip,
+            run.round_trip,
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,308 @@
+//! The benchmark's results: the printed table, `bench.json`, the `.hgrm` files and the plot.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::figure::{Figure, Kind, Percentiles, Ratios};
+use super::hgrm::percentile_distribution;
+use crate::plot::percentile::{self, Curve, PlotError};
+
+/// How the run was made, for the reader of a table months later.
+#[derive(Debug, Clone, Serialize)]
+pub struct Settings {
+    pub secs_per_step: u64,
+    pub period_ns: u64,
+    pub fifo_priority: u8,
+    /// Core of the measuring threads and the controller.
+    pub cpu: usize,
+    /// Core of the peer processes (IPC pong, plant) and of the `--load` hog.
+    pub other_cpus: Vec<usize>,
+    pub load: Option<String>,
+    pub cyclictest: bool,
+}
+
+/// A pass/fail target from the latency issue, on a ratio of two figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct Target {
+    pub name: String,
+    pub ratio: f64,
+    pub limit: f64,
+    pub met: bool,
+}
+
+/// One row of `bench.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FigureRecord {
+    pub id: String,
+    pub label: String,
+    pub kind: Kind,
+    pub under_load: bool,
+    /// All values in ns.
+    #[serde(flatten)]
+    pub percentiles: Percentiles,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baseline: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ratio: Option<Ratios>,
+    /// File name of the percentile table, next to `bench.json`.
+    pub hgrm: String,
+}
+
+/// Everything `bench.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub date_utc: String,
+    pub kernel: String,
+    pub settings: Settings,
+    pub figures: Vec<FigureRecord>,
+    pub targets: Vec<Target>,
+    /// Set-up steps that failed (RT not available, ...) and other caveats.
+    pub warnings: Vec<String>,
+}
+
+/// `(figure id, baseline id, which percentile, limit)`: the issue's targets.
+const TARGETS: [(&str, &str, &str, f64); 2] = [
+    ("daemon_wake", "timer", "p99", 1.2),
+    ("round_trip", "ipc_event", "p50", 1.5),
+];
+
+impl BenchReport {
+    pub fn new(
+        settings: Settings,
+        figures: &[Figure],
+        warnings: Vec<String>,
+    ) -> Self {
+        let records: Vec<FigureRecord> = figures
+            .iter()
+            .map(|figure| {
+                let percentiles = figure.percentiles();
+                let baseline = figure
+                    .baseline
+                    .as_ref()
+                    .and_then(|id| figures.iter().find(|f| &f.id == id));
+                FigureRecord {
+                    id: figure.id.clone(),
+                    label: figure.label.clone(),
+                    kind: figure.kind,
+                    under_load: figure.under_load,
+                    percentiles,
+                    baseline: baseline.map(|b| b.id.clone()),
+                    ratio: baseline.map(|b| Ratios::between(&percentiles, &b.percentiles())),
+                    hgrm: format!("{}.hgrm", figure.id),
+                }
+            })
+            .collect();
+        let targets = targets(&records);
+        Self {
+            date_utc: utc_now(),
+            kernel: kernel_release(),
+            settings,
+            figures: records,
+            targets,
+            warnings,
+        }
+    }
+
+    /// The table the command prints.
+    pub fn table(&self) -> String {
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "auvms bench  {}  kernel {}  {} s per step, SCHED_FIFO {}, CPU {}{}",
+            self.date_utc,
+            self.kernel,
+            self.settings.secs_per_step,
+            self.settings.fifo_priority,
+            self.settings.cpu,
+            self.settings
+                .load
+                .as_ref()
+                .map(|l| format!(", load: {l}"))
+                .unwrap_or_default()
+        );
+        let _ = writeln!(
+            out,
+            "{:<38} {:>8} {:>9} {:>9} {:>9} {:>9}   ratio to baseline p50/p99/p99.9/max",
+            "figure (us)", "count", "p50", "p99", "p99.9", "max"
+        );
+        let us = |ns: u64| format!("{:.1}", ns as f64 / 1_000.0);
+        for f in &self.figures {
+            let p = &f.percentiles;
+            let ratio = match (&f.ratio, &f.baseline) {
+                (Some(r), Some(b)) => format!(
+                    "{:.2} / {:.2} / {:.2} / {:.2}  vs {b}",
+                    r.p50, r.p99, r.p999, r.max
+                ),
+                _ => String::new(),
+            };
+            let _ = writeln!(
+                out,
+                "{:<38} {:>8} {:>9} {:>9} {:>9} {:>9}   {ratio}",
+                f.label,
+                p.count,
+                us(p.p50),
+                us(p.p99),
+                us(p.p999),
+                us(p.max)
+            );
+        }
+        for t in &self.targets {
+            let _ = writeln!(
+                out,
+                "target {}: {:.2} (limit {:.1}) {}",
+                t.name,
+                t.ratio,
+                t.limit,
+                if t.met { "met" } else { "NOT met" }
+            );
+        }
+        for w in &self.warnings {
+            let _ = writeln!(out, "warning: {w}");
+        }
+        out
+    }
+}
+
+fn targets(records: &[FigureRecord]) -> Vec<Target> {
+    let mut out = Vec::new();
+    for suffix in ["", "_load"] {
+        for (figure, baseline, percentile, limit) in TARGETS {
+            let id = format!("{figure}{suffix}");
+            let Some(record) = records.iter().find(|r| r.id == id) else {
+                continue;
+            };
+            let Some(ratio) = record.ratio else {
+                continue;
+            };
+            let value = if percentile == "p99" { ratio.p99 } else { ratio.p50 };
+            out.push(Target {
+                name: format!("{id} {percentile} / {baseline}{suffix} {percentile}"),
+                ratio: value,
+                limit,
+                met: value <= limit,
+            });
+        }
+    }
+    out
+}
+
+/// Why the results could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    #[error("writing {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+}
+
+/// Writes `bench.json`, one `.hgrm` per figure, and `latency.png`/`latency.svg` (the latency
+/// figures; compute times are on another scale and stay in the table) into `dir`.
+pub fn write_all(dir: &Path, report: &BenchReport, figures: &[Figure]) -> Result<(), WriteError> {
+    let io = |path: &Path| {
+        let path = path.to_owned();
+        move |source| WriteError::Io { path, source }
+    };
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let json_path = dir.join("bench.json");
+    let json = serde_json::to_string_pretty(report).expect("the report serialises");
+    std::fs::write(&json_path, json + "\n").map_err(io(&json_path))?;
+    for figure in figures {
+        let path = dir.join(format!("{}.hgrm", figure.id));
+        std::fs::write(&path, percentile_distribution(&figure.histogram)).map_err(io(&path))?;
+    }
+    let curves: Vec<Curve> = figures
+        .iter()
+        .filter(|f| f.kind != Kind::Compute)
+        .map(|f| Curve {
+            label: &f.label,
+            histogram: &f.histogram,
+        })
+        .collect();
+    let title = format!("latency, {} ({})", report.kernel, report.date_utc);
+    percentile::write_png(&dir.join("latency.png"), &title, &curves)?;
+    percentile::write_svg(&dir.join("latency.svg"), &title, &curves)?;
+    Ok(())
+}
+
+fn kernel_release() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/osrelease")
+        .map(|s| s.trim().to_owned())
+        .unwrap_or_else(|_| "unknown".to_owned())
+}
+
+/// Now as `YYYY-MM-DDTHH:MM:SSZ`.
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    let (year, month, day) = civil_from_days(days as i64);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// Days since 1970-01-01 to a proleptic Gregorian date (H. Hinnant's algorithm).
+fn civil_from_days(days: i64) -> (i64, u32, u32) {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    (year, month, day)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::figure::{latency_histogram, record};
+
+    #[test]
+    fn dates_are_converted_from_days_since_the_epoch() {
+        assert_eq!(civil_from_days(0), (1970, 1, 1));
+        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
+        assert_eq!(civil_from_days(20_799), (2026, 12, 12));
+    }
+
+    fn figure(id: &str, ns: u64) -> Figure {
+        let mut histogram = latency_histogram();
+        record(&mut histogram, ns);
+        Figure::new(id, id, Kind::WakeLatency, histogram)
+    }
+
+    #[test]
+    fn a_daemon_wake_up_twice_the_timers_misses_its_target() {
+        let figures = [
+            figure("timer", 20_000),
+            figure("daemon_wake", 40_000).compared_with("timer"),
+        ];
+        let settings = Settings {
+            secs_per_step: 1,
+            period_ns: 1_000_000,
+            fifo_priority: 80,
+            cpu: 1,
+            other_cpus: vec![0],
+            load: None,
+            cyclictest: false,
+        };
+        let report = BenchReport::new(settings, &figures, Vec::new());
+        assert_eq!(report.targets.len(), 1);
+        let target = &report.targets[0];
+        assert!((target.ratio - 2.0).abs() < 0.01, "{}", target.ratio);
+        assert!(!target.met);
+        assert!(report.table().contains("NOT met"));
+    }
+}
