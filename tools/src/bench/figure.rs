@@ -5,17 +5,7 @@ use serde::Serialize;
 
 pub use crate::timing::Percentiles;
 
-/// Largest latency a histogram holds, ns; larger samples saturate here (a 10 s stall is
-/// already far beyond anything a 1 kHz loop could survive).
-pub const HIGHEST_TRACKABLE_NS: u64 = 10_000_000_000;
-/// Three significant digits: 0.1 % value resolution, the HdrHistogram default.
-pub const SIGNIFICANT_DIGITS: u8 = 3;
-
-/// A pre-allocated latency histogram in ns; recording never allocates.
-pub fn latency_histogram() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, HIGHEST_TRACKABLE_NS, SIGNIFICANT_DIGITS)
-        .expect("constant histogram bounds are valid")
-}
+pub use auvms_daemon::timing::{new_histogram as latency_histogram, HIGHEST_TRACKABLE_NS};
 
 /// Records a sample, clamped into the histogram's range (0 becomes 1 ns, the lowest
 /// discernible value).

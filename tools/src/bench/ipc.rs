@@ -22,7 +22,10 @@ use iceoryx2::prelude::*;
 use ipc_types::{ControlCommand, PlantState};
 
 use super::figure::{latency_histogram, record};
-use super::rt::{apply_to_current_thread, monotonic_ns, RtSettings, Schedule};
+use plant_sim::serve::clock::{monotonic_now_ns as monotonic_ns, Clock, MonotonicClock, TickSchedule};
+use plant_sim::serve::rt_setup::{apply_to_current_thread, RtConfig};
+
+use super::rt_shortfall;
 use super::timer::PERIOD_NS;
 
 const SEQ_BYTES: usize = 2 * size_of::<u64>();
@@ -98,7 +101,8 @@ pub struct PingPongRun {
     pub round_trip: Histogram<u64>,
     /// Pings that got no answer within [`ANSWER_TIMEOUT`].
     pub lost: u64,
-    pub warnings: Vec<String>,
+    /// RT set-up steps of the measuring thread that did not take effect.
+    pub shortfall: Option<String>,
 }
 
 /// The four services of one ping-pong pair, under a prefix of its own.
@@ -246,8 +250,8 @@ where
 /// `settings` (its priority dropped for busy-poll), the peer with `peer_settings`.
 pub fn run(
     waiting: Waiting,
-    settings: RtSettings,
-    peer_settings: RtSettings,
+    rt: RtConfig,
+    peer_rt: RtConfig,
     duration: Duration,
 ) -> Result<PingPongRun, IpcBenchError> {
     let prefix = format!(
@@ -259,14 +263,14 @@ pub fn run(
         },
         monotonic_ns()
     );
-    let (settings, peer_settings) = match waiting {
-        Waiting::BusyPoll => (settings.without_fifo(), peer_settings.without_fifo()),
-        Waiting::EventDriven => (settings, peer_settings),
+    let (rt, peer_rt) = match waiting {
+        Waiting::BusyPoll => (without_fifo(rt), without_fifo(peer_rt)),
+        Waiting::EventDriven => (rt, peer_rt),
     };
-    let mut peer = spawn_peer(waiting, &prefix, peer_settings)?;
+    let mut peer = spawn_peer(waiting, &prefix, &peer_rt)?;
     let result = std::thread::Builder::new()
         .name("bench-ping".into())
-        .spawn(move || measure(waiting, &prefix, settings, duration))
+        .spawn(move || measure(waiting, &prefix, rt, duration))
         .map_err(|source| IpcBenchError::SpawnPeer {
             exe: "measuring thread".into(),
             source,
@@ -282,19 +286,19 @@ pub fn run(
     result
 }
 
-impl RtSettings {
-    fn without_fifo(self) -> Self {
-        Self {
-            fifo_priority: None,
-            ..self
-        }
+/// Busy-polling threads stay on the normal scheduler: a spinning SCHED_FIFO thread is
+/// throttled by the kernel (about 50 ms every second).
+fn without_fifo(rt: RtConfig) -> RtConfig {
+    RtConfig {
+        fifo_priority: 0,
+        ..rt
     }
 }
 
 fn spawn_peer(
     waiting: Waiting,
     prefix: &str,
-    settings: RtSettings,
+    rt: &RtConfig,
 ) -> Result<Child, IpcBenchError> {
     let exe = std::env::current_exe().map_err(|source| IpcBenchError::SpawnPeer {
         exe: "the current executable".into(),
@@ -302,12 +306,10 @@ fn spawn_peer(
     })?;
     let mut command = Command::new(&exe);
     command.args(["bench", "--ipc-peer", waiting_arg(waiting), "--ipc-prefix", prefix]);
-    if let Some(cpu) = settings.cpu {
+    if let Some(cpu) = rt.cpu {
         command.args(["--cpu", &cpu.to_string()]);
     }
-    if let Some(priority) = settings.fifo_priority {
-        command.args(["--priority", &priority.to_string()]);
-    }
+    command.args(["--priority", &rt.fifo_priority.to_string()]);
     command
         .stdin(Stdio::null())
         .stdout(Stdio::null())
@@ -336,7 +338,7 @@ fn ping(seq: u64) -> Ping {
 fn measure(
     waiting: Waiting,
     prefix: &str,
-    settings: RtSettings,
+    rt: RtConfig,
     duration: Duration,
 ) -> Result<PingPongRun, IpcBenchError> {
     let names = Names::new(prefix)?;
@@ -347,7 +349,8 @@ fn measure(
         &names.pong_event,
     )?;
     // Ports first, RT set-up second: mlockall then covers the shared memory just mapped.
-    let guard = apply_to_current_thread(settings);
+    // Best effort never fails; shortfalls are reported with the figure.
+    let guard = apply_to_current_thread(&rt, false).unwrap_or_default();
 
     // Until the peer has connected, pings are lost; repeat the first one until it answers.
     let connect_deadline = monotonic_ns() + CONNECT_TIMEOUT.as_nanos() as u64;
@@ -365,9 +368,11 @@ fn measure(
     let mut round_trip = latency_histogram();
     let mut lost = 0;
     let ticks = duration.as_nanos() as u64 / PERIOD_NS;
-    let mut schedule = Schedule::starting_now(PERIOD_NS);
+    let clock = MonotonicClock::new();
+    let mut schedule = TickSchedule::new(clock.now_ns() + PERIOD_NS, PERIOD_NS);
     for seq in 1..=ticks {
-        schedule.wait_next();
+        let woke = clock.sleep_until_ns(schedule.next_deadline_ns());
+        schedule.advance(woke);
         let sent = ping(seq);
         ports.send(sent, waiting)?;
         let answer_deadline = sent.sent_ns + ANSWER_TIMEOUT.as_nanos() as u64;
@@ -380,7 +385,7 @@ fn measure(
     Ok(PingPongRun {
         round_trip,
         lost,
-        warnings: guard.warnings.clone(),
+        shortfall: rt_shortfall(&rt, &guard),
     })
 }
 
@@ -389,7 +394,7 @@ fn measure(
 pub fn serve_peer(
     waiting: Waiting,
     prefix: &str,
-    settings: RtSettings,
+    rt: RtConfig,
 ) -> Result<(), IpcBenchError> {
     let names = Names::new(prefix)?;
     let ports = Ports::<Pong, Ping>::open(
@@ -398,7 +403,7 @@ pub fn serve_peer(
         &names.pong_event,
         &names.ping_event,
     )?;
-    let _guard = apply_to_current_thread(settings);
+    let _guard = apply_to_current_thread(&rt, false).unwrap_or_default();
     loop {
         let idle_deadline = monotonic_ns() + PEER_IDLE_TIMEOUT.as_nanos() as u64;
         let Some(ping) = ports.receive_until(waiting, idle_deadline, |_| true)? else {

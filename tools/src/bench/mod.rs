@@ -13,11 +13,9 @@
 
 pub mod cyclictest;
 pub mod figure;
-pub mod hgrm;
 pub mod ipc;
 pub mod load;
 pub mod report;
-pub mod rt;
 pub mod timer;
 
 use std::path::PathBuf;
@@ -26,7 +24,7 @@ use std::time::Duration;
 use figure::{Figure, Kind};
 use ipc::Waiting;
 use report::{BenchReport, Settings};
-use rt::RtSettings;
+use plant_sim::serve::rt_setup::{RtConfig, RtGuard};
 
 /// `auvms bench` options.
 #[derive(Debug, Clone, clap::Args)]
@@ -96,29 +94,35 @@ impl Placement {
         })
     }
 
-    fn measuring(&self) -> RtSettings {
-        RtSettings {
-            fifo_priority: Some(self.priority),
+    /// The daemon's RT settings on the measuring core.
+    fn measuring(&self) -> RtConfig {
+        RtConfig {
+            fifo_priority: self.priority,
             cpu: Some(self.cpu),
+            ..RtConfig::default()
         }
     }
 
-    fn peer(&self) -> RtSettings {
-        RtSettings {
-            fifo_priority: Some(self.priority),
+    /// The same settings on the peer's core.
+    fn peer(&self) -> RtConfig {
+        RtConfig {
             cpu: Some(self.other_cpus[0]),
+            ..self.measuring()
         }
     }
 }
 
 /// Runs `auvms bench`.
 pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
+    // iceoryx2 warns on every node that no config file exists; the defaults are what we want.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     if let (Some(waiting), Some(prefix)) = (args.ipc_peer, &args.ipc_prefix) {
-        let settings = RtSettings {
-            fifo_priority: Some(args.priority),
+        let rt = RtConfig {
+            fifo_priority: args.priority,
             cpu: args.cpu,
+            ..RtConfig::default()
         };
-        return Ok(ipc::serve_peer(waiting, prefix, settings)?);
+        return Ok(ipc::serve_peer(waiting, prefix, rt)?);
     }
     let placement = Placement::from_args(args)?;
     let duration = Duration::from_secs(args.secs);
@@ -174,6 +178,24 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
     Ok(())
 }
 
+/// The RT set-up steps `rt` asked for that `guard` says did not take effect.
+fn rt_shortfall(rt: &RtConfig, guard: &RtGuard) -> Option<String> {
+    let mut missing = Vec::new();
+    if rt.fifo_priority > 0 && guard.fifo_priority.is_none() {
+        missing.push(format!("SCHED_FIFO {}", rt.fifo_priority));
+    }
+    if rt.cpu.is_some() && guard.cpu.is_none() {
+        missing.push("CPU pinning".to_owned());
+    }
+    if rt.lock_memory && !guard.memory_locked {
+        missing.push("mlockall".to_owned());
+    }
+    if rt.hold_cpu_dma_latency && !guard.holds_cpu_dma_latency() {
+        missing.push("/dev/cpu_dma_latency".to_owned());
+    }
+    (!missing.is_empty()).then(|| format!("RT set-up incomplete, without {}", missing.join(", ")))
+}
+
 /// Steps 1-4; `suffix` tells the loaded repetition's figures apart.
 fn latency_steps(
     placement: &Placement,
@@ -195,7 +217,7 @@ fn latency_steps(
 
     tracing::info!("timer baseline{load_label}: {duration:?}");
     let timer = timer::run(placement.measuring(), duration).map_err(BenchError::Timer)?;
-    warnings.extend(timer.warnings);
+    warnings.extend(timer.shortfall.map(|s| format!("timer baseline{load_label}: {s}")));
     if timer.missed_deadlines > 0 {
         warnings.push(format!(
             "timer baseline{load_label}: {} missed deadlines",
@@ -231,7 +253,7 @@ fn latency_steps(
     ] {
         tracing::info!("{label}{load_label}: {duration:?}");
         let run = ipc::run(waiting, placement.measuring(), placement.peer(), duration)?;
-        warnings.extend(run.warnings);
+        warnings.extend(run.shortfall.map(|s| format!("{label}{load_label}: {s}")));
         if run.lost > 0 {
             warnings.push(format!("{label}{load_label}: {} pings unanswered", run.lost));
         }

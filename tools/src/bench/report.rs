@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::figure::{Figure, Kind, Percentiles, Ratios};
-use super::hgrm::percentile_distribution;
+use auvms_daemon::timing::report::percentile_distribution;
 use crate::plot::percentile::{self, Curve, PlotError};
 
 /// How the run was made, for the reader of a table months later.
