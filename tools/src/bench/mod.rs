@@ -11,6 +11,7 @@
 //!
 //! With `--load`, steps 1-4 run again with a CPU hog on the other core(s).
 
+pub mod compute;
 pub mod cyclictest;
 pub mod figure;
 pub mod ipc;
@@ -55,6 +56,12 @@ pub struct BenchArgs {
     pub ipc_prefix: Option<String>,
 }
 
+/// Closed-loop steps per controller in the compute step, per `--secs`, and their bounds:
+/// enough for a stable p99.9, few enough to finish in seconds.
+const COMPUTE_STEPS_PER_SEC: usize = 1_000;
+const MIN_COMPUTE_STEPS: usize = 5_000;
+const MAX_COMPUTE_STEPS: usize = 30_000;
+
 /// Why the benchmark failed.
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
@@ -64,6 +71,8 @@ pub enum BenchError {
     Timer(std::io::Error),
     #[error("IPC baseline: {0}")]
     Ipc(#[from] ipc::IpcBenchError),
+    #[error("compute step: {0}")]
+    Compute(#[from] compute::ComputeError),
     #[error(transparent)]
     Write(#[from] report::WriteError),
 }
@@ -153,6 +162,24 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
         )?;
     }
     warnings.dedup();
+
+    let steps = (args.secs as usize * COMPUTE_STEPS_PER_SEC).clamp(MIN_COMPUTE_STEPS, MAX_COMPUTE_STEPS);
+    tracing::info!("compute: {steps} closed-loop steps per controller");
+    let compute = compute::run(steps)?;
+    for (kind, histogram) in compute.controllers {
+        figures.push(Figure::new(
+            &format!("compute_{kind}"),
+            &format!("{kind} step, 9 channels"),
+            Kind::Compute,
+            histogram,
+        ));
+    }
+    figures.push(Figure::new(
+        "compute_plant_step",
+        "plant step (RK4, 1 ms)",
+        Kind::Compute,
+        compute.plant_step,
+    ));
 
     let settings = Settings {
         secs_per_step: args.secs,
