@@ -10,7 +10,8 @@ pub const CHANNEL_NAMES: [&str; CHANNELS] =
     ["x", "y", "z", "phi", "theta", "psi", "th1", "th2", "th3"];
 
 /// Channel units, for axis labels.
-pub const CHANNEL_UNITS: [&str; CHANNELS] = ["m", "m", "m", "rad", "rad", "rad", "rad", "rad", "rad"];
+pub const CHANNEL_UNITS: [&str; CHANNELS] =
+    ["m", "m", "m", "rad", "rad", "rad", "rad", "rad", "rad"];
 
 /// Units of the generalized force on each channel.
 pub const FORCE_UNITS: [&str; CHANNELS] = ["N", "N", "N", "N m", "N m", "N m", "N m", "N m", "N m"];

@@ -3,7 +3,9 @@
 //! observers see the inputs they see in a real run), timed with `CLOCK_MONOTONIC` around each
 //! call.
 
-use auvms_daemon::control::{AnyController, Controller, ControllerConfig, ControllerKind, Measurement};
+use auvms_daemon::control::{
+    AnyController, Controller, ControllerConfig, ControllerKind, Measurement,
+};
 use auvms_daemon::reference::Reference;
 use hdrhistogram::Histogram;
 use ipc_types::scenario::load_scenario;
@@ -112,6 +114,9 @@ mod tests {
         for (kind, histogram) in &run.controllers {
             assert_eq!(histogram.len(), STEPS as u64, "{kind}");
         }
-        assert_eq!(run.plant_step.len(), (STEPS * ControllerKind::ALL.len()) as u64);
+        assert_eq!(
+            run.plant_step.len(),
+            (STEPS * ControllerKind::ALL.len()) as u64
+        );
     }
 }

@@ -31,10 +31,7 @@ pub enum CyclictestError {
 
 /// Whether `cyclictest` is on `PATH`.
 pub fn is_installed() -> bool {
-    Command::new("cyclictest")
-        .arg("--help")
-        .output()
-        .is_ok()
+    Command::new("cyclictest").arg("--help").output().is_ok()
 }
 
 /// `cyclictest -m -p<priority> -i1000 -q -h<buckets> -D<secs> -t1 [-a<cpu>]`, parsed.
@@ -88,9 +85,10 @@ pub fn parse_histogram(output: &str) -> Result<Histogram<u64>, CyclictestError> 
                     .map(|rest| rest.trim().trim_start_matches(':').trim())
             };
             if let Some(value) = field("Max Latencies") {
-                max_us = Some(first_number(value).ok_or_else(|| {
-                    parse_error(index, "maximum latency is not a number", text)
-                })?);
+                max_us =
+                    Some(first_number(value).ok_or_else(|| {
+                        parse_error(index, "maximum latency is not a number", text)
+                    })?);
             } else if let Some(value) = field("Histogram Overflows") {
                 overflows = first_number(value)
                     .ok_or_else(|| parse_error(index, "overflow count is not a number", text))?;
@@ -170,7 +168,10 @@ mod tests {
     #[test]
     fn output_without_a_histogram_is_refused() {
         let error = parse_histogram("T: 0 ( 1234) P:80 I:1000 C: 10 Min: 3\n").unwrap_err();
-        assert!(matches!(error, CyclictestError::Parse { line: 1, .. }), "{error}");
+        assert!(
+            matches!(error, CyclictestError::Parse { line: 1, .. }),
+            "{error}"
+        );
         assert!(matches!(
             parse_histogram("# Histogram\n").unwrap_err(),
             CyclictestError::NoHistogram

@@ -22,7 +22,9 @@ use iceoryx2::prelude::*;
 use ipc_types::{ControlCommand, PlantState};
 
 use super::figure::{latency_histogram, record};
-use plant_sim::serve::clock::{monotonic_now_ns as monotonic_ns, Clock, MonotonicClock, TickSchedule};
+use plant_sim::serve::clock::{
+    monotonic_now_ns as monotonic_ns, Clock, MonotonicClock, TickSchedule,
+};
 use plant_sim::serve::rt_setup::{apply_to_current_thread, RtConfig};
 
 use super::rt_shortfall;
@@ -77,11 +79,10 @@ pub enum IpcBenchError {
     #[error("iceoryx2: {what}: {cause}")]
     Iceoryx { what: &'static str, cause: String },
     #[error("starting the ping-pong peer {exe}: {source}")]
-    SpawnPeer {
-        exe: String,
-        source: std::io::Error,
-    },
-    #[error("the ping-pong peer did not answer within {0:?}")]
+    SpawnPeer { exe: String, source: std::io::Error },
+    #[error(
+        "the ping-pong peer did not answer within {0:?} (its own error, if any, is printed above)"
+    )]
     PeerSilent(Duration),
     #[error("the ping-pong measuring thread panicked")]
     Panicked,
@@ -128,7 +129,10 @@ impl Names {
 }
 
 /// One side's ports: it publishes `Out`, receives `In`, and notifies/listens for wake-ups.
-struct Ports<Out: std::fmt::Debug + ZeroCopySend + 'static, In: std::fmt::Debug + ZeroCopySend + 'static> {
+struct Ports<
+    Out: std::fmt::Debug + ZeroCopySend + 'static,
+    In: std::fmt::Debug + ZeroCopySend + 'static,
+> {
     publisher: Publisher<ipc::Service, Out, ()>,
     subscriber: Subscriber<ipc::Service, In, ()>,
     notifier: Notifier<ipc::Service>,
@@ -295,17 +299,19 @@ fn without_fifo(rt: RtConfig) -> RtConfig {
     }
 }
 
-fn spawn_peer(
-    waiting: Waiting,
-    prefix: &str,
-    rt: &RtConfig,
-) -> Result<Child, IpcBenchError> {
+fn spawn_peer(waiting: Waiting, prefix: &str, rt: &RtConfig) -> Result<Child, IpcBenchError> {
     let exe = std::env::current_exe().map_err(|source| IpcBenchError::SpawnPeer {
         exe: "the current executable".into(),
         source,
     })?;
     let mut command = Command::new(&exe);
-    command.args(["bench", "--ipc-peer", waiting_arg(waiting), "--ipc-prefix", prefix]);
+    command.args([
+        "bench",
+        "--ipc-peer",
+        waiting_arg(waiting),
+        "--ipc-prefix",
+        prefix,
+    ]);
     if let Some(cpu) = rt.cpu {
         command.args(["--cpu", &cpu.to_string()]);
     }
@@ -357,7 +363,10 @@ fn measure(
     loop {
         ports.send(ping(0), waiting)?;
         let wait_ns = monotonic_ns() + PERIOD_NS * 10;
-        if ports.receive_until(waiting, wait_ns, |p| p.seq == 0)?.is_some() {
+        if ports
+            .receive_until(waiting, wait_ns, |p| p.seq == 0)?
+            .is_some()
+        {
             break;
         }
         if monotonic_ns() > connect_deadline {
@@ -391,11 +400,7 @@ fn measure(
 
 /// The peer's side (`auvms bench --ipc-peer ...`): answers every ping with a pong until told
 /// to stop, or until the measuring side has been silent for [`PEER_IDLE_TIMEOUT`].
-pub fn serve_peer(
-    waiting: Waiting,
-    prefix: &str,
-    rt: RtConfig,
-) -> Result<(), IpcBenchError> {
+pub fn serve_peer(waiting: Waiting, prefix: &str, rt: RtConfig) -> Result<(), IpcBenchError> {
     let names = Names::new(prefix)?;
     let ports = Ports::<Pong, Ping>::open(
         &names.pong,

@@ -31,7 +31,9 @@ impl CpuHog {
                     core_affinity::set_for_current(core_affinity::CoreId { id: cpu });
                     let mut x = 0u64;
                     while !stop.load(Ordering::Relaxed) {
-                        x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                        x = std::hint::black_box(
+                            x.wrapping_mul(6364136223846793005).wrapping_add(1),
+                        );
                     }
                 })
             })
@@ -55,7 +57,13 @@ fn start_stress_ng(cpus: &[usize]) -> Option<Child> {
         .collect::<Vec<_>>()
         .join(",");
     Command::new("stress-ng")
-        .args(["--cpu", &cpus.len().to_string(), "--taskset", &list, "--quiet"])
+        .args([
+            "--cpu",
+            &cpus.len().to_string(),
+            "--taskset",
+            &list,
+            "--quiet",
+        ])
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null())

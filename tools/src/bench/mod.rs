@@ -24,8 +24,8 @@ use std::time::Duration;
 
 use figure::{Figure, Kind};
 use ipc::Waiting;
-use report::{BenchReport, Settings};
 use plant_sim::serve::rt_setup::{RtConfig, RtGuard};
+use report::{BenchReport, Settings};
 
 /// `auvms bench` options.
 #[derive(Debug, Clone, clap::Args)]
@@ -42,8 +42,9 @@ pub struct BenchArgs {
     /// Folder for bench.json, the .hgrm tables and latency.png/.svg.
     #[arg(long, default_value = "bench-results")]
     pub out: PathBuf,
-    /// SCHED_FIFO priority of the measuring threads (the daemon's default).
-    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u8).range(1..=99))]
+    /// SCHED_FIFO priority of the measuring threads (the daemon's default); 0 keeps the
+    /// normal scheduler.
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u8).range(0..=99))]
     pub priority: u8,
     /// Core of the measuring threads; default the last core. Peers and load use the others.
     #[arg(long)]
@@ -163,7 +164,8 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
     }
     warnings.dedup();
 
-    let steps = (args.secs as usize * COMPUTE_STEPS_PER_SEC).clamp(MIN_COMPUTE_STEPS, MAX_COMPUTE_STEPS);
+    let steps =
+        (args.secs as usize * COMPUTE_STEPS_PER_SEC).clamp(MIN_COMPUTE_STEPS, MAX_COMPUTE_STEPS);
     tracing::info!("compute: {steps} closed-loop steps per controller");
     let compute = compute::run(steps)?;
     for (kind, histogram) in compute.controllers {
@@ -244,7 +246,11 @@ fn latency_steps(
 
     tracing::info!("timer baseline{load_label}: {duration:?}");
     let timer = timer::run(placement.measuring(), duration).map_err(BenchError::Timer)?;
-    warnings.extend(timer.shortfall.map(|s| format!("timer baseline{load_label}: {s}")));
+    warnings.extend(
+        timer
+            .shortfall
+            .map(|s| format!("timer baseline{load_label}: {s}")),
+    );
     if timer.missed_deadlines > 0 {
         warnings.push(format!(
             "timer baseline{load_label}: {} missed deadlines",
@@ -275,14 +281,25 @@ fn latency_steps(
     }
 
     for (waiting, base, label) in [
-        (Waiting::BusyPoll, "ipc_busy_poll", "iceoryx2 round trip, busy-poll"),
-        (Waiting::EventDriven, "ipc_event", "iceoryx2 round trip, event"),
+        (
+            Waiting::BusyPoll,
+            "ipc_busy_poll",
+            "iceoryx2 round trip, busy-poll",
+        ),
+        (
+            Waiting::EventDriven,
+            "ipc_event",
+            "iceoryx2 round trip, event",
+        ),
     ] {
         tracing::info!("{label}{load_label}: {duration:?}");
         let run = ipc::run(waiting, placement.measuring(), placement.peer(), duration)?;
         warnings.extend(run.shortfall.map(|s| format!("{label}{load_label}: {s}")));
         if run.lost > 0 {
-            warnings.push(format!("{label}{load_label}: {} pings unanswered", run.lost));
+            warnings.push(format!(
+                "{label}{load_label}: {} pings unanswered",
+                run.lost
+            ));
         }
         push(Figure::new(
             &id(base),

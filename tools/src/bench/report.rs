@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::figure::{Figure, Kind, Percentiles, Ratios};
-use auvms_daemon::timing::report::percentile_distribution;
 use crate::plot::percentile::{self, Curve, PlotError};
+use auvms_daemon::timing::report::percentile_distribution;
 
 /// How the run was made, for the reader of a table months later.
 #[derive(Debug, Clone, Serialize)]
@@ -19,6 +19,8 @@ pub struct Settings {
     pub cpu: usize,
     /// Core of the peer processes (IPC pong, plant) and of the `--load` hog.
     pub other_cpus: Vec<usize>,
+    /// The CPU hog of `--load`, absent without.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub load: Option<String>,
     pub cyclictest: bool,
 }
@@ -69,11 +71,7 @@ const TARGETS: [(&str, &str, &str, f64); 2] = [
 ];
 
 impl BenchReport {
-    pub fn new(
-        settings: Settings,
-        figures: &[Figure],
-        warnings: Vec<String>,
-    ) -> Self {
+    pub fn new(settings: Settings, figures: &[Figure], warnings: Vec<String>) -> Self {
         let records: Vec<FigureRecord> = figures
             .iter()
             .map(|figure| {
@@ -176,7 +174,11 @@ fn targets(records: &[FigureRecord]) -> Vec<Target> {
             let Some(ratio) = record.ratio else {
                 continue;
             };
-            let value = if percentile == "p99" { ratio.p99 } else { ratio.p50 };
+            let value = if percentile == "p99" {
+                ratio.p99
+            } else {
+                ratio.p50
+            };
             out.push(Target {
                 name: format!("{id} {percentile} / {baseline}{suffix} {percentile}"),
                 ratio: value,

@@ -48,16 +48,14 @@ pub fn percentile_points(histogram: &Histogram<u64>) -> Vec<(f64, f64)> {
 pub fn write_png(path: &Path, title: &str, curves: &[Curve]) -> Result<(), PlotError> {
     let root = BitMapBackend::new(path, SIZE_PX).into_drawing_area();
     draw(&root, title, curves).map_err(|message| draw_error(path, message))?;
-    root.present()
-        .map_err(|e| draw_error(path, e.to_string()))
+    root.present().map_err(|e| draw_error(path, e.to_string()))
 }
 
 /// Writes the plot as SVG.
 pub fn write_svg(path: &Path, title: &str, curves: &[Curve]) -> Result<(), PlotError> {
     let root = SVGBackend::new(path, SIZE_PX).into_drawing_area();
     draw(&root, title, curves).map_err(|message| draw_error(path, message))?;
-    root.present()
-        .map_err(|e| draw_error(path, e.to_string()))
+    root.present().map_err(|e| draw_error(path, e.to_string()))
 }
 
 fn draw_error(path: &Path, message: String) -> PlotError {
@@ -97,7 +95,7 @@ fn draw<DB: DrawingBackend>(
     register_fonts();
     let series: Vec<(&str, Vec<(f64, f64)>)> = curves
         .iter()
-        .filter(|c| c.histogram.len() > 0)
+        .filter(|c| !c.histogram.is_empty())
         .map(|c| (c.label, percentile_points(c.histogram)))
         .collect();
     if series.is_empty() {
@@ -106,7 +104,10 @@ fn draw<DB: DrawingBackend>(
     let points = || series.iter().flat_map(|(_, p)| p.iter());
     let x_max = points().map(|p| p.0).fold(10.0, f64::max);
     let x_max = 10f64.powf(x_max.log10().ceil());
-    let y_min = points().map(|p| p.1).fold(f64::INFINITY, f64::min).max(1e-3);
+    let y_min = points()
+        .map(|p| p.1)
+        .fold(f64::INFINITY, f64::min)
+        .max(1e-3);
     let y_max = points().map(|p| p.1).fold(0.0, f64::max).max(y_min * 10.0);
     let y_range = 10f64.powf(y_min.log10().floor())..10f64.powf(y_max.log10().ceil());
 
@@ -174,7 +175,9 @@ mod tests {
     #[test]
     fn points_rise_with_the_percentile_and_end_at_the_maximum() {
         let points = percentile_points(&ramp());
-        assert!(points.windows(2).all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1));
+        assert!(points
+            .windows(2)
+            .all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1));
         let (x, y) = *points.last().unwrap();
         assert_eq!(x, SAMPLES as f64);
         assert!((y - SAMPLES as f64).abs() / (SAMPLES as f64) < 1e-3);
