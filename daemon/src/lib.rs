@@ -1,5 +1,8 @@
 //! The controllers of the paper (section 3 and 5) and the real-time controller daemon.
 
+pub mod config;
 pub mod control;
+pub mod ipc;
 pub mod reference;
+pub mod rt;
 pub mod timing;

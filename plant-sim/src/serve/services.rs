@@ -18,6 +18,7 @@
 
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
+
 use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
@@ -72,6 +73,9 @@ pub enum IpcError {
 /// A node for this process. iceoryx2's signal handling is off (the process installs its own
 /// SIGTERM flag), and the resources of dead nodes — a peer killed with SIGKILL — are removed.
 pub fn create_node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
+    // iceoryx2 warns on stdout about the missing config file; errors still show, and
+    // IOX2_LOG_LEVEL=Debug shows everything.
+    set_log_level_from_env_or(LogLevel::Error);
     let mut builder = NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled);
     if let Ok(node_name) = NodeName::new(name) {
         builder = builder.name(&node_name);
@@ -182,4 +186,122 @@ pub fn port_error(service: &str, error: impl std::fmt::Debug) -> IpcError {
         service: service.to_owned(),
         reason: format!("{error:?}"),
     }
+}
+
+pub type Publisher<T> = iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>;
+pub type Subscriber<T> = iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>;
+pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+pub type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
+
+/// A publish that did not happen; counted by the loops, never logged on the hot path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum PublishError {
+    #[error("no shared-memory sample to loan")]
+    Loan,
+    #[error("sending the sample failed")]
+    Send,
+}
+
+/// Zero-copy publish: loans a sample in shared memory, lets `fill` write the message into it
+/// in place, and sends it. No serialisation, no allocation.
+pub fn publish_with<T>(
+    publisher: &Publisher<T>,
+    fill: impl FnOnce(&mut std::mem::MaybeUninit<T>),
+) -> Result<(), PublishError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+{
+    let mut sample = publisher.loan_uninit().map_err(|_| PublishError::Loan)?;
+    fill(sample.payload_mut());
+    // SAFETY: every `fill` passed in this crate and the daemon writes the whole message with
+    // `MaybeUninit::write`.
+    let sample = unsafe { sample.assume_init() };
+    sample.send().map(|_| ()).map_err(|_| PublishError::Send)
+}
+
+/// The newest message waiting on `subscriber`, older ones dropped (latest-value semantics; with
+/// a buffer of 1 there is at most one).
+pub fn receive_latest<T>(subscriber: &Subscriber<T>) -> Result<Option<T>, ReceiveFailed>
+where
+    T: Copy + std::fmt::Debug + ZeroCopySend + 'static,
+{
+    let mut latest = None;
+    loop {
+        match subscriber.receive() {
+            Ok(Some(sample)) => latest = Some(*sample.payload()),
+            Ok(None) => return Ok(latest),
+            Err(_) => return Err(ReceiveFailed),
+        }
+    }
+}
+
+/// A failed receive (a broken connection); counted, not logged on the hot path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("receiving from the subscriber failed")]
+pub struct ReceiveFailed;
+
+/// How a wait for the peer's event ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventWait {
+    /// The peer notified; its notifications are consumed.
+    Notified,
+    /// `deadline_ns` passed without a notification.
+    DeadlineReached,
+    /// A signal interrupted the wait (the caller re-checks its stop flag).
+    Interrupted,
+}
+
+/// Blocks until the peer notifies `listener` or `CLOCK_MONOTONIC` reaches `deadline_ns`,
+/// whichever is first. Never spins.
+///
+/// iceoryx2's own timed waits are too coarse to bound a 1 ms tick on this kernel:
+/// `Listener::timed_wait` rests on `SO_RCVTIMEO` (jiffies; 4 ms at `CONFIG_HZ=250`) and the
+/// WaitSet on `epoll_wait` (whole milliseconds, and it allocates per wait). So this polls the
+/// listener's file descriptor with `ppoll`, whose timeout is a high-resolution timer, and then
+/// consumes the notifications with `try_wait`.
+pub fn wait_for_event_until(
+    listener: &Listener,
+    clock: &impl super::clock::Clock,
+    deadline_ns: u64,
+) -> EventWait {
+    // SAFETY: the descriptor stays open for the listener's lifetime, which outlives this call.
+    let fd = unsafe { listener.file_descriptor().native_handle() };
+    loop {
+        let now = clock.now_ns();
+        if now >= deadline_ns {
+            return EventWait::DeadlineReached;
+        }
+        let remaining = deadline_ns - now;
+        let timeout = libc::timespec {
+            tv_sec: (remaining / super::clock::NS_PER_S) as libc::time_t,
+            tv_nsec: (remaining % super::clock::NS_PER_S) as libc::c_long,
+        };
+        let mut poll_fd = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
+        let rc = unsafe { libc::ppoll(&mut poll_fd, 1, &timeout, std::ptr::null()) };
+        match rc {
+            0 => continue,
+            n if n > 0 => {
+                drain_events(listener);
+                return EventWait::Notified;
+            }
+            _ => {
+                if std::io::Error::last_os_error().raw_os_error() == Some(libc::EINTR) {
+                    return EventWait::Interrupted;
+                }
+                // A broken descriptor: sleep out the deadline instead of spinning on the error.
+                clock.sleep_until_ns(deadline_ns);
+                return EventWait::DeadlineReached;
+            }
+        }
+    }
+}
+
+/// Consumes pending notifications without blocking.
+pub fn drain_events(listener: &Listener) {
+    let _ = listener.try_wait(|_| {});
 }
