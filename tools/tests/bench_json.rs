@@ -8,8 +8,10 @@ use serde_json::Value;
 const SECS: &str = "2";
 
 /// Figures every run has, whatever is installed.
-const ALWAYS_MEASURED: [&str; 9] = [
+const ALWAYS_MEASURED: [&str; 11] = [
     "timer",
+    "daemon_wake",
+    "round_trip",
     "ipc_busy_poll",
     "ipc_event",
     "compute_fsmadrc",

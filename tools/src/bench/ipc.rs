@@ -26,6 +26,7 @@ use plant_sim::serve::clock::{
     monotonic_now_ns as monotonic_ns, Clock, MonotonicClock, TickSchedule,
 };
 use plant_sim::serve::rt_setup::{apply_to_current_thread, RtConfig};
+use plant_sim::serve::services::wait_for_event_until;
 
 use super::rt_shortfall;
 use super::timer::PERIOD_NS;
@@ -240,10 +241,9 @@ where
             match waiting {
                 Waiting::BusyPoll => std::hint::spin_loop(),
                 Waiting::EventDriven => {
-                    let timeout = Duration::from_nanos(deadline_ns - now);
-                    self.listener
-                        .timed_wait(|_| {}, timeout)
-                        .map_err(iox("waiting for the peer"))?;
+                    // The daemon's wait: ppoll on the listener's descriptor, a
+                    // high-resolution timeout, then the notifications drained.
+                    wait_for_event_until(&self.listener, &MonotonicClock::new(), deadline_ns);
                 }
             }
         }

@@ -13,6 +13,7 @@
 
 pub mod compute;
 pub mod cyclictest;
+pub mod daemon_run;
 pub mod figure;
 pub mod ipc;
 pub mod load;
@@ -70,6 +71,8 @@ pub enum BenchError {
     NoSuchCpu { cpu: usize, available: usize },
     #[error("timer baseline: {0}")]
     Timer(std::io::Error),
+    #[error("daemon step: {0}")]
+    Daemon(#[from] daemon_run::DaemonRunError),
     #[error("IPC baseline: {0}")]
     Ipc(#[from] ipc::IpcBenchError),
     #[error("compute step: {0}")]
@@ -142,6 +145,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
 
     latency_steps(
         &placement,
+        &args.out,
         duration,
         cyclictest_installed,
         "",
@@ -155,6 +159,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
         tracing::info!("load: {}", hog.describe());
         latency_steps(
             &placement,
+            &args.out,
             duration,
             cyclictest_installed,
             "_load",
@@ -228,6 +233,7 @@ fn rt_shortfall(rt: &RtConfig, guard: &RtGuard) -> Option<String> {
 /// Steps 1-4; `suffix` tells the loaded repetition's figures apart.
 fn latency_steps(
     placement: &Placement,
+    out: &std::path::Path,
     duration: Duration,
     cyclictest_installed: bool,
     suffix: &str,
@@ -280,6 +286,28 @@ fn latency_steps(
         }
     }
 
+    tracing::info!("daemon{load_label}: {duration:?} realtime run");
+    let daemon = daemon_run::run(
+        &daemon_run::DaemonPlacement {
+            controller_cpu: placement.cpu,
+            plant_cpu: placement.other_cpus[0],
+            fifo_priority: placement.priority,
+            work_dir: &out.join(format!("daemon{suffix}")),
+            prefix: &format!("auvms-bench-{}-daemon{suffix}", std::process::id()),
+        },
+        duration,
+    )?;
+    tracing::info!("daemon{load_label}: timing files in {}", daemon.timing_dir.display());
+    push(
+        Figure::new(
+            &id("daemon_wake"),
+            &format!("daemon wake-up (auvms-controller){load_label}"),
+            Kind::WakeLatency,
+            daemon.wake_latency,
+        )
+        .compared_with(&id("timer")),
+    );
+
     for (waiting, base, label) in [
         (
             Waiting::BusyPoll,
@@ -293,7 +321,9 @@ fn latency_steps(
         ),
     ] {
         tracing::info!("{label}{load_label}: {duration:?}");
-        let run = ipc::run(waiting, placement.measuring(), placement.peer(), duration)?;
+        // The measuring side plays the plant (it sends the state-sized ping and times the
+        // answer), the peer plays the controller, on the controller's core.
+        let run = ipc::run(waiting, placement.peer(), placement.measuring(), duration)?;
         warnings.extend(run.shortfall.map(|s| format!("{label}{load_label}: {s}")));
         if run.lost > 0 {
             warnings.push(format!(
@@ -308,5 +338,14 @@ fn latency_steps(
             run.round_trip,
         ));
     }
+    push(
+        Figure::new(
+            &id("round_trip"),
+            &format!("project round trip, state to command{load_label}"),
+            Kind::RoundTrip,
+            daemon.round_trip,
+        )
+        .compared_with(&id("ipc_event")),
+    );
     Ok(())
 }

@@ -1,0 +1,306 @@
+//! The daemon step: a realtime run of the real `auvms-controller` against the real
+//! `auvms-plant serve`, over iceoryx2 under a service prefix of its own, then the run's wake-up
+//! latency and round trip read back from the `.hlog` interval logs the daemon writes.
+//!
+//! The controller runs on the measuring core, the plant on the other one, both with the
+//! benchmark's SCHED_FIFO priority, the placement of the IPC baseline.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use auvms_daemon::timing::Metric;
+use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+use hdrhistogram::serialization::Deserializer;
+use hdrhistogram::Histogram;
+
+use super::figure::latency_histogram;
+
+const CONTROLLER_EXE: &str = "auvms-controller";
+const PLANT_EXE: &str = "auvms-plant";
+/// Beyond the run's own length: start-up, the end of the run, writing the files.
+const GRACE: Duration = Duration::from_secs(30);
+const POLL: Duration = Duration::from_millis(50);
+
+/// Why the daemon step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonRunError {
+    #[error("{exe} not found next to {dir} (build it: cargo build --release -p auvms-daemon -p plant-sim)")]
+    MissingBinary { exe: &'static str, dir: PathBuf },
+    #[error("{what} {path}: {source}")]
+    Io {
+        what: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{exe} exited with {status}")]
+    Failed { exe: &'static str, status: String },
+    #[error("{exe} did not finish within {0:?}", GRACE)]
+    Hung { exe: &'static str },
+    #[error("no run folder (run-*) with timing files in {0}")]
+    NoRun(PathBuf),
+    #[error("{path}: not an HdrHistogram interval log: {problem}")]
+    BadLog { path: PathBuf, problem: String },
+}
+
+/// What the daemon's run measured, ns.
+pub struct DaemonRun {
+    /// Controller wake-up minus its deadline.
+    pub wake_latency: Histogram<u64>,
+    /// State k published to command k received, at the plant.
+    pub round_trip: Histogram<u64>,
+    /// The folder with the daemon's own files (`timing.json`, `.hlog`, `.hgrm`).
+    pub timing_dir: PathBuf,
+}
+
+/// Where the step runs: cores, priority, files.
+pub struct DaemonPlacement<'a> {
+    pub controller_cpu: usize,
+    pub plant_cpu: usize,
+    pub fifo_priority: u8,
+    /// A fresh folder for the configs and the timing files.
+    pub work_dir: &'a Path,
+    pub prefix: &'a str,
+}
+
+/// Runs the plant for `duration` of realtime simulation against a controller started first.
+pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun, DaemonRunError> {
+    let dir = binary_dir()?;
+    let controller_exe = find(&dir, CONTROLLER_EXE)?;
+    let plant_exe = find(&dir, PLANT_EXE)?;
+    let work = placement.work_dir;
+    let io = |what, path: &Path| {
+        let path = path.to_owned();
+        move |source| DaemonRunError::Io { what, path, source }
+    };
+    std::fs::create_dir_all(work).map_err(io("creating", work))?;
+    let controller_config = work.join("controller.toml");
+    let plant_config = work.join("plant.toml");
+    let rt_table = |cpu: usize| {
+        format!(
+            "[rt]\nfifo_priority = {}\ncpu = {cpu}\n",
+            placement.fifo_priority
+        )
+    };
+    std::fs::write(&controller_config, rt_table(placement.controller_cpu))
+        .map_err(io("writing", &controller_config))?;
+    std::fs::write(&plant_config, rt_table(placement.plant_cpu))
+        .map_err(io("writing", &plant_config))?;
+    let timing_root = work.join("timing");
+
+    let mut controller = Command::new(&controller_exe)
+        .arg("--config")
+        .arg(&controller_config)
+        .args(["--mode", "realtime", "--prefix", placement.prefix, "--runs", "1"])
+        .arg("--output-dir")
+        .arg(&timing_root)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(log_file(work, "controller.log")?)
+        .spawn()
+        .map_err(io("starting", &controller_exe))?;
+    let plant = Command::new(&plant_exe)
+        .arg("serve")
+        .arg("--config")
+        .arg(&plant_config)
+        .args(["--mode", "realtime", "--prefix", placement.prefix])
+        .args(["--duration-s", &duration.as_secs_f64().to_string()])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(log_file(work, "plant.log")?)
+        .spawn();
+    let plant = match plant {
+        Ok(plant) => plant,
+        Err(source) => {
+            terminate(&mut controller);
+            return Err(DaemonRunError::Io {
+                what: "starting",
+                path: plant_exe,
+                source,
+            });
+        }
+    };
+    let give_up = Instant::now() + duration + GRACE;
+    let mut children = [(PLANT_EXE, plant), (CONTROLLER_EXE, controller)];
+    let waited = wait_all(&mut children, give_up);
+    if waited.is_err() {
+        for (_, child) in &mut children {
+            terminate(child);
+        }
+    }
+    waited?;
+
+    let timing_dir = latest_run_dir(&timing_root)?;
+    Ok(DaemonRun {
+        wake_latency: read_interval_log(&timing_dir.join(hlog(Metric::WakeLatency)))?,
+        round_trip: read_interval_log(&timing_dir.join(hlog(Metric::RoundTrip)))?,
+        timing_dir,
+    })
+}
+
+fn hlog(metric: Metric) -> String {
+    format!("{}.hlog", metric.name())
+}
+
+/// The folder of the running executable, where cargo puts all the workspace's binaries
+/// (integration tests run from its `deps/` subfolder).
+fn binary_dir() -> Result<PathBuf, DaemonRunError> {
+    let exe = std::env::current_exe().map_err(|source| DaemonRunError::Io {
+        what: "locating",
+        path: PathBuf::from("the current executable"),
+        source,
+    })?;
+    let dir = exe.parent().map(Path::to_owned).unwrap_or_default();
+    Ok(match dir.file_name() {
+        Some(name) if name == "deps" => dir.parent().map(Path::to_owned).unwrap_or(dir),
+        _ => dir,
+    })
+}
+
+fn find(dir: &Path, exe: &'static str) -> Result<PathBuf, DaemonRunError> {
+    let path = dir.join(exe);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        Err(DaemonRunError::MissingBinary {
+            exe,
+            dir: dir.to_owned(),
+        })
+    }
+}
+
+fn log_file(dir: &Path, name: &str) -> Result<std::fs::File, DaemonRunError> {
+    let path = dir.join(name);
+    std::fs::File::create(&path).map_err(|source| DaemonRunError::Io {
+        what: "creating",
+        path,
+        source,
+    })
+}
+
+fn wait_all(children: &mut [(&'static str, Child)], give_up: Instant) -> Result<(), DaemonRunError> {
+    for (exe, child) in children.iter_mut() {
+        let status = loop {
+            match child.try_wait() {
+                Ok(Some(status)) => break status,
+                Ok(None) if Instant::now() < give_up => std::thread::sleep(POLL),
+                Ok(None) => return Err(DaemonRunError::Hung { exe }),
+                Err(source) => {
+                    return Err(DaemonRunError::Io {
+                        what: "waiting for",
+                        path: PathBuf::from(*exe),
+                        source,
+                    })
+                }
+            }
+        };
+        if !status.success() {
+            return Err(DaemonRunError::Failed {
+                exe,
+                status: status.to_string(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// SIGTERM (both binaries write their files and exit on it), then reap.
+fn terminate(child: &mut Child) {
+    // SAFETY: signalling our own child by its pid.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    let _ = child.wait();
+}
+
+fn latest_run_dir(root: &Path) -> Result<PathBuf, DaemonRunError> {
+    let entries = std::fs::read_dir(root).map_err(|_| DaemonRunError::NoRun(root.to_owned()))?;
+    entries
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("run-"))
+                && p.join("timing.json").is_file()
+        })
+        .max_by_key(|p| p.metadata().and_then(|m| m.modified()).ok())
+        .ok_or_else(|| DaemonRunError::NoRun(root.to_owned()))
+}
+
+/// The sum of every interval of an HdrHistogram V2 interval log (`.hlog`).
+///
+/// The daemon writes these logs; this reader belongs next to its writer in
+/// `auvms_daemon::timing` and should move there.
+pub fn read_interval_log(path: &Path) -> Result<Histogram<u64>, DaemonRunError> {
+    use base64::Engine as _;
+    let bad = |problem: String| DaemonRunError::BadLog {
+        path: path.to_owned(),
+        problem,
+    };
+    let text = std::fs::read(path).map_err(|source| DaemonRunError::Io {
+        what: "reading",
+        path: path.to_owned(),
+        source,
+    })?;
+    let mut total = latency_histogram();
+    let mut deserializer = Deserializer::new();
+    for entry in IntervalLogIterator::new(&text) {
+        let entry = entry.map_err(|e| bad(format!("{e:?}")))?;
+        if let LogEntry::Interval(interval) = entry {
+            let bytes = base64::engine::general_purpose::STANDARD
+                .decode(interval.encoded_histogram())
+                .map_err(|e| bad(e.to_string()))?;
+            let histogram: Histogram<u64> = deserializer
+                .deserialize(&mut bytes.as_slice())
+                .map_err(|e| bad(format!("{e:?}")))?;
+            total.add(&histogram).map_err(|e| bad(format!("{e:?}")))?;
+        }
+    }
+    Ok(total)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
+    use hdrhistogram::serialization::V2DeflateSerializer;
+
+    #[test]
+    fn an_interval_log_reads_back_as_the_sum_of_its_intervals() {
+        let mut first = latency_histogram();
+        let mut second = latency_histogram();
+        first.record(10_000).unwrap();
+        second.record_n(20_000, 3).unwrap();
+        let mut text = Vec::new();
+        let mut serializer = V2DeflateSerializer::new();
+        {
+            let mut writer = IntervalLogWriterBuilder::new()
+                .begin_log_with(&mut text, &mut serializer)
+                .unwrap();
+            for (start, h) in [(0.0, &first), (1.0, &second)] {
+                writer
+                    .write_histogram(
+                        h,
+                        Duration::from_secs_f64(start),
+                        Duration::from_secs(1),
+                        Tag::new("wake"),
+                    )
+                    .unwrap();
+            }
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("wake.hlog");
+        std::fs::write(&path, text).unwrap();
+        let total = read_interval_log(&path).unwrap();
+        assert_eq!(total.len(), 4);
+        assert_eq!(total.count_at(20_000), 3);
+    }
+
+    #[test]
+    fn a_file_that_is_not_an_interval_log_is_refused_with_its_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("garbage.hlog");
+        std::fs::write(&path, "0.0,1.0,2.0,not-base64!\n").unwrap();
+        let error = read_interval_log(&path).unwrap_err();
+        assert!(error.to_string().contains("garbage.hlog"), "{error}");
+    }
+}
