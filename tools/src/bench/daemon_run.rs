@@ -16,6 +16,8 @@ use hdrhistogram::Histogram;
 
 use super::figure::latency_histogram;
 
+/// The scenario both processes run, cut to the step's length.
+const SCENARIO: &str = "task1";
 const CONTROLLER_EXE: &str = "auvms-controller";
 const PLANT_EXE: &str = "auvms-plant";
 /// Beyond the run's own length: start-up, the end of the run, writing the files.
@@ -39,6 +41,8 @@ pub enum DaemonRunError {
     Hung { exe: &'static str },
     #[error("no run folder (run-*) with timing files in {0}")]
     NoRun(PathBuf),
+    #[error("scenario {SCENARIO}: {0}")]
+    Scenario(#[from] ipc_types::ConfigError),
     #[error("{path}: not an HdrHistogram interval log: {problem}")]
     BadLog { path: PathBuf, problem: String },
 }
@@ -86,12 +90,23 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
         .map_err(io("writing", &controller_config))?;
     std::fs::write(&plant_config, rt_table(placement.plant_cpu))
         .map_err(io("writing", &plant_config))?;
+    let scenario = work.join("scenario.toml");
+    std::fs::write(&scenario, scenario_of_length(duration)?).map_err(io("writing", &scenario))?;
     let timing_root = work.join("timing");
 
     let mut controller = Command::new(&controller_exe)
         .arg("--config")
         .arg(&controller_config)
-        .args(["--mode", "realtime", "--prefix", placement.prefix, "--runs", "1"])
+        .args([
+            "--mode",
+            "realtime",
+            "--prefix",
+            placement.prefix,
+            "--runs",
+            "1",
+        ])
+        .arg("--scenario")
+        .arg(&scenario)
         .arg("--output-dir")
         .arg(&timing_root)
         .stdin(Stdio::null())
@@ -104,7 +119,8 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
         .arg("--config")
         .arg(&plant_config)
         .args(["--mode", "realtime", "--prefix", placement.prefix])
-        .args(["--duration-s", &duration.as_secs_f64().to_string()])
+        .arg("--scenario")
+        .arg(&scenario)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(log_file(work, "plant.log")?)
@@ -136,6 +152,19 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
         round_trip: read_interval_log(&timing_dir.join(hlog(Metric::RoundTrip)))?,
         timing_dir,
     })
+}
+
+/// Task I lasting `duration`, with the payload events that fit into it (the plant refuses a
+/// scenario whose events lie beyond its end).
+fn scenario_of_length(duration: Duration) -> Result<String, DaemonRunError> {
+    let mut scenario = ipc_types::scenario::load_scenario(SCENARIO)?;
+    let length_s = duration.as_secs_f64();
+    scenario.name = format!("bench-{SCENARIO}");
+    scenario.duration_s = length_s;
+    scenario
+        .payload
+        .retain(|p| p.attach_s <= length_s && p.detach_s.is_none_or(|d| d <= length_s));
+    Ok(toml::to_string(&scenario).expect("a scenario serialises to TOML"))
 }
 
 fn hlog(metric: Metric) -> String {
@@ -178,7 +207,10 @@ fn log_file(dir: &Path, name: &str) -> Result<std::fs::File, DaemonRunError> {
     })
 }
 
-fn wait_all(children: &mut [(&'static str, Child)], give_up: Instant) -> Result<(), DaemonRunError> {
+fn wait_all(
+    children: &mut [(&'static str, Child)],
+    give_up: Instant,
+) -> Result<(), DaemonRunError> {
     for (exe, child) in children.iter_mut() {
         let status = loop {
             match child.try_wait() {

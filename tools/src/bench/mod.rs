@@ -297,7 +297,10 @@ fn latency_steps(
         },
         duration,
     )?;
-    tracing::info!("daemon{load_label}: timing files in {}", daemon.timing_dir.display());
+    tracing::info!(
+        "daemon{load_label}: timing files in {}",
+        daemon.timing_dir.display()
+    );
     push(
         Figure::new(
             &id("daemon_wake"),
