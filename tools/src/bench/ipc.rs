@@ -376,11 +376,17 @@ fn measure(
 
     let mut round_trip = latency_histogram();
     let mut lost = 0;
-    let ticks = duration.as_nanos() as u64 / PERIOD_NS;
     let clock = MonotonicClock::new();
-    let mut schedule = TickSchedule::new(clock.now_ns() + PERIOD_NS, PERIOD_NS);
-    for seq in 1..=ticks {
+    let start_ns = clock.now_ns();
+    // Ends on the wall clock, not after a number of pings: answers that take many periods
+    // (a busy-poll peer descheduled by a loaded machine) must not stretch the step.
+    let end_ns = start_ns + duration.as_nanos() as u64;
+    let mut schedule = TickSchedule::new(start_ns + PERIOD_NS, PERIOD_NS);
+    for seq in 1.. {
         let woke = clock.sleep_until_ns(schedule.next_deadline_ns());
+        if woke >= end_ns {
+            break;
+        }
         schedule.advance(woke);
         let sent = ping(seq);
         ports.send(sent, waiting)?;
