@@ -1,13 +1,15 @@
-//! The timer baseline: a cyclictest-style loop, the best wake-up latency this machine gives a
-//! 1 kHz thread with the daemon's RT settings and no work to do.
+//! The timer baseline: the daemon's own cyclictest-style loop
+//! ([`auvms_daemon::rt::baseline`]), the best wake-up latency this machine gives a 1 kHz
+//! thread with the daemon's RT settings and no work to do, run on a thread of its own.
 
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+use auvms_daemon::rt::baseline::measure_wake_latency;
+
 use hdrhistogram::Histogram;
-use plant_sim::serve::clock::{Clock, MonotonicClock, TickSchedule};
 use plant_sim::serve::rt_setup::{apply_to_current_thread, RtConfig};
 
-use super::figure::{latency_histogram, record};
 use super::rt_shortfall;
 
 /// The daemon's control period.
@@ -31,16 +33,8 @@ pub fn run(rt: RtConfig, duration: Duration) -> std::io::Result<TimerRun> {
         .spawn(move || {
             // Best effort never fails; shortfalls are reported with the figure.
             let guard = apply_to_current_thread(&rt, false).unwrap_or_default();
-            let clock = MonotonicClock::new();
-            let mut wake_latency = latency_histogram();
-            let mut schedule = TickSchedule::new(clock.now_ns() + PERIOD_NS, PERIOD_NS);
-            let mut missed_deadlines = 0;
-            for _ in 0..ticks {
-                let deadline = schedule.next_deadline_ns();
-                let woke = clock.sleep_until_ns(deadline);
-                record(&mut wake_latency, woke.saturating_sub(deadline));
-                missed_deadlines += schedule.advance(woke);
-            }
+            let never = AtomicBool::new(false);
+            let (wake_latency, missed_deadlines) = measure_wake_latency(ticks, PERIOD_NS, &never);
             TimerRun {
                 wake_latency,
                 missed_deadlines,
