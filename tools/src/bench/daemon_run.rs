@@ -328,6 +328,20 @@ mod tests {
     }
 
     #[test]
+    fn a_short_step_runs_task_one_without_the_payload_events_beyond_its_end() {
+        const SHORT: Duration = Duration::from_secs(2);
+        let text = scenario_of_length(SHORT).unwrap();
+        let scenario = ipc_types::parse_toml::<ipc_types::scenario::Scenario>(
+            &text,
+            Path::new("bench scenario"),
+        )
+        .unwrap();
+        scenario.validate().unwrap();
+        assert_eq!(scenario.duration_s, SHORT.as_secs_f64());
+        assert!(scenario.payload.is_empty());
+    }
+
+    #[test]
     fn a_file_that_is_not_an_interval_log_is_refused_with_its_name() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("garbage.hlog");

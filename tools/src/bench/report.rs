@@ -122,7 +122,7 @@ impl BenchReport {
         );
         let _ = writeln!(
             out,
-            "{:<38} {:>8} {:>9} {:>9} {:>9} {:>9}   ratio to baseline p50/p99/p99.9/max",
+            "{:<44} {:>8} {:>9} {:>9} {:>9} {:>9}   ratio to baseline p50/p99/p99.9/max",
             "figure (us)", "count", "p50", "p99", "p99.9", "max"
         );
         let us = |ns: u64| format!("{:.1}", ns as f64 / 1_000.0);
@@ -137,7 +137,7 @@ impl BenchReport {
             };
             let _ = writeln!(
                 out,
-                "{:<38} {:>8} {:>9} {:>9} {:>9} {:>9}   {ratio}",
+                "{:<44} {:>8} {:>9} {:>9} {:>9} {:>9}   {ratio}",
                 f.label,
                 p.count,
                 us(p.p50),
