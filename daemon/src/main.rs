@@ -12,6 +12,12 @@ use auvms_daemon::timing::{report, HistogramSummary};
 use clap::Parser;
 use plant_sim::serve::LoopMode;
 
+/// Small blocks freed on the loop thread are reused there, so its steady state makes no heap
+/// allocation (iceoryx2 0.10 boxes a sample state per loan; see `rt::alloc`).
+#[global_allocator]
+static ALLOCATOR: auvms_daemon::rt::alloc::RecyclingAllocator =
+    auvms_daemon::rt::alloc::RecyclingAllocator::system();
+
 #[derive(Parser)]
 #[command(
     name = "auvms-controller",
@@ -64,10 +70,25 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("auvms-controller: {e:#}");
+            eprintln!("auvms-controller: {}", error_line(&e));
             ExitCode::from(2)
         }
     }
+}
+
+/// The error and its causes on one line, skipping a cause its parent already quotes.
+fn error_line(error: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in error.chain() {
+        let text = cause.to_string();
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+    }
+    line
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {

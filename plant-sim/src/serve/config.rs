@@ -26,7 +26,8 @@ pub struct PlantConfig {
     pub scenario: String,
     /// Overrides the scenario's seed.
     pub seed: Option<u64>,
-    /// Overrides the scenario's duration, s.
+    /// Overrides the scenario's duration, s; payload events that would begin after it are
+    /// dropped.
     pub duration_s: Option<f64>,
     /// 0: a fresh id per start.
     pub run_id: u64,
@@ -76,7 +77,7 @@ impl PlantConfig {
 
     /// The effective config as TOML (what `--print-config` prints).
     pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
     }
 
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -105,7 +106,9 @@ impl PlantConfig {
             scenario.seed = seed;
         }
         if let Some(duration) = self.duration_s {
+            // A shortened run keeps the payload events that begin within it.
             scenario.duration_s = duration;
+            scenario.payload.retain(|p| p.attach_s <= duration);
         }
         scenario
             .validate()
