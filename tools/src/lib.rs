@@ -1,6 +1,7 @@
 //! The `auvms` command's library: running the paper's tasks, recording, reporting, plotting,
 //! benchmarking, tuning and sweeping. `main.rs` only parses arguments and maps errors.
 
+pub mod bench;
 pub mod clock;
 pub mod commands;
 pub mod configs;
@@ -19,4 +20,3 @@ pub mod sweep;
 pub mod timing;
 pub mod trace;
 pub mod tune;
-pub mod bench;
