@@ -28,8 +28,8 @@ enum Command {
     /// Inspect the plant model.
     #[command(subcommand)]
     Model(ModelCommand),
-    // `Bench(auvms_tools::bench::BenchArgs)`, dispatched to `auvms_tools::bench::run`, joins
-    // here with the `bench` module.
+    /// Latency and jitter against this machine's own limits, as ratios.
+    Bench(auvms_tools::bench::BenchArgs),
 }
 
 #[derive(Subcommand)]
@@ -52,6 +52,7 @@ fn main() -> ExitCode {
         Command::Tune(args) => commands::tune(args),
         Command::Sweep(args) => commands::sweep(args),
         Command::Model(ModelCommand::B0(args)) => commands::model_b0(args),
+        Command::Bench(args) => auvms_tools::bench::run(args).map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
