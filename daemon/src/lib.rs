@@ -2,9 +2,9 @@
 
 pub mod config;
 pub mod control;
-pub mod notify;
 pub mod inprocess;
 pub mod ipc;
+pub mod notify;
 pub mod reference;
 pub mod rt;
 pub mod timing;

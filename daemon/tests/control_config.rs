@@ -44,7 +44,12 @@ fn a_section_may_set_only_some_gains() {
     let text = "kind = \"pid\"\n[pid]\nkp = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]\n";
     let config = ControllerConfig::from_toml_str(text, Path::new(FILE)).expect("parses");
     assert_eq!(config.pid.kp[8], 9.0);
+    // The keys left out keep their shipped (tuned) values.
     assert_eq!(config.pid.ki, ControllerConfig::default().pid.ki);
+    assert_ne!(
+        config.pid.ki,
+        auvms_daemon::control::config::PidGains::default().ki
+    );
 }
 
 fn message(error: ConfigError) -> String {
@@ -52,12 +57,14 @@ fn message(error: ConfigError) -> String {
 }
 
 #[test]
-fn an_array_of_the_wrong_length_is_refused_with_its_line() {
+fn an_array_of_the_wrong_length_is_refused_with_its_section_and_key() {
+    // A section is read over the shipped one (so it may give only some keys), which leaves
+    // the error at the section's line, naming the key.
     let text = "kind = \"pid\"\n[pid]\nkp = [1.0, 2.0]\n";
     let error =
         message(ControllerConfig::from_toml_str(text, Path::new(FILE)).expect_err("refused"));
     assert!(
-        error.contains("line 3") && error.contains("length 9"),
+        error.contains("line 2") && error.contains("`kp`") && error.contains("length 9"),
         "{error}"
     );
 }
@@ -312,4 +319,22 @@ fn default_b0_is_the_models_at_the_task1_start() {
             "channel {i}: shipped b0 {shipped}, model {model}"
         );
     }
+}
+
+#[test]
+fn the_tuned_gains_file_parses_and_supplies_the_shipped_baselines() {
+    use auvms_daemon::control::config::{
+        CflcGains, LadrcGains, PidGains, SmadrcGains, TunedSections, TUNED_TOML,
+    };
+    let parsed: TunedSections = toml::from_str(TUNED_TOML).expect("tuned.toml parses");
+    let shipped = ControllerConfig::default_for(ControllerKind::Pid);
+    assert_eq!(Some(&shipped.pid), parsed.pid.as_ref());
+    assert_eq!(Some(&shipped.cflc), parsed.cflc.as_ref());
+    assert_eq!(Some(&shipped.smadrc), parsed.smadrc.as_ref());
+    assert_eq!(Some(&shipped.ladrc), parsed.ladrc.as_ref());
+    // They are not the optimiser's starting points.
+    assert_ne!(shipped.pid, PidGains::default());
+    assert_ne!(shipped.cflc, CflcGains::default());
+    assert_ne!(shipped.smadrc, SmadrcGains::default());
+    assert_ne!(shipped.ladrc, LadrcGains::default());
 }

@@ -323,7 +323,7 @@ impl AuvmsModel {
     }
 
     /// `M(q)` in q-coordinates, `T^-T M_zeta T^-1`: the paper's `M(q)` of eq. (1), whose
-    /// diagonal gives `b0_i = 1 / M_ii` (eq. 23).
+    /// inverse's diagonal gives `b0_i = (M^-1)_ii` (eq. 23; see `nominal_b0`).
     pub fn mass_matrix(&self, q: &[f64; DOF], payload: Option<&PayloadModel>) -> Matrix9 {
         let x = state_at_rest(q);
         let frames = self.frames(&x);

@@ -1,5 +1,5 @@
 //! `auvms-plant`: the plant process. `simulate` runs the model open loop and writes a CSV;
-//! `b0` prints the nominal input gains `b0_i = 1 / M_ii`; `serve` runs a scenario against the
+//! `b0` prints the nominal input gains `b0_i = (M^-1)_ii` (and the paper's `1 / M_ii`); `serve` runs a scenario against the
 //! controller daemon over iceoryx2.
 
 use std::path::PathBuf;
@@ -28,7 +28,7 @@ enum Command {
     /// Integrate the model open loop with constant generalized forces and write a CSV
     /// (`t,q0..q8,qd0..qd8`, one row per period).
     Simulate(SimulateArgs),
-    /// Print the nominal input gain b0_i = 1 / M_ii per channel at a configuration.
+    /// Print the nominal input gain b0_i = (M^-1)_ii per channel at a configuration.
     B0(B0Args),
     /// Run a scenario over iceoryx2 against auvms-controller (realtime or lockstep).
     Serve(ServeArgs),
@@ -214,9 +214,14 @@ fn b0(args: B0Args) -> anyhow::Result<()> {
     let model = model(&args.model)?;
     let q = configuration(&args.q0)?;
     let b0 = plant_sim::nominal_b0(&model, &q);
+    let m = plant_sim::AuvmsModel::new(&model).mass_matrix(&q, None);
     const NAMES: [&str; 9] = ["x", "y", "z", "phi", "theta", "psi", "th1", "th2", "th3"];
     for (i, (name, b)) in NAMES.iter().zip(b0).enumerate() {
-        println!("{i} {name:<5} b0 = {b:.6e}  (M_ii = {:.6})", 1.0 / b);
+        let paper = 1.0 / m[(i, i)];
+        println!(
+            "{i} {name:<5} b0 = {b:.6e}  (paper's 1/M_ii = {paper:.6e}, ratio {:.3})",
+            b / paper
+        );
     }
     Ok(())
 }

@@ -197,7 +197,7 @@ impl Simulator {
         self.period_s
     }
 
-    /// `b0_i = 1 / M_ii` at the scenario's initial configuration (what xi uses).
+    /// `b0_i = (M^-1)_ii` at the scenario's initial configuration (what xi uses).
     pub fn nominal_b0(&self) -> [f64; DOF] {
         self.b0
     }
@@ -301,12 +301,27 @@ impl Simulator {
     }
 }
 
+/// The input gain of each channel with the other inputs held: `b0_i = (M^-1)_ii`.
+///
+/// The paper takes `b_1 = 1 / a_11` (eq. 24) and lumps the other channels' accelerations into
+/// the disturbance, but those accelerations answer `u_1` within the same instant
+/// (`q'' = M^-1 (u + ...)`), so the gain an observer actually sees on channel i is `(M^-1)_ii`.
+/// For the vehicle the two differ by a few percent; for the light, strongly coupled joints 2
+/// and 3 `(M^-1)_ii` is 4 to 5 times `1 / M_ii`, and an ADRC loop whose true gain exceeds
+/// twice its assumed `b0` goes unstable (docs/model.md, docs/results.md).
 fn b0_of(model: &AuvmsModel, q: &[f64; DOF]) -> [f64; DOF] {
     let m = model.mass_matrix(q, None);
-    std::array::from_fn(|i| 1.0 / m[(i, i)])
+    match m.cholesky() {
+        Some(c) => {
+            let inverse = c.inverse();
+            std::array::from_fn(|i| inverse[(i, i)])
+        }
+        None => std::array::from_fn(|i| 1.0 / m[(i, i)]),
+    }
 }
 
-/// `1 / M_ii(q)` for the model at configuration `q` (no payload).
+/// The nominal input gains `b0_i = (M(q)^-1)_ii` for the model at configuration `q` (no
+/// payload); see `b0_of` for why not the paper's `1 / M_ii`.
 pub fn nominal_b0(model: &ModelParams, q: &[f64; DOF]) -> [f64; DOF] {
     b0_of(&AuvmsModel::new(model), q)
 }

@@ -113,7 +113,7 @@ fn a_negative_duration_is_refused() {
 }
 
 #[test]
-fn b0_prints_one_over_the_mass_matrix_diagonal_per_channel() {
+fn b0_prints_the_inverse_mass_matrix_diagonal_per_channel() {
     let out = Command::new(BIN).arg("b0").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();

@@ -63,14 +63,41 @@ fn the_reported_disturbance_is_the_true_acceleration_minus_b0_times_the_applied_
 }
 
 #[test]
-fn nominal_b0_is_one_over_the_mass_matrix_diagonal_at_the_initial_configuration() {
+fn nominal_b0_is_the_inverse_mass_matrix_diagonal_at_the_initial_configuration() {
     let sim = tumbling();
     let params = plant_sim::default_model();
     let m = AuvmsModel::new(&params).mass_matrix(&Q0, None);
+    let inverse = m.try_inverse().unwrap();
     let b0 = sim.nominal_b0();
     assert_eq!(b0, plant_sim::nominal_b0(&params, &Q0));
     for i in 0..9 {
-        assert!((b0[i] * m[(i, i)] - 1.0).abs() < 1e-12);
+        assert!((b0[i] / inverse[(i, i)] - 1.0).abs() < 1e-9, "channel {i}");
+        // Never below the paper's 1 / M_ii (Cauchy-Schwarz for a positive definite M).
+        assert!(b0[i] * m[(i, i)] >= 1.0 - 1e-12, "channel {i}");
+    }
+}
+
+#[test]
+fn one_newton_metre_on_a_joint_alone_accelerates_it_by_b0() {
+    // From rest with gravity and water forces in balance, q_i'' = (M^-1 u)_i = b0_i for a unit
+    // input on channel i alone: the gain the observers assume.
+    let params = plant_sim::default_model();
+    let mut scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+    scenario.current = Default::default();
+    scenario.payload.clear();
+    let sim = plant_sim::Simulator::new(&params, &scenario).unwrap();
+    let b0 = sim.nominal_b0();
+    for channel in [0, 5, 7, 8] {
+        let mut probe = sim.clone();
+        let mut u = [0.0; 9];
+        u[channel] = 1.0;
+        probe.step(&u);
+        let qdd = probe.snapshot().qdd_true[channel];
+        assert!(
+            ((qdd - b0[channel]) / b0[channel]).abs() < 0.02,
+            "channel {channel}: q'' {qdd}, b0 {}",
+            b0[channel]
+        );
     }
 }
 

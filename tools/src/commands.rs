@@ -280,7 +280,7 @@ pub fn model_b0(args: &B0Args) -> anyhow::Result<()> {
     let scenario = scenario(&args.task)?;
     let b0 = plant_sim::nominal_b0(&model(&args.model)?, &scenario.initial.q);
     println!(
-        "# b0_i = 1 / M_ii at the initial configuration of {}",
+        "# b0_i = (M^-1)_ii at the initial configuration of {}",
         scenario.name
     );
     println!("# (1/kg for x, y, z; 1/(kg m^2) for the angles and joints)");

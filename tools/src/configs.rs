@@ -1,26 +1,17 @@
-//! The controller config each run uses: the shipped defaults, the gains found by `auvms tune`
-//! (`daemon/src/control/tuned.toml`), and b0 computed from the plant model at the scenario's
-//! initial configuration (DESIGN.md section 3).
-
-use std::path::Path;
+//! The controller config each run uses: the shipped defaults (which carry the gains found by
+//! `auvms tune`, `daemon/src/control/tuned.toml`), and b0 computed from the plant model at the
+//! scenario's initial configuration (DESIGN.md section 3, docs/model.md).
 
 use auvms_daemon::control::config::{ControllerConfig, ControllerKind};
 use ipc_types::scenario::Scenario;
 use ipc_types::{ConfigError, ModelParams};
 
-/// The tuned-gains file, embedded.
-pub const TUNED_TOML: &str = include_str!("../../daemon/src/control/tuned.toml");
-/// Its path in the source tree, for `auvms tune --write` and error messages.
+/// The tuned-gains file's path in the source tree, for `auvms tune --write` and error messages.
 pub const TUNED_PATH: &str = "daemon/src/control/tuned.toml";
 
 /// The controller kind called `name`.
 pub fn kind_of(name: &str) -> Option<ControllerKind> {
     ControllerKind::ALL.into_iter().find(|k| k.name() == name)
-}
-
-/// The tuned gains, as a config whose sections are the tuned ones (defaults elsewhere).
-pub fn tuned() -> Result<ControllerConfig, ConfigError> {
-    ControllerConfig::from_toml_str(TUNED_TOML, Path::new(TUNED_PATH))
 }
 
 /// The config for running `kind` on `scenario` with `model`'s b0.
@@ -29,12 +20,7 @@ pub fn for_run(
     model: &ModelParams,
     scenario: &Scenario,
 ) -> Result<ControllerConfig, ConfigError> {
-    let tuned = tuned()?;
     let mut config = ControllerConfig::default_for(kind);
-    config.pid = tuned.pid;
-    config.cflc = tuned.cflc;
-    config.smadrc = tuned.smadrc;
-    config.ladrc = tuned.ladrc;
     config.b0 = plant_sim::nominal_b0(model, &scenario.initial.q);
     config.sample_period_s = model.integrator.period_s;
     Ok(config)
@@ -45,11 +31,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_shipped_tuned_gains_parse_and_replace_the_pole_placement_defaults() {
-        let tuned = tuned().unwrap();
-        let untuned = ControllerConfig::default_for(ControllerKind::Pid);
-        assert_ne!(tuned.pid, untuned.pid);
-        assert_ne!(tuned.cflc, untuned.cflc);
+    fn the_shipped_gains_are_the_tuned_ones_not_the_starting_points() {
+        use auvms_daemon::control::config::{CflcGains, PidGains};
+        let shipped = ControllerConfig::default_for(ControllerKind::Pid);
+        assert_ne!(shipped.pid, PidGains::default());
+        assert_ne!(shipped.cflc, CflcGains::default());
     }
 
     #[test]

@@ -34,7 +34,7 @@ enum Command {
 
 #[derive(Subcommand)]
 enum ModelCommand {
-    /// Print b0_i = 1 / M_ii per channel at a scenario's initial configuration.
+    /// Print b0_i = (M^-1)_ii per channel at a scenario's initial configuration.
     B0(commands::B0Args),
 }
 

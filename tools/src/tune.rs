@@ -4,7 +4,8 @@
 //! Gains are tuned per channel group (translation x, y, z; rotation phi, theta, psi; joints
 //! th1..th3), which share units and roughly their dynamics: 3 x (gains per channel) unknowns
 //! instead of 9 x. The optimiser works on the logarithm of each gain (gains are positive and
-//! span decades), starting from the controller's shipped defaults, with Nelder-Mead.
+//! span decades) as one scale factor per gain and group, starting from the controller's shipped
+//! defaults, with Nelder-Mead.
 
 use auvms_daemon::control::config::{ControllerConfig, ControllerKind};
 use ipc_types::CHANNELS;
@@ -53,28 +54,23 @@ pub fn tuned_gains(kind: ControllerKind) -> &'static [GainArray] {
     }
 }
 
-/// The log-space point of `config`: per gain array, per group, the log of the group's mean.
-pub fn to_point(kind: ControllerKind, config: &ControllerConfig) -> Vec<f64> {
-    let mut x = Vec::new();
-    for (_, get, _) in tuned_gains(kind) {
-        let values = get(config);
-        for group in GROUPS {
-            let mean = group.iter().map(|&i| values[i]).sum::<f64>() / group.len() as f64;
-            x.push(mean.max(1e-12).ln());
-        }
-    }
-    x
+/// The number of unknowns for `kind`: one log scale factor per gain array and channel group.
+pub fn dimension(kind: ControllerKind) -> usize {
+    tuned_gains(kind).len() * GROUPS.len()
 }
 
-/// `base` with the gains of point `x` (each group's channels set to `exp(x)`).
+/// `base` with each gain array's channels scaled, group by group, by `exp(x)`: the point 0 is
+/// `base` itself, and the shape of `base`'s gains across the channels of a group (b0-based
+/// defaults differ from channel to channel) is kept.
 pub fn from_point(kind: ControllerKind, base: &ControllerConfig, x: &[f64]) -> ControllerConfig {
     let mut config = base.clone();
-    let mut values = x.iter();
-    for (_, _, set) in tuned_gains(kind) {
+    let mut factors = x.iter().map(|l| l.exp());
+    for (_, get, set) in tuned_gains(kind) {
+        let values = get(base);
         for group in GROUPS {
-            let v = values.next().map_or(1.0, |l| l.exp());
+            let factor = factors.next().unwrap_or(1.0);
             for &i in &group {
-                set(&mut config)[i] = v;
+                set(&mut config)[i] = values[i] * factor;
             }
         }
     }
@@ -88,7 +84,7 @@ pub fn tune(
     mut cost: impl FnMut(&ControllerConfig) -> f64,
 ) -> (ControllerConfig, Minimum) {
     let kind = base.kind;
-    let start = to_point(kind, base);
+    let start = vec![0.0; dimension(kind)];
     let step = vec![LOG_STEP; start.len()];
     let minimum = minimise(
         |x| cost(&from_point(kind, base, x)),
@@ -149,13 +145,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_point_maps_back_to_the_same_gains() {
+    fn the_origin_is_the_base_config_and_a_coordinate_scales_one_group() {
         let base = ControllerConfig::default_for(ControllerKind::Pid);
-        let x = to_point(ControllerKind::Pid, &base);
-        assert_eq!(x.len(), 9);
+        assert_eq!(dimension(ControllerKind::Pid), 9);
+        assert_eq!(from_point(ControllerKind::Pid, &base, &[0.0; 9]), base);
+        // The second coordinate is kp of the rotation group.
+        let mut x = [0.0; 9];
+        x[1] = 2f64.ln();
         let config = from_point(ControllerKind::Pid, &base, &x);
         for i in 0..CHANNELS {
-            assert!((config.pid.kp[i] / base.pid.kp[i] - 1.0).abs() < 1e-9);
+            let expected = if GROUPS[1].contains(&i) { 2.0 } else { 1.0 };
+            assert!((config.pid.kp[i] / base.pid.kp[i] - expected).abs() < 1e-12);
+            assert_eq!(config.pid.ki[i], base.pid.ki[i]);
         }
     }
 

@@ -7,7 +7,7 @@
 //! ```toml
 //! kind = "fsmadrc"              # fsmadrc | smadrc | ladrc | pid | cflc
 //! sample_period_s = 0.001
-//! b0 = [1.23e-2, 8.50e-3, 8.78e-3, 0.172, 0.144, 0.112, 3.31, 2.33, 17.8]
+//! b0 = [1.28e-2, 8.76e-3, 9.00e-3, 0.208, 0.182, 0.124, 4.08, 10.7, 73.8]
 //! # output_limits = [...]     # optional; the tighter of these and the actuator limits wins
 //!
 //! [fsmadrc]
@@ -18,6 +18,7 @@
 //! N m, angles in rad.
 
 use std::path::Path;
+use std::sync::OnceLock;
 
 use ipc_types::{check_range, load_toml, parse_toml, ConfigError, CHANNELS};
 use serde::{Deserialize, Serialize};
@@ -69,21 +70,26 @@ impl std::fmt::Display for ControllerKind {
     }
 }
 
-/// Nominal input gains `b0_i = 1 / M_ii` (1/kg for x, y, z; 1/(kg m^2) for the angles and
+/// Nominal input gains `b0_i = (M^-1)_ii` (1/kg for x, y, z; 1/(kg m^2) for the angles and
 /// joints) of the default plant model at Task I's initial configuration, as
 /// `auvms-plant b0 --q0 0.012,-4.71,-2.885,0,0,0,1.0472,0.5236,0.3491` prints them
-/// (DESIGN.md section 3; `default_b0_is_the_models_at_the_task1_start` keeps them in step with
-/// the model). Runs of other scenarios take theirs from the model at their own start.
+/// (`default_b0_is_the_models_at_the_task1_start` keeps them in step with the model). Runs of
+/// other scenarios take theirs from the model at their own start.
+///
+/// Not the paper's `1 / M_ii` (eq. 24): the other channels' accelerations that eq. 24 lumps
+/// into the disturbance answer `u_i` within the same instant, so the gain the observer sees is
+/// the inverse's diagonal; for joints 2 and 3 it is 4 to 5 times `1 / M_ii`, and an ADRC loop
+/// whose true input gain exceeds twice its `b0` is unstable (docs/model.md).
 pub const DEFAULT_B0: [f64; CHANNELS] = [
-    1.230762e-2,
-    8.500776e-3,
-    8.780531e-3,
-    1.724945e-1,
-    1.436733e-1,
-    1.119805e-1,
-    3.312699,
-    2.325197,
-    1.775115e1,
+    1.281553e-2,
+    8.761722e-3,
+    9.001066e-3,
+    2.077934e-1,
+    1.824710e-1,
+    1.242461e-1,
+    4.077036,
+    1.071287e1,
+    7.383229e1,
 ];
 
 /// Controller sample period, s: the loop's 1 kHz.
@@ -115,7 +121,8 @@ pub struct ControllerConfig {
     /// Sample period `h`, s. Allowed: [1e-5, 0.1]. Default 0.001.
     #[serde(default = "default_sample_period")]
     pub sample_period_s: f64,
-    /// Nominal input gain `b0_i = 1 / M_ii` per channel (eq. 24), used by the ADRC family.
+    /// Nominal input gain `b0_i = (M^-1)_ii` per channel (eq. 24, see [`DEFAULT_B0`]), used by the
+    /// ADRC family.
     /// Allowed: each in [1e-9, 1e9]. Default [`DEFAULT_B0`].
     #[serde(default = "default_b0")]
     pub b0: [f64; CHANNELS],
@@ -127,13 +134,13 @@ pub struct ControllerConfig {
     pub output_limits: Option<[f64; CHANNELS]>,
     #[serde(default)]
     pub fsmadrc: FsmadrcGains,
-    #[serde(default)]
+    #[serde(default = "shipped_smadrc", deserialize_with = "smadrc_over_shipped")]
     pub smadrc: SmadrcGains,
-    #[serde(default)]
+    #[serde(default = "shipped_ladrc", deserialize_with = "ladrc_over_shipped")]
     pub ladrc: LadrcGains,
-    #[serde(default)]
+    #[serde(default = "shipped_pid", deserialize_with = "pid_over_shipped")]
     pub pid: PidGains,
-    #[serde(default)]
+    #[serde(default = "shipped_cflc", deserialize_with = "cflc_over_shipped")]
     pub cflc: CflcGains,
 }
 
@@ -143,6 +150,83 @@ fn default_sample_period() -> f64 {
 
 fn default_b0() -> [f64; CHANNELS] {
     DEFAULT_B0
+}
+
+/// The gains `auvms tune` found for the baselines and ablations (`tuned.toml` beside this
+/// file; docs/results.md records the commands, budgets and costs). They are the shipped
+/// defaults of those sections; the `Default` impls of the gain types are the untuned starting
+/// points the optimiser begins from.
+pub const TUNED_TOML: &str = include_str!("tuned.toml");
+
+/// The sections of [`TUNED_TOML`]. A separate type (not a `ControllerConfig`) so that reading
+/// it never asks for the shipped defaults it defines.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TunedSections {
+    /// The kind `auvms tune --write` last wrote; informative only.
+    #[serde(default)]
+    pub kind: Option<ControllerKind>,
+    pub smadrc: Option<SmadrcGains>,
+    pub ladrc: Option<LadrcGains>,
+    pub pid: Option<PidGains>,
+    pub cflc: Option<CflcGains>,
+}
+
+impl TunedSections {
+    /// The embedded tuned gains. A malformed file (which `the_tuned_gains_file_parses` rules
+    /// out) leaves every section at its untuned default rather than failing at start-up.
+    pub fn shipped() -> &'static Self {
+        static TUNED: OnceLock<TunedSections> = OnceLock::new();
+        TUNED.get_or_init(|| toml::from_str(TUNED_TOML).unwrap_or_default())
+    }
+}
+
+fn shipped_smadrc() -> SmadrcGains {
+    TunedSections::shipped().smadrc.clone().unwrap_or_default()
+}
+
+fn shipped_ladrc() -> LadrcGains {
+    TunedSections::shipped().ladrc.clone().unwrap_or_default()
+}
+
+fn shipped_pid() -> PidGains {
+    TunedSections::shipped().pid.clone().unwrap_or_default()
+}
+
+fn shipped_cflc() -> CflcGains {
+    TunedSections::shipped().cflc.clone().unwrap_or_default()
+}
+
+/// A gains section as a config file gives it: the keys it names, over the shipped section for
+/// the keys it leaves out (so `[pid] kp = [...]` keeps the shipped `ki` and `kd`).
+fn over_shipped<'de, D, T>(deserializer: D, shipped: T) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Serialize + serde::de::DeserializeOwned,
+{
+    use serde::de::Error;
+    let given = toml::Table::deserialize(deserializer)?;
+    let mut merged = toml::Table::try_from(&shipped).map_err(D::Error::custom)?;
+    merged.extend(given);
+    toml::Value::Table(merged)
+        .try_into()
+        .map_err(D::Error::custom)
+}
+
+fn smadrc_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<SmadrcGains, D::Error> {
+    over_shipped(d, shipped_smadrc())
+}
+
+fn ladrc_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<LadrcGains, D::Error> {
+    over_shipped(d, shipped_ladrc())
+}
+
+fn pid_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<PidGains, D::Error> {
+    over_shipped(d, shipped_pid())
+}
+
+fn cflc_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<CflcGains, D::Error> {
+    over_shipped(d, shipped_cflc())
 }
 
 /// FSMADRC: the sliding surface and the tuner's ranges per channel (paper sections 3.2, 5).
@@ -324,10 +408,10 @@ impl ControllerConfig {
             b0: DEFAULT_B0,
             output_limits: None,
             fsmadrc: FsmadrcGains::default(),
-            smadrc: SmadrcGains::default(),
-            ladrc: LadrcGains::default(),
-            pid: PidGains::default(),
-            cflc: CflcGains::default(),
+            smadrc: shipped_smadrc(),
+            ladrc: shipped_ladrc(),
+            pid: shipped_pid(),
+            cflc: shipped_cflc(),
         }
     }
 

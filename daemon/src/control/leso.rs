@@ -26,7 +26,7 @@ pub struct Leso {
     h: f64,
     /// `1 / h`, kept so that retuning needs no division.
     inv_h: f64,
-    /// Nominal input gain `b0 = 1 / M_ii` (eq. 24).
+    /// Nominal input gain `b0` (eq. 24; `(M^-1)_ii` of the plant, see `config::DEFAULT_B0`).
     b0: f64,
     /// Observer bandwidth `w_o`, rad/s.
     w_o: f64,
