@@ -4,6 +4,7 @@ pub mod config;
 pub mod control;
 pub mod inprocess;
 pub mod ipc;
+pub mod notify;
 pub mod reference;
 pub mod rt;
 pub mod timing;

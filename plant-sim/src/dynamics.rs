@@ -19,7 +19,7 @@
 //! force), `b` the recursive Newton-Euler pass with `zeta' = 0` (McMillan, Orin and McGhee
 //! 1995); `zeta'` comes from a 9x9 Cholesky solve. Everything is on the stack.
 
-use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3, Vector6, U9};
 
 use crate::hydro::{vehicle_damping, StripCylinder};
 use crate::kinematics::Attitude;
@@ -78,11 +78,38 @@ pub struct Frames {
 }
 
 /// Result of one evaluation of the dynamics.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Evaluation {
     pub state_rate: StateVector,
     /// `q''` in q-coordinates.
     pub qdd: Vector9,
+    /// How `zeta'` at this state answers a change of the input.
+    pub input_response: InputResponse,
+}
+
+/// `zeta'` is affine in the input: `d zeta' = M^-1 T^T d u_q`. Kept from one evaluation so
+/// that the same state with another input costs two triangular solves, not a dynamics pass.
+#[derive(Debug, Clone)]
+pub struct InputResponse {
+    mass: Cholesky<f64, U9>,
+    ned_to_body: Matrix3<f64>,
+    rate_transform_t: Matrix3<f64>,
+}
+
+impl InputResponse {
+    /// The state rate after changing the input by `du_q`, from `rate` at the old input.
+    pub fn rate_with(&self, rate: &StateVector, du_q: &Vector9) -> StateVector {
+        let mut tau = *du_q;
+        let lin = self.ned_to_body * Vector3::new(du_q[0], du_q[1], du_q[2]);
+        let ang = self.rate_transform_t * Vector3::new(du_q[3], du_q[4], du_q[5]);
+        tau.fixed_rows_mut::<3>(0).copy_from(&lin);
+        tau.fixed_rows_mut::<3>(3).copy_from(&ang);
+        let d_zeta_dot = self.mass.solve(&tau);
+        let mut out = *rate;
+        let mut zeta_dot = out.fixed_rows_mut::<9>(index::NU);
+        zeta_dot += d_zeta_dot;
+        out
+    }
 }
 
 impl AuvmsModel {
@@ -112,34 +139,18 @@ impl AuvmsModel {
         }
     }
 
-    /// Rigid inertia and added mass of each body, the payload counted with the last link.
-    fn inertias(&self, payload: Option<&PayloadModel>) -> [(Matrix6<f64>, Matrix6<f64>); 4] {
-        let mut out = [
-            (self.vehicle.rigid_inertia, self.vehicle.added_mass),
-            (self.links[0].rigid_inertia, self.links[0].added_mass),
-            (self.links[1].rigid_inertia, self.links[1].added_mass),
-            (self.links[2].rigid_inertia, self.links[2].added_mass),
-        ];
-        if let Some(p) = payload {
-            out[LINKS].0 += p.rigid_inertia;
-            out[LINKS].1 += p.added_mass;
-        }
-        out
-    }
-
     /// `M(theta)` in quasi-velocities by the composite-rigid-body algorithm.
     pub fn mass_matrix_quasi(&self, frames: &Frames, payload: Option<&PayloadModel>) -> Matrix9 {
-        let inertias = self.inertias(payload);
-        let mut composite = inertias.map(|(rigid, added)| rigid + added);
+        let mut composite = [0, 1, 2, 3].map(|i| self.body_inertia(i, payload).total);
         for i in (1..=LINKS).rev() {
             let up = frames.placements[i - 1].inertia_to_parent(&composite[i]);
             composite[i - 1] += up;
         }
         let mut m = Matrix9::zeros();
         m.fixed_view_mut::<6, 6>(0, 0).copy_from(&composite[0]);
-        for i in 1..=LINKS {
+        for (i, body) in composite.iter().enumerate().skip(1) {
             // Force needed to give joint i unit acceleration, carried down the chain.
-            let mut f: Vector6<f64> = composite[i].column(5).into_owned();
+            let mut f: Vector6<f64> = body.column(5).into_owned();
             let col = 5 + i;
             m[(col, col)] = f[5];
             for j in (1..=i).rev() {
@@ -165,7 +176,6 @@ impl AuvmsModel {
         x: &StateVector,
         env: &Environment,
     ) -> (Vector9, Vector3<f64>) {
-        let inertias = self.inertias(env.payload);
         let rho = self.water.density_kg_m3;
         let g = self.water.gravity_m_s2;
         let gravity_ned = Vector3::new(0.0, 0.0, g);
@@ -184,7 +194,8 @@ impl AuvmsModel {
         let mut phase_rate = Vector3::zeros();
         let mut force = [Vector6::zeros(); LINKS + 1];
         for i in 0..=LINKS {
-            let (rigid, added) = &inertias[i];
+            let body = self.body_inertia(i, env.payload);
+            let (rigid, added) = (&body.rigid, &body.added);
             let ned_to_body = frames.to_ned[i].transpose();
             let water = ned_to_body * env.current_ned_m_s;
             let gravity = ned_to_body * gravity_ned;
@@ -271,7 +282,8 @@ impl AuvmsModel {
         for j in 0..LINKS {
             tau[6 + j] = u_q[6 + j];
         }
-        let zeta_dot = m.cholesky()?.solve(&(tau - b));
+        let mass = m.cholesky()?;
+        let zeta_dot = mass.solve(&(tau - b));
 
         let v = Vector3::new(x[index::NU], x[index::NU + 1], x[index::NU + 2]);
         let w = Vector3::new(x[index::NU + 3], x[index::NU + 4], x[index::NU + 5]);
@@ -302,6 +314,11 @@ impl AuvmsModel {
         Some(Evaluation {
             state_rate: xd,
             qdd,
+            input_response: InputResponse {
+                mass,
+                ned_to_body: r.transpose(),
+                rate_transform_t: t_theta.transpose(),
+            },
         })
     }
 
