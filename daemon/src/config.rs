@@ -12,6 +12,7 @@ use plant_sim::serve::LoopMode;
 use serde::{Deserialize, Serialize};
 
 use crate::control::config::ControllerConfig;
+use crate::rt::boundary::StateBounds;
 
 /// The embedded default config, as shipped.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../auvms-controller.toml");
@@ -28,6 +29,8 @@ pub struct DaemonConfig {
     pub output_dir: PathBuf,
     pub timing: TimingConfig,
     pub thresholds: Thresholds,
+    /// A state beyond these is refused as corrupt.
+    pub state_bounds: StateBounds,
     pub rt: RtConfig,
     pub controller: ControllerConfig,
 }
@@ -59,6 +62,7 @@ impl Default for DaemonConfig {
             output_dir: PathBuf::from("timing"),
             timing: TimingConfig::default(),
             thresholds: Thresholds::default(),
+            state_bounds: StateBounds::default(),
             rt: RtConfig::default(),
             controller: ControllerConfig::default(),
         }
@@ -147,6 +151,7 @@ impl DaemonConfig {
             10.0,
             600_000.0,
         )?;
+        self.state_bounds.validate("state_bounds")?;
         self.rt.validate("rt")?;
         self.controller
             .validate()

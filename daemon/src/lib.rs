@@ -4,7 +4,7 @@ pub mod config;
 pub mod control;
 pub mod inprocess;
 pub mod ipc;
-pub mod notify;
+pub use plant_sim::serve::notify;
 pub mod reference;
 pub mod rt;
 pub mod timing;

@@ -53,6 +53,9 @@ struct Cli {
     /// under the same RT settings and write its wake-up latency to output_dir/baseline.
     #[arg(long, value_name = "SECONDS")]
     baseline: Option<f64>,
+    /// Test hook: stop advancing the loop after this many ticks (the watchdog pings stop).
+    #[arg(long, hide = true)]
+    test_stall_after_ticks: Option<u64>,
 }
 
 fn main() -> ExitCode {
@@ -130,6 +133,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     let options = ServeOptions {
         require_rt: cli.require_rt,
         max_runs: cli.runs,
+        stall_after_ticks: cli.test_stall_after_ticks,
     };
     control_loop::serve(&config, &options, shutdown::flag(), &mut (), |_| {})?;
     Ok(())

@@ -97,6 +97,7 @@ fn the_controller_loop_makes_no_heap_allocation_over_10_000_steady_state_ticks()
         let options = ServeOptions {
             require_rt: false,
             max_runs: Some(1),
+            ..ServeOptions::default()
         };
         let mut probe = AllocationProbe::default();
         control_loop::serve(&config, &options, &stop, &mut probe, |_| {}).expect("serve");

@@ -9,11 +9,19 @@
 //!               `plant_silent_ms`)
 //!     step:     the control law on the fresh state (reset first when the run starts or the
 //!               loop comes back from SAFE)
+//!     check:    a state is refused (and counted) when its header, run id, sequence number
+//!               or values are wrong (`boundary::check_state_values`); a refused state is no
+//!               fresh state
 //!     publish:  command k (zero-copy) and notify the plant; after `stale_after_ticks` ticks
-//!               without a fresh state, a zero SAFE command instead
-//!     record:   the tick's timing into the pre-allocated histograms, then telemetry
+//!               without a fresh state, a zero SAFE command instead. Right before publishing,
+//!               the command is checked: finite (else zero and SAFE) and within the actuator
+//!               limits (else clamped)
+//!     record:   the tick's timing into the pre-allocated histograms, then telemetry; a SAFE
+//!               transition is logged here, once, after the command is out
 //!     next:     late? count the missed deadlines and skip to the next future one
 //! ```
+//!
+//! On SIGTERM the loop publishes a SAFE command before it returns.
 //!
 //! A run starts with the first state of a new run id and ends at the state flagged RUN_END,
 //! when the plant has been silent for `plant_silent_ms`, when a state of another run arrives
@@ -21,20 +29,23 @@
 //! files are written and the loop logs.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
 
 use ipc_types::{
-    CommandMode, ControlCommand, Header, HeaderError, PlantState, ServiceNames, StateFlags,
-    Telemetry, TickTiming, CHANNELS,
+    CommandMode, ControlCommand, Header, PlantState, ServiceNames, StateFlags, Telemetry,
+    TickTiming, CHANNELS,
 };
 use plant_sim::serve::clock::{Clock, MonotonicClock, TickSchedule};
 use plant_sim::serve::rt_setup::{self, RtSetupError};
 use plant_sim::serve::services::{self, EventWait, IpcError};
 use plant_sim::serve::LoopMode;
 
+use super::boundary::{self, CommandCheck, StateBounds, StateRejection};
 use super::law::{ControlLaw, LawOutput};
 use crate::config::DaemonConfig;
 use crate::ipc::ControllerPorts;
+use crate::notify::{self, SystemdNotifier, Watchdog};
 use crate::timing::{report, Metric, RunCounters, RunTiming};
 
 /// Why the daemon could not serve.
@@ -51,7 +62,7 @@ pub enum ServeError {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum RunEnd {
     /// The plant flagged the last state of the run.
     Completed,
@@ -71,8 +82,10 @@ pub struct RunReport {
     pub end: RunEnd,
     pub counters: RunCounters,
     pub summary: report::TimingSummary,
-    /// The folder of the timing files, if they could be written.
+    /// The folder of the timing files and `summary.json`, if they could be written.
     pub timing_dir: Option<PathBuf>,
+    /// The first state refused in the run, as text.
+    pub first_rejection: Option<String>,
 }
 
 /// A hook called after every tick, outside the deadline-critical part (tests count
@@ -90,6 +103,9 @@ pub struct ServeOptions {
     pub require_rt: bool,
     /// Return after this many runs (tests); serve forever when `None`.
     pub max_runs: Option<u64>,
+    /// Test hook: once the loop has advanced this many times (ticks, and idle waits between
+    /// runs), it stops advancing (sleeps until stopped), so the watchdog pings stop.
+    pub stall_after_ticks: Option<u64>,
 }
 
 /// Serves runs until `stop` is set (or `options.max_runs` runs are done). Calls `on_run` after
@@ -105,6 +121,9 @@ pub fn serve(
     config.validate()?;
     let scenario = ipc_types::scenario::load_scenario(&config.scenario)?;
     let mut law = ControlLaw::new(&config.controller, &scenario)?;
+    let limits = config
+        .controller
+        .effective_limits(&scenario.actuator_limits)?;
     let names = ServiceNames::new(&config.service_prefix).map_err(IpcError::from)?;
     let rt = rt_setup::apply_to_current_thread(&config.rt, options.require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
@@ -113,6 +132,10 @@ pub fn serve(
     plant_sim::serve::alloc::recycle_on_this_thread();
     let (_node, ports) = ControllerPorts::open(&names)?;
     let clock = MonotonicClock::new();
+
+    // --- systemd: ready once RT and the ports are up; the watchdog follows the loop ---
+    let progress = Arc::new(AtomicU64::new(0));
+    let _watchdog = start_notifications(&progress);
     let interval_ns = (config.timing.interval_s * 1e9).round() as u64;
     tracing::info!(
         "serving {} mode on {} ({} at {} Hz, scenario {})",
@@ -128,7 +151,12 @@ pub fn serve(
         ports: &ports,
         clock: &clock,
         stop,
+        limits,
+        bounds: &config.state_bounds,
+        progress: &progress,
+        stall_after_ticks: options.stall_after_ticks,
         first_rejection: None,
+        latest_rejection: None,
     };
     let mut pending: Option<PlantState> = None;
     let mut last_run_id = 0;
@@ -166,8 +194,9 @@ pub fn serve(
                 None
             }
         };
-        if let Some(e) = loop_state.first_rejection.take() {
-            tracing::error!("refused states from the plant: {e}");
+        let first_rejection = loop_state.first_rejection.take();
+        if let Some(e) = &first_rejection {
+            tracing::error!("run {run_id}: refused states from the plant, the first: {e}");
         }
         let run = RunReport {
             run_id,
@@ -176,7 +205,16 @@ pub fn serve(
             counters: finished.summary.counters,
             summary: finished.summary.clone(),
             timing_dir,
+            first_rejection: first_rejection.map(|e| e.to_string()),
         };
+        if let Some(dir) = &run.timing_dir {
+            if let Err(e) = super::summary::write(dir, &run) {
+                tracing::error!(
+                    "run {run_id}: cannot write {}/summary.json: {e}",
+                    dir.display()
+                );
+            }
+        }
         log_run(&run);
         on_run(&run);
     }
@@ -184,12 +222,45 @@ pub fn serve(
     Ok(())
 }
 
+/// Tells systemd (if it started this process) that the daemon is ready, and starts the
+/// watchdog thread when `WatchdogSec=` is set. Failures are logged, never fatal: the loop
+/// matters more than the service manager's view of it.
+fn start_notifications(progress: &Arc<AtomicU64>) -> Option<Watchdog> {
+    let notifier = match SystemdNotifier::from_env() {
+        Ok(n) => n,
+        Err(e) => {
+            tracing::warn!("NOTIFY_SOCKET unusable, no systemd notifications: {e}");
+            return None;
+        }
+    };
+    if !notifier.is_enabled() {
+        return None;
+    }
+    if let Err(e) = notifier.ready() {
+        tracing::warn!("cannot send READY=1: {e}");
+    }
+    let period = notify::watchdog_period()?;
+    match Watchdog::spawn(notifier, Arc::clone(progress), period) {
+        Ok(w) => {
+            tracing::info!(
+                "systemd watchdog: pinging every {:?} while the loop advances",
+                period / 2
+            );
+            Some(w)
+        }
+        Err(e) => {
+            tracing::warn!("cannot start the watchdog thread: {e}");
+            None
+        }
+    }
+}
+
 fn log_run(run: &RunReport) {
     let c = &run.counters;
     let h = |m: Metric| run.summary.histogram(m);
     tracing::info!(
         "run {} ended ({:?}): {} ticks, {} missed deadlines, {} stale ticks, {} SAFE ticks, \
-         {} refused states; wake-up p99 {} ns, round trip p50 {} ns / p99 {} ns; files in {}",
+         {} refused states, {} SAFE entries, {} non-finite commands blocked, {} clamped; wake-up p99 {} ns, round trip p50 {} ns / p99 {} ns; files in {}",
         run.run_id,
         run.end,
         c.ticks,
@@ -197,6 +268,9 @@ fn log_run(run: &RunReport) {
         c.stale_ticks,
         c.safe_ticks,
         c.rejected_states,
+        c.safe_entries,
+        c.non_finite_commands,
+        c.clamped_commands,
         h(Metric::WakeLatency).p99,
         h(Metric::RoundTrip).p50,
         h(Metric::RoundTrip).p99,
@@ -282,13 +356,38 @@ struct Loop<'a> {
     ports: &'a ControllerPorts,
     clock: &'a MonotonicClock,
     stop: &'a AtomicBool,
-    /// The first header mismatch seen, logged between runs.
-    first_rejection: Option<HeaderError>,
+    /// Actuator limits the published command is clamped onto (N, N m).
+    limits: [f64; CHANNELS],
+    bounds: &'a StateBounds,
+    /// Bumped every time the loop advances; the watchdog thread pings only while it moves.
+    progress: &'a AtomicU64,
+    stall_after_ticks: Option<u64>,
+    /// The first refusal of a run, logged between runs.
+    first_rejection: Option<StateRejection>,
+    /// The latest refusal, named when the loop goes SAFE.
+    latest_rejection: Option<StateRejection>,
 }
 
 impl Loop<'_> {
     fn stopped(&self) -> bool {
         self.stop.load(Ordering::Relaxed)
+    }
+
+    /// The loop made progress: the watchdog may ping. With the stall test hook set, the loop
+    /// stops here for good once it has advanced that often (until stopped).
+    fn advanced(&self) {
+        let count = self.progress.fetch_add(1, Ordering::Relaxed) + 1;
+        if self.stall_after_ticks.is_some_and(|n| count >= n) {
+            while !self.stopped() {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+        }
+    }
+
+    fn refused(&mut self, rejection: StateRejection, counters: &mut RunCounters) {
+        counters.rejected_states += 1;
+        self.first_rejection.get_or_insert(rejection);
+        self.latest_rejection = Some(rejection);
     }
 
     /// Idle until a plant starts a run other than `last_run_id`. Not on the hot path.
@@ -297,8 +396,14 @@ impl Loop<'_> {
         let silent_ns = self.config.thresholds.plant_silent_ms * 1_000_000;
         let mut rejected = 0_u64;
         while !self.stopped() {
+            self.advanced();
             if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
-                match state.header.check::<PlantState>() {
+                let checked = state
+                    .header
+                    .check::<PlantState>()
+                    .map_err(StateRejection::from)
+                    .and_then(|()| boundary::check_state_values(&state, self.bounds));
+                match checked {
                     Err(e) => {
                         rejected += 1;
                         if rejected == 1 {
@@ -332,15 +437,10 @@ impl Loop<'_> {
         loop {
             if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
                 services::drain_events(&self.ports.state_listener);
-                match classify(&state, &wanted) {
+                match classify(&state, &wanted, self.bounds) {
                     Ok(Some(incoming)) => return incoming,
                     Ok(None) => {}
-                    Err(rejection) => {
-                        counters.rejected_states += 1;
-                        if let Some(e) = rejection {
-                            self.first_rejection.get_or_insert(e);
-                        }
-                    }
+                    Err(rejection) => self.refused(rejection, counters),
                 }
             }
             if self.stopped() {
@@ -351,11 +451,11 @@ impl Loop<'_> {
             if woke == EventWait::DeadlineReached {
                 // One last look: the state may have landed with the deadline.
                 return match services::receive_latest(&self.ports.state) {
-                    Ok(Some(state)) => match classify(&state, &wanted) {
+                    Ok(Some(state)) => match classify(&state, &wanted, self.bounds) {
                         Ok(Some(incoming)) => incoming,
                         Ok(None) => Incoming::Nothing,
-                        Err(_) => {
-                            counters.rejected_states += 1;
+                        Err(rejection) => {
+                            self.refused(rejection, counters);
                             Incoming::Nothing
                         }
                     },
@@ -408,6 +508,9 @@ impl Loop<'_> {
                 clock.now_ns()
             };
             if self.stopped() {
+                view.law.output.u = [0.0; CHANNELS];
+                view.mode = CommandMode::Safe as u32;
+                self.publish_command(run_id, tick, &view);
                 return (RunEnd::Stopped, None);
             }
 
@@ -430,6 +533,14 @@ impl Loop<'_> {
                         run_id,
                         after_seq: last_seq,
                         not_before_ns,
+                        // A plant that went away may be replaced at any time; while the run is
+                        // live only a plant just starting (a new run id at a low sequence
+                        // number) ends it.
+                        other_run_from_seq: if view.mode == CommandMode::Safe as u32 {
+                            u64::MAX
+                        } else {
+                            stale_after
+                        },
                     };
                     self.receive(wanted, give_up_ns, timing.counters_mut())
                 }
@@ -438,6 +549,7 @@ impl Loop<'_> {
 
             // --- step and publish ---
             let mut fresh: Option<PlantState> = None;
+            let was_safe = view.mode == CommandMode::Safe as u32;
             match incoming {
                 Incoming::OtherRun(state) => return (RunEnd::NewRun, Some(state)),
                 Incoming::Fresh(state) => {
@@ -480,12 +592,27 @@ impl Loop<'_> {
                 }
             }
             let publish_command = fresh.is_some() || view.mode == CommandMode::Safe as u32;
+            let mut check = CommandCheck::Passed;
             if publish_command {
+                check = boundary::guard_command(&mut view.law.output.u, &self.limits);
+                if check == CommandCheck::NonFinite {
+                    view.mode = CommandMode::Safe as u32;
+                    needs_reset = true;
+                }
                 self.publish_command(run_id, tick, &view);
             }
             let published_ns = clock.now_ns();
+            let is_safe = view.mode == CommandMode::Safe as u32;
 
             // --- record (after the deadline-critical part) ---
+            match check {
+                CommandCheck::Passed => {}
+                CommandCheck::Clamped => timing.counters_mut().clamped_commands += 1,
+                CommandCheck::NonFinite => timing.counters_mut().non_finite_commands += 1,
+            }
+            if is_safe != was_safe {
+                self.log_safe_transition(run_id, tick, is_safe, check, timing.counters_mut());
+            }
             timing.counters_mut().ticks += 1;
             let mut tick_timing = TickTiming {
                 missed_deadlines: timing.counters().missed_deadlines,
@@ -521,6 +648,7 @@ impl Loop<'_> {
             }
             self.publish_telemetry(run_id, tick, &view, &tick_timing);
             observer.on_tick(run_id, tick);
+            self.advanced();
 
             // --- end of run? ---
             if fresh.is_some_and(|s| StateFlags(s.flags).contains(StateFlags::RUN_END)) {
@@ -542,6 +670,37 @@ impl Loop<'_> {
             }
             timing.maybe_rotate(now);
             tick += 1;
+        }
+    }
+
+    /// Counts and logs a SAFE transition, once per transition; called after the command is
+    /// published, never before.
+    fn log_safe_transition(
+        &mut self,
+        run_id: u64,
+        tick: u64,
+        entered: bool,
+        check: CommandCheck,
+        counters: &mut RunCounters,
+    ) {
+        if entered {
+            counters.safe_entries += 1;
+            let cause = if check == CommandCheck::NonFinite {
+                "the law's output was not finite".to_owned()
+            } else {
+                match self.latest_rejection.take() {
+                    Some(rejection) => format!("states refused ({rejection})"),
+                    None => format!(
+                        "no fresh state for {} ticks",
+                        self.config.thresholds.stale_after_ticks
+                    ),
+                }
+            };
+            tracing::warn!("run {run_id} tick {tick}: SAFE (zero force): {cause}");
+        } else {
+            tracing::info!(
+                "run {run_id} tick {tick}: fresh states again, leaving SAFE (bumpless restart)"
+            );
         }
     }
 
@@ -598,20 +757,40 @@ struct Wanted {
     after_seq: u64,
     /// Only states published at or after this time are this tick's.
     not_before_ns: Option<u64>,
+    /// A state of another run id starts that run only below this sequence number (a plant
+    /// that is just starting); above it, it is refused as a mismatched run.
+    other_run_from_seq: u64,
 }
 
 /// Sorts a received state: `Ok(Some)` usable, `Ok(None)` not the one this tick waits for,
-/// `Err` refused (with the header error, if that was the reason).
-fn classify(state: &PlantState, wanted: &Wanted) -> Result<Option<Incoming>, Option<HeaderError>> {
-    state.header.check::<PlantState>().map_err(Some)?;
-    if state.header.run_id == 0 {
-        return Err(None);
+/// `Err` refused.
+fn classify(
+    state: &PlantState,
+    wanted: &Wanted,
+    bounds: &StateBounds,
+) -> Result<Option<Incoming>, StateRejection> {
+    state.header.check::<PlantState>()?;
+    let h = &state.header;
+    if h.run_id == 0 {
+        return Err(StateRejection::NoRunId);
     }
-    if state.header.run_id != wanted.run_id {
+    if h.run_id != wanted.run_id {
+        if h.seq >= wanted.other_run_from_seq {
+            return Err(StateRejection::OtherRun {
+                serving: wanted.run_id,
+                received: h.run_id,
+            });
+        }
+        boundary::check_state_values(state, bounds)?;
         return Ok(Some(Incoming::OtherRun(*state)));
     }
-    if state.header.seq <= wanted.after_seq {
-        return Ok(None);
+    if h.seq <= wanted.after_seq {
+        // Each sample is delivered once, so an old sequence number is a plant going back.
+        return Err(StateRejection::SeqBackwards {
+            run_id: h.run_id,
+            last: wanted.after_seq,
+            received: h.seq,
+        });
     }
     let last_of_run = StateFlags(state.flags).contains(StateFlags::RUN_END);
     if !last_of_run
@@ -621,9 +800,6 @@ fn classify(state: &PlantState, wanted: &Wanted) -> Result<Option<Incoming>, Opt
     {
         return Ok(None);
     }
-    let finite = state.q.iter().chain(&state.qd).all(|v| v.is_finite());
-    if !finite {
-        return Err(None);
-    }
+    boundary::check_state_values(state, bounds)?;
     Ok(Some(Incoming::Fresh(*state)))
 }

@@ -5,8 +5,10 @@
 //! flag are shared with the plant process and live in the lower crate, [`plant_sim::serve`]; they are re-exported here.
 
 pub mod baseline;
+pub mod boundary;
 pub mod control_loop;
 pub mod law;
+pub mod summary;
 
 pub use plant_sim::serve::alloc;
 pub use plant_sim::serve::clock::{Clock, MonotonicClock, TickSchedule};

@@ -99,6 +99,12 @@ pub struct RunCounters {
     pub safe_ticks: u64,
     /// States refused (wrong header, other run, sequence going backwards, non-finite).
     pub rejected_states: u64,
+    /// Times the controller went SAFE (a transition, not a tick).
+    pub safe_entries: u64,
+    /// Commands whose law output was not finite, published as a zero SAFE command instead.
+    pub non_finite_commands: u64,
+    /// Commands clamped onto the actuator limits by the check before publishing.
+    pub clamped_commands: u64,
 }
 
 /// All timing of one run. Built before the run starts (it allocates), used by the loop (it does

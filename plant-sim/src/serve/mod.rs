@@ -9,6 +9,7 @@ pub mod alloc;
 pub mod clock;
 pub mod config;
 pub mod mode;
+pub mod notify;
 pub mod process;
 pub mod rt_setup;
 pub mod services;

@@ -1,0 +1,224 @@
+//! The loop's two boundaries: a state is checked before the law sees it, and a command is
+//! checked right before it is published. Non-finite or implausible data never crosses either.
+
+use ipc_types::{check_range, ConfigError, HeaderError, PlantState, CHANNELS};
+use serde::{Deserialize, Serialize};
+
+/// Plausible magnitudes of a measured state; a state beyond them is refused as corrupt.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StateBounds {
+    /// `|q_i|` per channel: m for x, y, z; rad for the Euler angles and the joints.
+    pub max_abs_q: [f64; CHANNELS],
+    /// `|q'_i|` per channel: m/s, rad/s.
+    pub max_abs_qd: [f64; CHANNELS],
+}
+
+impl Default for StateBounds {
+    fn default() -> Self {
+        Self {
+            max_abs_q: [
+                1000.0, 1000.0, 1000.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0,
+            ],
+            max_abs_qd: [20.0, 20.0, 20.0, 50.0, 50.0, 50.0, 50.0, 50.0, 50.0],
+        }
+    }
+}
+
+impl StateBounds {
+    /// Every bound finite and positive; the error names `table.key[i]`.
+    pub fn validate(&self, table: &str) -> Result<(), ConfigError> {
+        for (key, values) in [
+            ("max_abs_q", &self.max_abs_q),
+            ("max_abs_qd", &self.max_abs_qd),
+        ] {
+            for (i, &v) in values.iter().enumerate() {
+                check_range(&format!("{table}.{key}[{i}]"), v, f64::MIN_POSITIVE, 1e9)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Why a received state was refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum StateRejection {
+    #[error(transparent)]
+    Header(#[from] HeaderError),
+    #[error("run id 0 (no plant publishes it)")]
+    NoRunId,
+    #[error("a state of run {received} while run {serving} is live (a second plant?)")]
+    OtherRun { serving: u64, received: u64 },
+    #[error("sequence number went backwards within run {run_id}: {received} after {last}")]
+    SeqBackwards {
+        run_id: u64,
+        last: u64,
+        received: u64,
+    },
+    #[error("{field}[{channel}] is not finite")]
+    NonFinite { field: &'static str, channel: usize },
+    #[error("{field}[{channel}] = {value} is beyond the bound {bound}")]
+    OutOfBounds {
+        field: &'static str,
+        channel: usize,
+        value: f64,
+        bound: f64,
+    },
+}
+
+fn all_finite(field: &'static str, values: &[f64; CHANNELS]) -> Result<(), StateRejection> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(channel) => Err(StateRejection::NonFinite { field, channel }),
+        None => Ok(()),
+    }
+}
+
+fn within(
+    field: &'static str,
+    values: &[f64; CHANNELS],
+    bounds: &[f64; CHANNELS],
+) -> Result<(), StateRejection> {
+    for (channel, (&value, &bound)) in values.iter().zip(bounds).enumerate() {
+        if value.abs() > bound {
+            return Err(StateRejection::OutOfBounds {
+                field,
+                channel,
+                value,
+                bound,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Checks the values the law reads (`q`, `q'`, and `u_applied` for its observer): finite, and
+/// `q`, `q'` within `bounds`. The header and sequence are checked by the loop, which knows the
+/// run it serves.
+pub fn check_state_values(state: &PlantState, bounds: &StateBounds) -> Result<(), StateRejection> {
+    all_finite("q", &state.q)?;
+    all_finite("qd", &state.qd)?;
+    all_finite("u_applied", &state.u_applied)?;
+    within("q", &state.q, &bounds.max_abs_q)?;
+    within("qd", &state.qd, &bounds.max_abs_qd)?;
+    Ok(())
+}
+
+/// What the last check did to a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandCheck {
+    /// Finite and within the limits: published as computed.
+    Passed,
+    /// Some channel beyond its actuator limit was clamped onto it.
+    Clamped,
+    /// A channel was not finite: the whole command is zeroed and published as SAFE.
+    NonFinite,
+}
+
+/// The last check before a command is published: never a non-finite value, never beyond the
+/// actuator limits, whatever the law computed from whatever the plant sent.
+pub fn guard_command(u: &mut [f64; CHANNELS], limits: &[f64; CHANNELS]) -> CommandCheck {
+    if u.iter().any(|v| !v.is_finite()) {
+        *u = [0.0; CHANNELS];
+        return CommandCheck::NonFinite;
+    }
+    let mut check = CommandCheck::Passed;
+    for (value, &limit) in u.iter_mut().zip(limits) {
+        if value.abs() > limit {
+            *value = value.clamp(-limit, limit);
+            check = CommandCheck::Clamped;
+        }
+    }
+    check
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ipc_types::Header;
+
+    const LIMIT_N: f64 = 100.0;
+
+    fn state() -> PlantState {
+        PlantState {
+            header: Header::new::<PlantState>(7, 1, 0),
+            sim_time_ns: 0,
+            q: [0.0; CHANNELS],
+            qd: [0.0; CHANNELS],
+            qdd_true: [0.0; CHANNELS],
+            disturbance_true: [0.0; CHANNELS],
+            u_applied: [0.0; CHANNELS],
+            last_round_trip_ns: 0,
+            last_command_age_ns: 0,
+            flags: 0,
+            reserved: 0,
+        }
+    }
+
+    #[test]
+    fn a_nan_in_the_rates_is_refused_naming_its_channel() {
+        let mut s = state();
+        s.qd[4] = f64::NAN;
+        assert_eq!(
+            check_state_values(&s, &StateBounds::default()),
+            Err(StateRejection::NonFinite {
+                field: "qd",
+                channel: 4
+            })
+        );
+    }
+
+    #[test]
+    fn an_infinite_applied_force_is_refused() {
+        let mut s = state();
+        s.u_applied[0] = f64::INFINITY;
+        assert!(check_state_values(&s, &StateBounds::default()).is_err());
+    }
+
+    #[test]
+    fn a_position_beyond_its_bound_is_refused() {
+        let mut s = state();
+        s.q[2] = 1e4;
+        assert!(matches!(
+            check_state_values(&s, &StateBounds::default()),
+            Err(StateRejection::OutOfBounds { channel: 2, .. })
+        ));
+    }
+
+    #[test]
+    fn a_plausible_state_passes() {
+        assert_eq!(
+            check_state_values(&state(), &StateBounds::default()),
+            Ok(())
+        );
+    }
+
+    #[test]
+    fn a_non_finite_command_is_zeroed() {
+        let mut u = [1.0; CHANNELS];
+        u[3] = f64::NAN;
+        assert_eq!(
+            guard_command(&mut u, &[LIMIT_N; CHANNELS]),
+            CommandCheck::NonFinite
+        );
+        assert_eq!(u, [0.0; CHANNELS]);
+    }
+
+    #[test]
+    fn a_command_beyond_the_actuator_limit_is_clamped_onto_it() {
+        let mut u = [0.0; CHANNELS];
+        u[0] = -3.0 * LIMIT_N;
+        assert_eq!(
+            guard_command(&mut u, &[LIMIT_N; CHANNELS]),
+            CommandCheck::Clamped
+        );
+        assert_eq!(u[0], -LIMIT_N);
+    }
+
+    #[test]
+    fn a_zero_bound_is_refused_naming_its_key() {
+        let mut bounds = StateBounds::default();
+        bounds.max_abs_qd[1] = 0.0;
+        let error = bounds.validate("state_bounds").unwrap_err().to_string();
+        assert!(error.contains("state_bounds.max_abs_qd[1]"), "{error}");
+    }
+}
