@@ -63,6 +63,10 @@ struct ServeArgs {
     /// Overrides `seed`.
     #[arg(long)]
     seed: Option<u64>,
+    /// Inject a fault (tests, demos; repeatable): nan@T[:DURATION], freeze@T:DURATION, exit@T,
+    /// T and DURATION in seconds of run time.
+    #[arg(long = "inject", value_name = "FAULT")]
+    inject: Vec<plant_sim::serve::inject::Fault>,
 }
 
 #[derive(clap::Args)]
@@ -264,6 +268,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     let summary = plant_sim::serve::process::serve(
         &config,
         args.require_rt,
+        &args.inject,
         plant_sim::serve::shutdown::flag(),
     )?;
     if let Some(e) = summary.first_rejection {

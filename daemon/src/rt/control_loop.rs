@@ -45,7 +45,7 @@ use super::boundary::{self, CommandCheck, StateBounds, StateRejection};
 use super::law::{ControlLaw, LawOutput};
 use crate::config::DaemonConfig;
 use crate::ipc::ControllerPorts;
-use crate::notify::{self, SystemdNotifier, Watchdog};
+use crate::notify;
 use crate::timing::{report, Metric, RunCounters, RunTiming};
 
 /// Why the daemon could not serve.
@@ -135,7 +135,7 @@ pub fn serve(
 
     // --- systemd: ready once RT and the ports are up; the watchdog follows the loop ---
     let progress = Arc::new(AtomicU64::new(0));
-    let _watchdog = start_notifications(&progress);
+    let _watchdog = notify::announce_ready(&progress);
     let interval_ns = (config.timing.interval_s * 1e9).round() as u64;
     tracing::info!(
         "serving {} mode on {} ({} at {} Hz, scenario {})",
@@ -220,39 +220,6 @@ pub fn serve(
     }
     drop(rt);
     Ok(())
-}
-
-/// Tells systemd (if it started this process) that the daemon is ready, and starts the
-/// watchdog thread when `WatchdogSec=` is set. Failures are logged, never fatal: the loop
-/// matters more than the service manager's view of it.
-fn start_notifications(progress: &Arc<AtomicU64>) -> Option<Watchdog> {
-    let notifier = match SystemdNotifier::from_env() {
-        Ok(n) => n,
-        Err(e) => {
-            tracing::warn!("NOTIFY_SOCKET unusable, no systemd notifications: {e}");
-            return None;
-        }
-    };
-    if !notifier.is_enabled() {
-        return None;
-    }
-    if let Err(e) = notifier.ready() {
-        tracing::warn!("cannot send READY=1: {e}");
-    }
-    let period = notify::watchdog_period()?;
-    match Watchdog::spawn(notifier, Arc::clone(progress), period) {
-        Ok(w) => {
-            tracing::info!(
-                "systemd watchdog: pinging every {:?} while the loop advances",
-                period / 2
-            );
-            Some(w)
-        }
-        Err(e) => {
-            tracing::warn!("cannot start the watchdog thread: {e}");
-            None
-        }
-    }
 }
 
 fn log_run(run: &RunReport) {

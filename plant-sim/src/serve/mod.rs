@@ -8,6 +8,7 @@
 pub mod alloc;
 pub mod clock;
 pub mod config;
+pub mod inject;
 pub mod mode;
 pub mod notify;
 pub mod process;

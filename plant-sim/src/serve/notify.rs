@@ -128,6 +128,26 @@ impl Drop for Watchdog {
     }
 }
 
+/// Sends `READY=1` (if systemd started this process; call it once the RT set-up and the ports
+/// are up) and starts the watchdog thread when `WatchdogSec=` is set; it pings only while
+/// `progress` advances. Failures are logged, never fatal: the loop matters more than the
+/// service manager's view of it. Keep the watchdog alive as long as the loop runs.
+pub fn announce_ready(progress: &Arc<AtomicU64>) -> Option<Watchdog> {
+    let notifier = SystemdNotifier::from_env()
+        .map_err(|e| tracing::warn!("NOTIFY_SOCKET unusable, no systemd notifications: {e}"))
+        .ok()?;
+    if !notifier.is_enabled() {
+        return None;
+    }
+    if let Err(e) = notifier.ready() {
+        tracing::warn!("cannot send READY=1: {e}");
+    }
+    let period = watchdog_period()?;
+    Watchdog::spawn(notifier, Arc::clone(progress), period)
+        .map_err(|e| tracing::warn!("cannot start the watchdog thread: {e}"))
+        .ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

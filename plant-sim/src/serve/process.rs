@@ -12,16 +12,22 @@
 //!     publish state k (flag RUN_END at k = N) and notify the controller
 //! ```
 //!
+//! Injected faults ([`super::inject`]) act at the start of a tick (freeze, crash) and on the
+//! state published (NaN).
+//!
 //! The plant is the sensor clock: in realtime mode it never waits for the controller; the
 //! controller phase-aligns to the plant's ticks. Nothing here allocates, logs or writes files
 //! once the loop runs.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
 
 use ipc_types::{CommandMode, ControlCommand, HeaderError, ServiceNames, StateFlags, CHANNELS};
 
 use super::clock::{Clock, MonotonicClock, TickSchedule};
 use super::config::PlantConfig;
+use super::inject::{self, Fault, FaultPlan};
+use super::notify;
 use super::rt_setup::{self, RtSetupError};
 use super::services::{self, EventWait, IpcError, Listener, Notifier, Publisher, Subscriber};
 use super::state::{write_state, StateStamp};
@@ -186,6 +192,7 @@ pub fn fresh_run_id() -> u64 {
 pub fn serve(
     config: &PlantConfig,
     require_rt: bool,
+    faults: &[Fault],
     stop: &AtomicBool,
 ) -> Result<PlantRunSummary, ServeError> {
     // --- set-up: everything that allocates or can fail happens here ---
@@ -203,6 +210,12 @@ pub fn serve(
     super::alloc::recycle_on_this_thread();
     let (_node, ports) = PlantPorts::open(&names)?;
     let clock = MonotonicClock::new();
+    let mut faults = FaultPlan::new(faults);
+    if !faults.is_empty() {
+        tracing::warn!("injecting faults: {faults:?}");
+    }
+    let progress = Arc::new(AtomicU64::new(0));
+    let _watchdog = notify::announce_ready(&progress);
 
     let period_ns = (sim.period_s() * 1e9).round() as u64;
     let last_seq = (scenario.duration_s / sim.period_s()).round() as u64;
@@ -280,6 +293,14 @@ pub fn serve(
             summary.interrupted = true;
             break;
         }
+        progress.fetch_add(1, Ordering::Relaxed);
+        let injected = faults.at(seq as f64 * sim.period_s());
+        if injected.crash {
+            inject::crash();
+        }
+        if injected.freeze_ns > 0 {
+            clock.sleep_until_ns(clock.now_ns() + injected.freeze_ns);
+        }
 
         if seq > 0 {
             // Lockstep applies the answer whatever its age (a slow controller must not change
@@ -294,7 +315,12 @@ pub fn serve(
             sim.step(&u);
         }
 
-        let snapshot = sim.snapshot();
+        let mut snapshot = sim.snapshot();
+        let mut fault_flag = 0;
+        if injected.corrupt_state {
+            snapshot.q[0] = f64::NAN;
+            fault_flag = StateFlags::FAULT_INJECTED;
+        }
         let end_flag = if seq == last_seq {
             StateFlags::RUN_END
         } else {
@@ -306,7 +332,7 @@ pub fn serve(
             publish_time_ns: 0,
             last_round_trip_ns: inbox.last_round_trip_ns,
             last_command_age_ns,
-            flags: mode_flag | timeout_flag | end_flag,
+            flags: mode_flag | timeout_flag | end_flag | fault_flag,
         };
         let published = services::publish_with(&ports.state, |slot| {
             stamp.publish_time_ns = clock.now_ns();
