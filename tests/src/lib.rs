@@ -7,7 +7,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::{ipc, Node};
-use ipc_types::{ServiceNames, Telemetry};
+use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
 use plant_sim::serve::services::{self, Subscriber};
 
 /// The folder of the workspace's binaries: the test executable lives in `target/<profile>/deps`.
@@ -65,9 +65,20 @@ pub struct ChildGuard {
 impl ChildGuard {
     /// Starts `program args` with stderr captured to `stderr_path`.
     pub fn spawn(program: &Path, args: &[&str], stderr_path: &Path) -> Self {
+        Self::spawn_with_env(program, args, &[], stderr_path)
+    }
+
+    /// Same, with extra environment variables.
+    pub fn spawn_with_env(
+        program: &Path,
+        args: &[&str],
+        env: &[(&str, &str)],
+        stderr_path: &Path,
+    ) -> Self {
         let stderr = std::fs::File::create(stderr_path).expect("log file is writable");
         let child = Command::new(program)
             .args(args)
+            .envs(env.iter().copied())
             .stdout(Stdio::null())
             .stderr(stderr)
             .spawn()
@@ -100,7 +111,28 @@ impl ChildGuard {
         panic!("no {needle:?} within {timeout:?}:\n{}", self.stderr());
     }
 
-    fn try_status(&mut self) -> Option<ExitStatus> {
+    /// Sends `signal` (`libc::SIGKILL`, `libc::SIGTERM`, ...) to the process.
+    pub fn signal(&mut self, signal: libc::c_int) {
+        if let Some(child) = &self.child {
+            // SAFETY: kill(2) on our own child's pid; it has not been reaped yet.
+            unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+        }
+    }
+
+    /// SIGKILL, and reap it: nothing of it is left but what it left in shared memory.
+    pub fn kill_hard(&mut self) {
+        self.signal(libc::SIGKILL);
+        if let Some(child) = self.child.as_mut() {
+            let _ = child.wait();
+        }
+    }
+
+    /// Whether the process is still running.
+    pub fn is_running(&mut self) -> bool {
+        self.child.is_some() && self.try_status().is_none()
+    }
+
+    pub fn try_status(&mut self) -> Option<ExitStatus> {
         self.child
             .as_mut()
             .and_then(|c| c.try_wait().ok().flatten())
@@ -173,6 +205,43 @@ impl TelemetryRecorder {
             std::thread::sleep(Duration::from_micros(200));
         }
         self.drain();
+    }
+}
+
+/// Watches a deployment's latest-value services (state and command) the way a peer sees them:
+/// polling returns the newest message, if a new one came.
+pub struct PeerWatcher {
+    _node: Node<ipc::Service>,
+    state: Subscriber<PlantState>,
+    command: Subscriber<ControlCommand>,
+}
+
+impl PeerWatcher {
+    pub fn new(prefix: &str) -> Self {
+        let names = ServiceNames::new(prefix).expect("test prefixes are valid");
+        let node = services::create_node("auvms-test-watcher").expect("node");
+        let s = services::open_services(&node, &names).expect("services");
+        Self {
+            state: s
+                .state
+                .subscriber_builder()
+                .create()
+                .expect("state subscriber"),
+            command: s
+                .command
+                .subscriber_builder()
+                .create()
+                .expect("command subscriber"),
+            _node: node,
+        }
+    }
+
+    pub fn state(&self) -> Option<PlantState> {
+        services::receive_latest(&self.state).ok().flatten()
+    }
+
+    pub fn command(&self) -> Option<ControlCommand> {
+        services::receive_latest(&self.command).ok().flatten()
     }
 }
 

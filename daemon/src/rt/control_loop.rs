@@ -133,9 +133,6 @@ pub fn serve(
     let (_node, ports) = ControllerPorts::open(&names)?;
     let clock = MonotonicClock::new();
 
-    // --- systemd: ready once RT and the ports are up; the watchdog follows the loop ---
-    let progress = Arc::new(AtomicU64::new(0));
-    let _watchdog = notify::announce_ready(&progress);
     let interval_ns = (config.timing.interval_s * 1e9).round() as u64;
     tracing::info!(
         "serving {} mode on {} ({} at {} Hz, scenario {})",
@@ -145,6 +142,10 @@ pub fn serve(
         config.rate_hz,
         scenario.name
     );
+
+    // --- systemd: ready once RT and the ports are up; the watchdog follows the loop ---
+    let progress = Arc::new(AtomicU64::new(0));
+    let _watchdog = notify::announce_ready(&progress);
 
     let mut loop_state = Loop {
         config,

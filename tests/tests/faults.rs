@@ -1,0 +1,379 @@
+//! The real binaries survive each other's crashes and the plant's injected faults: the
+//! controller goes SAFE within `stale_after_ticks` + 1 ticks and comes back bumplessly, the plant
+//! applies zero force once the controller's command is older than `command_timeout_ms`, and no
+//! command the controller publishes is ever non-finite.
+
+use std::time::{Duration, Instant};
+
+use auvms_tests::{binary, unique_prefix, ChildGuard, PeerWatcher, ScratchDir, TelemetryRecorder};
+use ipc_types::{CommandMode, StateFlags, Telemetry};
+
+/// The controller's default `thresholds.stale_after_ticks`.
+const STALE_AFTER_TICKS: u64 = 3;
+/// The plant's default `command_timeout_ms`, ns.
+const COMMAND_TIMEOUT_NS: u64 = 5_000_000;
+const PLANT_PERIOD_NS: u64 = 1_000_000;
+/// Normal ticks that show a run is served before the next fault.
+const SERVED_TICKS: usize = 300;
+/// A run served after a restart tracks its reference: every channel within this of it over
+/// the last ticks seen (m, rad). Task I starts on its reference.
+const TRACKING_BOUND: f64 = 0.05;
+const PLANT_RESTARTS: u64 = 5;
+const STARTUP: Duration = Duration::from_secs(10);
+const WITHIN: Duration = Duration::from_secs(5);
+
+fn is_safe(t: &Telemetry) -> bool {
+    t.mode == CommandMode::Safe as u32
+}
+
+/// Test deployment: a scratch folder and a prefix of its own.
+struct Deployment {
+    dir: ScratchDir,
+    prefix: String,
+}
+
+impl Deployment {
+    fn new(test: &str) -> Self {
+        Self {
+            dir: ScratchDir::new(test),
+            prefix: unique_prefix(test),
+        }
+    }
+
+    fn controller(&self, log: &str) -> ChildGuard {
+        let out = self.dir.path().join("timing");
+        let mut c = ChildGuard::spawn(
+            &binary("auvms-controller"),
+            &[
+                "--prefix",
+                &self.prefix,
+                "--output-dir",
+                out.to_str().unwrap(),
+            ],
+            &self.dir.path().join(log),
+        );
+        c.wait_for_log("serving realtime", STARTUP);
+        c
+    }
+
+    fn plant(&self, log: &str, run_id: u64, extra: &[&str]) -> ChildGuard {
+        let run_id = run_id.to_string();
+        let mut args = vec![
+            "serve",
+            "--prefix",
+            &self.prefix,
+            "--duration-s",
+            "30",
+            "--run-id",
+            &run_id,
+        ];
+        args.extend_from_slice(extra);
+        ChildGuard::spawn(&binary("auvms-plant"), &args, &self.dir.path().join(log))
+    }
+}
+
+/// The telemetry of run `run_id` in `samples`.
+fn of_run(samples: &[Telemetry], run_id: u64) -> impl Iterator<Item = &Telemetry> {
+    samples.iter().filter(move |t| t.header.run_id == run_id)
+}
+
+fn normal_ticks(samples: &[Telemetry], run_id: u64) -> usize {
+    of_run(samples, run_id).filter(|t| !is_safe(t)).count()
+}
+
+fn every_command_is_finite(samples: &[Telemetry]) {
+    for t in samples {
+        assert!(
+            t.u.iter().all(|u| u.is_finite()),
+            "run {} tick {} published a non-finite command {:?}",
+            t.header.run_id,
+            t.header.seq,
+            t.u
+        );
+    }
+}
+
+/// Ticks from the last fresh state used (after `from_tick`) to the first SAFE command.
+fn ticks_to_safe(samples: &[Telemetry], run_id: u64, from_tick: u64) -> u64 {
+    let run: Vec<&Telemetry> = of_run(samples, run_id)
+        .filter(|t| t.header.seq >= from_tick)
+        .collect();
+    let first_safe = run
+        .iter()
+        .position(|t| is_safe(t))
+        .unwrap_or_else(|| panic!("run {run_id} never went SAFE"));
+    assert!(first_safe > 0, "run {run_id} was SAFE from the start");
+    // Stale ticks repeat the sequence number of the last state used.
+    let last_state = run[first_safe - 1].state_seq;
+    let last_fresh = run[..first_safe]
+        .iter()
+        .find(|t| t.state_seq == last_state)
+        .expect("the last state used is in the record");
+    run[first_safe].header.seq - last_fresh.header.seq
+}
+
+fn assert_tracks_reference(samples: &[Telemetry], run_id: u64) {
+    let run: Vec<&Telemetry> = of_run(samples, run_id).filter(|t| !is_safe(t)).collect();
+    for t in run.iter().rev().take(100) {
+        for i in 0..ipc_types::CHANNELS {
+            let error = (t.q[i] - t.reference_pos[i]).abs();
+            assert!(
+                error < TRACKING_BOUND,
+                "run {run_id} tick {}: channel {i} is {error} off its reference",
+                t.header.seq
+            );
+        }
+    }
+}
+
+#[test]
+fn a_killed_plant_makes_the_controller_safe_and_each_new_plant_gets_a_fresh_run() {
+    let d = Deployment::new("plant-killed");
+    let mut controller = d.controller("controller.log");
+    let mut telemetry = TelemetryRecorder::new(&d.prefix);
+    for restart in 0..PLANT_RESTARTS {
+        let run_id = 7_000 + restart;
+        let mut plant = d.plant(&format!("plant-{run_id}.log"), run_id, &[]);
+        telemetry.record_until(WITHIN, |s| normal_ticks(s, run_id) >= SERVED_TICKS);
+        assert!(
+            normal_ticks(&telemetry.samples, run_id) >= SERVED_TICKS,
+            "run {run_id} not served:\n{}\n{}",
+            plant.stderr(),
+            controller.stderr()
+        );
+        assert_tracks_reference(&telemetry.samples, run_id);
+        let last_normal_tick = of_run(&telemetry.samples, run_id)
+            .map(|t| t.header.seq)
+            .max()
+            .unwrap();
+
+        plant.kill_hard();
+        telemetry.record_until(WITHIN, |s| of_run(s, run_id).any(is_safe));
+        let ticks = ticks_to_safe(
+            &telemetry.samples,
+            run_id,
+            last_normal_tick.saturating_sub(50),
+        );
+        assert!(
+            ticks <= STALE_AFTER_TICKS + 1,
+            "run {run_id}: SAFE {ticks} ticks after the last normal command"
+        );
+        assert!(controller.is_running(), "{}", controller.stderr());
+    }
+    every_command_is_finite(&telemetry.samples);
+    assert!(controller.is_running(), "{}", controller.stderr());
+}
+
+/// Waits until a state satisfies `done`; every state seen goes through `each` first.
+fn watch_states(
+    watcher: &PeerWatcher,
+    timeout: Duration,
+    mut each: impl FnMut(&ipc_types::PlantState),
+    mut done: impl FnMut(&ipc_types::PlantState) -> bool,
+) -> ipc_types::PlantState {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if let Some(state) = watcher.state() {
+            each(&state);
+            if done(&state) {
+                return state;
+            }
+        }
+        std::thread::sleep(Duration::from_micros(100));
+    }
+    panic!("no such state within {timeout:?}");
+}
+
+fn applies_a_command(s: &ipc_types::PlantState) -> bool {
+    !StateFlags(s.flags).contains(StateFlags::COMMAND_TIMEOUT)
+        && s.u_applied.iter().any(|&u| u != 0.0)
+}
+
+#[test]
+fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_takes_over() {
+    let d = Deployment::new("controller-killed");
+    let mut first = d.controller("controller-1.log");
+    let mut plant = d.plant("plant.log", 8_001, &[]);
+    let watcher = PeerWatcher::new(&d.prefix);
+
+    let mut served = 0;
+    watch_states(
+        &watcher,
+        WITHIN,
+        |_| {},
+        |s| {
+            served += usize::from(applies_a_command(s));
+            served >= SERVED_TICKS / 10
+        },
+    );
+    first.kill_hard();
+
+    // Every state the plant publishes holds a command at most command_timeout old, or zero
+    // force with the flag.
+    let mut previous: Option<ipc_types::PlantState> = None;
+    let timed_out = watch_states(
+        &watcher,
+        WITHIN,
+        |s| {
+            let flagged = StateFlags(s.flags).contains(StateFlags::COMMAND_TIMEOUT);
+            if flagged {
+                assert_eq!(
+                    s.u_applied,
+                    [0.0; ipc_types::CHANNELS],
+                    "seq {}",
+                    s.header.seq
+                );
+            } else {
+                assert!(
+                    s.last_command_age_ns <= COMMAND_TIMEOUT_NS,
+                    "seq {} applied a command {} ns old",
+                    s.header.seq,
+                    s.last_command_age_ns
+                );
+            }
+        },
+        |s| {
+            let flagged = StateFlags(s.flags).contains(StateFlags::COMMAND_TIMEOUT);
+            let seen_before = previous.replace(*s);
+            flagged && seen_before.is_some_and(|p| p.header.seq + 1 == s.header.seq)
+                || flagged && seen_before.is_none()
+        },
+    );
+    // The first state applying zero force came at the plant tick after the timeout.
+    assert!(
+        timed_out.last_command_age_ns <= COMMAND_TIMEOUT_NS + PLANT_PERIOD_NS,
+        "zero force only once the command was {} ns old",
+        timed_out.last_command_age_ns
+    );
+    assert!(plant.is_running(), "{}", plant.stderr());
+
+    let _second = d.controller("controller-2.log");
+    watch_states(&watcher, WITHIN, |_| {}, applies_a_command);
+    assert!(plant.is_running(), "{}", plant.stderr());
+}
+
+#[test]
+fn both_killed_and_both_restarted_serve_a_fresh_run() {
+    let d = Deployment::new("both-killed");
+    for (round, run_id) in [(1, 9_001_u64), (2, 9_002)] {
+        let mut controller = d.controller(&format!("controller-{round}.log"));
+        let mut plant = d.plant(&format!("plant-{round}.log"), run_id, &[]);
+        let mut telemetry = TelemetryRecorder::new(&d.prefix);
+        telemetry.record_until(WITHIN, |s| normal_ticks(s, run_id) >= SERVED_TICKS);
+        assert!(
+            normal_ticks(&telemetry.samples, run_id) >= SERVED_TICKS,
+            "round {round}:\n{}\n{}",
+            plant.stderr(),
+            controller.stderr()
+        );
+        assert_tracks_reference(&telemetry.samples, run_id);
+        every_command_is_finite(&telemetry.samples);
+        plant.kill_hard();
+        controller.kill_hard();
+    }
+}
+
+/// Runs a plant with `fault` against a fresh controller; the telemetry of the run.
+fn run_with_fault(test: &str, run_id: u64, fault: &str) -> (Vec<Telemetry>, ChildGuard) {
+    let d = Deployment::new(test);
+    let controller = d.controller("controller.log");
+    let mut telemetry = TelemetryRecorder::new(&d.prefix);
+    let watcher = PeerWatcher::new(&d.prefix);
+    let _plant = d.plant("plant.log", run_id, &["--inject", fault]);
+    let start = Instant::now();
+    // Past the fault, and served again for a while.
+    let mut recovered = false;
+    while start.elapsed() < WITHIN && !recovered {
+        telemetry.drain();
+        if let Some(command) = watcher.command() {
+            assert!(command.u.iter().all(|u| u.is_finite()), "{command:?}");
+        }
+        let s = &telemetry.samples;
+        let first_safe = s.iter().position(is_safe);
+        recovered = first_safe
+            .is_some_and(|i| s[i..].iter().filter(|t| !is_safe(t)).count() >= SERVED_TICKS);
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    (telemetry.samples, controller)
+}
+
+#[test]
+fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
+    const RUN: u64 = 9_101;
+    let (samples, mut controller) = run_with_fault("inject-nan", RUN, "nan@0.5:0.02");
+    every_command_is_finite(&samples);
+    let first_safe = samples.iter().position(is_safe).unwrap_or_else(|| {
+        panic!("never SAFE:\n{}", controller.stderr());
+    });
+    let after = samples[first_safe..].iter().filter(|t| !is_safe(t)).count();
+    assert!(
+        after >= SERVED_TICKS,
+        "no recovery:\n{}",
+        controller.stderr()
+    );
+    assert!(samples.iter().all(|t| t.header.run_id == RUN));
+    assert!(controller.is_running());
+    controller.wait_for_log("states refused (q[0] is not finite)", WITHIN);
+}
+
+#[test]
+fn a_frozen_plant_makes_the_controller_safe_and_the_resumed_plant_is_served_again() {
+    const RUN: u64 = 9_201;
+    let (samples, mut controller) = run_with_fault("inject-freeze", RUN, "freeze@0.5:0.2");
+    every_command_is_finite(&samples);
+    let first_safe = samples.iter().position(is_safe).unwrap_or_else(|| {
+        panic!("never SAFE:\n{}", controller.stderr());
+    });
+    let ticks = ticks_to_safe(&samples, RUN, 0);
+    assert!(
+        ticks <= STALE_AFTER_TICKS + 1,
+        "SAFE {ticks} ticks after the last command"
+    );
+    let after = samples[first_safe..].iter().filter(|t| !is_safe(t)).count();
+    assert!(
+        after >= SERVED_TICKS,
+        "no recovery:\n{}",
+        controller.stderr()
+    );
+    controller.wait_for_log("leaving SAFE", WITHIN);
+}
+
+#[test]
+fn sigterm_publishes_safe_writes_the_run_files_and_exits_0() {
+    const RUN: u64 = 9_301;
+    let d = Deployment::new("sigterm");
+    let mut controller = d.controller("controller.log");
+    let mut plant = d.plant("plant.log", RUN, &[]);
+    let watcher = PeerWatcher::new(&d.prefix);
+    let mut telemetry = TelemetryRecorder::new(&d.prefix);
+    telemetry.record_until(WITHIN, |s| normal_ticks(s, RUN) >= SERVED_TICKS);
+
+    controller.signal(libc::SIGTERM);
+    let status = controller.wait_exit(WITHIN);
+    assert_eq!(status.code(), Some(0), "{}", controller.stderr());
+    let mut last = None;
+    while let Some(c) = watcher.command() {
+        last = Some(c);
+    }
+    // The newest command is kept by the service (history 1): the SAFE one sent on the way out.
+    let last = last.expect("a command after SIGTERM");
+    assert_eq!(last.mode, CommandMode::Safe as u32);
+    assert_eq!(last.u, [0.0; ipc_types::CHANNELS]);
+
+    let run_dir = d.dir.path().join("timing").join(format!("run-{RUN}"));
+    let timing = auvms_tests::read_timing_json(&run_dir);
+    assert!(timing["ticks"].as_u64().unwrap() >= SERVED_TICKS as u64);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
+            .expect("summary.json is JSON");
+    assert_eq!(summary["end"], "Stopped");
+    assert_eq!(summary["run_id"], RUN);
+
+    plant.signal(libc::SIGTERM);
+    assert_eq!(
+        plant.wait_exit(WITHIN).code(),
+        Some(0),
+        "{}",
+        plant.stderr()
+    );
+}
