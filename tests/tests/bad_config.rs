@@ -26,8 +26,16 @@ const MALFORMED: &[(&str, &str, &str)] = &[
         "[rt]\nfifo_priority = 120\n",
         "rt.fifo_priority",
     ),
-    (CONTROLLER, "[rt]\ntimer_slack_ns = -1\n", "timer_slack_ns"),
-    (CONTROLLER, "[rt]\nlock_memory = \"yes\"\n", "lock_memory"),
+    (
+        CONTROLLER,
+        "[rt]\ntimer_slack_ns = -1\n",
+        "rt.timer_slack_ns",
+    ),
+    (
+        CONTROLLER,
+        "[rt]\nlock_memory = \"yes\"\n",
+        "rt.lock_memory",
+    ),
     (
         CONTROLLER,
         "[thresholds]\nstale_after_ticks = 0\n",
@@ -58,13 +66,21 @@ const MALFORMED: &[(&str, &str, &str)] = &[
         "[state_bounds]\nmax_abs_qd = [0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n",
         "state_bounds.max_abs_qd[0]",
     ),
-    (CONTROLLER, "[controller]\nkind = \"lqr\"\n", "kind"),
     (
         CONTROLLER,
-        "[controller]\nsample_period_s = 0.002\n",
+        "[controller]\nkind = \"lqr\"\n",
+        "controller.kind",
+    ),
+    (
+        CONTROLLER,
+        "[controller]\nkind = \"fsmadrc\"\nsample_period_s = 0.002\n",
         "controller.sample_period_s",
     ),
-    (CONTROLLER, "[controller]\nb0 = [1.0, 1.0]\n", "b0"),
+    (
+        CONTROLLER,
+        "[controller]\nkind = \"pid\"\nb0 = [1.0, 1.0]\n",
+        "controller.b0",
+    ),
     (CONTROLLER, "[controler]\nkind = \"pid\"\n", "controler"),
     (PLANT, "command_timeout_ms = -5.0\n", "command_timeout_ms"),
     (PLANT, "lockstep_wait_ms = 0\n", "lockstep_wait_ms"),
