@@ -15,9 +15,11 @@ const COMMAND_TIMEOUT_NS: u64 = 5_000_000;
 const PLANT_PERIOD_NS: u64 = 1_000_000;
 /// Normal ticks that show a run is served before the next fault.
 const SERVED_TICKS: usize = 300;
-/// A run served after a restart tracks its reference: every channel within this of it over
-/// the last ticks seen (m, rad). Task I starts on its reference.
-const TRACKING_BOUND: f64 = 0.05;
+/// A fresh run begins at the new plant's first states...
+const FRESH_RUN_FIRST_STATES: u64 = 10;
+/// ...with the observers started from the measurement (m, rad), not from the estimates the
+/// previous run left.
+const BUMPLESS_START: f64 = 1e-3;
 const PLANT_RESTARTS: u64 = 5;
 const STARTUP: Duration = Duration::from_secs(10);
 const WITHIN: Duration = Duration::from_secs(5);
@@ -112,17 +114,23 @@ fn ticks_to_safe(samples: &[Telemetry], run_id: u64, from_tick: u64) -> u64 {
     run[first_safe].header.seq - last_fresh.header.seq
 }
 
-fn assert_tracks_reference(samples: &[Telemetry], run_id: u64) {
-    let run: Vec<&Telemetry> = of_run(samples, run_id).filter(|t| !is_safe(t)).collect();
-    for t in run.iter().rev().take(100) {
-        for i in 0..ipc_types::CHANNELS {
-            let error = (t.q[i] - t.reference_pos[i]).abs();
-            assert!(
-                error < TRACKING_BOUND,
-                "run {run_id} tick {}: channel {i} is {error} off its reference",
-                t.header.seq
-            );
-        }
+/// The run's first tick answers one of the plant's first states with observers re-initialised
+/// from that state (bumpless), and the run then serves fresh states.
+fn assert_fresh_start(samples: &[Telemetry], run_id: u64) {
+    let first = of_run(samples, run_id)
+        .next()
+        .expect("the run has telemetry");
+    assert!(
+        first.state_seq < FRESH_RUN_FIRST_STATES,
+        "run {run_id} began at state {}",
+        first.state_seq
+    );
+    for i in 0..ipc_types::CHANNELS {
+        let gap = (first.z1[i] - first.q[i]).abs();
+        assert!(
+            gap < BUMPLESS_START,
+            "run {run_id}: observer {i} started {gap} away from the measurement"
+        );
     }
 }
 
@@ -141,7 +149,7 @@ fn a_killed_plant_makes_the_controller_safe_and_each_new_plant_gets_a_fresh_run(
             plant.stderr(),
             controller.stderr()
         );
-        assert_tracks_reference(&telemetry.samples, run_id);
+        assert_fresh_start(&telemetry.samples, run_id);
         let last_normal_tick = of_run(&telemetry.samples, run_id)
             .map(|t| t.header.seq)
             .max()
@@ -257,8 +265,8 @@ fn both_killed_and_both_restarted_serve_a_fresh_run() {
     let d = Deployment::new("both-killed");
     for (round, run_id) in [(1, 9_001_u64), (2, 9_002)] {
         let mut controller = d.controller(&format!("controller-{round}.log"));
-        let mut plant = d.plant(&format!("plant-{round}.log"), run_id, &[]);
         let mut telemetry = TelemetryRecorder::new(&d.prefix);
+        let mut plant = d.plant(&format!("plant-{round}.log"), run_id, &[]);
         telemetry.record_until(WITHIN, |s| normal_ticks(s, run_id) >= SERVED_TICKS);
         assert!(
             normal_ticks(&telemetry.samples, run_id) >= SERVED_TICKS,
@@ -266,7 +274,7 @@ fn both_killed_and_both_restarted_serve_a_fresh_run() {
             plant.stderr(),
             controller.stderr()
         );
-        assert_tracks_reference(&telemetry.samples, run_id);
+        assert_fresh_start(&telemetry.samples, run_id);
         every_command_is_finite(&telemetry.samples);
         plant.kill_hard();
         controller.kill_hard();
@@ -274,7 +282,11 @@ fn both_killed_and_both_restarted_serve_a_fresh_run() {
 }
 
 /// Runs a plant with `fault` against a fresh controller; the telemetry of the run.
-fn run_with_fault(test: &str, run_id: u64, fault: &str) -> (Vec<Telemetry>, ChildGuard) {
+fn run_with_fault(
+    test: &str,
+    run_id: u64,
+    fault: &str,
+) -> (Vec<Telemetry>, ChildGuard, Deployment) {
     let d = Deployment::new(test);
     let controller = d.controller("controller.log");
     let mut telemetry = TelemetryRecorder::new(&d.prefix);
@@ -294,13 +306,13 @@ fn run_with_fault(test: &str, run_id: u64, fault: &str) -> (Vec<Telemetry>, Chil
             .is_some_and(|i| s[i..].iter().filter(|t| !is_safe(t)).count() >= SERVED_TICKS);
         std::thread::sleep(Duration::from_micros(200));
     }
-    (telemetry.samples, controller)
+    (telemetry.samples, controller, d)
 }
 
 #[test]
 fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
     const RUN: u64 = 9_101;
-    let (samples, mut controller) = run_with_fault("inject-nan", RUN, "nan@0.5:0.02");
+    let (samples, mut controller, _d) = run_with_fault("inject-nan", RUN, "nan@0.5:0.02");
     every_command_is_finite(&samples);
     let first_safe = samples.iter().position(is_safe).unwrap_or_else(|| {
         panic!("never SAFE:\n{}", controller.stderr());
@@ -319,7 +331,7 @@ fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
 #[test]
 fn a_frozen_plant_makes_the_controller_safe_and_the_resumed_plant_is_served_again() {
     const RUN: u64 = 9_201;
-    let (samples, mut controller) = run_with_fault("inject-freeze", RUN, "freeze@0.5:0.2");
+    let (samples, mut controller, _d) = run_with_fault("inject-freeze", RUN, "freeze@0.5:0.2");
     every_command_is_finite(&samples);
     let first_safe = samples.iter().position(is_safe).unwrap_or_else(|| {
         panic!("never SAFE:\n{}", controller.stderr());

@@ -160,6 +160,7 @@ pub fn serve(
         latest_rejection: None,
     };
     let mut pending: Option<PlantState> = None;
+    let mut writer: Option<std::thread::JoinHandle<RunReport>> = None;
     let mut last_run_id = 0;
     let mut runs = 0;
     while !stop.load(Ordering::Relaxed) && options.max_runs.is_none_or(|max| runs < max) {
@@ -178,74 +179,39 @@ pub fn serve(
         last_run_id = run_id;
         runs += 1;
 
-        // --- between runs: files and logs ---
-        let finished = timing.finish(clock.now_ns());
-        let timing_dir = match report::write_run_files(
-            &config.output_dir,
-            run_id,
-            config.mode.name(),
-            &finished,
-        ) {
-            Ok(dir) => Some(dir),
-            Err(e) => {
-                tracing::error!(
-                    "run {run_id}: cannot write timing files in {}: {e}",
-                    config.output_dir.display()
-                );
-                None
-            }
-        };
-        let first_rejection = loop_state.first_rejection.take();
-        if let Some(e) = &first_rejection {
-            tracing::error!("run {run_id}: refused states from the plant, the first: {e}");
-        }
-        let run = RunReport {
+        // --- between runs: files and logs, off the loop thread, because the next run may
+        // already be waiting (a new plant publishing while this one was SAFE) ---
+        let ended = super::summary::EndedRun {
             run_id,
             mode: config.mode,
             end,
-            counters: finished.summary.counters,
-            summary: finished.summary.clone(),
-            timing_dir,
-            first_rejection: first_rejection.map(|e| e.to_string()),
+            end_ns: clock.now_ns(),
+            first_rejection: loop_state.first_rejection.take().map(|e| e.to_string()),
+            output_dir: config.output_dir.clone(),
         };
-        if let Some(dir) = &run.timing_dir {
-            if let Err(e) = super::summary::write(dir, &run) {
-                tracing::error!(
-                    "run {run_id}: cannot write {}/summary.json: {e}",
-                    dir.display()
-                );
-            }
+        if let Some(previous) = writer.take() {
+            report_run(previous, &mut on_run);
         }
-        log_run(&run);
-        on_run(&run);
+        writer = Some(
+            std::thread::Builder::new()
+                .name("run-files".into())
+                .spawn(move || ended.write_files(timing))
+                .map_err(ServeError::Timing)?,
+        );
+    }
+    if let Some(last) = writer.take() {
+        report_run(last, &mut on_run);
     }
     drop(rt);
     Ok(())
 }
 
-fn log_run(run: &RunReport) {
-    let c = &run.counters;
-    let h = |m: Metric| run.summary.histogram(m);
-    tracing::info!(
-        "run {} ended ({:?}): {} ticks, {} missed deadlines, {} stale ticks, {} SAFE ticks, \
-         {} refused states, {} SAFE entries, {} non-finite commands blocked, {} clamped; wake-up p99 {} ns, round trip p50 {} ns / p99 {} ns; files in {}",
-        run.run_id,
-        run.end,
-        c.ticks,
-        c.missed_deadlines,
-        c.stale_ticks,
-        c.safe_ticks,
-        c.rejected_states,
-        c.safe_entries,
-        c.non_finite_commands,
-        c.clamped_commands,
-        h(Metric::WakeLatency).p99,
-        h(Metric::RoundTrip).p50,
-        h(Metric::RoundTrip).p99,
-        run.timing_dir
-            .as_ref()
-            .map_or("(none)".to_owned(), |d| d.display().to_string()),
-    );
+/// Waits for a run's files to be written and hands its report to `on_run`.
+fn report_run(writer: std::thread::JoinHandle<RunReport>, on_run: &mut impl FnMut(&RunReport)) {
+    match writer.join() {
+        Ok(run) => on_run(&run),
+        Err(_) => tracing::error!("the thread writing a run's files panicked"),
+    }
 }
 
 /// A state as the loop sees it.

@@ -7,8 +7,87 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use plant_sim::serve::LoopMode;
+
 use super::control_loop::{RunEnd, RunReport};
-use crate::timing::RunCounters;
+use crate::timing::{report, Metric, RunCounters, RunTiming};
+
+/// A run that has ended, before its files are written.
+pub struct EndedRun {
+    pub run_id: u64,
+    pub mode: LoopMode,
+    pub end: RunEnd,
+    pub end_ns: u64,
+    pub first_rejection: Option<String>,
+    pub output_dir: PathBuf,
+}
+
+impl EndedRun {
+    /// Writes the timing files and `summary.json`, logs the run, and reports it. Runs on its
+    /// own thread: nothing here is on the loop's path.
+    pub fn write_files(self, timing: RunTiming) -> RunReport {
+        let run_id = self.run_id;
+        let finished = timing.finish(self.end_ns);
+        let timing_dir =
+            match report::write_run_files(&self.output_dir, run_id, self.mode.name(), &finished) {
+                Ok(dir) => Some(dir),
+                Err(e) => {
+                    tracing::error!(
+                        "run {run_id}: cannot write timing files in {}: {e}",
+                        self.output_dir.display()
+                    );
+                    None
+                }
+            };
+        if let Some(e) = &self.first_rejection {
+            tracing::error!("run {run_id}: refused states from the plant, the first: {e}");
+        }
+        let run = RunReport {
+            run_id,
+            mode: self.mode,
+            end: self.end,
+            counters: finished.summary.counters,
+            summary: finished.summary.clone(),
+            timing_dir,
+            first_rejection: self.first_rejection,
+        };
+        if let Some(dir) = &run.timing_dir {
+            if let Err(e) = write(dir, &run) {
+                tracing::error!(
+                    "run {run_id}: cannot write {}/summary.json: {e}",
+                    dir.display()
+                );
+            }
+        }
+        log_run(&run);
+        run
+    }
+}
+
+fn log_run(run: &RunReport) {
+    let c = &run.counters;
+    let h = |m: Metric| run.summary.histogram(m);
+    tracing::info!(
+        "run {} ended ({:?}): {} ticks, {} missed deadlines, {} stale ticks, {} SAFE ticks, \
+         {} refused states, {} SAFE entries, {} non-finite commands blocked, {} clamped; wake-up p99 {} ns, round trip p50 {} ns / p99 {} ns; files in {}",
+        run.run_id,
+        run.end,
+        c.ticks,
+        c.missed_deadlines,
+        c.stale_ticks,
+        c.safe_ticks,
+        c.rejected_states,
+        c.safe_entries,
+        c.non_finite_commands,
+        c.clamped_commands,
+        h(Metric::WakeLatency).p99,
+        h(Metric::RoundTrip).p50,
+        h(Metric::RoundTrip).p99,
+        run.timing_dir
+            .as_ref()
+            .map_or("(none)".to_owned(), |d| d.display().to_string()),
+    );
+}
 
 #[derive(Serialize)]
 struct SummaryFile<'a> {

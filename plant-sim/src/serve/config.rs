@@ -87,7 +87,8 @@ impl PlantConfig {
         if let Some(duration) = self.duration_s {
             check_range("duration_s", duration, 1e-3, 86_400.0)?;
         }
-        check_range("command_timeout_ms", self.command_timeout_ms, 0.1, 10_000.0)?;
+        // Below two periods even a command answering the last state would time out.
+        check_range("command_timeout_ms", self.command_timeout_ms, 2.0, 10_000.0)?;
         check_range(
             "lockstep_wait_ms",
             self.lockstep_wait_ms as f64,

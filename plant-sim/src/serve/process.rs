@@ -164,12 +164,20 @@ impl CommandInbox {
     }
 
     /// The force to hold over the next period, its command's age, and whether it timed out.
-    fn force_to_apply(&self, now_ns: u64, timeout_ns: Option<u64>) -> ([f64; CHANNELS], u64, bool) {
+    ///
+    /// A command is held only while it stays within `timeout_ns` for the whole period it would
+    /// be held: no force from a command older than the timeout is ever applied.
+    fn force_to_apply(
+        &self,
+        now_ns: u64,
+        period_ns: u64,
+        timeout_ns: Option<u64>,
+    ) -> ([f64; CHANNELS], u64, bool) {
         match self.held {
             None => ([0.0; CHANNELS], u64::MAX, true),
             Some(c) => {
                 let age = now_ns.saturating_sub(c.publish_time_ns);
-                if timeout_ns.is_some_and(|limit| age > limit) {
+                if timeout_ns.is_some_and(|limit| age + period_ns > limit) {
                     ([0.0; CHANNELS], age, true)
                 } else if c.safe {
                     ([0.0; CHANNELS], age, false)
@@ -306,7 +314,7 @@ pub fn serve(
             // Lockstep applies the answer whatever its age (a slow controller must not change
             // the trajectory); realtime holds the last command for at most command_timeout.
             let timeout = (config.mode == LoopMode::Realtime).then_some(command_timeout_ns);
-            let (u, age, timed_out) = inbox.force_to_apply(clock.now_ns(), timeout);
+            let (u, age, timed_out) = inbox.force_to_apply(clock.now_ns(), period_ns, timeout);
             if timed_out {
                 summary.command_timeouts += 1;
                 timeout_flag = StateFlags::COMMAND_TIMEOUT;
