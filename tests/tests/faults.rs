@@ -219,6 +219,7 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
     // Every state the plant publishes holds a command at most command_timeout old, or zero
     // force with the flag.
     let mut previous: Option<ipc_types::PlantState> = None;
+    let mut follows_seen = false;
     let timed_out = watch_states(
         &watcher,
         WITHIN,
@@ -243,16 +244,21 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
         |s| {
             let flagged = StateFlags(s.flags).contains(StateFlags::COMMAND_TIMEOUT);
             let seen_before = previous.replace(*s);
-            flagged && seen_before.is_some_and(|p| p.header.seq + 1 == s.header.seq)
-                || flagged && seen_before.is_none()
+            // Whether the state before this one was seen too: then a flagged state is the
+            // first one flagged.
+            follows_seen = seen_before.is_some_and(|p| p.header.seq + 1 == s.header.seq);
+            flagged
         },
     );
-    // The first state applying zero force came at the plant tick after the timeout.
-    assert!(
-        timed_out.last_command_age_ns <= COMMAND_TIMEOUT_NS + PLANT_PERIOD_NS,
-        "zero force only once the command was {} ns old",
-        timed_out.last_command_age_ns
-    );
+    // The first state applying zero force came at the plant tick after the timeout (its age
+    // is only known when the watcher saw the state before it).
+    if follows_seen {
+        assert!(
+            timed_out.last_command_age_ns <= COMMAND_TIMEOUT_NS + PLANT_PERIOD_NS,
+            "zero force only once the command was {} ns old",
+            timed_out.last_command_age_ns
+        );
+    }
     assert!(plant.is_running(), "{}", plant.stderr());
 
     let _second = d.controller("controller-2.log");
