@@ -737,3 +737,109 @@ fn classify(
     boundary::check_state_values(state, bounds)?;
     Ok(Some(Incoming::Fresh(*state)))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RUN: u64 = 42;
+    const OTHER_RUN: u64 = 43;
+    const LAST_SEQ: u64 = 100;
+    const STALE_AFTER: u64 = 3;
+
+    fn state(run_id: u64, seq: u64) -> PlantState {
+        PlantState {
+            header: Header::new::<PlantState>(run_id, seq, 1_000_000),
+            sim_time_ns: 0,
+            q: [0.0; CHANNELS],
+            qd: [0.0; CHANNELS],
+            qdd_true: [0.0; CHANNELS],
+            disturbance_true: [0.0; CHANNELS],
+            u_applied: [0.0; CHANNELS],
+            last_round_trip_ns: 0,
+            last_command_age_ns: 0,
+            flags: 0,
+            reserved: 0,
+        }
+    }
+
+    fn live_run() -> Wanted {
+        Wanted {
+            run_id: RUN,
+            after_seq: LAST_SEQ,
+            not_before_ns: None,
+            other_run_from_seq: STALE_AFTER,
+        }
+    }
+
+    fn sort(state: &PlantState, wanted: &Wanted) -> Result<&'static str, StateRejection> {
+        classify(state, wanted, &StateBounds::default()).map(|incoming| match incoming {
+            Some(Incoming::Fresh(_)) => "fresh",
+            Some(Incoming::OtherRun(_)) => "other run",
+            Some(Incoming::Nothing) | None => "not this tick's",
+        })
+    }
+
+    #[test]
+    fn the_next_state_of_the_run_is_fresh() {
+        assert_eq!(sort(&state(RUN, LAST_SEQ + 1), &live_run()), Ok("fresh"));
+    }
+
+    #[test]
+    fn a_sequence_number_going_backwards_is_refused() {
+        assert!(matches!(
+            sort(&state(RUN, LAST_SEQ - 5), &live_run()),
+            Err(StateRejection::SeqBackwards { .. })
+        ));
+    }
+
+    #[test]
+    fn run_id_zero_is_refused() {
+        assert_eq!(
+            sort(&state(0, LAST_SEQ + 1), &live_run()),
+            Err(StateRejection::NoRunId)
+        );
+    }
+
+    #[test]
+    fn another_run_mid_stream_is_refused_while_the_run_is_live() {
+        assert!(matches!(
+            sort(&state(OTHER_RUN, 500), &live_run()),
+            Err(StateRejection::OtherRun { .. })
+        ));
+    }
+
+    #[test]
+    fn a_plant_just_starting_another_run_ends_the_live_one() {
+        assert_eq!(sort(&state(OTHER_RUN, 0), &live_run()), Ok("other run"));
+    }
+
+    #[test]
+    fn while_safe_any_other_run_is_taken() {
+        let safe = Wanted {
+            other_run_from_seq: u64::MAX,
+            ..live_run()
+        };
+        assert_eq!(sort(&state(OTHER_RUN, 500), &safe), Ok("other run"));
+    }
+
+    #[test]
+    fn a_new_run_with_a_nan_is_refused_before_it_starts() {
+        let mut s = state(OTHER_RUN, 0);
+        s.q[1] = f64::NAN;
+        assert!(matches!(
+            sort(&s, &live_run()),
+            Err(StateRejection::NonFinite { .. })
+        ));
+    }
+
+    #[test]
+    fn a_state_of_another_protocol_is_refused() {
+        let mut s = state(RUN, LAST_SEQ + 1);
+        s.header.protocol_version += 1;
+        assert!(matches!(
+            sort(&s, &live_run()),
+            Err(StateRejection::Header(_))
+        ));
+    }
+}
