@@ -17,7 +17,7 @@
 //!               the command is checked: finite (else zero and SAFE) and within the actuator
 //!               limits (else clamped)
 //!     record:   the tick's timing into the pre-allocated histograms, then telemetry; a SAFE
-//!               transition is logged here, once, after the command is out
+//!               transition is counted here and posted, once, to the thread that logs it
 //!     next:     late? count the missed deadlines and skip to the next future one
 //! ```
 //!
@@ -42,6 +42,7 @@ use plant_sim::serve::services::{self, EventWait, IpcError};
 use plant_sim::serve::LoopMode;
 
 use super::boundary::{self, CommandCheck, StateBounds, StateRejection};
+use super::events::{EventLog, LoopEvent, SafeCause};
 use super::law::{ControlLaw, LawOutput};
 use crate::config::DaemonConfig;
 use crate::ipc::ControllerPorts;
@@ -57,8 +58,8 @@ pub enum ServeError {
     Rt(#[from] RtSetupError),
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    #[error("cannot start the timing writer thread: {0}")]
-    Timing(std::io::Error),
+    #[error("cannot start a helper thread (timing writer, event log): {0}")]
+    Thread(std::io::Error),
 }
 
 /// How a run ended.
@@ -146,6 +147,7 @@ pub fn serve(
     // --- systemd: ready once RT and the ports are up; the watchdog follows the loop ---
     let progress = Arc::new(AtomicU64::new(0));
     let _watchdog = notify::announce_ready(&progress);
+    let events = EventLog::start().map_err(ServeError::Thread)?;
 
     let mut loop_state = Loop {
         config,
@@ -158,13 +160,14 @@ pub fn serve(
         stall_after_ticks: options.stall_after_ticks,
         first_rejection: None,
         latest_rejection: None,
+        events: &events,
     };
     let mut pending: Option<PlantState> = None;
     let mut writer: Option<std::thread::JoinHandle<RunReport>> = None;
     let mut last_run_id = 0;
     let mut runs = 0;
     while !stop.load(Ordering::Relaxed) && options.max_runs.is_none_or(|max| runs < max) {
-        let mut timing = RunTiming::new(interval_ns).map_err(ServeError::Timing)?;
+        let mut timing = RunTiming::new(interval_ns).map_err(ServeError::Thread)?;
         let first = match pending.take() {
             Some(state) => state,
             None => match loop_state.wait_for_new_run(last_run_id) {
@@ -196,7 +199,7 @@ pub fn serve(
             std::thread::Builder::new()
                 .name("run-files".into())
                 .spawn(move || ended.write_files(timing))
-                .map_err(ServeError::Timing)?,
+                .map_err(ServeError::Thread)?,
         );
     }
     if let Some(last) = writer.take() {
@@ -298,8 +301,10 @@ struct Loop<'a> {
     stall_after_ticks: Option<u64>,
     /// The first refusal of a run, logged between runs.
     first_rejection: Option<StateRejection>,
-    /// The latest refusal, named when the loop goes SAFE.
+    /// The latest refusal since the last fresh state, named when the loop goes SAFE.
     latest_rejection: Option<StateRejection>,
+    /// Where the loop's transitions go to be logged by another thread.
+    events: &'a EventLog,
 }
 
 impl Loop<'_> {
@@ -494,6 +499,7 @@ impl Loop<'_> {
                         Ok(out) => {
                             needs_reset = false;
                             stale_in_a_row = 0;
+                            self.latest_rejection = None;
                             last_seq = state.header.seq;
                             last_fresh_ns = state_ns;
                             view = TickView {
@@ -545,7 +551,7 @@ impl Loop<'_> {
                 CommandCheck::NonFinite => timing.counters_mut().non_finite_commands += 1,
             }
             if is_safe != was_safe {
-                self.log_safe_transition(run_id, tick, is_safe, check, timing.counters_mut());
+                self.note_safe_transition(run_id, tick, is_safe, check, timing.counters_mut());
             }
             timing.counters_mut().ticks += 1;
             let mut tick_timing = TickTiming {
@@ -607,9 +613,9 @@ impl Loop<'_> {
         }
     }
 
-    /// Counts and logs a SAFE transition, once per transition; called after the command is
-    /// published, never before.
-    fn log_safe_transition(
+    /// Counts a SAFE transition and posts it to the logging thread, once per transition;
+    /// called after the command is published, never before.
+    fn note_safe_transition(
         &mut self,
         run_id: u64,
         tick: u64,
@@ -617,25 +623,27 @@ impl Loop<'_> {
         check: CommandCheck,
         counters: &mut RunCounters,
     ) {
-        if entered {
+        let event = if entered {
             counters.safe_entries += 1;
             let cause = if check == CommandCheck::NonFinite {
-                "the law's output was not finite".to_owned()
+                SafeCause::NonFiniteCommand
             } else {
                 match self.latest_rejection.take() {
-                    Some(rejection) => format!("states refused ({rejection})"),
-                    None => format!(
-                        "no fresh state for {} ticks",
-                        self.config.thresholds.stale_after_ticks
-                    ),
+                    Some(rejection) => SafeCause::Refused(rejection),
+                    None => SafeCause::NoFreshState {
+                        ticks: self.config.thresholds.stale_after_ticks,
+                    },
                 }
             };
-            tracing::warn!("run {run_id} tick {tick}: SAFE (zero force): {cause}");
+            LoopEvent::SafeEntered {
+                run_id,
+                tick,
+                cause,
+            }
         } else {
-            tracing::info!(
-                "run {run_id} tick {tick}: fresh states again, leaving SAFE (bumpless restart)"
-            );
-        }
+            LoopEvent::SafeLeft { run_id, tick }
+        };
+        self.events.post(event);
     }
 
     fn publish_command(&self, run_id: u64, tick: u64, view: &TickView) {

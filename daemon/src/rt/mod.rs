@@ -7,6 +7,7 @@
 pub mod baseline;
 pub mod boundary;
 pub mod control_loop;
+pub mod events;
 pub mod law;
 pub mod summary;
 
