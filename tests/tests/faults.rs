@@ -395,3 +395,25 @@ fn sigterm_publishes_safe_writes_the_run_files_and_exits_0() {
         plant.stderr()
     );
 }
+
+#[test]
+fn a_plant_crashing_by_injection_leaves_the_controller_safe_and_running() {
+    const RUN: u64 = 9_401;
+    let d = Deployment::new("inject-exit");
+    let mut controller = d.controller("controller.log");
+    let mut telemetry = TelemetryRecorder::new(&d.prefix);
+    let mut plant = d.plant("plant.log", RUN, &["--inject", "exit@0.4"]);
+    let status = plant.wait_exit(WITHIN);
+    assert_eq!(
+        status.code(),
+        Some(plant_sim::serve::inject::CRASH_EXIT_CODE)
+    );
+    telemetry.record_until(WITHIN, |s| of_run(s, RUN).any(is_safe));
+    let ticks = ticks_to_safe(&telemetry.samples, RUN, 0);
+    assert!(
+        ticks <= STALE_AFTER_TICKS + 1,
+        "SAFE {ticks} ticks after the last state"
+    );
+    every_command_is_finite(&telemetry.samples);
+    assert!(controller.is_running(), "{}", controller.stderr());
+}

@@ -87,3 +87,61 @@ fn the_controller_is_ready_pings_while_its_loop_advances_and_stops_pinging_when_
         "the stalled daemon is still up, just silent"
     );
 }
+
+/// The plant's freeze lasts this long; its watchdog must fall silent meanwhile.
+const PLANT_FREEZE: &str = "freeze@0.5:1.5";
+
+#[test]
+fn the_plant_is_ready_pings_while_it_runs_and_falls_silent_while_frozen() {
+    let prefix = unique_prefix("notify-plant");
+    let dir = ScratchDir::new("notify-plant");
+    let socket_path = dir.path().join("notify.sock");
+    let socket = UnixDatagram::bind(&socket_path).unwrap();
+    socket
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let mut plant = ChildGuard::spawn_with_env(
+        &binary("auvms-plant"),
+        &[
+            "serve",
+            "--prefix",
+            &prefix,
+            "--duration-s",
+            "3",
+            "--inject",
+            PLANT_FREEZE,
+        ],
+        &[
+            ("NOTIFY_SOCKET", socket_path.to_str().unwrap()),
+            ("WATCHDOG_USEC", WATCHDOG_USEC),
+        ],
+        &dir.path().join("plant.log"),
+    );
+    assert_eq!(
+        receive(&socket).as_deref(),
+        Some("READY=1"),
+        "{}",
+        plant.stderr()
+    );
+    socket.set_read_timeout(Some(PING_INTERVAL * 10)).unwrap();
+    let mut pings = 0;
+    while let Some(message) = receive(&socket) {
+        assert_eq!(message, "WATCHDOG=1");
+        pings += 1;
+        assert!(pings < 1000, "pings never stopped");
+    }
+    assert!(
+        pings >= PINGS_BEFORE_STALL,
+        "only {pings} pings before the freeze"
+    );
+    // After the freeze the loop advances again, and so do the pings.
+    socket
+        .set_read_timeout(Some(Duration::from_secs(3)))
+        .unwrap();
+    assert_eq!(
+        receive(&socket).as_deref(),
+        Some("WATCHDOG=1"),
+        "{}",
+        plant.stderr()
+    );
+}
