@@ -100,7 +100,7 @@ fn the_plant_is_ready_pings_while_it_runs_and_falls_silent_while_frozen() {
     socket
         .set_read_timeout(Some(Duration::from_secs(10)))
         .unwrap();
-    let mut plant = ChildGuard::spawn_with_env(
+    let plant = ChildGuard::spawn_with_env(
         &binary("auvms-plant"),
         &[
             "serve",
