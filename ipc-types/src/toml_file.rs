@@ -161,3 +161,42 @@ pub fn check_count(key: &str, value: usize, min: usize, max: usize) -> Result<()
         ))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct Rt {
+        fifo_priority: u8,
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct File {
+        rate_hz: f64,
+        rt: Rt,
+    }
+
+    fn error_of(text: &str) -> String {
+        parse_toml::<File>(text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn a_wrong_type_inside_a_table_names_the_dotted_key() {
+        let error = error_of("rate_hz = 1.0\n[rt]\nfifo_priority = \"high\"\n");
+        assert!(error.contains("key `rt.fifo_priority`"), "{error}");
+    }
+
+    #[test]
+    fn a_syntax_error_names_the_key_of_its_line() {
+        let error = error_of("rate_hz = \n");
+        assert!(
+            error.contains("c.toml") && error.contains("key `rate_hz`"),
+            "{error}"
+        );
+    }
+}
