@@ -95,6 +95,8 @@ fn error_line(error: &anyhow::Error) -> String {
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
+    // First, so that a SIGTERM during start-up (a slow mlockall) still ends in a clean exit.
+    shutdown::install_handler().context("installing the SIGTERM handler")?;
     let mut config = match &cli.config {
         Some(path) => DaemonConfig::load(path)?,
         None => DaemonConfig::embedded()?,
@@ -125,7 +127,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .init();
-    shutdown::install_handler().context("installing the SIGTERM handler")?;
 
     if let Some(seconds) = cli.baseline {
         return run_baseline(&config, cli.require_rt, seconds);

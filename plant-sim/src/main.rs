@@ -228,6 +228,8 @@ fn b0(args: B0Args) -> anyhow::Result<()> {
 fn serve(args: ServeArgs) -> anyhow::Result<()> {
     use plant_sim::serve::config::PlantConfig;
 
+    // First, so that a SIGTERM during start-up still ends in a clean exit.
+    plant_sim::serve::shutdown::install_handler().context("installing the SIGTERM handler")?;
     let mut config = match &args.config {
         Some(path) => PlantConfig::load(path)?,
         None => PlantConfig::embedded()?,
@@ -264,7 +266,6 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .init();
-    plant_sim::serve::shutdown::install_handler().context("installing the SIGTERM handler")?;
     let summary = plant_sim::serve::process::serve(
         &config,
         args.require_rt,
