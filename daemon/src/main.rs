@@ -53,6 +53,9 @@ struct Cli {
     /// under the same RT settings and write its wake-up latency to output_dir/baseline.
     #[arg(long, value_name = "SECONDS")]
     baseline: Option<f64>,
+    /// Test hook: stop advancing the loop after this many ticks (the watchdog pings stop).
+    #[arg(long, hide = true)]
+    test_stall_after_ticks: Option<u64>,
 }
 
 fn main() -> ExitCode {
@@ -92,6 +95,8 @@ fn error_line(error: &anyhow::Error) -> String {
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
+    // First, so that a SIGTERM during start-up (a slow mlockall) still ends in a clean exit.
+    shutdown::install_handler().context("installing the SIGTERM handler")?;
     let mut config = match &cli.config {
         Some(path) => DaemonConfig::load(path)?,
         None => DaemonConfig::embedded()?,
@@ -122,7 +127,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .init();
-    shutdown::install_handler().context("installing the SIGTERM handler")?;
 
     if let Some(seconds) = cli.baseline {
         return run_baseline(&config, cli.require_rt, seconds);
@@ -130,6 +134,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     let options = ServeOptions {
         require_rt: cli.require_rt,
         max_runs: cli.runs,
+        stall_after_ticks: cli.test_stall_after_ticks,
     };
     control_loop::serve(&config, &options, shutdown::flag(), &mut (), |_| {})?;
     Ok(())

@@ -330,11 +330,11 @@ fn the_tuned_gains_file_parses_and_supplies_the_shipped_baselines() {
     let shipped = ControllerConfig::default_for(ControllerKind::Pid);
     assert_eq!(Some(&shipped.pid), parsed.pid.as_ref());
     assert_eq!(Some(&shipped.cflc), parsed.cflc.as_ref());
-    assert_eq!(Some(&shipped.smadrc), parsed.smadrc.as_ref());
-    assert_eq!(Some(&shipped.ladrc), parsed.ladrc.as_ref());
+    // The ablations keep the paper's fixed gains (the tuner's output at zero error).
+    assert!(parsed.smadrc.is_none() && parsed.ladrc.is_none());
+    assert_eq!(shipped.smadrc, SmadrcGains::default());
+    assert_eq!(shipped.ladrc, LadrcGains::default());
     // They are not the optimiser's starting points.
     assert_ne!(shipped.pid, PidGains::default());
     assert_ne!(shipped.cflc, CflcGains::default());
-    assert_ne!(shipped.smadrc, SmadrcGains::default());
-    assert_ne!(shipped.ladrc, LadrcGains::default());
 }

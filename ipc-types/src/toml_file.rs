@@ -90,10 +90,37 @@ fn one_line(text: &str, error: &toml::de::Error) -> String {
             let before = &text[..span.start.min(text.len())];
             let line = before.matches('\n').count() + 1;
             let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-            format!("line {line}, column {column}: {message}")
+            match key_at(text, span.start) {
+                Some(key) => format!("line {line}, column {column}: key `{key}`: {message}"),
+                None => format!("line {line}, column {column}: {message}"),
+            }
         }
         None => message,
     }
+}
+
+/// The dotted key whose `key = value` line holds byte `offset` (inside the nearest `[table]`
+/// above it), for errors toml reports by position only (wrong type, bad value, syntax).
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
+    let (key, _) = text[line_start..line_end].split_once('=')?;
+    let key = key.trim();
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+        return None;
+    }
+    let table = text[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('[') && !l.starts_with("[["))
+        .and_then(|l| l.strip_prefix('[')?.split(']').next())
+        .map(str::trim);
+    Some(match table {
+        Some(table) if !table.is_empty() => format!("{table}.{key}"),
+        _ => key.to_owned(),
+    })
 }
 
 /// Checks that `value` is finite and within `[min, max]`.
@@ -132,5 +159,44 @@ pub fn check_count(key: &str, value: usize, min: usize, max: usize) -> Result<()
             value,
             format!("allowed: an integer in [{min}, {max}]"),
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct Rt {
+        fifo_priority: u8,
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct File {
+        rate_hz: f64,
+        rt: Rt,
+    }
+
+    fn error_of(text: &str) -> String {
+        parse_toml::<File>(text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn a_wrong_type_inside_a_table_names_the_dotted_key() {
+        let error = error_of("rate_hz = 1.0\n[rt]\nfifo_priority = \"high\"\n");
+        assert!(error.contains("key `rt.fifo_priority`"), "{error}");
+    }
+
+    #[test]
+    fn a_syntax_error_names_the_key_of_its_line() {
+        let error = error_of("rate_hz = \n");
+        assert!(
+            error.contains("c.toml") && error.contains("key `rate_hz`"),
+            "{error}"
+        );
     }
 }

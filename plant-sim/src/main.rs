@@ -63,6 +63,10 @@ struct ServeArgs {
     /// Overrides `seed`.
     #[arg(long)]
     seed: Option<u64>,
+    /// Inject a fault (tests, demos; repeatable): nan@T[:DURATION], freeze@T:DURATION, exit@T,
+    /// T and DURATION in seconds of run time.
+    #[arg(long = "inject", value_name = "FAULT")]
+    inject: Vec<plant_sim::serve::inject::Fault>,
 }
 
 #[derive(clap::Args)]
@@ -229,6 +233,8 @@ fn b0(args: B0Args) -> anyhow::Result<()> {
 fn serve(args: ServeArgs) -> anyhow::Result<()> {
     use plant_sim::serve::config::PlantConfig;
 
+    // First, so that a SIGTERM during start-up still ends in a clean exit.
+    plant_sim::serve::shutdown::install_handler().context("installing the SIGTERM handler")?;
     let mut config = match &args.config {
         Some(path) => PlantConfig::load(path)?,
         None => PlantConfig::embedded()?,
@@ -265,10 +271,10 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .init();
-    plant_sim::serve::shutdown::install_handler().context("installing the SIGTERM handler")?;
     let summary = plant_sim::serve::process::serve(
         &config,
         args.require_rt,
+        &args.inject,
         plant_sim::serve::shutdown::flag(),
     )?;
     if let Some(e) = summary.first_rejection {

@@ -8,7 +8,9 @@
 pub mod alloc;
 pub mod clock;
 pub mod config;
+pub mod inject;
 pub mod mode;
+pub mod notify;
 pub mod process;
 pub mod rt_setup;
 pub mod services;
