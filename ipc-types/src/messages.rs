@@ -178,7 +178,8 @@ pub struct ControlCommand {
 pub struct TickTiming {
     /// Actual wake-up minus deadline (negative only if the clock misbehaves).
     pub wake_latency_ns: i64,
-    /// Time from wake-up to command published.
+    /// Time from the state in hand to the command published and notified (not from the
+    /// wake-up: in realtime mode the controller wakes early on purpose and waits for the state).
     pub compute_ns: u64,
     /// Age of the state used, at the time it was read.
     pub state_age_ns: u64,

@@ -339,7 +339,7 @@ pub struct PidGains {
 }
 
 impl Default for PidGains {
-    /// Pole placement on the nominal double integrator `y'' = b0 u` with the placeholder `b0`:
+    /// Pole placement on the nominal double integrator `y'' = b0 u` with the shipped [`DEFAULT_B0`]:
     /// a triple closed-loop pole at `-w`, `w = 10 rad/s` ([`PidGains::pole_placement`]). A
     /// starting point for the optimiser that tunes the baselines (DESIGN.md section 5).
     fn default() -> Self {
@@ -371,7 +371,7 @@ pub struct CflcGains {
     /// Default 3.
     pub e_dot_max: [f64; CHANNELS],
     /// Output scaling `K_c` (N, N m). Allowed: (0, 1e9]. Default `e_max w^2 / b0` with
-    /// `w = 10 rad/s` and the placeholder `b0`: near zero the rule base is close to the linear
+    /// `w = 10 rad/s` and [`DEFAULT_B0`]: near zero the rule base is close to the linear
     /// PD `K_c (e / e_max + e_dot / e_dot_max)`, which then places the closed-loop poles of
     /// `y'' = b0 u` at `w_n = 10 rad/s`, `zeta = 0.5`.
     pub k_c: [f64; CHANNELS],

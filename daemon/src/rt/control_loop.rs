@@ -198,7 +198,10 @@ pub fn serve(
         writer = Some(
             std::thread::Builder::new()
                 .name("run-files".into())
-                .spawn(move || ended.write_files(timing))
+                .spawn(move || {
+                    plant_sim::serve::rt_setup::demote_current_thread();
+                    ended.write_files(timing)
+                })
                 .map_err(ServeError::Thread)?,
         );
     }
@@ -374,8 +377,10 @@ impl Loop<'_> {
     /// The newest usable state, waiting on the state event until `give_up_ns`.
     fn receive(&mut self, wanted: Wanted, give_up_ns: u64, counters: &mut RunCounters) -> Incoming {
         loop {
+            // Consume the notifications before reading, never after: a state that lands
+            // between the two then leaves its notification pending and wakes the wait below.
+            services::drain_events(&self.ports.state_listener);
             if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
-                services::drain_events(&self.ports.state_listener);
                 match classify(&state, &wanted, self.bounds) {
                     Ok(Some(incoming)) => return incoming,
                     Ok(None) => {}

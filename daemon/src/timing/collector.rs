@@ -38,7 +38,10 @@ impl Collector {
         }
         let thread = std::thread::Builder::new()
             .name("timing-hlog".to_owned())
-            .spawn(move || write_interval_logs(full_rx, spare_tx))?;
+            .spawn(move || {
+                plant_sim::serve::rt_setup::demote_current_thread();
+                write_interval_logs(full_rx, spare_tx)
+            })?;
         Ok(Self {
             full: Some(full_tx),
             spares: spare_rx,

@@ -102,6 +102,7 @@ impl Watchdog {
         let thread = std::thread::Builder::new()
             .name("watchdog".into())
             .spawn(move || {
+                super::rt_setup::demote_current_thread();
                 while !stop_flag.load(Ordering::Relaxed) {
                     std::thread::sleep(interval);
                     let now = progress.load(Ordering::Relaxed);

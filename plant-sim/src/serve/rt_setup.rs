@@ -170,6 +170,27 @@ pub fn apply_to_current_thread(config: &RtConfig, required: bool) -> Result<RtGu
     Ok(guard)
 }
 
+/// Returns the calling thread to ordinary scheduling: SCHED_OTHER and every CPU.
+///
+/// A thread inherits its creator's scheduling policy, priority and CPU mask, so a helper that a
+/// real-time loop thread starts (file writers, the log thread, the watchdog) would otherwise
+/// compete with the loop at its own SCHED_FIFO priority on its own core. Each such helper calls
+/// this first. Best effort: a helper that stays at the loop's priority is slower to be
+/// scheduled, not wrong.
+pub fn demote_current_thread() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: plain syscalls on the calling thread (pid 0) with a valid, initialised argument.
+    unsafe {
+        libc::sched_setscheduler(0, libc::SCHED_OTHER, &param);
+        let mut all: libc::cpu_set_t = std::mem::zeroed();
+        let cpus = libc::sysconf(libc::_SC_NPROCESSORS_CONF).clamp(1, libc::CPU_SETSIZE as i64);
+        for cpu in 0..cpus as usize {
+            libc::CPU_SET(cpu, &mut all);
+        }
+        libc::sched_setaffinity(0, size_of::<libc::cpu_set_t>(), &all);
+    }
+}
+
 fn set_timer_slack(slack_ns: u64) -> Result<(), RtSetupError> {
     // SAFETY: PR_SET_TIMERSLACK takes one unsigned long argument and touches no memory.
     let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, slack_ns as libc::c_ulong, 0, 0, 0) };

@@ -285,9 +285,15 @@ pub fn wait_for_event_until(
         let rc = unsafe { libc::ppoll(&mut poll_fd, 1, &timeout, std::ptr::null()) };
         match rc {
             0 => continue,
-            n if n > 0 => {
+            n if n > 0 && poll_fd.revents & libc::POLLIN != 0 => {
                 drain_events(listener);
                 return EventWait::Notified;
+            }
+            n if n > 0 => {
+                // POLLERR, POLLHUP or POLLNVAL without data: ppoll would report it again at
+                // once, so sleep out the deadline instead of spinning on it.
+                clock.sleep_until_ns(deadline_ns);
+                return EventWait::DeadlineReached;
             }
             _ => {
                 if std::io::Error::last_os_error().raw_os_error() == Some(libc::EINTR) {
