@@ -156,7 +156,11 @@ fn a_killed_plant_makes_the_controller_safe_and_each_new_plant_gets_a_fresh_run(
             .unwrap();
 
         plant.kill_hard();
-        telemetry.record_until(WITHIN, |s| of_run(s, run_id).any(is_safe));
+        // A SAFE tick may already stand at the run's start (the controller was SAFE when the
+        // new plant appeared); wait for one after the kill.
+        telemetry.record_until(WITHIN, |s| {
+            of_run(s, run_id).any(|t| t.header.seq > last_normal_tick && is_safe(t))
+        });
         let ticks = ticks_to_safe(
             &telemetry.samples,
             run_id,
