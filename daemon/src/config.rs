@@ -4,6 +4,7 @@
 //! changes. Unknown keys are refused, and every error names the file, the key and what is
 //! allowed.
 
+use ipc_types::ConfigFile;
 use std::path::{Path, PathBuf};
 
 use ipc_types::{check_range, ConfigError, ServiceNames};
@@ -95,32 +96,32 @@ impl DaemonConfig {
         )
     }
 
-    /// Parses and validates `text`; errors name `path`.
-    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let config: Self = ipc_types::parse_toml(text, path)?;
-        config.validate().map_err(|e| e.in_file(path))?;
-        Ok(config)
-    }
-
-    /// Reads and validates a config file.
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let config: Self = ipc_types::load_toml(path)?;
-        config.validate().map_err(|e| e.in_file(path))?;
-        Ok(config)
-    }
-
-    /// The effective config as TOML (what `--print-config` prints).
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
-    }
-
     /// Loop period, ns.
     pub fn period_ns(&self) -> u64 {
         (1e9 / self.rate_hz).round() as u64
     }
+}
 
-    /// Checks every value; the error names the key.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+/// The same error with its key inside table `table`.
+fn prefixed(table: &str, error: ConfigError) -> ConfigError {
+    match error {
+        ConfigError::Invalid {
+            path,
+            key,
+            value,
+            allowed,
+        } => ConfigError::Invalid {
+            path,
+            key: format!("{table}.{key}"),
+            value,
+            allowed,
+        },
+        other => other,
+    }
+}
+
+impl ConfigFile for DaemonConfig {
+    fn validate(&self) -> Result<(), ConfigError> {
         ServiceNames::new(&self.service_prefix).map_err(|e| {
             ConfigError::invalid("service_prefix", &self.service_prefix, e.to_string())
         })?;
@@ -172,24 +173,6 @@ impl DaemonConfig {
             ));
         }
         Ok(())
-    }
-}
-
-/// The same error with its key inside table `table`.
-fn prefixed(table: &str, error: ConfigError) -> ConfigError {
-    match error {
-        ConfigError::Invalid {
-            path,
-            key,
-            value,
-            allowed,
-        } => ConfigError::Invalid {
-            path,
-            key: format!("{table}.{key}"),
-            value,
-            allowed,
-        },
-        other => other,
     }
 }
 

@@ -1,6 +1,7 @@
 //! `auvms-controller`: the 1 kHz controller daemon. Serves run after run of a plant over
 //! iceoryx2 and writes each run's timing files; `--baseline` measures the bare timer loop.
 
+use ipc_types::ConfigFile;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use auvms_daemon::control::{AnyController, Controller, ControllerConfig, ControllerKind};
-use ipc_types::{ConfigError, CHANNELS};
+use ipc_types::{ConfigError, ConfigFile, CHANNELS};
 
 const LIMITS: [f64; CHANNELS] = [
     1000.0, 1000.0, 1000.0, 300.0, 300.0, 300.0, 150.0, 150.0, 150.0,

@@ -22,4 +22,6 @@ pub use messages::{
 };
 pub use model::ModelParams;
 pub use service::{ServiceNameError, ServiceNames};
-pub use toml_file::{check_count, check_positive, check_range, load_toml, parse_toml, ConfigError};
+pub use toml_file::{
+    check_count, check_positive, check_range, load_toml, parse_toml, ConfigError, ConfigFile,
+};

@@ -162,6 +162,32 @@ pub fn check_count(key: &str, value: usize, min: usize, max: usize) -> Result<()
     }
 }
 
+/// A config file type: TOML into a `deny_unknown_fields` serde type, then [`ConfigFile::validate`]
+/// of every value, with errors that name the file and the key.
+pub trait ConfigFile: serde::de::DeserializeOwned + serde::Serialize + Sized {
+    /// Checks every value against its allowed range; the error names the key and the range.
+    fn validate(&self) -> Result<(), ConfigError>;
+
+    /// Parses and validates `text`; errors name `path` (a file or a label).
+    fn from_toml_str(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let config: Self = parse_toml(text, path)?;
+        config.validate().map_err(|e| e.in_file(path))?;
+        Ok(config)
+    }
+
+    /// Reads and validates the file at `path`.
+    fn load(path: &Path) -> Result<Self, ConfigError> {
+        let config: Self = load_toml(path)?;
+        config.validate().map_err(|e| e.in_file(path))?;
+        Ok(config)
+    }
+
+    /// The effective config as TOML (what `--print-config` prints).
+    fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

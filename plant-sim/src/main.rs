@@ -2,6 +2,7 @@
 //! `b0` prints the nominal input gains `b0_i = (M^-1)_ii` (and the paper's `1 / M_ii`); `serve` runs a scenario against the
 //! controller daemon over iceoryx2.
 
+use ipc_types::ConfigFile;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -143,6 +143,7 @@ pub fn write_section(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ipc_types::ConfigFile;
 
     #[test]
     fn the_origin_is_the_base_config_and_a_coordinate_scales_one_group() {

@@ -1,6 +1,7 @@
 //! The controller the real-time loop holds: one of the five laws, chosen by the config and
 //! dispatched statically (a `match`, no vtable, no allocation).
 
+use ipc_types::ConfigFile;
 use ipc_types::{ConfigError, CHANNELS};
 
 use super::config::{ControllerConfig, ControllerKind};

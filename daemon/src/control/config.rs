@@ -17,10 +17,10 @@
 //! Channel order is `q = [x, y, z, phi, theta, psi, th1, th2, th3]`; forces in N, torques in
 //! N m, angles in rad.
 
-use std::path::Path;
+use ipc_types::ConfigFile;
 use std::sync::OnceLock;
 
-use ipc_types::{check_range, load_toml, parse_toml, ConfigError, CHANNELS};
+use ipc_types::{check_range, ConfigError, CHANNELS};
 use serde::{Deserialize, Serialize};
 
 use super::sliding::DEFAULT_SURFACE_SLOPE;
@@ -415,20 +415,6 @@ impl ControllerConfig {
         }
     }
 
-    /// Parses and validates TOML text; errors name `path` (a file or a label) and the key.
-    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let config: Self = parse_toml(text, path)?;
-        config.validate().map_err(|e| e.in_file(path))?;
-        Ok(config)
-    }
-
-    /// Reads and validates a config file.
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let config: Self = load_toml(path)?;
-        config.validate().map_err(|e| e.in_file(path))?;
-        Ok(config)
-    }
-
     /// The limits the controller clamps to: per channel the tighter of `output_limits` and
     /// `actuator_limits`. Checks the actuator limits (finite, positive).
     pub fn effective_limits(
@@ -441,9 +427,38 @@ impl ControllerConfig {
             None => actuator_limits[i],
         }))
     }
+}
 
-    /// Checks every value against its allowed range; the error names the key and the range.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+/// `check_range` on every channel, the key suffixed with its index (`pid.kp[3]`).
+fn each(key: &str, values: &[f64; CHANNELS], min: f64, max: f64) -> Result<(), ConfigError> {
+    for (i, &v) in values.iter().enumerate() {
+        check_range(&format!("{key}[{i}]"), v, min, max)?;
+    }
+    Ok(())
+}
+
+/// A fuzzy output range must not be empty: `upper[i] > lower[i]`.
+fn increasing(
+    lower_key: &str,
+    lower: &[f64; CHANNELS],
+    upper_key: &str,
+    upper: &[f64; CHANNELS],
+) -> Result<(), ConfigError> {
+    match (0..CHANNELS).find(|&i| upper[i] <= lower[i]) {
+        Some(i) => Err(ConfigError::invalid(
+            format!("{upper_key}[{i}]"),
+            upper[i],
+            format!(
+                "allowed: greater than {lower_key}[{i}] = {} (the range must not be empty)",
+                lower[i]
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+impl ConfigFile for ControllerConfig {
+    fn validate(&self) -> Result<(), ConfigError> {
         check_range("sample_period_s", self.sample_period_s, 1e-5, 0.1)?;
         each("b0", &self.b0, 1e-9, 1e9)?;
         if let Some(limits) = &self.output_limits {
@@ -487,33 +502,5 @@ impl ControllerConfig {
             10.0,
         )?;
         Ok(())
-    }
-}
-
-/// `check_range` on every channel, the key suffixed with its index (`pid.kp[3]`).
-fn each(key: &str, values: &[f64; CHANNELS], min: f64, max: f64) -> Result<(), ConfigError> {
-    for (i, &v) in values.iter().enumerate() {
-        check_range(&format!("{key}[{i}]"), v, min, max)?;
-    }
-    Ok(())
-}
-
-/// A fuzzy output range must not be empty: `upper[i] > lower[i]`.
-fn increasing(
-    lower_key: &str,
-    lower: &[f64; CHANNELS],
-    upper_key: &str,
-    upper: &[f64; CHANNELS],
-) -> Result<(), ConfigError> {
-    match (0..CHANNELS).find(|&i| upper[i] <= lower[i]) {
-        Some(i) => Err(ConfigError::invalid(
-            format!("{upper_key}[{i}]"),
-            upper[i],
-            format!(
-                "allowed: greater than {lower_key}[{i}] = {} (the range must not be empty)",
-                lower[i]
-            ),
-        )),
-        None => Ok(()),
     }
 }

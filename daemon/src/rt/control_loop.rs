@@ -28,6 +28,7 @@
 //! (which starts the next run at once), or on SIGTERM. Between runs, and only there, the timing
 //! files are written and the loop logs.
 
+use ipc_types::ConfigFile;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;

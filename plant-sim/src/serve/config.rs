@@ -3,6 +3,7 @@
 //! The defaults are the embedded `auvms-plant.toml`; a config file names only the keys it
 //! changes. Unknown keys are refused; errors name the file, the key and what is allowed.
 
+use ipc_types::ConfigFile;
 use std::path::{Path, PathBuf};
 
 use ipc_types::scenario::Scenario;
@@ -63,43 +64,6 @@ impl PlantConfig {
         )
     }
 
-    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let config: Self = ipc_types::parse_toml(text, path)?;
-        config.validate().map_err(|e| e.in_file(path))?;
-        Ok(config)
-    }
-
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let config: Self = ipc_types::load_toml(path)?;
-        config.validate().map_err(|e| e.in_file(path))?;
-        Ok(config)
-    }
-
-    /// The effective config as TOML (what `--print-config` prints).
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
-    }
-
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        ServiceNames::new(&self.service_prefix).map_err(|e| {
-            ConfigError::invalid("service_prefix", &self.service_prefix, e.to_string())
-        })?;
-        if let Some(duration) = self.duration_s {
-            check_range("duration_s", duration, 1e-3, 86_400.0)?;
-        }
-        // Below two periods even a command answering the last state would time out.
-        check_range("command_timeout_ms", self.command_timeout_ms, 2.0, 10_000.0)?;
-        check_range(
-            "lockstep_wait_ms",
-            self.lockstep_wait_ms as f64,
-            1.0,
-            600_000.0,
-        )?;
-        check_range("start_delay_ms", self.start_delay_ms as f64, 0.0, 60_000.0)?;
-        self.rt.validate("rt")?;
-        Ok(())
-    }
-
     /// The scenario with this config's overrides applied.
     pub fn scenario(&self) -> Result<Scenario, ConfigError> {
         let mut scenario = ipc_types::scenario::load_scenario(&self.scenario)?;
@@ -123,6 +87,28 @@ impl PlantConfig {
             Some(path) => crate::load_model(path),
             None => Ok(crate::default_model()),
         }
+    }
+}
+
+impl ConfigFile for PlantConfig {
+    fn validate(&self) -> Result<(), ConfigError> {
+        ServiceNames::new(&self.service_prefix).map_err(|e| {
+            ConfigError::invalid("service_prefix", &self.service_prefix, e.to_string())
+        })?;
+        if let Some(duration) = self.duration_s {
+            check_range("duration_s", duration, 1e-3, 86_400.0)?;
+        }
+        // Below two periods even a command answering the last state would time out.
+        check_range("command_timeout_ms", self.command_timeout_ms, 2.0, 10_000.0)?;
+        check_range(
+            "lockstep_wait_ms",
+            self.lockstep_wait_ms as f64,
+            1.0,
+            600_000.0,
+        )?;
+        check_range("start_delay_ms", self.start_delay_ms as f64, 0.0, 60_000.0)?;
+        self.rt.validate("rt")?;
+        Ok(())
     }
 }
 

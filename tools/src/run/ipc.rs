@@ -7,6 +7,7 @@
 //! start the plant, record until the plant has exited and the telemetry is drained, then stop
 //! the daemon with SIGTERM so that it writes its timing files.
 
+use ipc_types::ConfigFile;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
