@@ -377,10 +377,11 @@ impl Loop<'_> {
 
     /// The newest usable state, waiting on the state event until `give_up_ns`.
     fn receive(&mut self, wanted: Wanted, give_up_ns: u64, counters: &mut RunCounters) -> Incoming {
+        // Consume the notifications before reading, never after: a state that lands between
+        // the two then leaves its notification pending and wakes the wait below. The wait
+        // consumes the notifications it wakes for itself, so this happens once per tick.
+        services::drain_events(&self.ports.state_listener);
         loop {
-            // Consume the notifications before reading, never after: a state that lands
-            // between the two then leaves its notification pending and wakes the wait below.
-            services::drain_events(&self.ports.state_listener);
             if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
                 match classify(&state, &wanted, self.bounds) {
                     Ok(Some(incoming)) => return incoming,

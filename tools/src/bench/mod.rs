@@ -23,7 +23,8 @@ pub mod timer;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use figure::{Figure, Kind};
+use figure::{latency_histogram, Figure, Kind};
+use hdrhistogram::Histogram;
 use ipc::Waiting;
 use plant_sim::serve::rt_setup::{RtConfig, RtGuard};
 use report::{BenchReport, Settings};
@@ -37,6 +38,11 @@ pub struct BenchArgs {
     /// Repeat the latency steps with a CPU hog on the other core(s) and report both.
     #[arg(long)]
     pub load: bool,
+    /// Run the latency steps in this many interleaved rounds of `--secs / rounds` each, so
+    /// that drift in the machine's latency affects a figure and its baseline alike (at most
+    /// one round per second of `--secs`).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub rounds: u32,
     /// Print `bench.json` on stdout instead of the table (the table goes to stderr).
     #[arg(long)]
     pub json: bool,
@@ -139,6 +145,9 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
     }
     let placement = Placement::from_args(args)?;
     let duration = Duration::from_secs(args.secs);
+    let rounds = args
+        .rounds
+        .min(u32::try_from(args.secs).unwrap_or(u32::MAX));
     let cyclictest_installed = cyclictest::is_installed();
     let mut figures = Vec::new();
     let mut warnings = Vec::new();
@@ -147,6 +156,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
         &placement,
         &args.out,
         duration,
+        rounds,
         cyclictest_installed,
         "",
         &mut figures,
@@ -161,6 +171,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
             &placement,
             &args.out,
             duration,
+            rounds,
             cyclictest_installed,
             "_load",
             &mut figures,
@@ -190,6 +201,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
 
     let settings = Settings {
         secs_per_step: args.secs,
+        rounds,
         period_ns: timer::PERIOD_NS,
         fifo_priority: placement.priority,
         cpu: placement.cpu,
@@ -230,11 +242,19 @@ fn rt_shortfall(rt: &RtConfig, guard: &RtGuard) -> Option<String> {
     (!missing.is_empty()).then(|| format!("RT set-up incomplete, without {}", missing.join(", ")))
 }
 
-/// Steps 1-4; `suffix` tells the loaded repetition's figures apart.
+/// Steps 1-4 in `rounds` interleaved segments; `suffix` tells the loaded repetition's
+/// figures apart.
+///
+/// Each round runs every step for `duration / rounds` (timer, cyclictest, daemon, busy-poll,
+/// event-driven), and the figures are the union of the rounds. A machine whose latency drifts
+/// over the minutes a bench takes (other work starting on the host) then shifts a figure and
+/// its baseline alike, instead of whichever step happened to run while it was worse.
+#[allow(clippy::too_many_arguments)]
 fn latency_steps(
     placement: &Placement,
     out: &std::path::Path,
     duration: Duration,
+    rounds: u32,
     cyclictest_installed: bool,
     suffix: &str,
     figures: &mut Vec<Figure>,
@@ -242,6 +262,99 @@ fn latency_steps(
 ) -> Result<(), BenchError> {
     let under_load = !suffix.is_empty();
     let load_label = if under_load { ", load" } else { "" };
+    let segment = duration / rounds;
+    let mut totals = LatencyTotals::new();
+    for round in 1..=rounds {
+        let round_label = format!("round {round}/{rounds}{load_label}");
+        tracing::info!("{round_label}: timer baseline, {segment:?}");
+        let timer = timer::run(placement.measuring(), segment).map_err(BenchError::Timer)?;
+        note(
+            warnings,
+            timer
+                .shortfall
+                .map(|s| format!("timer baseline{load_label}: {s}")),
+        );
+        totals.timer_missed += timer.missed_deadlines;
+        merge(&mut totals.timer, &timer.wake_latency);
+
+        if cyclictest_installed {
+            tracing::info!("{round_label}: cyclictest, {segment:?}");
+            match cyclictest::run(placement.priority, Some(placement.cpu), segment) {
+                Ok(histogram) => merge(&mut totals.cyclictest, &histogram),
+                Err(e) => note(warnings, Some(format!("cyclictest{load_label}: {e}"))),
+            }
+        }
+
+        tracing::info!("{round_label}: daemon, {segment:?} realtime run");
+        let daemon = daemon_run::run(
+            &daemon_run::DaemonPlacement {
+                controller_cpu: placement.cpu,
+                plant_cpu: placement.other_cpus[0],
+                fifo_priority: placement.priority,
+                work_dir: &out
+                    .join(format!("daemon{suffix}"))
+                    .join(format!("round-{round}")),
+                prefix: &format!("auvms-bench-{}-daemon{suffix}-{round}", std::process::id()),
+            },
+            segment,
+        )?;
+        tracing::info!(
+            "{round_label}: daemon timing files in {}",
+            daemon.timing_dir.display()
+        );
+        merge(&mut totals.daemon_wake, &daemon.wake_latency);
+        merge(&mut totals.round_trip, &daemon.round_trip);
+
+        for (waiting, histogram, lost) in [
+            (
+                Waiting::BusyPoll,
+                &mut totals.ipc_busy_poll,
+                &mut totals.busy_poll_lost,
+            ),
+            (
+                Waiting::EventDriven,
+                &mut totals.ipc_event,
+                &mut totals.event_lost,
+            ),
+        ] {
+            tracing::info!("{round_label}: {}, {segment:?}", ipc_label(waiting));
+            // The measuring side plays the plant (it sends the state-sized ping and times the
+            // answer), the peer plays the controller, on the controller's core.
+            let run = ipc::run(waiting, placement.peer(), placement.measuring(), segment)?;
+            note(
+                warnings,
+                run.shortfall
+                    .map(|s| format!("{}{load_label}: {s}", ipc_label(waiting))),
+            );
+            *lost += run.lost;
+            merge(histogram, &run.round_trip);
+        }
+    }
+
+    if totals.timer_missed > 0 {
+        note(
+            warnings,
+            Some(format!(
+                "timer baseline{load_label}: {} missed deadlines",
+                totals.timer_missed
+            )),
+        );
+    }
+    for (waiting, lost) in [
+        (Waiting::BusyPoll, totals.busy_poll_lost),
+        (Waiting::EventDriven, totals.event_lost),
+    ] {
+        if lost > 0 {
+            note(
+                warnings,
+                Some(format!(
+                    "{}{load_label}: {lost} pings unanswered",
+                    ipc_label(waiting)
+                )),
+            );
+        }
+    }
+
     let id = |base: &str| format!("{base}{suffix}");
     let mut push = |figure: Figure| {
         figures.push(Figure {
@@ -249,106 +362,105 @@ fn latency_steps(
             ..figure
         })
     };
-
-    tracing::info!("timer baseline{load_label}: {duration:?}");
-    let timer = timer::run(placement.measuring(), duration).map_err(BenchError::Timer)?;
-    warnings.extend(
-        timer
-            .shortfall
-            .map(|s| format!("timer baseline{load_label}: {s}")),
-    );
-    if timer.missed_deadlines > 0 {
-        warnings.push(format!(
-            "timer baseline{load_label}: {} missed deadlines",
-            timer.missed_deadlines
-        ));
-    }
     push(Figure::new(
         &id("timer"),
         &format!("timer wake-up (1 kHz loop){load_label}"),
         Kind::WakeLatency,
-        timer.wake_latency,
+        totals.timer,
     ));
-
-    if cyclictest_installed {
-        tracing::info!("cyclictest{load_label}: {duration:?}");
-        match cyclictest::run(placement.priority, Some(placement.cpu), duration) {
-            Ok(histogram) => push(
-                Figure::new(
-                    &id("cyclictest"),
-                    &format!("cyclictest wake-up{load_label}"),
-                    Kind::WakeLatency,
-                    histogram,
-                )
-                .compared_with(&id("timer")),
-            ),
-            Err(e) => warnings.push(format!("cyclictest{load_label}: {e}")),
-        }
+    if !totals.cyclictest.is_empty() {
+        push(
+            Figure::new(
+                &id("cyclictest"),
+                &format!("cyclictest wake-up{load_label}"),
+                Kind::WakeLatency,
+                totals.cyclictest,
+            )
+            .compared_with(&id("timer")),
+        );
     }
-
-    tracing::info!("daemon{load_label}: {duration:?} realtime run");
-    let daemon = daemon_run::run(
-        &daemon_run::DaemonPlacement {
-            controller_cpu: placement.cpu,
-            plant_cpu: placement.other_cpus[0],
-            fifo_priority: placement.priority,
-            work_dir: &out.join(format!("daemon{suffix}")),
-            prefix: &format!("auvms-bench-{}-daemon{suffix}", std::process::id()),
-        },
-        duration,
-    )?;
-    tracing::info!(
-        "daemon{load_label}: timing files in {}",
-        daemon.timing_dir.display()
-    );
     push(
         Figure::new(
             &id("daemon_wake"),
             &format!("daemon wake-up (auvms-controller){load_label}"),
             Kind::WakeLatency,
-            daemon.wake_latency,
+            totals.daemon_wake,
         )
         .compared_with(&id("timer")),
     );
-
-    for (waiting, base, label) in [
-        (
-            Waiting::BusyPoll,
-            "ipc_busy_poll",
-            "iceoryx2 round trip, busy-poll",
-        ),
-        (
-            Waiting::EventDriven,
-            "ipc_event",
-            "iceoryx2 round trip, event",
-        ),
-    ] {
-        tracing::info!("{label}{load_label}: {duration:?}");
-        // The measuring side plays the plant (it sends the state-sized ping and times the
-        // answer), the peer plays the controller, on the controller's core.
-        let run = ipc::run(waiting, placement.peer(), placement.measuring(), duration)?;
-        warnings.extend(run.shortfall.map(|s| format!("{label}{load_label}: {s}")));
-        if run.lost > 0 {
-            warnings.push(format!(
-                "{label}{load_label}: {} pings unanswered",
-                run.lost
-            ));
-        }
-        push(Figure::new(
-            &id(base),
-            &format!("{label}{load_label}"),
-            Kind::RoundTrip,
-            run.round_trip,
-        ));
-    }
+    push(Figure::new(
+        &id("ipc_busy_poll"),
+        &format!("{}{load_label}", ipc_label(Waiting::BusyPoll)),
+        Kind::RoundTrip,
+        totals.ipc_busy_poll,
+    ));
+    push(Figure::new(
+        &id("ipc_event"),
+        &format!("{}{load_label}", ipc_label(Waiting::EventDriven)),
+        Kind::RoundTrip,
+        totals.ipc_event,
+    ));
     push(
         Figure::new(
             &id("round_trip"),
             &format!("project round trip, state to command{load_label}"),
             Kind::RoundTrip,
-            daemon.round_trip,
+            totals.round_trip,
         )
         .compared_with(&id("ipc_event")),
     );
     Ok(())
+}
+
+fn ipc_label(waiting: Waiting) -> &'static str {
+    match waiting {
+        Waiting::BusyPoll => "iceoryx2 round trip, busy-poll",
+        Waiting::EventDriven => "iceoryx2 round trip, event",
+    }
+}
+
+/// The latency steps' histograms, summed over the rounds.
+struct LatencyTotals {
+    timer: Histogram<u64>,
+    timer_missed: u64,
+    /// Empty when cyclictest is not installed or failed in every round.
+    cyclictest: Histogram<u64>,
+    daemon_wake: Histogram<u64>,
+    round_trip: Histogram<u64>,
+    ipc_busy_poll: Histogram<u64>,
+    busy_poll_lost: u64,
+    ipc_event: Histogram<u64>,
+    event_lost: u64,
+}
+
+impl LatencyTotals {
+    fn new() -> Self {
+        Self {
+            timer: latency_histogram(),
+            timer_missed: 0,
+            cyclictest: latency_histogram(),
+            daemon_wake: latency_histogram(),
+            round_trip: latency_histogram(),
+            ipc_busy_poll: latency_histogram(),
+            busy_poll_lost: 0,
+            ipc_event: latency_histogram(),
+            event_lost: 0,
+        }
+    }
+}
+
+/// Adds a round's samples. Every histogram here has the same range and saturates on record,
+/// so no sample falls outside it.
+fn merge(into: &mut Histogram<u64>, round: &Histogram<u64>) {
+    // `add` fails only for a sample beyond the target's range, which `record` never writes.
+    let _ = into.add(round);
+}
+
+/// Adds a warning once, however many rounds raise it.
+fn note(warnings: &mut Vec<String>, warning: Option<String>) {
+    if let Some(warning) = warning {
+        if !warnings.contains(&warning) {
+            warnings.push(warning);
+        }
+    }
 }

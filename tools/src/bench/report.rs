@@ -13,6 +13,8 @@ use auvms_daemon::timing::report::percentile_distribution;
 #[derive(Debug, Clone, Serialize)]
 pub struct Settings {
     pub secs_per_step: u64,
+    /// Interleaved rounds the latency steps ran in, `secs_per_step / rounds` s each.
+    pub rounds: u32,
     pub period_ns: u64,
     pub fifo_priority: u8,
     /// Core of the measuring threads and the controller.
@@ -108,10 +110,11 @@ impl BenchReport {
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "auvms bench  {}  kernel {}  {} s per step, SCHED_FIFO {}, CPU {}{}",
+            "auvms bench  {}  kernel {}  {} s per step in {} rounds, SCHED_FIFO {}, CPU {}{}",
             self.date_utc,
             self.kernel,
             self.settings.secs_per_step,
+            self.settings.rounds,
             self.settings.fifo_priority,
             self.settings.cpu,
             self.settings
@@ -256,6 +259,7 @@ mod tests {
         ];
         let settings = Settings {
             secs_per_step: 1,
+            rounds: 1,
             period_ns: 1_000_000,
             fifo_priority: 80,
             cpu: 1,
