@@ -165,6 +165,22 @@ impl ConfigFile for DaemonConfig {
                 format!("allowed: 1 / rate_hz = {period_s} s (the loop's period)"),
             ));
         }
+        // A tick waits for its state until `state_wait_us` past the plant's tick; the next one
+        // wakes `phase_lead_us` before the plant's next tick. Overlapping, every wait would
+        // run into the next deadline.
+        let period_us = 1e6 / self.rate_hz;
+        let window_us = (t.phase_lead_us + t.state_wait_us) as f64;
+        if window_us >= period_us {
+            return Err(ConfigError::invalid(
+                "thresholds.state_wait_us",
+                t.state_wait_us,
+                format!(
+                    "allowed: phase_lead_us + state_wait_us below the period of {period_us} us \
+                     (1 / rate_hz); phase_lead_us is {}",
+                    t.phase_lead_us
+                ),
+            ));
+        }
         if self.scenario.trim().is_empty() {
             return Err(ConfigError::invalid(
                 "scenario",
@@ -219,5 +235,19 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(error.contains("controller.sample_period_s"), "{error}");
+    }
+
+    #[test]
+    fn waits_that_overlap_the_next_tick_are_refused_naming_the_period() {
+        let text = "rate_hz = 2000.0\n[controller]\nkind = \"fsmadrc\"\nsample_period_s = 0.0005\n";
+        let error = DaemonConfig::from_toml_str(text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("thresholds.state_wait_us") && error.contains("500 us"),
+            "{error}"
+        );
+        let fitting = format!("{text}[thresholds]\nphase_lead_us = 50\nstate_wait_us = 300\n");
+        assert!(DaemonConfig::from_toml_str(&fitting, Path::new("c.toml")).is_ok());
     }
 }

@@ -105,3 +105,64 @@ fn a_state_stamped_with_another_protocol_version_is_refused_with_that_version_na
     );
     assert!(!controller.stderr().contains("run 7 started"));
 }
+
+#[test]
+fn a_plant_on_another_period_is_refused_and_the_controller_goes_safe_saying_why() {
+    let prefix = unique_prefix("period-mismatch");
+    let dir = ScratchDir::new("period-mismatch");
+    // The default model at 2 ms instead of the controller's 1 ms.
+    let model = plant_sim::DEFAULT_MODEL_TOML.replace("period_s = 0.001", "period_s = 0.002");
+    assert_ne!(
+        model,
+        plant_sim::DEFAULT_MODEL_TOML,
+        "the model's period line moved"
+    );
+    let model_path = dir.path().join("model-2ms.toml");
+    std::fs::write(&model_path, model).unwrap();
+    let plant_config = dir.path().join("plant.toml");
+    std::fs::write(
+        &plant_config,
+        format!("model = {:?}\n", model_path.display().to_string()),
+    )
+    .unwrap();
+
+    let mut controller = ChildGuard::spawn(
+        &binary("auvms-controller"),
+        &[
+            "--prefix",
+            &prefix,
+            "--runs",
+            "1",
+            "--output-dir",
+            &dir.path().join("timing").display().to_string(),
+        ],
+        &dir.path().join("controller.log"),
+    );
+    controller.wait_for_log("serving realtime", Duration::from_secs(10));
+    let mut plant = ChildGuard::spawn(
+        &binary("auvms-plant"),
+        &[
+            "serve",
+            "--config",
+            &plant_config.display().to_string(),
+            "--prefix",
+            &prefix,
+            "--duration-s",
+            "0.5",
+        ],
+        &dir.path().join("plant.log"),
+    );
+    assert!(
+        plant.wait_exit(Duration::from_secs(20)).success(),
+        "{}",
+        plant.stderr()
+    );
+    let status = controller.wait_exit(Duration::from_secs(20));
+    let log = controller.stderr();
+    assert!(status.success(), "{log}");
+    assert!(
+        log.contains("SAFE (zero force): states refused (state ")
+            && log.contains("the plant does not run at this controller's period of 1000000 ns"),
+        "{log}"
+    );
+}

@@ -64,7 +64,31 @@ pub enum StateRejection {
         value: f64,
         bound: f64,
     },
+    #[error(
+        "state {seq} is at simulated time {sim_time_ns} ns, not {expected_ns} ns: the plant \
+         does not run at this controller's period of {period_ns} ns (rate_hz)"
+    )]
+    OffPeriod {
+        seq: u64,
+        sim_time_ns: u64,
+        expected_ns: u64,
+        period_ns: u64,
+    },
 }
+
+/// What a state must satisfy besides its header and sequence: plausible values, and a
+/// simulated time on the controller's period grid.
+#[derive(Debug, Clone, Copy)]
+pub struct StateChecks<'a> {
+    pub bounds: &'a StateBounds,
+    /// The controller's period, ns.
+    pub period_ns: u64,
+}
+
+/// How far a state's simulated time may lie off `seq * period`, ns: the plant rounds its
+/// time to whole nanoseconds, and any real mismatch of periods grows past this within a few
+/// states.
+const PERIOD_GRID_TOLERANCE_NS: u64 = 1_000;
 
 fn all_finite(field: &'static str, values: &[f64; CHANNELS]) -> Result<(), StateRejection> {
     match values.iter().position(|v| !v.is_finite()) {
@@ -92,14 +116,26 @@ fn within(
 }
 
 /// Checks the values the law reads (`q`, `q'`, and `u_applied` for its observer): finite, and
-/// `q`, `q'` within `bounds`. The header and sequence are checked by the loop, which knows the
-/// run it serves.
-pub fn check_state_values(state: &PlantState, bounds: &StateBounds) -> Result<(), StateRejection> {
+/// `q`, `q'` within the bounds; and that state k is at simulated time `k * period`. A plant on
+/// another period (another model file, another `rate_hz`) would otherwise be controlled with
+/// observer and gains discretised for the wrong step, silently. The header and sequence are
+/// checked by the loop, which knows the run it serves.
+pub fn check_state_values(state: &PlantState, checks: &StateChecks) -> Result<(), StateRejection> {
     all_finite("q", &state.q)?;
     all_finite("qd", &state.qd)?;
     all_finite("u_applied", &state.u_applied)?;
-    within("q", &state.q, &bounds.max_abs_q)?;
-    within("qd", &state.qd, &bounds.max_abs_qd)?;
+    within("q", &state.q, &checks.bounds.max_abs_q)?;
+    within("qd", &state.qd, &checks.bounds.max_abs_qd)?;
+    let seq = state.header.seq;
+    let expected_ns = seq.saturating_mul(checks.period_ns);
+    if state.sim_time_ns.abs_diff(expected_ns) > PERIOD_GRID_TOLERANCE_NS {
+        return Err(StateRejection::OffPeriod {
+            seq,
+            sim_time_ns: state.sim_time_ns,
+            expected_ns,
+            period_ns: checks.period_ns,
+        });
+    }
     Ok(())
 }
 
@@ -137,11 +173,22 @@ mod tests {
     use ipc_types::Header;
 
     const LIMIT_N: f64 = 100.0;
+    const PERIOD_NS: u64 = 1_000_000;
+    const SEQ: u64 = 40;
+
+    fn checks() -> StateChecks<'static> {
+        static BOUNDS: std::sync::LazyLock<StateBounds> =
+            std::sync::LazyLock::new(StateBounds::default);
+        StateChecks {
+            bounds: &BOUNDS,
+            period_ns: PERIOD_NS,
+        }
+    }
 
     fn state() -> PlantState {
         PlantState {
-            header: Header::new::<PlantState>(7, 1, 0),
-            sim_time_ns: 0,
+            header: Header::new::<PlantState>(7, SEQ, 0),
+            sim_time_ns: SEQ * PERIOD_NS,
             q: [0.0; CHANNELS],
             qd: [0.0; CHANNELS],
             qdd_true: [0.0; CHANNELS],
@@ -159,7 +206,7 @@ mod tests {
         let mut s = state();
         s.qd[4] = f64::NAN;
         assert_eq!(
-            check_state_values(&s, &StateBounds::default()),
+            check_state_values(&s, &checks()),
             Err(StateRejection::NonFinite {
                 field: "qd",
                 channel: 4
@@ -171,7 +218,7 @@ mod tests {
     fn an_infinite_applied_force_is_refused() {
         let mut s = state();
         s.u_applied[0] = f64::INFINITY;
-        assert!(check_state_values(&s, &StateBounds::default()).is_err());
+        assert!(check_state_values(&s, &checks()).is_err());
     }
 
     #[test]
@@ -179,17 +226,38 @@ mod tests {
         let mut s = state();
         s.q[2] = 1e4;
         assert!(matches!(
-            check_state_values(&s, &StateBounds::default()),
+            check_state_values(&s, &checks()),
             Err(StateRejection::OutOfBounds { channel: 2, .. })
         ));
     }
 
     #[test]
     fn a_plausible_state_passes() {
+        assert_eq!(check_state_values(&state(), &checks()), Ok(()));
+    }
+
+    #[test]
+    fn a_plant_on_another_period_is_refused_with_both_times_named() {
+        let mut s = state();
+        s.sim_time_ns = SEQ * 2 * PERIOD_NS;
+        let refused = check_state_values(&s, &checks()).unwrap_err();
         assert_eq!(
-            check_state_values(&state(), &StateBounds::default()),
-            Ok(())
+            refused,
+            StateRejection::OffPeriod {
+                seq: SEQ,
+                sim_time_ns: SEQ * 2 * PERIOD_NS,
+                expected_ns: SEQ * PERIOD_NS,
+                period_ns: PERIOD_NS,
+            }
         );
+        assert!(refused.to_string().contains("80000000 ns, not 40000000 ns"));
+    }
+
+    #[test]
+    fn a_simulated_time_rounded_to_the_nanosecond_passes() {
+        let mut s = state();
+        s.sim_time_ns += 1;
+        assert_eq!(check_state_values(&s, &checks()), Ok(()));
     }
 
     #[test]

@@ -10,7 +10,8 @@
 //!     step:     the control law on the fresh state (reset first when the run starts or the
 //!               loop comes back from SAFE)
 //!     check:    a state is refused (and counted) when its header, run id, sequence number
-//!               or values are wrong (`boundary::check_state_values`); a refused state is no
+//!               or values are wrong, or its simulated time is off the controller's period
+//!               grid (`boundary::check_state_values`); a refused state is no
 //!               fresh state
 //!     publish:  command k (zero-copy) and notify the plant; after `stale_after_ticks` ticks
 //!               without a fresh state, a zero SAFE command instead. Right before publishing,
@@ -42,7 +43,7 @@ use plant_sim::serve::rt_setup::{self, RtSetupError};
 use plant_sim::serve::services::{self, EventWait, IpcError};
 use plant_sim::serve::LoopMode;
 
-use super::boundary::{self, CommandCheck, StateBounds, StateRejection};
+use super::boundary::{self, CommandCheck, StateChecks, StateRejection};
 use super::events::{EventLog, LoopEvent, SafeCause};
 use super::law::{ControlLaw, LawOutput};
 use crate::config::DaemonConfig;
@@ -156,7 +157,10 @@ pub fn serve(
         clock: &clock,
         stop,
         limits,
-        bounds: &config.state_bounds,
+        checks: StateChecks {
+            bounds: &config.state_bounds,
+            period_ns: config.period_ns(),
+        },
         progress: &progress,
         stall_after_ticks: options.stall_after_ticks,
         first_rejection: None,
@@ -299,7 +303,8 @@ struct Loop<'a> {
     stop: &'a AtomicBool,
     /// Actuator limits the published command is clamped onto (N, N m).
     limits: [f64; CHANNELS],
-    bounds: &'a StateBounds,
+    /// What a state must satisfy besides its header and sequence.
+    checks: StateChecks<'a>,
     /// Bumped every time the loop advances; the watchdog thread pings only while it moves.
     progress: &'a AtomicU64,
     stall_after_ticks: Option<u64>,
@@ -345,7 +350,7 @@ impl Loop<'_> {
                     .header
                     .check::<PlantState>()
                     .map_err(StateRejection::from)
-                    .and_then(|()| boundary::check_state_values(&state, self.bounds));
+                    .and_then(|()| boundary::check_state_values(&state, &self.checks));
                 match checked {
                     Err(e) => {
                         rejected += 1;
@@ -383,7 +388,7 @@ impl Loop<'_> {
         services::drain_events(&self.ports.state_listener);
         loop {
             if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
-                match classify(&state, &wanted, self.bounds) {
+                match classify(&state, &wanted, &self.checks) {
                     Ok(Some(incoming)) => return incoming,
                     Ok(None) => {}
                     Err(rejection) => self.refused(rejection, counters),
@@ -397,7 +402,7 @@ impl Loop<'_> {
             if woke == EventWait::DeadlineReached {
                 // One last look: the state may have landed with the deadline.
                 return match services::receive_latest(&self.ports.state) {
-                    Ok(Some(state)) => match classify(&state, &wanted, self.bounds) {
+                    Ok(Some(state)) => match classify(&state, &wanted, &self.checks) {
                         Ok(Some(incoming)) => incoming,
                         Ok(None) => Incoming::Nothing,
                         Err(rejection) => {
@@ -716,7 +721,7 @@ struct Wanted {
 fn classify(
     state: &PlantState,
     wanted: &Wanted,
-    bounds: &StateBounds,
+    checks: &StateChecks,
 ) -> Result<Option<Incoming>, StateRejection> {
     state.header.check::<PlantState>()?;
     let h = &state.header;
@@ -730,7 +735,7 @@ fn classify(
                 received: h.run_id,
             });
         }
-        boundary::check_state_values(state, bounds)?;
+        boundary::check_state_values(state, checks)?;
         return Ok(Some(Incoming::OtherRun(*state)));
     }
     if h.seq <= wanted.after_seq {
@@ -749,23 +754,25 @@ fn classify(
     {
         return Ok(None);
     }
-    boundary::check_state_values(state, bounds)?;
+    boundary::check_state_values(state, checks)?;
     Ok(Some(Incoming::Fresh(*state)))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rt::boundary::StateBounds;
 
     const RUN: u64 = 42;
     const OTHER_RUN: u64 = 43;
     const LAST_SEQ: u64 = 100;
     const STALE_AFTER: u64 = 3;
+    const PERIOD_NS: u64 = 1_000_000;
 
     fn state(run_id: u64, seq: u64) -> PlantState {
         PlantState {
             header: Header::new::<PlantState>(run_id, seq, 1_000_000),
-            sim_time_ns: 0,
+            sim_time_ns: seq * PERIOD_NS,
             q: [0.0; CHANNELS],
             qd: [0.0; CHANNELS],
             qdd_true: [0.0; CHANNELS],
@@ -788,7 +795,12 @@ mod tests {
     }
 
     fn sort(state: &PlantState, wanted: &Wanted) -> Result<&'static str, StateRejection> {
-        classify(state, wanted, &StateBounds::default()).map(|incoming| match incoming {
+        let bounds = StateBounds::default();
+        let checks = StateChecks {
+            bounds: &bounds,
+            period_ns: PERIOD_NS,
+        };
+        classify(state, wanted, &checks).map(|incoming| match incoming {
             Some(Incoming::Fresh(_)) => "fresh",
             Some(Incoming::OtherRun(_)) => "other run",
             Some(Incoming::Nothing) | None => "not this tick's",
@@ -845,6 +857,16 @@ mod tests {
         assert!(matches!(
             sort(&s, &live_run()),
             Err(StateRejection::NonFinite { .. })
+        ));
+    }
+
+    #[test]
+    fn a_new_run_on_another_period_is_refused_before_it_starts() {
+        let mut s = state(OTHER_RUN, 2);
+        s.sim_time_ns = 4 * PERIOD_NS;
+        assert!(matches!(
+            sort(&s, &live_run()),
+            Err(StateRejection::OffPeriod { seq: 2, .. })
         ));
     }
 

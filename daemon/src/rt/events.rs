@@ -97,8 +97,11 @@ impl EventLog {
         })
     }
 
-    /// Hands `event` to the logging thread without blocking or allocating (the queue is a
-    /// fixed array); a full queue drops it and counts it.
+    /// Hands `event` to the logging thread without waiting for it or allocating (the queue is
+    /// a fixed array); a full queue drops it and counts it. Waking the logging thread, when it
+    /// sleeps in `recv`, takes the channel's waker lock and one futex wake; that thread holds
+    /// the lock only to register or deregister itself, and this happens once per SAFE
+    /// transition, not per tick.
     pub fn post(&self, event: LoopEvent) {
         if let Some(sender) = &self.sender {
             if let Err(TrySendError::Full(_)) = sender.try_send(event) {
