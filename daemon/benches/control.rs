@@ -30,10 +30,10 @@ fn inputs() -> Vec<Measurement> {
     (0..SAMPLES)
         .map(|k| {
             let t = k as f64 * 1e-3;
-            Measurement {
-                q: std::array::from_fn(|i| 0.3 * (7.0 * t + i as f64).sin()),
-                qd: std::array::from_fn(|i| 2.1 * (7.0 * t + i as f64).cos()),
-            }
+            Measurement::next(
+                std::array::from_fn(|i| 0.3 * (7.0 * t + i as f64).sin()),
+                std::array::from_fn(|i| 2.1 * (7.0 * t + i as f64).cos()),
+            )
         })
         .collect()
 }

@@ -173,7 +173,7 @@ fn disturbance_errors(
         let acc = B0 * u + d;
         y += v * H + 0.5 * acc * H * H;
         v += acc * H;
-        let z = leso.update(y, u);
+        let z = leso.update(y, u, 1);
         out.push((z[2], d));
     }
     out
@@ -233,7 +233,7 @@ fn bumpless_reset_makes_the_first_update_stationary() {
     leso.reset(Y, U_HOLD);
     assert_eq!(leso.state(), [Y, 0.0, -B0 * U_HOLD]);
     // Fed the force that holds the plant still and the unchanged position, it stays put.
-    let z = leso.update(Y, U_HOLD);
+    let z = leso.update(Y, U_HOLD, 1);
     assert!((z[0] - Y).abs() < 1e-12);
     assert!(z[1].abs() < 1e-12);
     assert!((z[2] + B0 * U_HOLD).abs() < 1e-12);
@@ -256,4 +256,40 @@ fn gains_approach_the_continuous_ones_for_small_w_o_h() {
     assert!((l1 / (3.0 * W_O * H) - 1.0).abs() < 2e-3);
     assert!((l2 / (3.0 * W_O * W_O * H) - 1.0).abs() < 2e-3);
     assert!((l3 / (W_O.powi(3) * H) - 1.0).abs() < 2e-3);
+}
+
+/// A LESO converged on a plant gliding at `SPEED` (no force, no disturbance), then one missed
+/// sample: the next measurement comes two periods after the last one. Returns `z3` after it.
+fn disturbance_after_a_missed_sample(periods_told: u32) -> f64 {
+    const SPEED: f64 = 0.5;
+    let mut leso = Leso::new(W_O_MAX, B0, H);
+    leso.reset(0.0, 0.0);
+    let mut k = 0;
+    for _ in 0..500 {
+        k += 1;
+        leso.update(SPEED * k as f64 * H, 0.0, 1);
+    }
+    let converged = leso.state();
+    assert!((converged[1] - SPEED).abs() < 1e-9 && converged[2].abs() < 1e-6);
+    k += 2;
+    leso.update(SPEED * k as f64 * H, 0.0, periods_told)[2]
+}
+
+#[test]
+fn a_missed_sample_is_predicted_across_instead_of_read_as_a_disturbance() {
+    // Told the gap, the observer predicts over both periods: nothing to correct.
+    let across = disturbance_after_a_missed_sample(2);
+    assert!(
+        across.abs() < 1e-6,
+        "z3 = {across} after a gap predicted across"
+    );
+    // Not told, it mistakes one period's motion, 0.5 mm, for an innovation: l3 * 0.5 mm,
+    // a spike of hundreds of m/s^2 at the tuner's top bandwidth.
+    let blind = disturbance_after_a_missed_sample(1);
+    let l3 = current_observer_gains(W_O_MAX, H)[2];
+    assert!(
+        (blind - l3 * 0.5 * H).abs() < 1e-6 * blind.abs(),
+        "z3 = {blind}, l3 = {l3}"
+    );
+    assert!(blind > 100.0, "z3 = {blind}");
 }

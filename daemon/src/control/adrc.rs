@@ -43,7 +43,8 @@ impl ObserverBank {
         }
     }
 
-    /// One tick. Corrects each observer with `q_i` and `u_applied_i`, then asks `law` for the
+    /// One tick. Corrects each observer with `q_i` and `u_applied_i` (held over the
+    /// measurement's `periods`), then asks `law` for the
     /// channel's force given the fresh estimates; `law` may retune the observer for the next
     /// tick. The new state is committed only if every input, estimate and output is finite.
     pub fn step(
@@ -59,7 +60,7 @@ impl ObserverBank {
         let mut out = ControlOutput::default();
         for (i, leso) in next.iter_mut().enumerate() {
             let y = measurement.q[i];
-            let z = leso.update(y, u_applied[i]);
+            let z = leso.update(y, u_applied[i], measurement.periods);
             let law_output = law(i, leso, &z, &channel_reference(reference, i), y);
             out.u[i] = limits.clamp(i, law_output.u);
             let d = &mut out.diagnostics;

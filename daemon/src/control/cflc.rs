@@ -101,13 +101,14 @@ impl Controller for Cflc {
         u_applied: &[f64; CHANNELS],
     ) -> Result<ControlOutput, NonFiniteInput> {
         check_inputs(measurement, reference, u_applied)?;
+        let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         let mut rate = self.rate;
         let mut rates = [0.0; CHANNELS];
         let mut u = [0.0; CHANNELS];
         for i in 0..CHANNELS {
             let e = reference.pos[i] - measurement.q[i];
-            rates[i] = rate[i].update(measurement.q[i], self.h);
+            rates[i] = rate[i].update(measurement.q[i], elapsed_s);
             let e_dot = reference.vel[i] - rates[i];
             // eq. (55): tau = K_c U.
             let surface = fuzzy_surface(e / g.e_max[i], e_dot / g.e_dot_max[i]);

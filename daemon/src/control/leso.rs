@@ -69,13 +69,18 @@ impl Leso {
         }
     }
 
-    /// One sample: predicts over the last period with the input actually applied (after
+    /// One sample: predicts over the `periods` sample periods since the last one (1 unless
+    /// samples were missed) with the input actually applied, held over them (after
     /// saturation, so the estimate of `xi` is not corrupted by force the actuator never gave),
     /// then corrects with the measurement `y` taken now. Returns the new `[z1, z2, z3]`.
-    pub fn update(&mut self, y: f64, u_applied: f64) -> [f64; 3] {
-        let h = self.h;
+    ///
+    /// Predicting a single period across a gap would read the motion of the missed periods as
+    /// an innovation, and the correction would turn it into a spike of `z3` of about
+    /// `l3 y' h`: at `w_o = 1000 rad/s` and 0.5 m/s, 125 m/s^2 in one tick.
+    pub fn update(&mut self, y: f64, u_applied: f64, periods: u32) -> [f64; 3] {
+        let h = self.h * f64::from(periods.max(1));
         let [z1, z2, z3] = self.z;
-        // Phi z + Gamma u: the double integrator driven by z3 + b0 u, held over the period.
+        // Phi z + Gamma u: the double integrator driven by z3 + b0 u, held over `h`.
         let acc = z3 + self.b0 * u_applied;
         let p1 = z1 + h * z2 + 0.5 * h * h * acc;
         let p2 = z2 + h * acc;

@@ -24,7 +24,10 @@
 //! * the output is clamped per channel to the tighter of the actuator limits the caller passes
 //!   and the config's optional `output_limits`;
 //! * the ADRC family is fed the input actually applied (after the plant's saturation), so its
-//!   disturbance estimate stays honest while saturated.
+//!   disturbance estimate stays honest while saturated;
+//! * a measurement says how many sample periods passed since the previous one
+//!   ([`Measurement::periods`]); after states the real-time loop missed, observers predict and
+//!   integrals and derivatives scale over the time that actually passed.
 
 use ipc_types::{check_range, ConfigError, CHANNELS};
 
@@ -53,13 +56,36 @@ pub use smadrc::{Fsmadrc, Smadrc};
 pub use tuner::{FuzzyTuner, TunedGains, TunerRanges};
 
 /// What the controller measures each tick.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
     /// `q` (m, rad).
     pub q: [f64; CHANNELS],
     /// `q'` (m/s, rad/s). The ADRC family uses only `q`; PID and CFLC may use it for the
     /// error derivative.
     pub qd: [f64; CHANNELS],
+    /// Sample periods since the measurement of the previous step, at least 1: more when the
+    /// real-time loop missed states (the plant held the last command meanwhile), so that
+    /// observers predict, and integrals and derivatives scale, over the time that actually
+    /// passed.
+    pub periods: u32,
+}
+
+impl Measurement {
+    /// A measurement one period after the previous one.
+    pub fn next(q: [f64; CHANNELS], qd: [f64; CHANNELS]) -> Self {
+        Self { q, qd, periods: 1 }
+    }
+
+    /// The time since the previous measurement for sample period `h_s`, s.
+    pub fn elapsed_s(&self, h_s: f64) -> f64 {
+        h_s * f64::from(self.periods.max(1))
+    }
+}
+
+impl Default for Measurement {
+    fn default() -> Self {
+        Self::next([0.0; CHANNELS], [0.0; CHANNELS])
+    }
 }
 
 /// Per-channel internals for telemetry: observer states and the gains chosen this tick

@@ -75,6 +75,7 @@ impl Controller for Pid {
         u_applied: &[f64; CHANNELS],
     ) -> Result<ControlOutput, NonFiniteInput> {
         check_inputs(measurement, reference, u_applied)?;
+        let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         let mut integral = self.integral;
         let mut rate = self.rate;
@@ -82,12 +83,12 @@ impl Controller for Pid {
         let mut rates = [0.0; CHANNELS];
         for i in 0..CHANNELS {
             let e = reference.pos[i] - measurement.q[i];
-            let y_dot = rate[i].update(measurement.q[i], self.h);
+            let y_dot = rate[i].update(measurement.q[i], elapsed_s);
             rates[i] = y_dot;
             let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
             // eq. (55), with clamping anti-windup on the integral.
             integral[i] =
-                self.clamped_integral(i, integral[i] + g.ki[i] * self.h * e, integral[i], pd);
+                self.clamped_integral(i, integral[i] + g.ki[i] * elapsed_s * e, integral[i], pd);
             u[i] = self.limits.clamp(i, pd + integral[i]);
         }
         check_result("control output", &u)?;

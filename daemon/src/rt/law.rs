@@ -13,6 +13,8 @@ use crate::reference::{Reference, ReferenceSample};
 pub struct ControlLaw {
     controller: AnyController,
     reference: Reference,
+    /// Sequence number of the state the controller last stepped on (or was reset from).
+    last_seq: Option<u64>,
 }
 
 /// What a tick computed.
@@ -22,10 +24,12 @@ pub struct LawOutput {
     pub output: ControlOutput,
 }
 
-fn measurement(state: &PlantState) -> Measurement {
+/// The measurement in `state`, `periods` after the previous one.
+fn measurement(state: &PlantState, periods: u32) -> Measurement {
     Measurement {
         q: state.q,
         qd: state.qd,
+        periods,
     }
 }
 
@@ -39,6 +43,7 @@ impl ControlLaw {
         Ok(Self {
             controller: AnyController::from_config(config, &scenario.actuator_limits)?,
             reference: Reference::new(scenario.reference.clone()),
+            last_seq: None,
         })
     }
 
@@ -49,15 +54,78 @@ impl ControlLaw {
     /// Re-initialises the controller from `state` (bumpless: from the measured state and the
     /// force the plant applied last).
     pub fn reset(&mut self, state: &PlantState) {
-        self.controller.reset(&measurement(state), &state.u_applied);
+        self.controller
+            .reset(&measurement(state, 1), &state.u_applied);
+        self.last_seq = Some(state.header.seq);
     }
 
-    /// The command answering `state`.
+    /// The command answering `state`. States the loop missed since the last step count as
+    /// periods over which the plant held the input it reports in `u_applied`.
     pub fn step(&mut self, state: &PlantState) -> Result<LawOutput, NonFiniteInput> {
         let reference = self.reference.sample(reference_time_s(state));
-        let output = self
-            .controller
-            .step(&measurement(state), &reference, &state.u_applied)?;
+        let seq = state.header.seq;
+        let periods = self
+            .last_seq
+            .filter(|&last| seq > last)
+            .map_or(1, |last| u32::try_from(seq - last).unwrap_or(u32::MAX));
+        let output =
+            self.controller
+                .step(&measurement(state, periods), &reference, &state.u_applied)?;
+        self.last_seq = Some(seq);
         Ok(LawOutput { reference, output })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ipc_types::{Header, CHANNELS};
+
+    const PERIOD_NS: u64 = 1_000_000;
+    /// Every channel glides at this rate, no force applied: the total disturbance is zero.
+    const RATE: f64 = 0.2;
+
+    fn gliding(seq: u64) -> PlantState {
+        let t = seq as f64 * PERIOD_NS as f64 * 1e-9;
+        PlantState {
+            header: Header::new::<PlantState>(1, seq, 0),
+            sim_time_ns: seq * PERIOD_NS,
+            q: [RATE * t; CHANNELS],
+            qd: [RATE; CHANNELS],
+            qdd_true: [0.0; CHANNELS],
+            disturbance_true: [0.0; CHANNELS],
+            u_applied: [0.0; CHANNELS],
+            last_round_trip_ns: 0,
+            last_command_age_ns: 0,
+            flags: 0,
+            reserved: 0,
+        }
+    }
+
+    /// The disturbance estimates after stepping on states `1..=last`, skipping `missed`.
+    fn estimates(last: u64, missed: &[u64]) -> [f64; CHANNELS] {
+        let scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+        let mut law = ControlLaw::new(&ControllerConfig::default(), &scenario).unwrap();
+        law.reset(&gliding(0));
+        let mut z3 = [0.0; CHANNELS];
+        for seq in (1..=last).filter(|s| !missed.contains(s)) {
+            z3 = law.step(&gliding(seq)).unwrap().output.diagnostics.z3;
+        }
+        z3
+    }
+
+    #[test]
+    fn states_the_loop_missed_count_as_periods_the_observers_predict_across() {
+        const WARM_UP: u64 = 600;
+        let steady = estimates(WARM_UP + 3, &[]);
+        let with_gap = estimates(WARM_UP + 3, &[WARM_UP + 1, WARM_UP + 2]);
+        for i in 0..CHANNELS {
+            assert!(
+                (with_gap[i] - steady[i]).abs() < 1e-3,
+                "channel {i}: z3 {} after the gap, {} without",
+                with_gap[i],
+                steady[i]
+            );
+        }
     }
 }

@@ -31,10 +31,7 @@ impl DoubleIntegrator {
     }
 
     pub fn measure(&self) -> Measurement {
-        Measurement {
-            q: self.q,
-            qd: self.qd,
-        }
+        Measurement::next(self.q, self.qd)
     }
 
     /// Saturates the command as an actuator would, applies it with the disturbance

@@ -56,20 +56,11 @@ pub fn run(steps: usize) -> Result<ComputeRun, ComputeError> {
         };
         let mut controller = AnyController::from_config(&config, &scenario.actuator_limits)?;
         let start = plant.snapshot();
-        controller.reset(
-            &Measurement {
-                q: start.q,
-                qd: start.qd,
-            },
-            &start.u_applied,
-        );
+        controller.reset(&Measurement::next(start.q, start.qd), &start.u_applied);
         let mut controller_step = latency_histogram();
         for step in 0..steps {
             let state = plant.snapshot();
-            let measurement = Measurement {
-                q: state.q,
-                qd: state.qd,
-            };
+            let measurement = Measurement::next(state.q, state.qd);
             let target = reference.sample(state.time_s);
 
             let t0 = monotonic_now_ns();
