@@ -132,6 +132,28 @@ pub struct PlantState {
     pub reserved: u32,
 }
 
+impl PlantState {
+    /// State `seq` of run `run_id`, published at `publish_time_ns`, of a plant at rest at the
+    /// origin on the tick grid of `period_ns`: every signal zero, no command applied yet. The
+    /// starting point of states built by hand (tests, tools); set the fields that matter.
+    pub fn at_rest(run_id: u64, seq: u64, period_ns: u64, publish_time_ns: u64) -> Self {
+        let zero = [0.0; CHANNELS];
+        Self {
+            header: Header::new::<Self>(run_id, seq, publish_time_ns),
+            sim_time_ns: seq.saturating_mul(period_ns),
+            q: zero,
+            qd: zero,
+            qdd_true: zero,
+            disturbance_true: zero,
+            u_applied: zero,
+            last_round_trip_ns: 0,
+            last_command_age_ns: u64::MAX,
+            flags: 0,
+            reserved: 0,
+        }
+    }
+}
+
 /// What a command asks of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]

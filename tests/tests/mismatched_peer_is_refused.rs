@@ -76,21 +76,9 @@ fn a_state_stamped_with_another_protocol_version_is_refused_with_that_version_na
     let s = services::open_services(&node, &names).unwrap();
     let publisher = s.state.publisher_builder().create().unwrap();
     let notifier = s.state_event.notifier_builder().create().unwrap();
-    let mut header = Header::new::<PlantState>(7, 0, plant_sim::serve::clock::monotonic_now_ns());
-    header.protocol_version = FOREIGN_VERSION;
-    let state = PlantState {
-        header,
-        sim_time_ns: 0,
-        q: [0.0; 9],
-        qd: [0.0; 9],
-        qdd_true: [0.0; 9],
-        disturbance_true: [0.0; 9],
-        u_applied: [0.0; 9],
-        last_round_trip_ns: 0,
-        last_command_age_ns: u64::MAX,
-        flags: 0,
-        reserved: 0,
-    };
+    let mut state =
+        PlantState::at_rest(7, 0, 1_000_000, plant_sim::serve::clock::monotonic_now_ns());
+    state.header.protocol_version = FOREIGN_VERSION;
     services::publish_with(&publisher, |slot| {
         slot.write(state);
     })

@@ -170,7 +170,6 @@ pub fn guard_command(u: &mut [f64; CHANNELS], limits: &[f64; CHANNELS]) -> Comma
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ipc_types::Header;
 
     const LIMIT_N: f64 = 100.0;
     const PERIOD_NS: u64 = 1_000_000;
@@ -186,19 +185,7 @@ mod tests {
     }
 
     fn state() -> PlantState {
-        PlantState {
-            header: Header::new::<PlantState>(7, SEQ, 0),
-            sim_time_ns: SEQ * PERIOD_NS,
-            q: [0.0; CHANNELS],
-            qd: [0.0; CHANNELS],
-            qdd_true: [0.0; CHANNELS],
-            disturbance_true: [0.0; CHANNELS],
-            u_applied: [0.0; CHANNELS],
-            last_round_trip_ns: 0,
-            last_command_age_ns: 0,
-            flags: 0,
-            reserved: 0,
-        }
+        PlantState::at_rest(7, SEQ, PERIOD_NS, 0)
     }
 
     #[test]

@@ -770,19 +770,7 @@ mod tests {
     const PERIOD_NS: u64 = 1_000_000;
 
     fn state(run_id: u64, seq: u64) -> PlantState {
-        PlantState {
-            header: Header::new::<PlantState>(run_id, seq, 1_000_000),
-            sim_time_ns: seq * PERIOD_NS,
-            q: [0.0; CHANNELS],
-            qd: [0.0; CHANNELS],
-            qdd_true: [0.0; CHANNELS],
-            disturbance_true: [0.0; CHANNELS],
-            u_applied: [0.0; CHANNELS],
-            last_round_trip_ns: 0,
-            last_command_age_ns: 0,
-            flags: 0,
-            reserved: 0,
-        }
+        PlantState::at_rest(run_id, seq, PERIOD_NS, 1_000_000)
     }
 
     fn live_run() -> Wanted {

@@ -79,7 +79,7 @@ impl ControlLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ipc_types::{Header, CHANNELS};
+    use ipc_types::CHANNELS;
 
     const PERIOD_NS: u64 = 1_000_000;
     /// Every channel glides at this rate, no force applied: the total disturbance is zero.
@@ -88,17 +88,9 @@ mod tests {
     fn gliding(seq: u64) -> PlantState {
         let t = seq as f64 * PERIOD_NS as f64 * 1e-9;
         PlantState {
-            header: Header::new::<PlantState>(1, seq, 0),
-            sim_time_ns: seq * PERIOD_NS,
             q: [RATE * t; CHANNELS],
             qd: [RATE; CHANNELS],
-            qdd_true: [0.0; CHANNELS],
-            disturbance_true: [0.0; CHANNELS],
-            u_applied: [0.0; CHANNELS],
-            last_round_trip_ns: 0,
-            last_command_age_ns: 0,
-            flags: 0,
-            reserved: 0,
+            ..PlantState::at_rest(1, seq, PERIOD_NS, 0)
         }
     }
 
