@@ -584,9 +584,13 @@ impl Loop<'_> {
                 let compute = published_ns - state_ns;
                 let age = state_ns.saturating_sub(state.header.publish_time_ns);
                 timing.record(Metric::Compute, compute);
-                timing.record(Metric::StateAge, age);
                 tick_timing.compute_ns = compute;
-                tick_timing.state_age_ns = age;
+                // The first state was received while no run was live; its age includes the
+                // run's set-up (its histograms, the start-up log line), not the loop's wait.
+                if tick > 0 {
+                    timing.record(Metric::StateAge, age);
+                    tick_timing.state_age_ns = age;
+                }
                 if state.last_round_trip_ns != 0 {
                     timing.record(Metric::RoundTrip, state.last_round_trip_ns);
                     tick_timing.round_trip_ns = state.last_round_trip_ns;
