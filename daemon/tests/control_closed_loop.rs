@@ -9,6 +9,7 @@ mod control_support;
 use auvms_daemon::control::cflc::fuzzy_surface;
 use auvms_daemon::control::config::DEFAULT_B0;
 use auvms_daemon::control::{AnyController, Controller, ControllerConfig, ControllerKind};
+use auvms_daemon::reference::ReferenceSample;
 use control_support::{hold, run, DoubleIntegrator, Rng, H};
 use ipc_types::CHANNELS;
 use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, PI};
@@ -510,6 +511,103 @@ fn fed_the_applied_input_the_observer_keeps_the_disturbance_while_the_actuator_s
             (z3 - load[i]).abs() < 1e-6,
             "channel {i}: z3 {z3} vs {}",
             load[i]
+        );
+    }
+}
+
+/// Tracks a reference gliding from `START` at `GLIDE` (m/s, rad/s) against `DISTURBANCE` until
+/// settled, then an outage of `OUTAGE_TICKS` with zero force (the loop SAFE), then `pick_up`
+/// and 0.2 s more. Returns, per channel, the largest |u| and the largest tracking error after
+/// the outage.
+fn after_an_outage(
+    kind: ControllerKind,
+    pick_up: impl Fn(&mut AnyController, &DoubleIntegrator, &[f64; CHANNELS]),
+) -> ([f64; CHANNELS], [f64; CHANNELS]) {
+    const GLIDE: [f64; CHANNELS] = [0.3, -0.3, 0.2, 0.1, -0.1, 0.1, 0.3, -0.3, 0.3];
+    const SETTLE_S: f64 = 2.0;
+    const OUTAGE_TICKS: usize = 10;
+    const AFTER_S: f64 = 0.2;
+    let reference = |k: usize| ReferenceSample {
+        pos: std::array::from_fn(|i| START[i] + GLIDE[i] * k as f64 * H),
+        vel: GLIDE,
+        acc: [0.0; CHANNELS],
+    };
+    let mut plant = DoubleIntegrator::at_rest(true_gain(), START, LIMITS);
+    plant.qd = GLIDE;
+    let mut c = controller(kind);
+    let mut applied = [0.0; CHANNELS];
+    c.reset(&plant.measure(), &applied);
+    let mut k = 0;
+    let tick = |c: &mut AnyController,
+                plant: &mut DoubleIntegrator,
+                applied: &mut [f64; CHANNELS],
+                k: usize| {
+        let out = c
+            .step(&plant.measure(), &reference(k), applied)
+            .expect("finite inputs");
+        *applied = plant.advance(&out.u, &DISTURBANCE);
+        out
+    };
+    while k < ticks(SETTLE_S) {
+        tick(&mut c, &mut plant, &mut applied, k);
+        k += 1;
+    }
+    for _ in 0..OUTAGE_TICKS {
+        applied = plant.advance(&[0.0; CHANNELS], &DISTURBANCE);
+        k += 1;
+    }
+    pick_up(&mut c, &plant, &applied);
+    let (mut peak_u, mut peak_error) = ([0.0_f64; CHANNELS], [0.0_f64; CHANNELS]);
+    for _ in 0..ticks(AFTER_S) {
+        let out = tick(&mut c, &mut plant, &mut applied, k);
+        k += 1;
+        for i in 0..CHANNELS {
+            peak_u[i] = peak_u[i].max(out.u[i].abs());
+            peak_error[i] = peak_error[i].max((plant.q[i] - reference(k).pos[i]).abs());
+        }
+    }
+    (peak_u, peak_error)
+}
+
+#[test]
+fn after_an_outage_resume_picks_up_where_reset_slams_to_the_limits() {
+    // 10 ms without force while the plant glides: it keeps moving, and the disturbance is
+    // still there. Reset assumes a plant at rest (z2 = 0): its first innovation reads the
+    // motion of a period as a disturbance and the commands hit the actuator limits. Resumed,
+    // the observers start from the measured rate with the disturbance estimate kept.
+    let resumed = after_an_outage(ControllerKind::Fsmadrc, |c, p, applied| {
+        c.resume(&p.measure(), applied)
+    });
+    let reset = after_an_outage(ControllerKind::Fsmadrc, |c, p, applied| {
+        c.reset(&p.measure(), applied)
+    });
+    for i in 0..CHANNELS {
+        eprintln!(
+            "channel {i}: peak |u| resumed {:.1} reset {:.1} (limit {}); peak error resumed {:.2e} reset {:.2e}",
+            resumed.0[i], reset.0[i], LIMITS[i], resumed.1[i], reset.1[i]
+        );
+    }
+    // Measured: reset's peak force 11 to 17 times resume's (the translation channels at
+    // their 1000 N limits), its peak tracking error 8 to 23 times.
+    const AT_LEAST: f64 = 5.0;
+    for i in 0..CHANNELS {
+        assert!(
+            resumed.0[i] * AT_LEAST < reset.0[i],
+            "channel {i}: peak force"
+        );
+        assert!(
+            resumed.1[i] * AT_LEAST < reset.1[i],
+            "channel {i}: peak error"
+        );
+    }
+    for i in 0..3 {
+        assert!(
+            reset.0[i] >= LIMITS[i],
+            "channel {i}: reset did not saturate"
+        );
+        assert!(
+            resumed.0[i] < 0.1 * LIMITS[i],
+            "channel {i}: resumed near the limit"
         );
     }
 }

@@ -293,3 +293,25 @@ fn a_missed_sample_is_predicted_across_instead_of_read_as_a_disturbance() {
     );
     assert!(blind > 100.0, "z3 = {blind}");
 }
+
+#[test]
+fn resume_keeps_the_disturbance_estimate_and_lands_the_next_update_on_the_measurement() {
+    const Y: f64 = 1.25;
+    const Y_DOT: f64 = -0.4;
+    const U_APPLIED: f64 = 75.0;
+    let mut leso = Leso::new(W_O_MAX, B0, H);
+    leso.reset(0.0, 0.0);
+    for k in 1..=300 {
+        // A disturbance of 2 m/s^2 pushing a plant the observer does not drive.
+        let t = k as f64 * H;
+        leso.update(t * t, 0.0, 1);
+    }
+    let z3 = leso.state()[2];
+    assert!((z3 - 2.0).abs() < 1e-3, "z3 = {z3}");
+    leso.resume(Y, Y_DOT, U_APPLIED);
+    assert_eq!(leso.state()[2], z3);
+    let z = leso.update(Y, U_APPLIED, 1);
+    assert!((z[0] - Y).abs() < 1e-12, "z1 = {}", z[0]);
+    assert!((z[1] - Y_DOT).abs() < 1e-9, "z2 = {}", z[1]);
+    assert!((z[2] - z3).abs() < 1e-6, "z3 = {} after, {z3} before", z[2]);
+}

@@ -37,6 +37,14 @@ impl ObserverBank {
         }
     }
 
+    /// Re-seats every observer on the measurement, keeping its disturbance estimate (see
+    /// [`Leso::resume`]).
+    pub fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        for (i, leso) in self.leso.iter_mut().enumerate() {
+            leso.resume(measurement.q[i], measurement.qd[i], u_applied[i]);
+        }
+    }
+
     pub fn set_bandwidths(&mut self, w_o: &[f64; CHANNELS]) {
         for (leso, &w) in self.leso.iter_mut().zip(w_o) {
             leso.set_bandwidth(w);

@@ -75,6 +75,10 @@ impl Controller for AnyController {
         dispatch!(self, c => c.reset(measurement, u_prev))
     }
 
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        dispatch!(self, c => c.resume(measurement, u_applied))
+    }
+
     fn step(
         &mut self,
         measurement: &Measurement,

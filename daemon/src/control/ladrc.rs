@@ -38,6 +38,10 @@ impl Controller for Ladrc {
         self.observers.reset(measurement, u_prev);
     }
 
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        self.observers.resume(measurement, u_applied);
+    }
+
     fn step(
         &mut self,
         measurement: &Measurement,

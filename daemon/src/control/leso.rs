@@ -56,8 +56,25 @@ impl Leso {
     /// With this state the next prediction, fed the same `u_prev`, is exactly stationary
     /// (`z3 + b0 u_prev = 0`), the innovation is zero, and a control law that cancels `z3`
     /// returns `u_prev`.
+    ///
+    /// This is the design's initialisation, and right at a run's start. After an outage within
+    /// a run the plant is not at rest and `z3` is still valid: [`Leso::resume`] (a departure
+    /// from the design, which names only this one).
     pub fn reset(&mut self, y: f64, u_prev: f64) {
         self.z = [y, 0.0, -self.b0 * u_prev];
+    }
+
+    /// Re-seats the estimate on a measurement `y`, `y_dot` after an outage, keeping `z3`.
+    ///
+    /// The state is set one period before the measurement, on the model's own trajectory
+    /// driven by `z3 + b0 u_applied` (the inverse of the prediction in [`Leso::update`]):
+    /// `z2 = y' - h a`, `z1 = y - h y' + h^2 a / 2`. The update on this same measurement then
+    /// predicts exactly onto `[y, y', z3]` and corrects nothing.
+    pub fn resume(&mut self, y: f64, y_dot: f64, u_applied: f64) {
+        let h = self.h;
+        let z3 = self.z[2];
+        let acc = z3 + self.b0 * u_applied;
+        self.z = [y - h * y_dot + 0.5 * h * h * acc, y_dot - h * acc, z3];
     }
 
     /// Changes the bandwidth; the gains are recomputed only when it actually changes

@@ -124,6 +124,18 @@ pub trait Controller: Send {
     /// next `step` continues without an output step (bumpless).
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]);
 
+    /// Picks up again after an outage within a run (the loop was SAFE: no steps, zero force),
+    /// from a measurement and the input applied over its last period. What the controller has
+    /// learnt of the disturbance is kept (the observers' `z3`, PID's integral, CFLC's bias);
+    /// what tracks the motion is re-seated on the measurement (`z1`, `z2` from `q`, `q'`;
+    /// derivative filters), so that the next `step` on this measurement sees no innovation.
+    ///
+    /// [`Controller::reset`] instead assumes a plant at rest held by `u_prev`: right at a
+    /// run's start, wrong after an outage of a few milliseconds, when the plant still moves
+    /// and the disturbance (current, drag, payload) is still there. Forgetting `z3` then
+    /// makes the first commands slam to the actuator limits while the observer re-learns it.
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]);
+
     /// One tick: from the measurement, the reference and the input actually applied over the
     /// last period (after saturation), returns the next input.
     fn step(

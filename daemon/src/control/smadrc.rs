@@ -55,6 +55,10 @@ impl Controller for Fsmadrc {
             .set_bandwidths(&Self::resting_bandwidths(&self.tuners));
     }
 
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        self.observers.resume(measurement, u_applied);
+    }
+
     fn step(
         &mut self,
         measurement: &Measurement,
@@ -104,6 +108,10 @@ impl Controller for Smadrc {
 
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
         self.observers.reset(measurement, u_prev);
+    }
+
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        self.observers.resume(measurement, u_applied);
     }
 
     fn step(

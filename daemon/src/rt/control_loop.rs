@@ -7,8 +7,9 @@
 //!     receive:  the newest state; if it is not there yet, block on the state event (never
 //!               spin) until it comes or `state_wait_us` past the plant's tick (lockstep: until
 //!               `plant_silent_ms`)
-//!     step:     the control law on the fresh state (reset first when the run starts or the
-//!               loop comes back from SAFE)
+//!     step:     the control law on the fresh state (reset first when the run starts or
+//!               after a non-finite command; resumed, keeping its disturbance estimates, when
+//!               the loop comes back from SAFE)
 //!     check:    a state is refused (and counted) when its header, run id, sequence number
 //!               or values are wrong, or its simulated time is off the controller's period
 //!               grid (`boundary::check_state_values`); a refused state is no
@@ -225,6 +226,19 @@ fn report_run(writer: std::thread::JoinHandle<RunReport>, on_run: &mut impl FnMu
     }
 }
 
+/// How the controller picks up at the next fresh state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Restart {
+    /// It carries on stepping.
+    No,
+    /// After an outage within the run (SAFE for want of fresh states): it keeps what it has
+    /// learnt of the disturbance and re-seats on the measurement (`Controller::resume`).
+    Resume,
+    /// At the run's start, or after a non-finite command (the law's own state is suspect):
+    /// from scratch, bumpless from the measurement and the force applied last.
+    Reset,
+}
+
 /// A state as the loop sees it.
 enum Incoming {
     /// Newer than the last one used, of this run.
@@ -438,7 +452,7 @@ impl Loop<'_> {
         let mut phase = PhaseEstimate::new(&first, period_ns);
         let mut schedule = TickSchedule::new(phase.schedule_origin_ns(lead_ns), period_ns);
         let mut in_hand = Some(first);
-        let mut needs_reset = true;
+        let mut restart = Restart::Reset;
         let mut last_seq = 0;
         let mut last_fresh_ns = clock.now_ns();
         let mut stale_in_a_row = 0_u64;
@@ -504,12 +518,14 @@ impl Loop<'_> {
             match incoming {
                 Incoming::OtherRun(state) => return (RunEnd::NewRun, Some(state)),
                 Incoming::Fresh(state) => {
-                    if needs_reset {
-                        law.reset(&state);
+                    match restart {
+                        Restart::Reset => law.reset(&state),
+                        Restart::Resume => law.resume(&state),
+                        Restart::No => {}
                     }
                     match law.step(&state) {
                         Ok(out) => {
-                            needs_reset = false;
+                            restart = Restart::No;
                             stale_in_a_row = 0;
                             self.latest_rejection = None;
                             last_seq = state.header.seq;
@@ -536,8 +552,8 @@ impl Loop<'_> {
                 timing.counters_mut().stale_ticks += 1;
                 stale_in_a_row += 1;
                 if stale_in_a_row >= stale_after {
-                    // SAFE: zero force until fresh states come back, then a bumpless restart.
-                    needs_reset = true;
+                    // SAFE: zero force until fresh states come back, then pick up again.
+                    restart = restart.max(Restart::Resume);
                     view.law.output.u = [0.0; CHANNELS];
                     view.mode = CommandMode::Safe as u32;
                     timing.counters_mut().safe_ticks += 1;
@@ -549,7 +565,7 @@ impl Loop<'_> {
                 check = boundary::guard_command(&mut view.law.output.u, &self.limits);
                 if check == CommandCheck::NonFinite {
                     view.mode = CommandMode::Safe as u32;
-                    needs_reset = true;
+                    restart = Restart::Reset;
                 }
                 self.publish_command(run_id, tick, &view);
             }

@@ -59,6 +59,14 @@ impl ControlLaw {
         self.last_seq = Some(state.header.seq);
     }
 
+    /// Picks up again after an outage within the run, from `state` (see
+    /// [`Controller::resume`]).
+    pub fn resume(&mut self, state: &PlantState) {
+        self.controller
+            .resume(&measurement(state, 1), &state.u_applied);
+        self.last_seq = Some(state.header.seq);
+    }
+
     /// The command answering `state`. States the loop missed since the last step count as
     /// periods over which the plant held the input it reports in `u_applied`.
     pub fn step(&mut self, state: &PlantState) -> Result<LawOutput, NonFiniteInput> {
