@@ -73,6 +73,10 @@ pub struct RunArgs {
     /// Plant model file; the embedded default when omitted.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// A fault the plant injects into every run (realtime and lockstep; repeatable):
+    /// nan@T[:DURATION], freeze@T:DURATION, exit@T, seconds of run time.
+    #[arg(long = "inject", value_name = "FAULT")]
+    pub inject: Vec<plant_sim::serve::inject::Fault>,
 }
 
 /// `auvms run`.
@@ -82,6 +86,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         scenario.seed = seed;
     }
     let model = model(&args.model)?;
+    if args.mode == Mode::Inprocess && !args.inject.is_empty() {
+        anyhow::bail!(
+            "--inject needs the plant process: --mode realtime or lockstep, not inprocess"
+        );
+    }
     let out = args
         .out
         .clone()
@@ -101,7 +110,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             run::execute(&plan, &mut source, &fk)?
         }
         Mode::Realtime | Mode::Lockstep => {
-            let mut source = run::ipc::Source::new(&model, plan.mode, &plan.out)?;
+            let mut source = run::ipc::Source::new(&model, plan.mode, &plan.out, &args.inject)?;
             run::execute(&plan, &mut source, &fk)?
         }
     };

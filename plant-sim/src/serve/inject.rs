@@ -72,6 +72,17 @@ impl FromStr for Fault {
     }
 }
 
+/// The form [`Fault::from_str`] reads, so a fault can be passed on to `auvms-plant`.
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Self::Nan { at_s, duration_s } => write!(f, "nan@{at_s}:{duration_s}"),
+            Self::Freeze { at_s, duration_s } => write!(f, "freeze@{at_s}:{duration_s}"),
+            Self::Exit { at_s } => write!(f, "exit@{at_s}"),
+        }
+    }
+}
+
 /// What the faults ask of one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TickFaults {
@@ -134,6 +145,14 @@ pub fn crash() -> ! {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_fault_reads_back_from_its_text() {
+        for text in ["nan@2.5:0.02", "freeze@7:0.01", "exit@12"] {
+            let fault: Fault = text.parse().unwrap();
+            assert_eq!(fault.to_string().parse::<Fault>(), Ok(fault), "{text}");
+        }
+    }
 
     #[test]
     fn the_three_forms_parse() {

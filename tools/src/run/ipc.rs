@@ -8,6 +8,7 @@
 //! the daemon with SIGTERM so that it writes its timing files.
 
 use ipc_types::ConfigFile;
+use plant_sim::serve::inject::Fault;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -46,11 +47,18 @@ pub struct Source<'a> {
     controller_bin: PathBuf,
     /// Prefix of this invocation; each run adds its controller's name.
     prefix: String,
+    /// Faults the plant injects into every run (`auvms-plant serve --inject`).
+    faults: Vec<Fault>,
 }
 
 impl<'a> Source<'a> {
     /// Finds both binaries next to this executable and picks this invocation's prefix.
-    pub fn new(model: &'a ModelParams, mode: Mode, out: &Path) -> Result<Self, RunError> {
+    pub fn new(
+        model: &'a ModelParams,
+        mode: Mode,
+        out: &Path,
+        faults: &[Fault],
+    ) -> Result<Self, RunError> {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_nanos() % 1_000_000_000_000);
@@ -62,6 +70,7 @@ impl<'a> Source<'a> {
             plant_bin: sibling_binary(PLANT_BIN)?,
             controller_bin: sibling_binary(CONTROLLER_BIN)?,
             prefix: format!("auvms-run-{}-{nanos}", std::process::id()),
+            faults: faults.to_vec(),
         })
     }
 
@@ -199,15 +208,15 @@ impl TraceSource for Source<'_> {
         }
 
         let plant_log = self.out.join(format!("plant_{controller}.log"));
-        let mut plant_process = Managed::spawn(
-            &self.plant_bin,
-            &[
-                "serve".into(),
-                "--config".into(),
-                plant_config.to_string_lossy().into_owned(),
-            ],
-            &plant_log,
-        )?;
+        let mut plant_args = vec![
+            "serve".to_owned(),
+            "--config".to_owned(),
+            plant_config.to_string_lossy().into_owned(),
+        ];
+        for fault in &self.faults {
+            plant_args.extend(["--inject".to_owned(), fault.to_string()]);
+        }
+        let mut plant_process = Managed::spawn(&self.plant_bin, &plant_args, &plant_log)?;
 
         let mut ticks: Vec<Telemetry> =
             Vec::with_capacity((scenario.duration_s * 1000.0) as usize + 16);
