@@ -394,38 +394,42 @@ impl Loop<'_> {
         None
     }
 
+    /// The newest state waiting, if it is one this tick can use; refusals are counted.
+    fn take(&mut self, wanted: &Wanted, counters: &mut RunCounters) -> Option<Incoming> {
+        let state = services::receive_latest(&self.ports.state).ok()??;
+        match classify(&state, wanted, &self.checks) {
+            Ok(incoming) => incoming,
+            Err(rejection) => {
+                self.refused(rejection, counters);
+                None
+            }
+        }
+    }
+
     /// The newest usable state, waiting on the state event until `give_up_ns`.
+    ///
+    /// Read first, consume the notifications second: woken by the plant's notification, the
+    /// loop answers the state without first spending the syscalls that consume it (they come
+    /// at the next tick's first look, before the state is due). Nothing is lost by it: before
+    /// every wait the notifications are consumed and the state service read once more, so a
+    /// state landing between a read and the drain is found by that read.
     fn receive(&mut self, wanted: Wanted, give_up_ns: u64, counters: &mut RunCounters) -> Incoming {
-        // Consume the notifications before reading, never after: a state that lands between
-        // the two then leaves its notification pending and wakes the wait below. The wait
-        // consumes the notifications it wakes for itself, so this happens once per tick.
-        services::drain_events(&self.ports.state_listener);
+        let listener = &self.ports.state_listener;
         loop {
-            if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
-                match classify(&state, &wanted, &self.checks) {
-                    Ok(Some(incoming)) => return incoming,
-                    Ok(None) => {}
-                    Err(rejection) => self.refused(rejection, counters),
-                }
+            if let Some(incoming) = self.take(&wanted, counters) {
+                return incoming;
+            }
+            services::drain_events(listener);
+            if let Some(incoming) = self.take(&wanted, counters) {
+                return incoming;
             }
             if self.stopped() {
                 return Incoming::Nothing;
             }
-            let woke =
-                services::wait_for_event_until(&self.ports.state_listener, self.clock, give_up_ns);
+            let woke = services::wait_for_notification_until(listener, self.clock, give_up_ns);
             if woke == EventWait::DeadlineReached {
                 // One last look: the state may have landed with the deadline.
-                return match services::receive_latest(&self.ports.state) {
-                    Ok(Some(state)) => match classify(&state, &wanted, &self.checks) {
-                        Ok(Some(incoming)) => incoming,
-                        Ok(None) => Incoming::Nothing,
-                        Err(rejection) => {
-                            self.refused(rejection, counters);
-                            Incoming::Nothing
-                        }
-                    },
-                    _ => Incoming::Nothing,
-                };
+                return self.take(&wanted, counters).unwrap_or(Incoming::Nothing);
             }
         }
     }

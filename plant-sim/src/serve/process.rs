@@ -264,12 +264,16 @@ pub fn serve(
         let mut timeout_flag = 0;
         match config.mode {
             LoopMode::Realtime => {
-                // Sleep to the tick, waking for every command on the way.
+                // Sleep to the tick, waking for every command on the way. A command is read
+                // (and its arrival timestamped) before its notification is consumed; see
+                // `services::wait_for_notification_until` for why the second read is needed.
                 let deadline = schedule.next_deadline_ns();
+                let listener = &ports.command_listener;
                 loop {
                     inbox.take(&ports, &clock, &mut summary);
-                    match services::wait_for_event_until(&ports.command_listener, &clock, deadline)
-                    {
+                    services::drain_events(listener);
+                    inbox.take(&ports, &clock, &mut summary);
+                    match services::wait_for_notification_until(listener, &clock, deadline) {
                         EventWait::DeadlineReached => break,
                         EventWait::Notified | EventWait::Interrupted => {}
                     }
@@ -281,13 +285,20 @@ pub fn serve(
             }
             LoopMode::Lockstep if seq > 0 => {
                 let give_up = clock.now_ns() + lockstep_wait_ns;
+                let listener = &ports.command_listener;
+                let answered =
+                    |inbox: &CommandInbox| inbox.held.is_some_and(|c| c.state_seq == seq - 1);
                 loop {
                     inbox.take(&ports, &clock, &mut summary);
-                    let answered = inbox.held.is_some_and(|c| c.state_seq == seq - 1);
-                    if answered || stop.load(Ordering::Relaxed) {
+                    if answered(&inbox) || stop.load(Ordering::Relaxed) {
                         break;
                     }
-                    if services::wait_for_event_until(&ports.command_listener, &clock, give_up)
+                    services::drain_events(listener);
+                    inbox.take(&ports, &clock, &mut summary);
+                    if answered(&inbox) {
+                        break;
+                    }
+                    if services::wait_for_notification_until(listener, &clock, give_up)
                         == EventWait::DeadlineReached
                     {
                         inbox.held = None;

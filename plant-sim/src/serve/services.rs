@@ -243,7 +243,8 @@ pub struct ReceiveFailed;
 /// How a wait for the peer's event ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EventWait {
-    /// The peer notified; its notifications are consumed.
+    /// The peer notified (consumed by [`wait_for_event_until`], left pending by
+    /// [`wait_for_notification_until`]).
     Notified,
     /// `deadline_ns` passed without a notification.
     DeadlineReached,
@@ -260,6 +261,24 @@ pub enum EventWait {
 /// listener's file descriptor with `ppoll`, whose timeout is a high-resolution timer, and then
 /// consumes the notifications with `try_wait`.
 pub fn wait_for_event_until(
+    listener: &Listener,
+    clock: &impl super::clock::Clock,
+    deadline_ns: u64,
+) -> EventWait {
+    let woke = wait_for_notification_until(listener, clock, deadline_ns);
+    if woke == EventWait::Notified {
+        drain_events(listener);
+    }
+    woke
+}
+
+/// [`wait_for_event_until`] without consuming the notification it wakes for, so that the
+/// caller can read the message first and consume the notifications after, off the path from
+/// the peer's publish to the answer. The caller must [`drain_events`] before it waits again
+/// (a pending notification makes the wait return at once), and must read once more after
+/// draining before it waits: a message landing between its read and the drain leaves no
+/// notification behind.
+pub fn wait_for_notification_until(
     listener: &Listener,
     clock: &impl super::clock::Clock,
     deadline_ns: u64,
@@ -285,10 +304,7 @@ pub fn wait_for_event_until(
         let rc = unsafe { libc::ppoll(&mut poll_fd, 1, &timeout, std::ptr::null()) };
         match rc {
             0 => continue,
-            n if n > 0 && poll_fd.revents & libc::POLLIN != 0 => {
-                drain_events(listener);
-                return EventWait::Notified;
-            }
+            n if n > 0 && poll_fd.revents & libc::POLLIN != 0 => return EventWait::Notified,
             n if n > 0 => {
                 // POLLERR, POLLHUP or POLLNVAL without data: ppoll would report it again at
                 // once, so sleep out the deadline instead of spinning on it.

@@ -41,7 +41,7 @@ pub struct BenchArgs {
     /// Run the latency steps in this many interleaved rounds of `--secs / rounds` each, so
     /// that drift in the machine's latency affects a figure and its baseline alike (at most
     /// one round per second of `--secs`).
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub rounds: u32,
     /// Print `bench.json` on stdout instead of the table (the table goes to stderr).
     #[arg(long)]
