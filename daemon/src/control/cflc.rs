@@ -96,13 +96,7 @@ impl Controller for Cflc {
 
     /// The bias is kept.
     fn resume(&mut self, measurement: &Measurement, _u_applied: &[f64; CHANNELS]) {
-        for (rate, (&q, &qd)) in self
-            .rate
-            .iter_mut()
-            .zip(measurement.q.iter().zip(&measurement.qd))
-        {
-            rate.reset(q, qd);
-        }
+        FilteredDerivative::reseat_all(&mut self.rate, measurement);
     }
 
     fn step(

@@ -238,6 +238,16 @@ impl FilteredDerivative {
         }
     }
 
+    /// Restarts one filter per channel from the measured `q` and `q'`.
+    pub fn reseat_all(filters: &mut [Self; CHANNELS], measurement: &Measurement) {
+        for (filter, (&q, &qd)) in filters
+            .iter_mut()
+            .zip(measurement.q.iter().zip(&measurement.qd))
+        {
+            filter.reset(q, qd);
+        }
+    }
+
     /// Starts from a known value and rate.
     pub fn reset(&mut self, value: f64, rate: f64) {
         self.previous = value;

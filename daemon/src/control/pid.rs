@@ -70,13 +70,7 @@ impl Controller for Pid {
 
     /// The integral (the force that balanced the disturbance) is kept.
     fn resume(&mut self, measurement: &Measurement, _u_applied: &[f64; CHANNELS]) {
-        for (rate, (&q, &qd)) in self
-            .rate
-            .iter_mut()
-            .zip(measurement.q.iter().zip(&measurement.qd))
-        {
-            rate.reset(q, qd);
-        }
+        FilteredDerivative::reseat_all(&mut self.rate, measurement);
     }
 
     fn step(
