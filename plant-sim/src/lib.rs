@@ -32,7 +32,7 @@ use std::path::Path;
 use ipc_types::{ConfigError, ModelParams};
 
 pub use model::AuvmsModel;
-pub use simulator::{nominal_b0, PlantSnapshot, SimError, Simulator};
+pub use simulator::{largest_b0, nominal_b0, PlantSnapshot, SimError, Simulator};
 
 /// The default model file, embedded.
 pub const DEFAULT_MODEL_TOML: &str = include_str!("../models/default.toml");

@@ -325,3 +325,15 @@ fn b0_of(model: &AuvmsModel, q: &[f64; DOF]) -> [f64; DOF] {
 pub fn nominal_b0(model: &ModelParams, q: &[f64; DOF]) -> [f64; DOF] {
     b0_of(&AuvmsModel::new(model), q)
 }
+
+/// Per channel, the largest `(M(q)^-1)_ii` over `configurations` (no payload).
+pub fn largest_b0(
+    model: &ModelParams,
+    configurations: impl IntoIterator<Item = [f64; DOF]>,
+) -> [f64; DOF] {
+    let derived = AuvmsModel::new(model);
+    configurations.into_iter().fold([0.0; DOF], |largest, q| {
+        let b0 = b0_of(&derived, &q);
+        std::array::from_fn(|i| largest[i].max(b0[i]))
+    })
+}
