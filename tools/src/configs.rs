@@ -67,8 +67,8 @@ mod tests {
         // Never below the gains at the start, and for joint 1 in Task II far above them: the
         // arm folds, joint 1's inertia drops.
         let at_start = plant_sim::nominal_b0(&model, &scenario.initial.q);
-        for i in 0..CHANNELS {
-            assert!(config.b0[i] >= at_start[i], "channel {i}");
+        for (i, (task, start)) in config.b0.iter().zip(&at_start).enumerate() {
+            assert!(task >= start, "channel {i}");
         }
         assert!(
             config.b0[6] > 5.0 * at_start[6],
