@@ -73,8 +73,10 @@ impl std::fmt::Display for ControllerKind {
 /// Nominal input gains `b0_i = (M^-1)_ii` (1/kg for x, y, z; 1/(kg m^2) for the angles and
 /// joints) of the default plant model at Task I's initial configuration, as
 /// `auvms-plant b0 --q0 0.012,-4.71,-2.885,0,0,0,1.0472,0.5236,0.3491` prints them
-/// (`default_b0_is_the_models_at_the_task1_start` keeps them in step with the model). Runs of
-/// other scenarios take theirs from the model at their own start.
+/// (`default_b0_is_the_models_at_the_task1_start` keeps them in step with the model), which
+/// are also Task I's largest along its reference. `auvms` runs every scenario with the largest
+/// gains along its own reference (`auvms_tools::configs::b0_for_task`); a daemon started by
+/// hand on another scenario should be given those in its config.
 ///
 /// Not the paper's `1 / M_ii` (eq. 24): the other channels' accelerations that eq. 24 lumps
 /// into the disturbance answer `u_i` within the same instant, so the gain the observer sees is
