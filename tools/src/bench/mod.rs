@@ -152,33 +152,21 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
     let mut figures = Vec::new();
     let mut warnings = Vec::new();
 
-    latency_steps(
-        &placement,
-        &args.out,
+    let steps = LatencySteps {
+        placement: &placement,
+        out: &args.out,
         duration,
         rounds,
         cyclictest_installed,
-        "",
-        &mut figures,
-        &mut warnings,
-    )?;
+    };
+    steps.run("", &mut figures, &mut warnings)?;
     let mut load = None;
     if args.load {
         let hog = load::CpuHog::start(&placement.other_cpus);
         load = Some(hog.describe().to_owned());
         tracing::info!("load: {}", hog.describe());
-        latency_steps(
-            &placement,
-            &args.out,
-            duration,
-            rounds,
-            cyclictest_installed,
-            "_load",
-            &mut figures,
-            &mut warnings,
-        )?;
+        steps.run("_load", &mut figures, &mut warnings)?;
     }
-    warnings.dedup();
 
     let steps =
         (args.secs as usize * COMPUTE_STEPS_PER_SEC).clamp(MIN_COMPUTE_STEPS, MAX_COMPUTE_STEPS);
@@ -249,167 +237,179 @@ fn rt_shortfall(rt: &RtConfig, guard: &RtGuard) -> Option<String> {
 /// event-driven), and the figures are the union of the rounds. A machine whose latency drifts
 /// over the minutes a bench takes (other work starting on the host) then shifts a figure and
 /// its baseline alike, instead of whichever step happened to run while it was worse.
-#[allow(clippy::too_many_arguments)]
-fn latency_steps(
-    placement: &Placement,
-    out: &std::path::Path,
+struct LatencySteps<'a> {
+    placement: &'a Placement,
+    out: &'a std::path::Path,
     duration: Duration,
     rounds: u32,
     cyclictest_installed: bool,
-    suffix: &str,
-    figures: &mut Vec<Figure>,
-    warnings: &mut Vec<String>,
-) -> Result<(), BenchError> {
-    let under_load = !suffix.is_empty();
-    let load_label = if under_load { ", load" } else { "" };
-    let segment = duration / rounds;
-    let mut totals = LatencyTotals::new();
-    for round in 1..=rounds {
-        let round_label = format!("round {round}/{rounds}{load_label}");
-        tracing::info!("{round_label}: timer baseline, {segment:?}");
-        let timer = timer::run(placement.measuring(), segment).map_err(BenchError::Timer)?;
-        note(
-            warnings,
-            timer
-                .shortfall
-                .map(|s| format!("timer baseline{load_label}: {s}")),
-        );
-        totals.timer_missed += timer.missed_deadlines;
-        merge(&mut totals.timer, &timer.wake_latency);
+}
 
-        if cyclictest_installed {
-            tracing::info!("{round_label}: cyclictest, {segment:?}");
-            match cyclictest::run(placement.priority, Some(placement.cpu), segment) {
-                Ok(histogram) => merge(&mut totals.cyclictest, &histogram),
-                Err(e) => note(warnings, Some(format!("cyclictest{load_label}: {e}"))),
+impl LatencySteps<'_> {
+    fn run(
+        &self,
+        suffix: &str,
+        figures: &mut Vec<Figure>,
+        warnings: &mut Vec<String>,
+    ) -> Result<(), BenchError> {
+        let Self {
+            placement,
+            out,
+            duration,
+            rounds,
+            cyclictest_installed,
+        } = *self;
+        let under_load = !suffix.is_empty();
+        let load_label = if under_load { ", load" } else { "" };
+        let segment = duration / rounds;
+        let mut totals = LatencyTotals::new();
+        for round in 1..=rounds {
+            let round_label = format!("round {round}/{rounds}{load_label}");
+            tracing::info!("{round_label}: timer baseline, {segment:?}");
+            let timer = timer::run(placement.measuring(), segment).map_err(BenchError::Timer)?;
+            note(
+                warnings,
+                timer
+                    .shortfall
+                    .map(|s| format!("timer baseline{load_label}: {s}")),
+            );
+            totals.timer_missed += timer.missed_deadlines;
+            merge(&mut totals.timer, &timer.wake_latency);
+
+            if cyclictest_installed {
+                tracing::info!("{round_label}: cyclictest, {segment:?}");
+                match cyclictest::run(placement.priority, Some(placement.cpu), segment) {
+                    Ok(histogram) => merge(&mut totals.cyclictest, &histogram),
+                    Err(e) => note(warnings, Some(format!("cyclictest{load_label}: {e}"))),
+                }
+            }
+
+            tracing::info!("{round_label}: daemon, {segment:?} realtime run");
+            let daemon = daemon_run::run(
+                &daemon_run::DaemonPlacement {
+                    controller_cpu: placement.cpu,
+                    plant_cpu: placement.other_cpus[0],
+                    fifo_priority: placement.priority,
+                    work_dir: &out
+                        .join(format!("daemon{suffix}"))
+                        .join(format!("round-{round}")),
+                    prefix: &format!("auvms-bench-{}-daemon{suffix}-{round}", std::process::id()),
+                },
+                segment,
+            )?;
+            tracing::info!(
+                "{round_label}: daemon timing files in {}",
+                daemon.timing_dir.display()
+            );
+            merge(&mut totals.daemon_wake, &daemon.wake_latency);
+            merge(&mut totals.round_trip, &daemon.round_trip);
+
+            for (waiting, histogram, lost) in [
+                (
+                    Waiting::BusyPoll,
+                    &mut totals.ipc_busy_poll,
+                    &mut totals.busy_poll_lost,
+                ),
+                (
+                    Waiting::EventDriven,
+                    &mut totals.ipc_event,
+                    &mut totals.event_lost,
+                ),
+            ] {
+                tracing::info!("{round_label}: {}, {segment:?}", ipc_label(waiting));
+                // The measuring side plays the plant (it sends the state-sized ping and times the
+                // answer), the peer plays the controller, on the controller's core.
+                let run = ipc::run(waiting, placement.peer(), placement.measuring(), segment)?;
+                note(
+                    warnings,
+                    run.shortfall
+                        .map(|s| format!("{}{load_label}: {s}", ipc_label(waiting))),
+                );
+                *lost += run.lost;
+                merge(histogram, &run.round_trip);
             }
         }
 
-        tracing::info!("{round_label}: daemon, {segment:?} realtime run");
-        let daemon = daemon_run::run(
-            &daemon_run::DaemonPlacement {
-                controller_cpu: placement.cpu,
-                plant_cpu: placement.other_cpus[0],
-                fifo_priority: placement.priority,
-                work_dir: &out
-                    .join(format!("daemon{suffix}"))
-                    .join(format!("round-{round}")),
-                prefix: &format!("auvms-bench-{}-daemon{suffix}-{round}", std::process::id()),
-            },
-            segment,
-        )?;
-        tracing::info!(
-            "{round_label}: daemon timing files in {}",
-            daemon.timing_dir.display()
-        );
-        merge(&mut totals.daemon_wake, &daemon.wake_latency);
-        merge(&mut totals.round_trip, &daemon.round_trip);
-
-        for (waiting, histogram, lost) in [
-            (
-                Waiting::BusyPoll,
-                &mut totals.ipc_busy_poll,
-                &mut totals.busy_poll_lost,
-            ),
-            (
-                Waiting::EventDriven,
-                &mut totals.ipc_event,
-                &mut totals.event_lost,
-            ),
-        ] {
-            tracing::info!("{round_label}: {}, {segment:?}", ipc_label(waiting));
-            // The measuring side plays the plant (it sends the state-sized ping and times the
-            // answer), the peer plays the controller, on the controller's core.
-            let run = ipc::run(waiting, placement.peer(), placement.measuring(), segment)?;
-            note(
-                warnings,
-                run.shortfall
-                    .map(|s| format!("{}{load_label}: {s}", ipc_label(waiting))),
-            );
-            *lost += run.lost;
-            merge(histogram, &run.round_trip);
-        }
-    }
-
-    if totals.timer_missed > 0 {
-        note(
-            warnings,
-            Some(format!(
-                "timer baseline{load_label}: {} missed deadlines",
-                totals.timer_missed
-            )),
-        );
-    }
-    for (waiting, lost) in [
-        (Waiting::BusyPoll, totals.busy_poll_lost),
-        (Waiting::EventDriven, totals.event_lost),
-    ] {
-        if lost > 0 {
+        if totals.timer_missed > 0 {
             note(
                 warnings,
                 Some(format!(
-                    "{}{load_label}: {lost} pings unanswered",
-                    ipc_label(waiting)
+                    "timer baseline{load_label}: {} missed deadlines",
+                    totals.timer_missed
                 )),
             );
         }
-    }
+        for (waiting, lost) in [
+            (Waiting::BusyPoll, totals.busy_poll_lost),
+            (Waiting::EventDriven, totals.event_lost),
+        ] {
+            if lost > 0 {
+                note(
+                    warnings,
+                    Some(format!(
+                        "{}{load_label}: {lost} pings unanswered",
+                        ipc_label(waiting)
+                    )),
+                );
+            }
+        }
 
-    let id = |base: &str| format!("{base}{suffix}");
-    let mut push = |figure: Figure| {
-        figures.push(Figure {
-            under_load,
-            ..figure
-        })
-    };
-    push(Figure::new(
-        &id("timer"),
-        &format!("timer wake-up (1 kHz loop){load_label}"),
-        Kind::WakeLatency,
-        totals.timer,
-    ));
-    if !totals.cyclictest.is_empty() {
+        let id = |base: &str| format!("{base}{suffix}");
+        let mut push = |figure: Figure| {
+            figures.push(Figure {
+                under_load,
+                ..figure
+            })
+        };
+        push(Figure::new(
+            &id("timer"),
+            &format!("timer wake-up (1 kHz loop){load_label}"),
+            Kind::WakeLatency,
+            totals.timer,
+        ));
+        if !totals.cyclictest.is_empty() {
+            push(
+                Figure::new(
+                    &id("cyclictest"),
+                    &format!("cyclictest wake-up{load_label}"),
+                    Kind::WakeLatency,
+                    totals.cyclictest,
+                )
+                .compared_with(&id("timer")),
+            );
+        }
         push(
             Figure::new(
-                &id("cyclictest"),
-                &format!("cyclictest wake-up{load_label}"),
+                &id("daemon_wake"),
+                &format!("daemon wake-up (auvms-controller){load_label}"),
                 Kind::WakeLatency,
-                totals.cyclictest,
+                totals.daemon_wake,
             )
             .compared_with(&id("timer")),
         );
-    }
-    push(
-        Figure::new(
-            &id("daemon_wake"),
-            &format!("daemon wake-up (auvms-controller){load_label}"),
-            Kind::WakeLatency,
-            totals.daemon_wake,
-        )
-        .compared_with(&id("timer")),
-    );
-    push(Figure::new(
-        &id("ipc_busy_poll"),
-        &format!("{}{load_label}", ipc_label(Waiting::BusyPoll)),
-        Kind::RoundTrip,
-        totals.ipc_busy_poll,
-    ));
-    push(Figure::new(
-        &id("ipc_event"),
-        &format!("{}{load_label}", ipc_label(Waiting::EventDriven)),
-        Kind::RoundTrip,
-        totals.ipc_event,
-    ));
-    push(
-        Figure::new(
-            &id("round_trip"),
-            &format!("project round trip, state to command{load_label}"),
+        push(Figure::new(
+            &id("ipc_busy_poll"),
+            &format!("{}{load_label}", ipc_label(Waiting::BusyPoll)),
             Kind::RoundTrip,
-            totals.round_trip,
-        )
-        .compared_with(&id("ipc_event")),
-    );
-    Ok(())
+            totals.ipc_busy_poll,
+        ));
+        push(Figure::new(
+            &id("ipc_event"),
+            &format!("{}{load_label}", ipc_label(Waiting::EventDriven)),
+            Kind::RoundTrip,
+            totals.ipc_event,
+        ));
+        push(
+            Figure::new(
+                &id("round_trip"),
+                &format!("project round trip, state to command{load_label}"),
+                Kind::RoundTrip,
+                totals.round_trip,
+            )
+            .compared_with(&id("ipc_event")),
+        );
+        Ok(())
+    }
 }
 
 fn ipc_label(waiting: Waiting) -> &'static str {

@@ -64,10 +64,7 @@ impl super::TraceSource for Source<'_> {
         scenario: &Scenario,
         progress: &dyn Fn(f64),
     ) -> Result<Trace, RunError> {
-        let kind = crate::configs::kind_of(controller).ok_or_else(|| RunError::Failed {
-            controller: controller.into(),
-            reason: "unknown controller".into(),
-        })?;
+        let kind = super::controller_kind(controller)?;
         let config = crate::configs::for_run(kind, self.model, scenario)?;
         let trace = run(self.model, scenario, &config)?;
         progress(scenario.duration_s);

@@ -143,10 +143,7 @@ impl TraceSource for Source<'_> {
         scenario: &Scenario,
         progress: &dyn Fn(f64),
     ) -> Result<Trace, RunError> {
-        let kind = crate::configs::kind_of(controller).ok_or_else(|| RunError::Failed {
-            controller: controller.into(),
-            reason: "unknown controller".into(),
-        })?;
+        let kind = super::controller_kind(controller)?;
         let names =
             ServiceNames::new(&format!("{}-{controller}", self.prefix)).map_err(ipc_error)?;
 

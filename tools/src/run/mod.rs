@@ -42,6 +42,14 @@ pub enum RunError {
     Output(#[from] OutputError),
 }
 
+/// The controller kind a run names, or the run's error.
+fn controller_kind(controller: &str) -> Result<auvms_daemon::control::ControllerKind, RunError> {
+    crate::configs::kind_of(controller).ok_or_else(|| RunError::Failed {
+        controller: controller.into(),
+        reason: "unknown controller".into(),
+    })
+}
+
 /// Produces one controller's trace on the plan's scenario.
 pub trait TraceSource {
     /// Runs `controller`; `progress` receives the simulated time reached, s.
