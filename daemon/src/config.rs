@@ -4,16 +4,17 @@
 //! changes. Unknown keys are refused, and every error names the file, the key and what is
 //! allowed.
 
-use ipc_types::ConfigFile;
+use auvms_config::ConfigFile;
 use std::path::{Path, PathBuf};
 
-use ipc_types::{check_range, ConfigError, ServiceNames};
-use plant_sim::serve::rt_setup::RtConfig;
-use plant_sim::serve::LoopMode;
+use auvms_config::{check_range, ConfigError};
+use auvms_runtime::rt_setup::RtConfig;
+use auvms_runtime::LoopMode;
+use ipc_types::ServiceNames;
 use serde::{Deserialize, Serialize};
 
-use crate::control::config::ControllerConfig;
 use crate::rt::boundary::StateBounds;
+use auvms_control::config::ControllerConfig;
 
 /// The embedded default config, as shipped.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../auvms-controller.toml");

@@ -1,23 +1,24 @@
 //! `auvms-controller`: the 1 kHz controller daemon. Serves run after run of a plant over
 //! iceoryx2 and writes each run's timing files; `--baseline` measures the bare timer loop.
 
-use ipc_types::ConfigFile;
+use auvms_config::ConfigFile;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
 use auvms_daemon::config::DaemonConfig;
+use auvms_daemon::rt::baseline;
 use auvms_daemon::rt::control_loop::{self, ServeOptions};
-use auvms_daemon::rt::{baseline, shutdown};
 use auvms_daemon::timing::{report, HistogramSummary};
+use auvms_runtime::shutdown;
+use auvms_runtime::LoopMode;
 use clap::Parser;
-use plant_sim::serve::LoopMode;
 
 /// Small blocks freed on the loop thread are reused there, so its steady state makes no heap
 /// allocation (iceoryx2 0.10 boxes a sample state per loan; see `rt::alloc`).
 #[global_allocator]
-static ALLOCATOR: auvms_daemon::rt::alloc::RecyclingAllocator =
-    auvms_daemon::rt::alloc::RecyclingAllocator::system();
+static ALLOCATOR: auvms_runtime::alloc::RecyclingAllocator =
+    auvms_runtime::alloc::RecyclingAllocator::system();
 
 #[derive(Parser)]
 #[command(
@@ -146,7 +147,7 @@ fn run_baseline(config: &DaemonConfig, require_rt: bool, seconds: f64) -> anyhow
         seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0,
         "--baseline {seconds}: allowed: (0, 86400] s"
     );
-    let rt = auvms_daemon::rt::apply_to_current_thread(&config.rt, require_rt)?;
+    let rt = auvms_runtime::rt_setup::apply_to_current_thread(&config.rt, require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
     let period_ns = config.period_ns();
     let ticks = (seconds * 1e9 / period_ns as f64).round() as u64;

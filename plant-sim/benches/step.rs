@@ -10,7 +10,7 @@ use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 /// Task I's start, moving, in a current, with the payload held: every term of the model is
 /// live (strip drag and lift, Coriolis, restoring, payload).
 fn busy_simulator() -> Simulator {
-    let mut scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+    let mut scenario = auvms_scenario::load_scenario("task1").unwrap();
     scenario.initial.qd = [0.5, -0.3, 0.2, 0.1, -0.1, 0.2, 0.5, -0.4, 0.3];
     scenario.payload[0].attach_s = 0.0;
     Simulator::new(&plant_sim::default_model(), &scenario).unwrap()

@@ -3,11 +3,11 @@
 //! discretisation `x <- m + exp(-mu h)(x - m) + sigma sqrt(1 - exp(-2 mu h)) N(0, 1)`, then
 //! clamped to `[m - bound, m + bound]` (speed also to >= 0).
 //!
-//! Conventions (`ipc_types::scenario::CurrentSpec`): the NED velocity is
+//! Conventions (`auvms_scenario::CurrentSpec`): the NED velocity is
 //! `V [cos(el) cos(hd), cos(el) sin(hd), sin(el)]`, heading the direction the water flows
 //! towards, clockwise from north, elevation positive down.
 
-use ipc_types::scenario::{CurrentSpec, GaussMarkov};
+use auvms_scenario::{CurrentSpec, GaussMarkov};
 use nalgebra::Vector3;
 
 use crate::rng::Rng;

@@ -3,7 +3,7 @@
 //! a first-order low-pass per channel (advanced once per period, exact discretisation
 //! `x <- a x + std sqrt(1 - a^2) N(0, 1)`, `a = exp(-2 pi f_c h)`, so `std` is stationary).
 
-use ipc_types::scenario::{DisturbanceSpec, Sinusoid};
+use auvms_scenario::{DisturbanceSpec, Sinusoid};
 
 use crate::dynamics::{Vector9, DOF};
 use crate::rng::Rng;

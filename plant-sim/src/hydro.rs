@@ -1,7 +1,7 @@
 //! Hydrodynamic loads that are not added mass: the hull's linear plus quadratic damping and
 //! the links' strip-integrated drag and vortex-shedding lift (paper eqs. 6-8, Table 1).
 
-use ipc_types::model::CylinderFlowParams;
+use crate::params::CylinderFlowParams;
 use nalgebra::{Vector3, Vector6};
 
 use crate::model::vehicle::VehicleModel;

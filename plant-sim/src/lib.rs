@@ -12,7 +12,10 @@
 //! * [`current`]: the Gauss-Markov ocean current (eq. 5); [`disturbance`]: `tau_o` (eq. 9).
 //! * [`integrator`]: RK4; [`simulator`]: one control period per `step`.
 //! * [`simulate`]: open-loop runs written as CSV (`auvms-plant simulate`).
-//! * [`serve`]: the plant process over iceoryx2 (`auvms-plant serve`).
+//! * [`params`]: the model file's parameters, with their units and allowed ranges.
+//!
+//! The plant process that serves this model over iceoryx2 is `auvms-plant` (crate
+//! `auvms-plant`); this crate does no I/O beyond reading a model file.
 
 pub mod current;
 pub mod disturbance;
@@ -21,17 +24,18 @@ pub mod hydro;
 pub mod integrator;
 pub mod kinematics;
 pub mod model;
+pub mod params;
 mod rng;
-pub mod serve;
 pub mod simulate;
 pub mod simulator;
 pub mod spatial;
 
 use std::path::Path;
 
-use ipc_types::{ConfigError, ModelParams};
+use auvms_config::ConfigError;
 
 pub use model::AuvmsModel;
+pub use params::ModelParams;
 pub use simulator::{largest_b0, nominal_b0, PlantSnapshot, SimError, Simulator};
 
 /// The default model file, embedded.
@@ -47,14 +51,14 @@ pub fn default_model() -> ModelParams {
 
 /// Reads and validates a model file; the error names the file, the key and the allowed range.
 pub fn load_model(path: &Path) -> Result<ModelParams, ConfigError> {
-    let model: ModelParams = ipc_types::load_toml(path)?;
+    let model: ModelParams = auvms_config::load_toml(path)?;
     model.validate().map_err(|e| e.in_file(path))?;
     Ok(model)
 }
 
 /// Parses and validates model text (`path` names it in errors).
 pub fn parse_model(text: &str, path: &Path) -> Result<ModelParams, ConfigError> {
-    let model: ModelParams = ipc_types::parse_toml(text, path)?;
+    let model: ModelParams = auvms_config::parse_toml(text, path)?;
     model.validate().map_err(|e| e.in_file(path))?;
     Ok(model)
 }

@@ -3,12 +3,12 @@
 
 use std::io::Write;
 
-use ipc_types::model::ModelParams;
-use ipc_types::scenario::{
+use crate::params::ModelParams;
+use auvms_scenario::{
     ChannelTrajectory, CurrentSpec, DisturbanceSpec, InitialState, PayloadEvent, Scenario,
 };
 
-use ipc_types::{check_range, ConfigError};
+use auvms_config::{check_range, ConfigError};
 
 use crate::dynamics::DOF;
 use crate::simulator::{PlantSnapshot, SimError, Simulator};

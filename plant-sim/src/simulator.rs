@@ -5,9 +5,9 @@
 //! then report `q`, `q'`, the true `q''` at the end of the period (with the input that was
 //! held) and the true total disturbance `xi_i = q_i'' - b0_i u_i` (eq. 23).
 
-use ipc_types::model::ModelParams;
-use ipc_types::scenario::Scenario;
-use ipc_types::ConfigError;
+use crate::params::ModelParams;
+use auvms_config::ConfigError;
+use auvms_scenario::Scenario;
 
 use crate::current::OceanCurrent;
 use crate::disturbance::OtherDisturbance;

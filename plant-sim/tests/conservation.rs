@@ -41,7 +41,7 @@ fn kinetic_energy_is_conserved_while_the_arm_swings_without_damping_restoring_or
     assert!(worst < ENERGY_TOLERANCE, "relative energy drift {worst:e}");
 }
 
-fn vacuum_without_gravity() -> ipc_types::ModelParams {
+fn vacuum_without_gravity() -> plant_sim::ModelParams {
     let mut m = plant_sim::default_model();
     m.water.density_kg_m3 = 0.0;
     m.water.gravity_m_s2 = 0.0;

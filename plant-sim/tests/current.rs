@@ -3,8 +3,8 @@
 
 mod common;
 
+use auvms_scenario::{CurrentGaussMarkov, GaussMarkov};
 use common::{run_for, ZERO};
-use ipc_types::scenario::{CurrentGaussMarkov, GaussMarkov};
 use plant_sim::simulate::OpenLoopRun;
 use plant_sim::Simulator;
 
@@ -39,7 +39,7 @@ fn with_no_input_the_vehicle_converges_to_the_current_velocity_within_one_percen
     }
 }
 
-fn gusty_scenario(seed: u64) -> ipc_types::scenario::Scenario {
+fn gusty_scenario(seed: u64) -> auvms_scenario::Scenario {
     let mut s = OpenLoopRun {
         current_speed_m_s: 0.3,
         current_heading_deg: 30.0,

@@ -1,7 +1,7 @@
 //! The other disturbance tau_o (eq. 9): sinusoids on their channel, band-limited noise with
 //! the stationary standard deviation it was given, the same for the same seed.
 
-use ipc_types::scenario::{BandLimitedNoise, DisturbanceSpec, Sinusoid};
+use auvms_scenario::{BandLimitedNoise, DisturbanceSpec, Sinusoid};
 use plant_sim::disturbance::OtherDisturbance;
 
 const PERIOD_S: f64 = 1e-3;

@@ -3,11 +3,11 @@
 
 use std::path::PathBuf;
 
-use ipc_types::ConfigError;
+use auvms_config::ConfigError;
 use plant_sim::{load_model, DEFAULT_MODEL_TOML};
 
 /// Writes `text` to a fresh file and loads it.
-fn load(name: &str, text: &str) -> (PathBuf, Result<ipc_types::ModelParams, ConfigError>) {
+fn load(name: &str, text: &str) -> (PathBuf, Result<plant_sim::ModelParams, ConfigError>) {
     let dir = std::env::temp_dir().join(format!("auvms-model-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(format!("{name}.toml"));

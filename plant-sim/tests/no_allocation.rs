@@ -32,7 +32,7 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 #[test]
 fn stepping_through_task_one_allocates_nothing() {
     // Task I has everything: gusts, a payload picked up and dropped, the arm moving.
-    let scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+    let scenario = auvms_scenario::load_scenario("task1").unwrap();
     let mut sim = plant_sim::Simulator::new(&plant_sim::default_model(), &scenario).unwrap();
     let u = [5.0, -3.0, 2.0, 0.1, -0.1, 0.2, 0.3, -0.2, 0.1];
     let before = ALLOCATIONS.load(Ordering::SeqCst);

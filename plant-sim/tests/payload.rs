@@ -5,8 +5,8 @@
 
 mod common;
 
+use auvms_scenario::PayloadEvent;
 use common::{run_for, still_scenario, ZERO};
-use ipc_types::scenario::PayloadEvent;
 use plant_sim::{AuvmsModel, Simulator};
 use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 
@@ -14,7 +14,7 @@ const PAYLOAD_KG: f64 = 3.25;
 const ALUMINIUM_KG_M3: f64 = 2700.0;
 const ARM_Q: [f64; 9] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, FRAC_PI_3, FRAC_PI_6, 0.3491];
 
-fn net_weight_n(params: &ipc_types::ModelParams) -> f64 {
+fn net_weight_n(params: &plant_sim::ModelParams) -> f64 {
     let w = &params.water;
     (PAYLOAD_KG - w.density_kg_m3 * PAYLOAD_KG / ALUMINIUM_KG_M3) * w.gravity_m_s2
 }

@@ -82,7 +82,7 @@ fn one_newton_metre_on_a_joint_alone_accelerates_it_by_b0() {
     // From rest with gravity and water forces in balance, q_i'' = (M^-1 u)_i = b0_i for a unit
     // input on channel i alone: the gain the observers assume.
     let params = plant_sim::default_model();
-    let mut scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+    let mut scenario = auvms_scenario::load_scenario("task1").unwrap();
     scenario.current = Default::default();
     scenario.payload.clear();
     let sim = plant_sim::Simulator::new(&params, &scenario).unwrap();
@@ -143,7 +143,7 @@ fn the_reported_rates_are_euler_angle_rates_consistent_with_the_angles() {
 
 #[test]
 fn a_clone_runs_the_same_future_bit_for_bit() {
-    let mut scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+    let mut scenario = auvms_scenario::load_scenario("task1").unwrap();
     scenario.initial.qd = ZERO;
     let mut a = Simulator::new(&plant_sim::default_model(), &scenario).unwrap();
     run_for(&mut a, 0.2, &[1.0; 9], |_| {});
@@ -157,7 +157,7 @@ fn a_clone_runs_the_same_future_bit_for_bit() {
 fn task_one_runs_to_its_end_with_gusts_and_the_payload_under_a_simple_hold() {
     // A PD hold on every channel about the start: the plant stays finite and carries the
     // payload over exactly [5, 10) s.
-    let scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+    let scenario = auvms_scenario::load_scenario("task1").unwrap();
     let mut sim = Simulator::new(&plant_sim::default_model(), &scenario).unwrap();
     let q_ref = scenario.initial.q;
     let kp = [200.0, 200.0, 200.0, 50.0, 50.0, 50.0, 20.0, 20.0, 20.0];
@@ -197,7 +197,7 @@ fn the_other_disturbance_moves_the_plant_and_shows_in_the_true_disturbance() {
     scenario
         .disturbance
         .sinusoids
-        .push(ipc_types::scenario::Sinusoid {
+        .push(auvms_scenario::Sinusoid {
             channel: 2,
             amplitude: PUSH_N,
             frequency_hz: 0.0,

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
+use auvms_ipc::Subscriber;
 use iceoryx2::prelude::{ipc, Node};
 use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
-use plant_sim::serve::services::{self, Subscriber};
 
 /// The folder of the workspace's binaries: the test executable lives in `target/<profile>/deps`.
 pub fn bin_dir() -> PathBuf {
@@ -175,12 +175,12 @@ pub struct TelemetryRecorder {
 impl TelemetryRecorder {
     pub fn new(prefix: &str) -> Self {
         let names = ServiceNames::new(prefix).expect("test prefixes are valid");
-        let node = services::create_node("auvms-test-recorder").expect("node");
-        let s = services::open_services(&node, &names).expect("services");
+        let node = auvms_ipc::create_node("auvms-test-recorder").expect("node");
+        let s = auvms_ipc::open_services(&node, &names).expect("services");
         let subscriber = s
             .telemetry
             .subscriber_builder()
-            .buffer_size(services::TELEMETRY_BUFFER)
+            .buffer_size(auvms_ipc::TELEMETRY_BUFFER)
             .create()
             .expect("telemetry subscriber");
         Self {
@@ -219,8 +219,8 @@ pub struct PeerWatcher {
 impl PeerWatcher {
     pub fn new(prefix: &str) -> Self {
         let names = ServiceNames::new(prefix).expect("test prefixes are valid");
-        let node = services::create_node("auvms-test-watcher").expect("node");
-        let s = services::open_services(&node, &names).expect("services");
+        let node = auvms_ipc::create_node("auvms-test-watcher").expect("node");
+        let s = auvms_ipc::open_services(&node, &names).expect("services");
         Self {
             state: s
                 .state
@@ -237,11 +237,11 @@ impl PeerWatcher {
     }
 
     pub fn state(&self) -> Option<PlantState> {
-        services::receive_latest(&self.state).ok().flatten()
+        auvms_ipc::receive_latest(&self.state).ok().flatten()
     }
 
     pub fn command(&self) -> Option<ControlCommand> {
-        services::receive_latest(&self.command).ok().flatten()
+        auvms_ipc::receive_latest(&self.command).ok().flatten()
     }
 }
 

@@ -408,10 +408,7 @@ fn a_plant_crashing_by_injection_leaves_the_controller_safe_and_running() {
     let mut telemetry = TelemetryRecorder::new(&d.prefix);
     let mut plant = d.plant("plant.log", RUN, &["--inject", "exit@0.4"]);
     let status = plant.wait_exit(WITHIN);
-    assert_eq!(
-        status.code(),
-        Some(plant_sim::serve::inject::CRASH_EXIT_CODE)
-    );
+    assert_eq!(status.code(), Some(auvms_plant::inject::CRASH_EXIT_CODE));
     telemetry.record_until(WITHIN, |s| of_run(s, RUN).any(is_safe));
     let ticks = ticks_to_safe(&telemetry.samples, RUN, 0);
     assert!(

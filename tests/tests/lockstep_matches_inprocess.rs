@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use auvms_daemon::control::config::ControllerConfig;
+use auvms_control::config::ControllerConfig;
 use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir, TelemetryRecorder};
 
 const TASK1_TICKS: usize = 15_001;
@@ -57,8 +57,8 @@ fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
         controller.stderr()
     );
 
-    let scenario = ipc_types::scenario::load_scenario("task1").unwrap();
-    let expected = auvms_daemon::inprocess::run(
+    let scenario = auvms_scenario::load_scenario("task1").unwrap();
+    let expected = auvms_inprocess::run(
         &plant_sim::default_model(),
         &scenario,
         &ControllerConfig::default(),

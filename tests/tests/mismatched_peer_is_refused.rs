@@ -2,10 +2,10 @@
 
 use std::time::Duration;
 
+use auvms_ipc;
 use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir};
 use iceoryx2::prelude::*;
 use ipc_types::{Header, PlantState, ServiceNames, PROTOCOL_VERSION};
-use plant_sim::serve::services;
 
 /// What a future plant might publish: a new version of the state with another layout.
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
@@ -23,7 +23,7 @@ fn a_state_service_of_another_message_layout_is_refused_at_start_up() {
     let prefix = unique_prefix("layout-mismatch");
     let dir = ScratchDir::new("layout-mismatch");
     let names = ServiceNames::new(&prefix).unwrap();
-    let node = services::create_node("future-plant").unwrap();
+    let node = auvms_ipc::create_node("future-plant").unwrap();
     let _future_state = node
         .service_builder(&ServiceName::new(&names.plant_state()).unwrap())
         .publish_subscribe::<FuturePlantState>()
@@ -72,14 +72,13 @@ fn a_state_stamped_with_another_protocol_version_is_refused_with_that_version_na
     );
     controller.wait_for_log("serving lockstep", Duration::from_secs(10));
 
-    let node = services::create_node("foreign-plant").unwrap();
-    let s = services::open_services(&node, &names).unwrap();
+    let node = auvms_ipc::create_node("foreign-plant").unwrap();
+    let s = auvms_ipc::open_services(&node, &names).unwrap();
     let publisher = s.state.publisher_builder().create().unwrap();
     let notifier = s.state_event.notifier_builder().create().unwrap();
-    let mut state =
-        PlantState::at_rest(7, 0, 1_000_000, plant_sim::serve::clock::monotonic_now_ns());
+    let mut state = PlantState::at_rest(7, 0, 1_000_000, auvms_runtime::clock::monotonic_now_ns());
     state.header.protocol_version = FOREIGN_VERSION;
-    services::publish_with(&publisher, |slot| {
+    auvms_ipc::publish_with(&publisher, |slot| {
         slot.write(state);
     })
     .unwrap();

@@ -14,9 +14,9 @@ use std::time::Duration;
 
 use auvms_daemon::config::DaemonConfig;
 use auvms_daemon::rt::control_loop::{self, ServeOptions, TickObserver};
+use auvms_runtime::alloc::RecyclingAllocator;
+use auvms_runtime::LoopMode;
 use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir};
-use plant_sim::serve::alloc::RecyclingAllocator;
-use plant_sim::serve::LoopMode;
 
 thread_local! {
     static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };

@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use auvms_daemon::control::config::ControllerKind;
-use ipc_types::scenario::{load_scenario, Scenario};
-use ipc_types::ModelParams;
+use auvms_control::config::ControllerKind;
+use auvms_scenario::{load_scenario, Scenario};
+use plant_sim::ModelParams;
 use rayon::prelude::*;
 
 use crate::configs::{self, kind_of};
@@ -33,7 +33,7 @@ fn print_out(text: &str) -> anyhow::Result<()> {
 
 /// A scenario by built-in name or path, with an error that says which names exist.
 fn scenario(name: &str) -> anyhow::Result<Scenario> {
-    if ipc_types::scenario::builtin::toml(name).is_none() && !std::path::Path::new(name).exists() {
+    if auvms_scenario::builtin::toml(name).is_none() && !std::path::Path::new(name).exists() {
         bail!("scenario {name:?}: neither a built-in scenario (task1, task2) nor an existing file");
     }
     Ok(load_scenario(name)?)
@@ -76,7 +76,7 @@ pub struct RunArgs {
     /// A fault the plant injects into every run (realtime and lockstep; repeatable):
     /// nan@T[:DURATION], freeze@T:DURATION, exit@T, seconds of run time.
     #[arg(long = "inject", value_name = "FAULT")]
-    pub inject: Vec<plant_sim::serve::inject::Fault>,
+    pub inject: Vec<auvms_plant::inject::Fault>,
 }
 
 /// `auvms run`.
@@ -208,9 +208,9 @@ pub struct SweepArgs {
 /// One sweep sample's scenario and config.
 fn perturbed(
     scenario: &Scenario,
-    config: &auvms_daemon::control::config::ControllerConfig,
+    config: &auvms_control::config::ControllerConfig,
     sample: &sweep::Sample,
-) -> (Scenario, auvms_daemon::control::config::ControllerConfig) {
+) -> (Scenario, auvms_control::config::ControllerConfig) {
     let mut scenario = scenario.clone();
     scenario.seed = sample.seed;
     for p in &mut scenario.payload {

@@ -2,10 +2,12 @@
 //! `auvms tune`, `daemon/src/control/tuned.toml`), and b0 computed from the plant model over
 //! the configurations the scenario asks for ([`b0_for_task`], docs/model.md).
 
-use auvms_daemon::control::config::{ControllerConfig, ControllerKind};
-use auvms_daemon::reference::Reference;
-use ipc_types::scenario::Scenario;
-use ipc_types::{ConfigError, ModelParams, CHANNELS};
+use auvms_config::ConfigError;
+use auvms_control::config::{ControllerConfig, ControllerKind};
+use auvms_control::reference::Reference;
+use auvms_scenario::Scenario;
+use ipc_types::CHANNELS;
+use plant_sim::ModelParams;
 
 /// The tuned-gains file's path in the source tree, for `auvms tune --write` and error messages.
 pub const TUNED_PATH: &str = "daemon/src/control/tuned.toml";
@@ -51,7 +53,7 @@ mod tests {
 
     #[test]
     fn the_shipped_gains_are_the_tuned_ones_not_the_starting_points() {
-        use auvms_daemon::control::config::{CflcGains, PidGains};
+        use auvms_control::config::{CflcGains, PidGains};
         let shipped = ControllerConfig::default_for(ControllerKind::Pid);
         assert_ne!(shipped.pid, PidGains::default());
         assert_ne!(shipped.cflc, CflcGains::default());
@@ -60,7 +62,7 @@ mod tests {
     #[test]
     fn a_run_config_takes_the_largest_input_gains_of_the_task() {
         let model = plant_sim::default_model();
-        let scenario = ipc_types::scenario::load_scenario("task2").unwrap();
+        let scenario = auvms_scenario::load_scenario("task2").unwrap();
         let config = for_run(ControllerKind::Fsmadrc, &model, &scenario).unwrap();
         assert_eq!(config.b0, b0_for_task(&model, &scenario));
         assert_eq!(config.kind, ControllerKind::Fsmadrc);

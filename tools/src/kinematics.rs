@@ -1,10 +1,11 @@
 //! End-effector position from `q`, by the plant model's own frames (`AuvmsModel::frames`), so
 //! the report's end-effector error uses exactly the arm the plant simulates.
 
-use ipc_types::{ModelParams, CHANNELS};
+use ipc_types::CHANNELS;
 use nalgebra::Vector3;
 use plant_sim::dynamics::state_at_rest;
 use plant_sim::AuvmsModel;
+use plant_sim::ModelParams;
 
 /// The arm's geometry, derived once from a model.
 pub struct EndEffector {

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use ipc_types::scenario::Scenario;
+use auvms_scenario::Scenario;
 
 use crate::figures::{self, latency_figure, FigureSet};
 use crate::metrics::{self, EndEffectorFn};
@@ -101,7 +101,7 @@ pub fn write_all(
 /// Task II-like scenarios (the vehicle holds still, only the joints move) get the paper's
 /// Task II figures; every other scenario gets the Task I set.
 pub fn is_hover_task(scenario: &Scenario) -> bool {
-    use ipc_types::scenario::ChannelTrajectory;
+    use auvms_scenario::ChannelTrajectory;
     scenario.reference[..6]
         .iter()
         .all(|r| matches!(r, ChannelTrajectory::Constant { .. }))

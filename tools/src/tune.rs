@@ -7,7 +7,7 @@
 //! span decades) as one scale factor per gain and group, starting from the controller's shipped
 //! defaults, with Nelder-Mead.
 
-use auvms_daemon::control::config::{ControllerConfig, ControllerKind};
+use auvms_control::config::{ControllerConfig, ControllerKind};
 use ipc_types::CHANNELS;
 
 use crate::nelder_mead::{minimise, Minimum};
@@ -143,7 +143,7 @@ pub fn write_section(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ipc_types::ConfigFile;
+    use auvms_config::ConfigFile;
 
     #[test]
     fn the_origin_is_the_base_config_and_a_coordinate_scales_one_group() {

@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use ipc_types::scenario::builtin;
+use auvms_scenario::builtin;
 use serde_json::Value;
 
 const AUVMS: &str = env!("CARGO_BIN_EXE_auvms");

@@ -6,8 +6,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use hdrhistogram::Histogram;
 
-use super::{Clock, MonotonicClock, TickSchedule};
 use crate::timing::new_histogram;
+use auvms_runtime::{Clock, MonotonicClock, TickSchedule};
 
 /// Wake-up latency (ns) of `ticks` ticks at `period_ns`, and the missed deadlines.
 pub fn measure_wake_latency(

@@ -1,7 +1,8 @@
 //! The loop's two boundaries: a state is checked before the law sees it, and a command is
 //! checked right before it is published. Non-finite or implausible data never crosses either.
 
-use ipc_types::{check_range, ConfigError, HeaderError, PlantState, CHANNELS};
+use auvms_config::{check_range, ConfigError};
+use ipc_types::{HeaderError, PlantState, CHANNELS};
 use serde::{Deserialize, Serialize};
 
 /// Plausible magnitudes of a measured state; a state beyond them is refused as corrupt.

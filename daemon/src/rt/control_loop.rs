@@ -30,33 +30,33 @@
 //! (which starts the next run at once), or on SIGTERM. Between runs, and only there, the timing
 //! files are written and the loop logs.
 
-use ipc_types::ConfigFile;
+use auvms_config::ConfigFile;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
+use auvms_ipc::{EventWait, IpcError};
+use auvms_runtime::clock::{Clock, MonotonicClock, TickSchedule};
+use auvms_runtime::rt_setup::{self, RtSetupError};
+use auvms_runtime::LoopMode;
 use ipc_types::{
     CommandMode, ControlCommand, Header, PlantState, ServiceNames, StateFlags, Telemetry,
     TickTiming, CHANNELS,
 };
-use plant_sim::serve::clock::{Clock, MonotonicClock, TickSchedule};
-use plant_sim::serve::rt_setup::{self, RtSetupError};
-use plant_sim::serve::services::{self, EventWait, IpcError};
-use plant_sim::serve::LoopMode;
 
 use super::boundary::{self, CommandCheck, StateChecks, StateRejection};
 use super::events::{EventLog, LoopEvent, SafeCause};
 use super::law::{ControlLaw, LawOutput};
 use crate::config::DaemonConfig;
 use crate::ipc::ControllerPorts;
-use crate::notify;
 use crate::timing::{report, Metric, RunCounters, RunTiming};
+use auvms_runtime::notify;
 
 /// Why the daemon could not serve.
 #[derive(Debug, thiserror::Error)]
 pub enum ServeError {
     #[error(transparent)]
-    Config(#[from] ipc_types::ConfigError),
+    Config(#[from] auvms_config::ConfigError),
     #[error("real-time set-up (--require-rt): {0}")]
     Rt(#[from] RtSetupError),
     #[error(transparent)]
@@ -123,7 +123,7 @@ pub fn serve(
 ) -> Result<(), ServeError> {
     // --- set-up: everything that allocates or can fail ---
     config.validate()?;
-    let scenario = ipc_types::scenario::load_scenario(&config.scenario)?;
+    let scenario = auvms_scenario::load_scenario(&config.scenario)?;
     let mut law = ControlLaw::new(&config.controller, &scenario)?;
     let limits = config
         .controller
@@ -133,7 +133,7 @@ pub fn serve(
     tracing::info!("real-time set-up: {}", rt.summary());
     // iceoryx2's per-loan boxes are recycled on this thread (when the binary installs
     // `RecyclingAllocator`), so the steady-state loop does not touch the heap.
-    plant_sim::serve::alloc::recycle_on_this_thread();
+    auvms_runtime::alloc::recycle_on_this_thread();
     let (_node, ports) = ControllerPorts::open(&names)?;
     let clock = MonotonicClock::new();
 
@@ -205,7 +205,7 @@ pub fn serve(
             std::thread::Builder::new()
                 .name("run-files".into())
                 .spawn(move || {
-                    plant_sim::serve::rt_setup::demote_current_thread();
+                    auvms_runtime::rt_setup::demote_current_thread();
                     ended.write_files(timing)
                 })
                 .map_err(ServeError::Thread)?,
@@ -359,7 +359,7 @@ impl Loop<'_> {
         let mut rejected = 0_u64;
         while !self.stopped() {
             self.advanced();
-            if let Ok(Some(state)) = services::receive_latest(&self.ports.state) {
+            if let Ok(Some(state)) = auvms_ipc::receive_latest(&self.ports.state) {
                 let checked = state
                     .header
                     .check::<PlantState>()
@@ -389,14 +389,14 @@ impl Loop<'_> {
                 }
             }
             let deadline = self.clock.now_ns() + IDLE_WAIT_NS;
-            services::wait_for_event_until(&self.ports.state_listener, self.clock, deadline);
+            auvms_ipc::wait_for_event_until(&self.ports.state_listener, self.clock, deadline);
         }
         None
     }
 
     /// The newest state waiting, if it is one this tick can use; refusals are counted.
     fn take(&mut self, wanted: &Wanted, counters: &mut RunCounters) -> Option<Incoming> {
-        let state = services::receive_latest(&self.ports.state).ok()??;
+        let state = auvms_ipc::receive_latest(&self.ports.state).ok()??;
         match classify(&state, wanted, &self.checks) {
             Ok(incoming) => incoming,
             Err(rejection) => {
@@ -419,14 +419,14 @@ impl Loop<'_> {
             if let Some(incoming) = self.take(&wanted, counters) {
                 return incoming;
             }
-            services::drain_events(listener);
+            auvms_ipc::drain_events(listener);
             if let Some(incoming) = self.take(&wanted, counters) {
                 return incoming;
             }
             if self.stopped() {
                 return Incoming::Nothing;
             }
-            let woke = services::wait_for_notification_until(listener, self.clock, give_up_ns);
+            let woke = auvms_ipc::wait_for_notification_until(listener, self.clock, give_up_ns);
             if woke == EventWait::DeadlineReached {
                 // One last look: the state may have landed with the deadline.
                 return self.take(&wanted, counters).unwrap_or(Incoming::Nothing);
@@ -684,7 +684,7 @@ impl Loop<'_> {
 
     fn publish_command(&self, run_id: u64, tick: u64, view: &TickView) {
         let clock = self.clock;
-        let sent = services::publish_with(&self.ports.command, |slot| {
+        let sent = auvms_ipc::publish_with(&self.ports.command, |slot| {
             slot.write(ControlCommand {
                 header: Header::new::<ControlCommand>(run_id, tick, clock.now_ns()),
                 state_seq: view.state_seq,
@@ -703,7 +703,7 @@ impl Loop<'_> {
         let clock = self.clock;
         let d = &view.law.output.diagnostics;
         let r = &view.law.reference;
-        let _ = services::publish_with(&self.ports.telemetry, |slot| {
+        let _ = auvms_ipc::publish_with(&self.ports.telemetry, |slot| {
             slot.write(Telemetry {
                 header: Header::new::<Telemetry>(run_id, tick, clock.now_ns()),
                 state_seq: view.state_seq,

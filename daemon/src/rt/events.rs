@@ -81,7 +81,7 @@ impl EventLog {
         let thread = std::thread::Builder::new()
             .name("loop-events".into())
             .spawn(move || {
-                plant_sim::serve::rt_setup::demote_current_thread();
+                auvms_runtime::rt_setup::demote_current_thread();
                 for event in receiver {
                     log(&event);
                 }

@@ -1,12 +1,13 @@
 //! One controller tick's computation from a [`PlantState`]: the same code runs over IPC and
 //! in-process, so both see the same inputs in the same order and give bit-identical results.
 
-use ipc_types::scenario::Scenario;
-use ipc_types::{ConfigError, PlantState};
+use auvms_config::ConfigError;
+use auvms_scenario::Scenario;
+use ipc_types::PlantState;
 
-use crate::control::config::ControllerConfig;
-use crate::control::{AnyController, ControlOutput, Controller, Measurement, NonFiniteInput};
-use crate::reference::{Reference, ReferenceSample};
+use auvms_control::config::ControllerConfig;
+use auvms_control::reference::{Reference, ReferenceSample};
+use auvms_control::{AnyController, ControlOutput, Controller, Measurement, NonFiniteInput};
 
 /// The configured control law and the scenario's reference.
 #[derive(Debug, Clone)]
@@ -104,7 +105,7 @@ mod tests {
 
     /// The disturbance estimates after stepping on states `1..=last`, skipping `missed`.
     fn estimates(last: u64, missed: &[u64]) -> [f64; CHANNELS] {
-        let scenario = ipc_types::scenario::load_scenario("task1").unwrap();
+        let scenario = auvms_scenario::load_scenario("task1").unwrap();
         let mut law = ControlLaw::new(&ControllerConfig::default(), &scenario).unwrap();
         law.reset(&gliding(0));
         let mut z3 = [0.0; CHANNELS];

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use plant_sim::serve::LoopMode;
+use auvms_runtime::LoopMode;
 
 use super::control_loop::{RunEnd, RunReport};
 use crate::timing::{report, Metric, RunCounters, RunTiming};

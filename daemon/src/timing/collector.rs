@@ -39,7 +39,7 @@ impl Collector {
         let thread = std::thread::Builder::new()
             .name("timing-hlog".to_owned())
             .spawn(move || {
-                plant_sim::serve::rt_setup::demote_current_thread();
+                auvms_runtime::rt_setup::demote_current_thread();
                 write_interval_logs(full_rx, spare_tx)
             })?;
         Ok(Self {

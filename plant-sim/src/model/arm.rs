@@ -7,7 +7,7 @@
 //! where the DH transform `Rz(theta) Tz(d) Tx(a) Rx(alpha)` puts the next frame; the next
 //! link's frame is `Trans(end) Rx(alpha_i) Rz(theta_{i+1})` in this one.
 
-use ipc_types::model::{LinkParams, WaterParams};
+use crate::params::{LinkParams, WaterParams};
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use crate::spatial::{rigid_inertia, rot_x, rot_z, Placement};

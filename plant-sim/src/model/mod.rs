@@ -6,7 +6,7 @@ pub mod arm;
 pub mod payload;
 pub mod vehicle;
 
-use ipc_types::model::{ModelParams, WaterParams};
+use crate::params::{ModelParams, WaterParams};
 use nalgebra::{Matrix6, Vector3};
 
 use crate::hydro::CylinderFlow;

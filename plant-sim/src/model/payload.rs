@@ -1,7 +1,7 @@
 //! A payload held rigidly at the end effector: a solid sphere with its own mass, buoyancy,
 //! added mass and drag.
 
-use ipc_types::model::WaterParams;
+use crate::params::WaterParams;
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
 use super::arm::LinkModel;

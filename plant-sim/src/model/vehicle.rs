@@ -4,7 +4,7 @@
 //! The body frame's origin is the centre of gravity and the centre of the equivalent
 //! spheroid, so `M_RB = diag(m, m, m, I)` and the added mass is diagonal there.
 
-use ipc_types::model::{VehicleParams, WaterParams};
+use crate::params::{VehicleParams, WaterParams};
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use crate::spatial::rigid_inertia;

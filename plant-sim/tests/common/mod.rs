@@ -1,8 +1,8 @@
 //! Shared set-up of the plant tests.
 #![allow(dead_code)]
 
-use ipc_types::model::ModelParams;
-use ipc_types::scenario::Scenario;
+use auvms_scenario::Scenario;
+use plant_sim::params::ModelParams;
 use plant_sim::simulate::OpenLoopRun;
 use plant_sim::Simulator;
 

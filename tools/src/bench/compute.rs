@@ -3,14 +3,12 @@
 //! observers see the inputs they see in a real run), timed with `CLOCK_MONOTONIC` around each
 //! call.
 
-use auvms_daemon::control::{
-    AnyController, Controller, ControllerConfig, ControllerKind, Measurement,
-};
-use auvms_daemon::reference::Reference;
+use auvms_config::ConfigError;
+use auvms_control::reference::Reference;
+use auvms_control::{AnyController, Controller, ControllerConfig, ControllerKind, Measurement};
+use auvms_runtime::clock::monotonic_now_ns;
+use auvms_scenario::load_scenario;
 use hdrhistogram::Histogram;
-use ipc_types::scenario::load_scenario;
-use ipc_types::ConfigError;
-use plant_sim::serve::clock::monotonic_now_ns;
 use plant_sim::{default_model, SimError, Simulator};
 
 use super::figure::{latency_histogram, record};

@@ -42,7 +42,7 @@ pub enum DaemonRunError {
     #[error("no run folder (run-*) with timing files in {0}")]
     NoRun(PathBuf),
     #[error("scenario {SCENARIO}: {0}")]
-    Scenario(#[from] ipc_types::ConfigError),
+    Scenario(#[from] auvms_config::ConfigError),
     #[error("{path}: not an HdrHistogram interval log: {problem}")]
     BadLog { path: PathBuf, problem: String },
 }
@@ -157,7 +157,7 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
 /// Task I lasting `duration`, with the payload events that fit into it (the plant refuses a
 /// scenario whose events lie beyond its end).
 fn scenario_of_length(duration: Duration) -> Result<String, DaemonRunError> {
-    let mut scenario = ipc_types::scenario::load_scenario(SCENARIO)?;
+    let mut scenario = auvms_scenario::load_scenario(SCENARIO)?;
     let length_s = duration.as_secs_f64();
     scenario.name = format!("bench-{SCENARIO}");
     scenario.duration_s = length_s;
@@ -331,7 +331,7 @@ mod tests {
     fn a_short_step_runs_task_one_without_the_payload_events_beyond_its_end() {
         const SHORT: Duration = Duration::from_secs(2);
         let text = scenario_of_length(SHORT).unwrap();
-        let scenario = ipc_types::parse_toml::<ipc_types::scenario::Scenario>(
+        let scenario = auvms_config::parse_toml::<auvms_scenario::Scenario>(
             &text,
             Path::new("bench scenario"),
         )

@@ -22,11 +22,9 @@ use iceoryx2::prelude::*;
 use ipc_types::{ControlCommand, PlantState};
 
 use super::figure::{latency_histogram, record};
-use plant_sim::serve::clock::{
-    monotonic_now_ns as monotonic_ns, Clock, MonotonicClock, TickSchedule,
-};
-use plant_sim::serve::rt_setup::{apply_to_current_thread, RtConfig};
-use plant_sim::serve::services::wait_for_event_until;
+use auvms_ipc::wait_for_event_until;
+use auvms_runtime::clock::{monotonic_now_ns as monotonic_ns, Clock, MonotonicClock, TickSchedule};
+use auvms_runtime::rt_setup::{apply_to_current_thread, RtConfig};
 
 use super::rt_shortfall;
 use super::timer::PERIOD_NS;

@@ -23,10 +23,10 @@ pub mod timer;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use auvms_runtime::rt_setup::{RtConfig, RtGuard};
 use figure::{latency_histogram, Figure, Kind};
 use hdrhistogram::Histogram;
 use ipc::Waiting;
-use plant_sim::serve::rt_setup::{RtConfig, RtGuard};
 use report::{BenchReport, Settings};
 
 /// `auvms bench` options.

@@ -7,8 +7,8 @@ use std::time::Duration;
 
 use auvms_daemon::rt::baseline::measure_wake_latency;
 
+use auvms_runtime::rt_setup::{apply_to_current_thread, RtConfig};
 use hdrhistogram::Histogram;
-use plant_sim::serve::rt_setup::{apply_to_current_thread, RtConfig};
 
 use super::rt_shortfall;
 

@@ -1,11 +1,12 @@
-//! In-process runs (`auvms_daemon::inprocess`: the plant and one controller in this thread, no
+//! In-process runs (`auvms_inprocess`: the plant and one controller in this thread, no
 //! IPC, the same order of operations as lockstep over IPC), recorded as a [`Trace`]. Used by
 //! `auvms run --mode inprocess`, `auvms tune` and `auvms sweep`.
 
-use auvms_daemon::control::config::ControllerConfig;
-use auvms_daemon::inprocess::{self, RunRecord, IN_PROCESS_RUN_ID};
-use ipc_types::scenario::Scenario;
-use ipc_types::{ModelParams, Telemetry};
+use auvms_control::config::ControllerConfig;
+use auvms_inprocess::{RunRecord, IN_PROCESS_RUN_ID};
+use auvms_scenario::Scenario;
+use ipc_types::Telemetry;
+use plant_sim::ModelParams;
 
 use super::RunError;
 use crate::trace::{blank_telemetry, Trace};
@@ -45,7 +46,7 @@ pub fn run(
     scenario: &Scenario,
     config: &ControllerConfig,
 ) -> Result<Trace, RunError> {
-    let record = inprocess::run(model, scenario, config).map_err(|e| RunError::Failed {
+    let record = auvms_inprocess::run(model, scenario, config).map_err(|e| RunError::Failed {
         controller: config.kind.name().into(),
         reason: e.to_string(),
     })?;

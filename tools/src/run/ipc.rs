@@ -7,18 +7,19 @@
 //! start the plant, record until the plant has exited and the telemetry is drained, then stop
 //! the daemon with SIGTERM so that it writes its timing files.
 
-use ipc_types::ConfigFile;
-use plant_sim::serve::inject::Fault;
+use auvms_config::ConfigFile;
+use auvms_plant::inject::Fault;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use auvms_daemon::config::DaemonConfig;
+use auvms_ipc::{create_node, open_services, Subscriber};
+use auvms_plant::config::PlantConfig;
+use auvms_runtime::LoopMode;
+use auvms_scenario::Scenario;
 use iceoryx2::prelude::*;
-use ipc_types::scenario::Scenario;
-use ipc_types::{ModelParams, ServiceNames, StateFlags, Telemetry};
-use plant_sim::serve::config::PlantConfig;
-use plant_sim::serve::services::{create_node, open_services, Subscriber};
-use plant_sim::serve::LoopMode;
+use ipc_types::{ServiceNames, StateFlags, Telemetry};
+use plant_sim::ModelParams;
 
 use super::processes::{last_log_line, sibling_binary, Managed, CONTROLLER_BIN, PLANT_BIN};
 use super::{RunError, TraceSource};

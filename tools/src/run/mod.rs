@@ -11,8 +11,8 @@ mod processes;
 
 use std::path::PathBuf;
 
+use auvms_scenario::Scenario;
 use indicatif::{ProgressBar, ProgressStyle};
-use ipc_types::scenario::Scenario;
 
 use crate::metrics::EndEffectorFn;
 use crate::outputs::{self, OutputError};
@@ -33,7 +33,7 @@ pub enum RunError {
         source: std::io::Error,
     },
     #[error("{0}")]
-    Config(#[from] ipc_types::ConfigError),
+    Config(#[from] auvms_config::ConfigError),
     #[error("iceoryx2: {0}")]
     Ipc(String),
     #[error("{controller} run: {reason}")]
@@ -43,7 +43,7 @@ pub enum RunError {
 }
 
 /// The controller kind a run names, or the run's error.
-fn controller_kind(controller: &str) -> Result<auvms_daemon::control::ControllerKind, RunError> {
+fn controller_kind(controller: &str) -> Result<auvms_control::ControllerKind, RunError> {
     crate::configs::kind_of(controller).ok_or_else(|| RunError::Failed {
         controller: controller.into(),
         reason: "unknown controller".into(),

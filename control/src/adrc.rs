@@ -1,0 +1,87 @@
+//! What the ADRC family (FSMADRC, SMADRC, LADRC) shares: one observer per channel, corrected
+//! each tick with the measurement and the applied input before a control law reads it.
+
+use crate::CHANNELS;
+
+use super::leso::Leso;
+use super::{
+    channel_reference, check_inputs, check_result, ControlOutput, Measurement, NonFiniteInput,
+    OutputLimits,
+};
+use crate::reference::{ChannelSample, ReferenceSample};
+
+/// One channel's law output: the force before limits and the gains it used (for telemetry).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LawOutput {
+    pub u: f64,
+    pub k: f64,
+}
+
+/// The nine observers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ObserverBank {
+    leso: [Leso; CHANNELS],
+}
+
+impl ObserverBank {
+    pub fn new(w_o: &[f64; CHANNELS], b0: &[f64; CHANNELS], h: f64) -> Self {
+        Self {
+            leso: std::array::from_fn(|i| Leso::new(w_o[i], b0[i], h)),
+        }
+    }
+
+    /// Bumpless start of every observer (see [`Leso::reset`]).
+    pub fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
+        for (i, leso) in self.leso.iter_mut().enumerate() {
+            leso.reset(measurement.q[i], u_prev[i]);
+        }
+    }
+
+    /// Re-seats every observer on the measurement, keeping its disturbance estimate (see
+    /// [`Leso::resume`]).
+    pub fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        for (i, leso) in self.leso.iter_mut().enumerate() {
+            leso.resume(measurement.q[i], measurement.qd[i], u_applied[i]);
+        }
+    }
+
+    pub fn set_bandwidths(&mut self, w_o: &[f64; CHANNELS]) {
+        for (leso, &w) in self.leso.iter_mut().zip(w_o) {
+            leso.set_bandwidth(w);
+        }
+    }
+
+    /// One tick. Corrects each observer with `q_i` and `u_applied_i` (held over the
+    /// measurement's `periods`), then asks `law` for the
+    /// channel's force given the fresh estimates; `law` may retune the observer for the next
+    /// tick. The new state is committed only if every input, estimate and output is finite.
+    pub fn step(
+        &mut self,
+        limits: &OutputLimits,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+        mut law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
+    ) -> Result<ControlOutput, NonFiniteInput> {
+        check_inputs(measurement, reference, u_applied)?;
+        let mut next = self.leso;
+        let mut out = ControlOutput::default();
+        for (i, leso) in next.iter_mut().enumerate() {
+            let y = measurement.q[i];
+            let z = leso.update(y, u_applied[i], measurement.periods);
+            let law_output = law(i, leso, &z, &channel_reference(reference, i), y);
+            out.u[i] = limits.clamp(i, law_output.u);
+            let d = &mut out.diagnostics;
+            [d.z1[i], d.z2[i], d.z3[i]] = z;
+            d.k[i] = law_output.k;
+            d.w_o[i] = leso.bandwidth();
+        }
+        let d = &out.diagnostics;
+        check_result("observer estimate z1", &d.z1)?;
+        check_result("observer estimate z2", &d.z2)?;
+        check_result("observer estimate z3", &d.z3)?;
+        check_result("control output", &out.u)?;
+        self.leso = next;
+        Ok(out)
+    }
+}

@@ -1,0 +1,130 @@
+//! The classic fuzzy logic controller baseline (paper eq. 55): a two-input PD-type Mamdani
+//! controller with seven sets per input and the standard 7x7 rule base.
+
+use crate::CHANNELS;
+
+use super::config::{CflcGains, ControllerKind};
+use super::fuzzy::{partition_centroid, sampled_centroid, MamdaniSpec, Partition};
+use super::{
+    check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
+    NonFiniteInput, OutputLimits,
+};
+use crate::reference::ReferenceSample;
+
+/// The standard PD rule base (MacVicar-Whelan): `RULES[e_dot][e]` is the output set, sets
+/// indexed 0 = NB .. 3 = Z .. 6 = PB; rows are `e_dot` (NB at the top), columns `e` (NB on the
+/// left), as in the tuner's tables. Along each anti-diagonal the output is constant: the
+/// output set is `clamp(row + column - 3, 0, 6)`, "error plus error rate".
+pub const RULES: [[usize; 7]; 7] = [
+    [0, 0, 0, 0, 1, 2, 3],
+    [0, 0, 0, 1, 2, 3, 4],
+    [0, 0, 1, 2, 3, 4, 5],
+    [0, 1, 2, 3, 4, 5, 6],
+    [1, 2, 3, 4, 5, 6, 6],
+    [2, 3, 4, 5, 6, 6, 6],
+    [3, 4, 5, 6, 6, 6, 6],
+];
+
+/// Normalised input and output universe: seven sets over [-1, 1].
+const UNIVERSE: Partition<7> = Partition::new(-1.0, 1.0);
+
+/// The normalised fuzzy surface `U(e_n, e_dot_n)` in [-1, 1], inputs already divided by their
+/// ranges (and clamped onto [-1, 1] here); min / min / max / exact centroid.
+pub fn fuzzy_surface(e_n: f64, e_dot_n: f64) -> f64 {
+    let column = UNIVERSE.fuzzify(e_n);
+    let row = UNIVERSE.fuzzify(e_dot_n);
+    let mut alpha = [0.0_f64; 7];
+    for (r, mu_row) in row.pairs() {
+        for (c, mu_column) in column.pairs() {
+            let set = RULES[r][c];
+            alpha[set] = alpha[set].max(mu_row.min(mu_column));
+        }
+    }
+    UNIVERSE.at(partition_centroid(&alpha))
+}
+
+/// The same surface by the plain sampled evaluation (the reference for [`fuzzy_surface`]).
+pub fn fuzzy_surface_sampled(e_n: f64, e_dot_n: f64, points: usize) -> f64 {
+    let spec = MamdaniSpec {
+        column_input: UNIVERSE,
+        row_input: UNIVERSE,
+        output: UNIVERSE,
+        rules: &RULES,
+    };
+    sampled_centroid(&spec, e_n, e_dot_n, points)
+}
+
+/// `u = u_bias + K_c U(e / e_max, e_dot / e_dot_max)` per channel, `e = y_d - y`, with
+/// `e_dot = y_d' - y'_f` from the measured position through a first-order filter.
+///
+/// A PD-type law has no integral: under a constant disturbance it settles where
+/// `K_c U(e, 0)` balances it, a small offset rather than zero. `u_bias` is the classic
+/// "manual reset" of P and PD controllers: zero unless `reset` is given a held force, which it
+/// then keeps supplying, so that engaging on a plant at rest is bumpless.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cflc {
+    gains: CflcGains,
+    h: f64,
+    limits: OutputLimits,
+    bias: [f64; CHANNELS],
+    rate: [FilteredDerivative; CHANNELS],
+}
+
+impl Cflc {
+    pub fn new(gains: &CflcGains, h: f64, limits: OutputLimits) -> Self {
+        Self {
+            gains: gains.clone(),
+            h,
+            limits,
+            bias: [0.0; CHANNELS],
+            rate: gains.derivative_filter_s.map(FilteredDerivative::new),
+        }
+    }
+}
+
+impl Controller for Cflc {
+    fn name(&self) -> &'static str {
+        ControllerKind::Cflc.name()
+    }
+
+    fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
+        for (i, &u) in u_prev.iter().enumerate() {
+            self.bias[i] = self.limits.clamp(i, u);
+            self.rate[i].reset(measurement.q[i], measurement.qd[i]);
+        }
+    }
+
+    /// The bias is kept.
+    fn resume(&mut self, measurement: &Measurement, _u_applied: &[f64; CHANNELS]) {
+        FilteredDerivative::reseat_all(&mut self.rate, measurement);
+    }
+
+    fn step(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+    ) -> Result<ControlOutput, NonFiniteInput> {
+        check_inputs(measurement, reference, u_applied)?;
+        let elapsed_s = measurement.elapsed_s(self.h);
+        let g = &self.gains;
+        let mut rate = self.rate;
+        let mut rates = [0.0; CHANNELS];
+        let mut u = [0.0; CHANNELS];
+        for i in 0..CHANNELS {
+            let e = reference.pos[i] - measurement.q[i];
+            rates[i] = rate[i].update(measurement.q[i], elapsed_s);
+            let e_dot = reference.vel[i] - rates[i];
+            // eq. (55): tau = K_c U.
+            let surface = fuzzy_surface(e / g.e_max[i], e_dot / g.e_dot_max[i]);
+            u[i] = self.limits.clamp(i, self.bias[i] + g.k_c[i] * surface);
+        }
+        check_result("control output", &u)?;
+        check_result("CFLC rate estimate", &rates)?;
+        self.rate = rate;
+        Ok(ControlOutput {
+            u,
+            diagnostics: Default::default(),
+        })
+    }
+}

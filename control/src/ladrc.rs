@@ -1,0 +1,66 @@
+//! LADRC (Gao 2003): PD on the observer estimates with disturbance cancellation; the ablation
+//! that replaces the sliding-mode law by the linear one.
+
+use crate::CHANNELS;
+
+use super::adrc::{LawOutput, ObserverBank};
+use super::config::{ControllerKind, LadrcGains};
+use super::{ControlOutput, Controller, Measurement, NonFiniteInput, OutputLimits};
+use crate::reference::ReferenceSample;
+
+/// `u = (kp (y_d - z1) + kd (y_d' - z2) + y_d'' - z3) / b0`, `kp = w_c^2`, `kd = 2 w_c`: a
+/// double closed-loop pole at `-w_c` once the observer has converged.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ladrc {
+    observers: ObserverBank,
+    kp: [f64; CHANNELS],
+    kd: [f64; CHANNELS],
+    limits: OutputLimits,
+}
+
+impl Ladrc {
+    pub fn new(gains: &LadrcGains, b0: &[f64; CHANNELS], h: f64, limits: OutputLimits) -> Self {
+        Self {
+            observers: ObserverBank::new(&gains.w_o, b0, h),
+            kp: gains.w_c.map(|w| w * w),
+            kd: gains.w_c.map(|w| 2.0 * w),
+            limits,
+        }
+    }
+}
+
+impl Controller for Ladrc {
+    fn name(&self) -> &'static str {
+        ControllerKind::Ladrc.name()
+    }
+
+    fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
+        self.observers.reset(measurement, u_prev);
+    }
+
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        self.observers.resume(measurement, u_applied);
+    }
+
+    fn step(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+    ) -> Result<ControlOutput, NonFiniteInput> {
+        let (kp, kd) = (&self.kp, &self.kd);
+        self.observers.step(
+            &self.limits,
+            measurement,
+            reference,
+            u_applied,
+            |i, leso, z, r, _| {
+                let u0 = kp[i] * (r.pos - z[0]) + kd[i] * (r.vel - z[1]) + r.acc;
+                LawOutput {
+                    u: (u0 - z[2]) / leso.b0(),
+                    k: 0.0,
+                }
+            },
+        )
+    }
+}

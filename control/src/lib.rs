@@ -1,0 +1,272 @@
+//! Control laws: LESO, SMADRC, the fuzzy tuner, FSMADRC and the PID / CFLC / LADRC baselines
+//! (paper sections 3 and 5).
+//!
+//! Every controller is a small state machine over the nine channels behind [`Controller`]:
+//! `reset` from a measured state (bumpless), `step` once per tick. No I/O, no allocation per
+//! step, and nothing that can panic on a finite input.
+//!
+//! | module | what it holds |
+//! |---|---|
+//! | [`leso`] | the per-channel observer, ZOH current-observer form (eq. 26-29) |
+//! | [`sliding`] | the sliding surface and the SMADRC law (eq. 32-33) |
+//! | [`fuzzy`] | Mamdani inference on triangular partitions: exact and sampled centroids |
+//! | [`tuner`] | Tables 2 and 3 and the tuner choosing `k`, `w_o` (section 3.2) |
+//! | [`smadrc`] | [`Fsmadrc`] and the fixed-gain [`Smadrc`] |
+//! | [`ladrc`], [`pid`], [`cflc`] | the ablation and the two baselines (eq. 55) |
+//! | [`config`] | [`ControllerConfig`]: kind, gains, `b0`, limits, validation |
+//! | `any` | [`AnyController`], what the real-time loop holds |
+//!
+//! Contract shared by every law:
+//! * a step with any non-finite input (measured `q` or `q'`, reference, applied input; also
+//!   those a law does not read, since one bad value means the message is broken) returns
+//!   [`NonFiniteInput`] and leaves the state as it was; a step whose result would overflow is
+//!   refused the same way, so the output is always finite;
+//! * the output is clamped per channel to the tighter of the actuator limits the caller passes
+//!   and the config's optional `output_limits`;
+//! * the ADRC family is fed the input actually applied (after the plant's saturation), so its
+//!   disturbance estimate stays honest while saturated;
+//! * a measurement says how many sample periods passed since the previous one
+//!   ([`Measurement::periods`]); after states the real-time loop missed, observers predict and
+//!   integrals and derivatives scale over the time that actually passed.
+
+use auvms_config::{check_range, ConfigError};
+
+use crate::reference::{ChannelSample, ReferenceSample};
+
+mod adrc;
+mod any;
+pub mod cflc;
+pub mod config;
+pub mod fuzzy;
+pub mod ladrc;
+pub mod leso;
+pub mod pid;
+pub mod reference;
+pub mod sliding;
+pub mod smadrc;
+pub mod tuner;
+
+pub use any::AnyController;
+pub use cflc::Cflc;
+pub use config::{ControllerConfig, ControllerKind};
+pub use ladrc::Ladrc;
+pub use leso::Leso;
+pub use pid::Pid;
+pub use sliding::SlidingSurface;
+pub use smadrc::{Fsmadrc, Smadrc};
+pub use tuner::{FuzzyTuner, TunedGains, TunerRanges};
+
+/// The nine channels, in the order `q = [x, y, z, phi, theta, psi, th1, th2, th3]`.
+pub const CHANNELS: usize = 9;
+
+/// What the controller measures each tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// `q` (m, rad).
+    pub q: [f64; CHANNELS],
+    /// `q'` (m/s, rad/s). The ADRC family uses only `q`; PID and CFLC may use it for the
+    /// error derivative.
+    pub qd: [f64; CHANNELS],
+    /// Sample periods since the measurement of the previous step, at least 1: more when the
+    /// real-time loop missed states (the plant held the last command meanwhile), so that
+    /// observers predict, and integrals and derivatives scale, over the time that actually
+    /// passed.
+    pub periods: u32,
+}
+
+impl Measurement {
+    /// A measurement one period after the previous one.
+    pub fn next(q: [f64; CHANNELS], qd: [f64; CHANNELS]) -> Self {
+        Self { q, qd, periods: 1 }
+    }
+
+    /// The time since the previous measurement for sample period `h_s`, s.
+    pub fn elapsed_s(&self, h_s: f64) -> f64 {
+        h_s * f64::from(self.periods.max(1))
+    }
+}
+
+impl Default for Measurement {
+    fn default() -> Self {
+        Self::next([0.0; CHANNELS], [0.0; CHANNELS])
+    }
+}
+
+/// Per-channel internals for telemetry: observer states and the gains chosen this tick
+/// (zero where a controller has none).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Diagnostics {
+    pub z1: [f64; CHANNELS],
+    pub z2: [f64; CHANNELS],
+    pub z3: [f64; CHANNELS],
+    pub k: [f64; CHANNELS],
+    pub w_o: [f64; CHANNELS],
+}
+
+/// The result of one step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ControlOutput {
+    /// Generalized force per channel (N, N m), within the controller's output limits.
+    pub u: [f64; CHANNELS],
+    pub diagnostics: Diagnostics,
+}
+
+/// A step refused because an input was not finite. The controller's state is unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("non-finite {what} on channel {channel}")]
+pub struct NonFiniteInput {
+    pub what: &'static str,
+    pub channel: usize,
+}
+
+/// A nine-channel control law.
+pub trait Controller: Send {
+    /// Short name (`fsmadrc`, `pid`, ...).
+    fn name(&self) -> &'static str;
+
+    /// Re-initialises all state from a measurement and the input applied last, so that the
+    /// next `step` continues without an output step (bumpless).
+    fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]);
+
+    /// Picks up again after an outage within a run (the loop was SAFE: no steps, zero force),
+    /// from a measurement and the input applied over its last period. What the controller has
+    /// learnt of the disturbance is kept (the observers' `z3`, PID's integral, CFLC's bias);
+    /// what tracks the motion is re-seated on the measurement (`z1`, `z2` from `q`, `q'`;
+    /// derivative filters), so that the next `step` on this measurement sees no innovation.
+    ///
+    /// [`Controller::reset`] instead assumes a plant at rest held by `u_prev`: right at a
+    /// run's start, wrong after an outage of a few milliseconds, when the plant still moves
+    /// and the disturbance (current, drag, payload) is still there. Forgetting `z3` then
+    /// makes the first commands slam to the actuator limits while the observer re-learns it.
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]);
+
+    /// One tick: from the measurement, the reference and the input actually applied over the
+    /// last period (after saturation), returns the next input.
+    fn step(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+    ) -> Result<ControlOutput, NonFiniteInput>;
+}
+
+/// Refuses a step whose inputs are not all finite, naming the first bad one.
+pub(crate) fn check_inputs(
+    measurement: &Measurement,
+    reference: &ReferenceSample,
+    u_applied: &[f64; CHANNELS],
+) -> Result<(), NonFiniteInput> {
+    let signals: [(&'static str, &[f64; CHANNELS]); 6] = [
+        ("measured q", &measurement.q),
+        ("measured q'", &measurement.qd),
+        ("reference position", &reference.pos),
+        ("reference velocity", &reference.vel),
+        ("reference acceleration", &reference.acc),
+        ("applied input", u_applied),
+    ];
+    for (what, values) in signals {
+        if let Some(channel) = values.iter().position(|v| !v.is_finite()) {
+            return Err(NonFiniteInput { what, channel });
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a step whose result overflowed (finite but extreme inputs), so that the caller gets
+/// an error and the state stays as it was instead of a non-finite command.
+pub(crate) fn check_result(
+    what: &'static str,
+    values: &[f64; CHANNELS],
+) -> Result<(), NonFiniteInput> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(channel) => Err(NonFiniteInput { what, channel }),
+        None => Ok(()),
+    }
+}
+
+/// Channel `i` of a reference sample.
+pub(crate) fn channel_reference(reference: &ReferenceSample, i: usize) -> ChannelSample {
+    ChannelSample {
+        pos: reference.pos[i],
+        vel: reference.vel[i],
+        acc: reference.acc[i],
+    }
+}
+
+/// Symmetric output limits `|u_i| <= limit_i` (N, N m), each finite and positive, which the
+/// constructor guarantees (so clamping can never panic).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputLimits([f64; CHANNELS]);
+
+impl OutputLimits {
+    /// Refuses a limit that is not finite and positive, naming its channel.
+    pub fn new(limits: [f64; CHANNELS]) -> Result<Self, ConfigError> {
+        for (i, &limit) in limits.iter().enumerate() {
+            check_range(
+                &format!("output limit[{i}]"),
+                limit,
+                f64::MIN_POSITIVE,
+                f64::MAX,
+            )?;
+        }
+        Ok(Self(limits))
+    }
+
+    /// The limit of channel `i`.
+    pub fn get(&self, i: usize) -> f64 {
+        self.0[i]
+    }
+
+    /// `u` clamped onto channel `i`'s limit. A NaN stays NaN, for the step's result check to catch.
+    pub fn clamp(&self, i: usize, u: f64) -> f64 {
+        u.clamp(-self.0[i], self.0[i])
+    }
+}
+
+/// A derivative of a sampled signal through a first-order low-pass `s / (T s + 1)`,
+/// discretised by backward differences (stable for every `T >= 0`; `T = 0` is the plain
+/// difference quotient).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FilteredDerivative {
+    /// Filter time constant `T`, s.
+    pub time_constant_s: f64,
+    previous: f64,
+    rate: f64,
+}
+
+impl FilteredDerivative {
+    pub fn new(time_constant_s: f64) -> Self {
+        Self {
+            time_constant_s,
+            ..Self::default()
+        }
+    }
+
+    /// Restarts one filter per channel from the measured `q` and `q'`.
+    pub fn reseat_all(filters: &mut [Self; CHANNELS], measurement: &Measurement) {
+        for (filter, (&q, &qd)) in filters
+            .iter_mut()
+            .zip(measurement.q.iter().zip(&measurement.qd))
+        {
+            filter.reset(q, qd);
+        }
+    }
+
+    /// Starts from a known value and rate.
+    pub fn reset(&mut self, value: f64, rate: f64) {
+        self.previous = value;
+        self.rate = rate;
+    }
+
+    /// The filtered rate after the sample `value`, `h` s after the previous one.
+    pub fn update(&mut self, value: f64, h: f64) -> f64 {
+        let t = self.time_constant_s;
+        self.rate = (t * self.rate + (value - self.previous)) / (t + h);
+        self.previous = value;
+        self.rate
+    }
+
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+}

@@ -1,0 +1,109 @@
+//! The PID baseline (paper eq. 55), per channel.
+
+use crate::CHANNELS;
+
+use super::config::{ControllerKind, PidGains};
+use super::{
+    check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
+    NonFiniteInput, OutputLimits,
+};
+use crate::reference::ReferenceSample;
+
+/// `u = kp e + I + kd (y_d' - y'_f)` with `e = y_d - y`.
+///
+/// * Derivative on measurement: `y'_f` is the measured position differenced through a
+///   first-order filter, so a jump in the reference never kicks the output; the reference
+///   enters the derivative term only through its analytic velocity `y_d'`.
+/// * The integral `I` is kept in force units (`I += ki h e`), so it can be set to the held
+///   force for a bumpless start and a gain change does not jump the output.
+/// * Anti-windup by clamping: `I` grows only until the output reaches its limit, and stays
+///   within the limit itself, so it never holds the output in saturation once the error turns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pid {
+    gains: PidGains,
+    h: f64,
+    limits: OutputLimits,
+    integral: [f64; CHANNELS],
+    rate: [FilteredDerivative; CHANNELS],
+}
+
+impl Pid {
+    pub fn new(gains: &PidGains, h: f64, limits: OutputLimits) -> Self {
+        Self {
+            gains: gains.clone(),
+            h,
+            limits,
+            integral: [0.0; CHANNELS],
+            rate: gains.derivative_filter_s.map(FilteredDerivative::new),
+        }
+    }
+}
+
+impl Pid {
+    /// Clamping anti-windup: the integral may move towards `candidate` only as far as it takes
+    /// the output `pd + I` to its limit, never further, and never beyond the limit itself. It
+    /// is not pulled back when the proportional and derivative terms alone saturate.
+    fn clamped_integral(&self, i: usize, candidate: f64, current: f64, pd: f64) -> f64 {
+        let limit = self.limits.get(i);
+        let bounded = if candidate > current {
+            current.max(candidate.min(limit - pd))
+        } else {
+            current.min(candidate.max(-limit - pd))
+        };
+        self.limits.clamp(i, bounded)
+    }
+}
+
+impl Controller for Pid {
+    fn name(&self) -> &'static str {
+        ControllerKind::Pid.name()
+    }
+
+    /// The integral takes the held force and the derivative filter the measured rate, so a
+    /// plant at rest on its reference sees the same force on the next tick.
+    fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
+        for (i, &u) in u_prev.iter().enumerate() {
+            self.integral[i] = self.limits.clamp(i, u);
+            self.rate[i].reset(measurement.q[i], measurement.qd[i]);
+        }
+    }
+
+    /// The integral (the force that balanced the disturbance) is kept.
+    fn resume(&mut self, measurement: &Measurement, _u_applied: &[f64; CHANNELS]) {
+        FilteredDerivative::reseat_all(&mut self.rate, measurement);
+    }
+
+    fn step(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+    ) -> Result<ControlOutput, NonFiniteInput> {
+        check_inputs(measurement, reference, u_applied)?;
+        let elapsed_s = measurement.elapsed_s(self.h);
+        let g = &self.gains;
+        let mut integral = self.integral;
+        let mut rate = self.rate;
+        let mut u = [0.0; CHANNELS];
+        let mut rates = [0.0; CHANNELS];
+        for i in 0..CHANNELS {
+            let e = reference.pos[i] - measurement.q[i];
+            let y_dot = rate[i].update(measurement.q[i], elapsed_s);
+            rates[i] = y_dot;
+            let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
+            // eq. (55), with clamping anti-windup on the integral.
+            integral[i] =
+                self.clamped_integral(i, integral[i] + g.ki[i] * elapsed_s * e, integral[i], pd);
+            u[i] = self.limits.clamp(i, pd + integral[i]);
+        }
+        check_result("control output", &u)?;
+        check_result("PID integral", &integral)?;
+        check_result("PID rate estimate", &rates)?;
+        self.integral = integral;
+        self.rate = rate;
+        Ok(ControlOutput {
+            u,
+            diagnostics: Default::default(),
+        })
+    }
+}

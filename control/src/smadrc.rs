@@ -1,0 +1,135 @@
+//! SMADRC (eq. 26-33) with fixed gains, and FSMADRC: the same law with the fuzzy tuner
+//! choosing `k` and `w_o` for each channel every tick (section 3.2, Fig. 4).
+
+use crate::CHANNELS;
+
+use super::adrc::{LawOutput, ObserverBank};
+use super::config::{ControllerKind, FsmadrcGains, SmadrcGains};
+use super::sliding::SlidingSurface;
+use super::tuner::FuzzyTuner;
+use super::{ControlOutput, Controller, Measurement, NonFiniteInput, OutputLimits};
+use crate::reference::ReferenceSample;
+
+/// The paper's controller.
+///
+/// Each tick and channel: the observer is corrected with the measurement and the applied
+/// input, using the bandwidth chosen last tick; the tuner reads `e = r - y` (measured) and
+/// `e_dot = r' - z2` (the ADRC family measures position only) and chooses `k`, used at once by
+/// the sliding-mode law, and `w_o`, used from the next correction on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fsmadrc {
+    observers: ObserverBank,
+    surfaces: [SlidingSurface; CHANNELS],
+    tuners: [FuzzyTuner; CHANNELS],
+    limits: OutputLimits,
+}
+
+impl Fsmadrc {
+    /// `gains`, `b0` and `h` as checked by the config; `limits` the effective output limits.
+    pub fn new(gains: &FsmadrcGains, b0: &[f64; CHANNELS], h: f64, limits: OutputLimits) -> Self {
+        let tuners: [FuzzyTuner; CHANNELS] =
+            std::array::from_fn(|i| FuzzyTuner::new(&gains.ranges(i)));
+        Self {
+            observers: ObserverBank::new(&Self::resting_bandwidths(&tuners), b0, h),
+            surfaces: gains.c.map(SlidingSurface::new),
+            tuners,
+            limits,
+        }
+    }
+
+    /// Until the tuner has seen an error, the observers run at the bandwidth it gives on the
+    /// reference (`e = e_dot = 0`).
+    fn resting_bandwidths(tuners: &[FuzzyTuner; CHANNELS]) -> [f64; CHANNELS] {
+        tuners.map(|t| t.tune(0.0, 0.0).w_o)
+    }
+}
+
+impl Controller for Fsmadrc {
+    fn name(&self) -> &'static str {
+        ControllerKind::Fsmadrc.name()
+    }
+
+    fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
+        self.observers.reset(measurement, u_prev);
+        self.observers
+            .set_bandwidths(&Self::resting_bandwidths(&self.tuners));
+    }
+
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        self.observers.resume(measurement, u_applied);
+    }
+
+    fn step(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+    ) -> Result<ControlOutput, NonFiniteInput> {
+        let (surfaces, tuners) = (&self.surfaces, &self.tuners);
+        self.observers.step(
+            &self.limits,
+            measurement,
+            reference,
+            u_applied,
+            |i, leso, z, r, y| {
+                let gains = tuners[i].tune(r.pos - y, r.vel - z[1]);
+                let u = surfaces[i].control(gains.k, leso.b0(), z, r);
+                leso.set_bandwidth(gains.w_o);
+                LawOutput { u, k: gains.k }
+            },
+        )
+    }
+}
+
+/// SMADRC with fixed `k` and `w_o` per channel (ablation of the tuner).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Smadrc {
+    observers: ObserverBank,
+    surfaces: [SlidingSurface; CHANNELS],
+    k: [f64; CHANNELS],
+    limits: OutputLimits,
+}
+
+impl Smadrc {
+    pub fn new(gains: &SmadrcGains, b0: &[f64; CHANNELS], h: f64, limits: OutputLimits) -> Self {
+        Self {
+            observers: ObserverBank::new(&gains.w_o, b0, h),
+            surfaces: gains.c.map(SlidingSurface::new),
+            k: gains.k,
+            limits,
+        }
+    }
+}
+
+impl Controller for Smadrc {
+    fn name(&self) -> &'static str {
+        ControllerKind::Smadrc.name()
+    }
+
+    fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
+        self.observers.reset(measurement, u_prev);
+    }
+
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        self.observers.resume(measurement, u_applied);
+    }
+
+    fn step(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+    ) -> Result<ControlOutput, NonFiniteInput> {
+        let (surfaces, k) = (&self.surfaces, &self.k);
+        self.observers.step(
+            &self.limits,
+            measurement,
+            reference,
+            u_applied,
+            |i, leso, z, r, _| LawOutput {
+                u: surfaces[i].control(k[i], leso.b0(), z, r),
+                k: k[i],
+            },
+        )
+    }
+}

@@ -1,0 +1,105 @@
+//! The real-time path allocates nothing: 10,000 closed-loop steps of every controller under a
+//! counting global allocator that counts only the stepping thread (the harness's own threads
+//! allocate as they please).
+
+mod control_support;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use auvms_control::reference::ReferenceSample;
+use auvms_control::CHANNELS;
+use auvms_control::{AnyController, Controller, ControllerConfig, ControllerKind};
+use control_support::{DoubleIntegrator, H};
+
+struct CountingAllocator;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from `alloc` above with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: as for `alloc` and `dealloc`.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+const STEPS: usize = 10_000;
+const LIMITS: [f64; CHANNELS] = [
+    1000.0, 1000.0, 1000.0, 300.0, 300.0, 300.0, 150.0, 150.0, 150.0,
+];
+
+#[test]
+fn ten_thousand_steps_of_every_controller_allocate_nothing() {
+    // The counter does count.
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    let probe = std::hint::black_box(vec![0u8; 16]);
+    COUNTING.with(|c| c.set(false));
+    assert!(ALLOCATIONS.load(Ordering::Relaxed) > before);
+    drop(probe);
+
+    for kind in ControllerKind::ALL {
+        let config = ControllerConfig::default_for(kind);
+        let mut controller = AnyController::from_config(&config, &LIMITS).expect("shipped config");
+        let mut plant = DoubleIntegrator::at_rest(config.b0, [0.0; CHANNELS], LIMITS);
+        let mut applied = [0.0; CHANNELS];
+        let mut refused = 0usize;
+
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        controller.reset(&plant.measure(), &applied);
+        COUNTING.with(|c| c.set(true));
+        for k in 0..STEPS {
+            // A moving reference with large swings, so the tuner, the limits and the
+            // anti-windup all see work; a NaN every 1000 ticks exercises the refusal path.
+            let t = k as f64 * H;
+            let phase = 2.0 * std::f64::consts::PI * 0.5 * t;
+            let reference = ReferenceSample {
+                pos: [0.4 * phase.sin(); CHANNELS],
+                vel: [0.4 * std::f64::consts::PI * phase.cos(); CHANNELS],
+                acc: [0.0; CHANNELS],
+            };
+            let mut measurement = plant.measure();
+            if k % 1000 == 999 {
+                measurement.q[k % CHANNELS] = f64::NAN;
+            }
+            match controller.step(&measurement, &reference, &applied) {
+                Ok(out) => applied = plant.advance(&out.u, &[0.3; CHANNELS]),
+                Err(_) => refused += 1,
+            }
+        }
+        COUNTING.with(|c| c.set(false));
+        let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+
+        assert_eq!(
+            allocations, 0,
+            "{kind}: {allocations} allocations in {STEPS} steps"
+        );
+        assert_eq!(refused, STEPS / 1000, "{kind}");
+    }
+}

@@ -1,0 +1,155 @@
+//! The `auvms-plant serve` config file: model, scenario, seed, pacing, thresholds.
+//!
+//! The defaults are the embedded `auvms-plant.toml`; a config file names only the keys it
+//! changes. Unknown keys are refused; errors name the file, the key and what is allowed.
+
+use auvms_config::ConfigFile;
+use std::path::{Path, PathBuf};
+
+use auvms_config::{check_range, ConfigError};
+use auvms_scenario::Scenario;
+use ipc_types::ServiceNames;
+use serde::{Deserialize, Serialize};
+
+use auvms_runtime::rt_setup::RtConfig;
+use auvms_runtime::LoopMode;
+
+/// The embedded default config, as shipped.
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../auvms-plant.toml");
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantConfig {
+    pub mode: LoopMode,
+    pub service_prefix: String,
+    /// Model file; the embedded default model when absent.
+    pub model: Option<PathBuf>,
+    /// `task1`, `task2` or a scenario file.
+    pub scenario: String,
+    /// Overrides the scenario's seed.
+    pub seed: Option<u64>,
+    /// Overrides the scenario's duration, s; payload events that would begin after it are
+    /// dropped.
+    pub duration_s: Option<f64>,
+    /// 0: a fresh id per start.
+    pub run_id: u64,
+    pub command_timeout_ms: f64,
+    pub lockstep_wait_ms: u64,
+    pub start_delay_ms: u64,
+    pub rt: RtConfig,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        Self {
+            mode: LoopMode::Realtime,
+            service_prefix: ipc_types::service::DEFAULT_PREFIX.to_owned(),
+            model: None,
+            scenario: "task1".to_owned(),
+            seed: None,
+            duration_s: None,
+            run_id: 0,
+            command_timeout_ms: 5.0,
+            lockstep_wait_ms: 2000,
+            start_delay_ms: 10,
+            rt: RtConfig::default(),
+        }
+    }
+}
+
+impl PlantConfig {
+    pub fn embedded() -> Result<Self, ConfigError> {
+        Self::from_toml_str(
+            DEFAULT_CONFIG_TOML,
+            Path::new("<embedded auvms-plant.toml>"),
+        )
+    }
+
+    /// The scenario with this config's overrides applied.
+    pub fn scenario(&self) -> Result<Scenario, ConfigError> {
+        let mut scenario = auvms_scenario::load_scenario(&self.scenario)?;
+        if let Some(seed) = self.seed {
+            scenario.seed = seed;
+        }
+        if let Some(duration) = self.duration_s {
+            // A shortened run keeps the payload events that begin within it.
+            scenario.duration_s = duration;
+            scenario.payload.retain(|p| p.attach_s <= duration);
+        }
+        scenario
+            .validate()
+            .map_err(|e| e.in_file(Path::new(&self.scenario)))?;
+        Ok(scenario)
+    }
+
+    /// The model parameters.
+    pub fn model(&self) -> Result<plant_sim::ModelParams, ConfigError> {
+        match &self.model {
+            Some(path) => plant_sim::load_model(path),
+            None => Ok(plant_sim::default_model()),
+        }
+    }
+}
+
+impl ConfigFile for PlantConfig {
+    fn validate(&self) -> Result<(), ConfigError> {
+        ServiceNames::new(&self.service_prefix).map_err(|e| {
+            ConfigError::invalid("service_prefix", &self.service_prefix, e.to_string())
+        })?;
+        if let Some(duration) = self.duration_s {
+            check_range("duration_s", duration, 1e-3, 86_400.0)?;
+        }
+        // Below two periods even a command answering the last state would time out.
+        check_range("command_timeout_ms", self.command_timeout_ms, 2.0, 10_000.0)?;
+        check_range(
+            "lockstep_wait_ms",
+            self.lockstep_wait_ms as f64,
+            1.0,
+            600_000.0,
+        )?;
+        check_range("start_delay_ms", self.start_delay_ms as f64, 0.0, 60_000.0)?;
+        self.rt.validate("rt")?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_config_file_says_what_the_defaults_are() {
+        assert_eq!(PlantConfig::embedded().unwrap(), PlantConfig::default());
+    }
+
+    #[test]
+    fn a_printed_config_reads_back_unchanged() {
+        let config = PlantConfig {
+            seed: Some(7),
+            duration_s: Some(5.0),
+            ..PlantConfig::default()
+        };
+        let back = PlantConfig::from_toml_str(&config.to_toml(), Path::new("printed")).unwrap();
+        assert_eq!(back, config);
+    }
+
+    #[test]
+    fn a_negative_command_timeout_is_refused_with_its_key() {
+        let error = PlantConfig::from_toml_str("command_timeout_ms = -1.0\n", Path::new("p.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("p.toml") && error.contains("command_timeout_ms"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn the_duration_override_shortens_the_scenario() {
+        let config = PlantConfig {
+            duration_s: Some(5.0),
+            ..PlantConfig::default()
+        };
+        assert_eq!(config.scenario().unwrap().duration_s, 5.0);
+    }
+}

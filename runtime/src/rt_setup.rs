@@ -1,0 +1,256 @@
+//! Real-time set-up of the calling thread: SCHED_FIFO, CPU pinning, locked memory, the CPU held
+//! out of deep idle states, and a 1 ns timer slack.
+//!
+//! Each step is best-effort (a failure is logged as a warning and the loop runs anyway, with
+//! worse timing) unless the caller asks for all of them to be mandatory (`--require-rt`).
+//! The returned [`RtGuard`] must live as long as the loop: it holds `/dev/cpu_dma_latency` open,
+//! and the kernel drops the latency request when the file is closed.
+
+use std::fs::File;
+use std::io::Write;
+
+use serde::{Deserialize, Serialize};
+use thread_priority::{
+    RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+};
+
+/// RT settings of a config file's `[rt]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RtConfig {
+    /// SCHED_FIFO priority of the loop thread, 1..=99; 0 leaves the normal scheduler.
+    #[serde(default = "default_priority")]
+    pub fifo_priority: u8,
+    /// CPU to pin the loop thread to (an index into the online CPUs); none leaves it free.
+    #[serde(default)]
+    pub cpu: Option<usize>,
+    /// `mlockall(MCL_CURRENT | MCL_FUTURE)`: no page fault on the loop's path.
+    #[serde(default = "yes")]
+    pub lock_memory: bool,
+    /// Hold `/dev/cpu_dma_latency` at 0 while the loop runs, so that an idle CPU does not
+    /// enter a deep C-state (on this kind of VM, a halted vCPU costs tens of us to wake).
+    #[serde(default = "yes")]
+    pub hold_cpu_dma_latency: bool,
+    /// `PR_SET_TIMERSLACK` in ns; the default 50 us slack would blur every wake-up.
+    #[serde(default = "default_timer_slack_ns")]
+    pub timer_slack_ns: u64,
+}
+
+fn default_priority() -> u8 {
+    80
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn default_timer_slack_ns() -> u64 {
+    1
+}
+
+impl Default for RtConfig {
+    fn default() -> Self {
+        Self {
+            fifo_priority: default_priority(),
+            cpu: None,
+            lock_memory: true,
+            hold_cpu_dma_latency: true,
+            timer_slack_ns: default_timer_slack_ns(),
+        }
+    }
+}
+
+impl RtConfig {
+    /// Checks the ranges; `key_prefix` is the table's name in the config file (`rt`).
+    pub fn validate(&self, key_prefix: &str) -> Result<(), auvms_config::ConfigError> {
+        if self.fifo_priority > 99 {
+            return Err(auvms_config::ConfigError::invalid(
+                format!("{key_prefix}.fifo_priority"),
+                self.fifo_priority,
+                "allowed: 0 (normal scheduling) or a SCHED_FIFO priority 1..=99",
+            ));
+        }
+        if self.timer_slack_ns == 0 {
+            return Err(auvms_config::ConfigError::invalid(
+                format!("{key_prefix}.timer_slack_ns"),
+                self.timer_slack_ns,
+                "allowed: at least 1 (0 would restore the default slack of 50 us)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One RT step that could not be done.
+#[derive(Debug, thiserror::Error)]
+pub enum RtSetupError {
+    #[error("SCHED_FIFO priority {priority}: {reason} (needs root or CAP_SYS_NICE / LimitRTPRIO)")]
+    Scheduler { priority: u8, reason: String },
+    #[error("pinning to CPU {cpu}: {reason}")]
+    Affinity { cpu: usize, reason: String },
+    #[error("mlockall: {0} (needs root or CAP_IPC_LOCK / LimitMEMLOCK=infinity)")]
+    LockMemory(std::io::Error),
+    #[error("/dev/cpu_dma_latency: {0}")]
+    CpuDmaLatency(std::io::Error),
+    #[error("timer slack {slack_ns} ns: {source}")]
+    TimerSlack {
+        slack_ns: u64,
+        source: std::io::Error,
+    },
+}
+
+/// What the set-up achieved; kept alive for the life of the loop.
+#[derive(Debug, Default)]
+pub struct RtGuard {
+    cpu_dma_latency: Option<File>,
+    pub fifo_priority: Option<u8>,
+    pub cpu: Option<usize>,
+    pub memory_locked: bool,
+    pub timer_slack_ns: Option<u64>,
+}
+
+impl RtGuard {
+    pub fn holds_cpu_dma_latency(&self) -> bool {
+        self.cpu_dma_latency.is_some()
+    }
+
+    /// One line for the start-up log.
+    pub fn summary(&self) -> String {
+        format!(
+            "SCHED_FIFO {}, CPU {}, mlockall {}, cpu_dma_latency {}, timer slack {}",
+            self.fifo_priority
+                .map_or("off".to_owned(), |p| format!("priority {p}")),
+            self.cpu.map_or("not pinned".to_owned(), |c| c.to_string()),
+            if self.memory_locked { "on" } else { "off" },
+            if self.holds_cpu_dma_latency() {
+                "held at 0"
+            } else {
+                "not held"
+            },
+            self.timer_slack_ns
+                .map_or("default".to_owned(), |s| format!("{s} ns")),
+        )
+    }
+}
+
+/// Applies `config` to the calling thread (and, for `mlockall`, the whole process).
+///
+/// With `required`, the first failing step is returned as the error; otherwise every failure is
+/// logged as a warning and skipped.
+pub fn apply_to_current_thread(config: &RtConfig, required: bool) -> Result<RtGuard, RtSetupError> {
+    let mut guard = RtGuard::default();
+    let outcome = |result: Result<(), RtSetupError>| -> Result<(), RtSetupError> {
+        match result {
+            Err(e) if required => Err(e),
+            Err(e) => {
+                tracing::warn!("real-time set-up step skipped: {e}");
+                Ok(())
+            }
+            Ok(()) => Ok(()),
+        }
+    };
+
+    outcome(set_timer_slack(config.timer_slack_ns).map(|()| {
+        guard.timer_slack_ns = Some(config.timer_slack_ns);
+    }))?;
+    if config.lock_memory {
+        outcome(lock_memory().map(|()| guard.memory_locked = true))?;
+    }
+    if config.hold_cpu_dma_latency {
+        outcome(hold_cpu_dma_latency_at_zero().map(|file| guard.cpu_dma_latency = Some(file)))?;
+    }
+    if let Some(cpu) = config.cpu {
+        outcome(pin_to_cpu(cpu).map(|()| guard.cpu = Some(cpu)))?;
+    }
+    if config.fifo_priority > 0 {
+        outcome(set_fifo_priority(config.fifo_priority).map(|()| {
+            guard.fifo_priority = Some(config.fifo_priority);
+        }))?;
+    }
+    Ok(guard)
+}
+
+/// Returns the calling thread to ordinary scheduling: SCHED_OTHER and every CPU.
+///
+/// A thread inherits its creator's scheduling policy, priority and CPU mask, so a helper that a
+/// real-time loop thread starts (file writers, the log thread, the watchdog) would otherwise
+/// compete with the loop at its own SCHED_FIFO priority on its own core. Each such helper calls
+/// this first. Best effort: a helper that stays at the loop's priority is slower to be
+/// scheduled, not wrong.
+pub fn demote_current_thread() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: plain syscalls on the calling thread (pid 0) with a valid, initialised argument.
+    unsafe {
+        libc::sched_setscheduler(0, libc::SCHED_OTHER, &param);
+        let mut all: libc::cpu_set_t = std::mem::zeroed();
+        let cpus = libc::sysconf(libc::_SC_NPROCESSORS_CONF).clamp(1, libc::CPU_SETSIZE as i64);
+        for cpu in 0..cpus as usize {
+            libc::CPU_SET(cpu, &mut all);
+        }
+        libc::sched_setaffinity(0, size_of::<libc::cpu_set_t>(), &all);
+    }
+}
+
+fn set_timer_slack(slack_ns: u64) -> Result<(), RtSetupError> {
+    // SAFETY: PR_SET_TIMERSLACK takes one unsigned long argument and touches no memory.
+    let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, slack_ns as libc::c_ulong, 0, 0, 0) };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(RtSetupError::TimerSlack {
+            slack_ns,
+            source: std::io::Error::last_os_error(),
+        })
+    }
+}
+
+fn lock_memory() -> Result<(), RtSetupError> {
+    // SAFETY: mlockall takes flags only.
+    let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(RtSetupError::LockMemory(std::io::Error::last_os_error()))
+    }
+}
+
+/// Writes a 32-bit 0 to `/dev/cpu_dma_latency`; the request holds while the file is open.
+fn hold_cpu_dma_latency_at_zero() -> Result<File, RtSetupError> {
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .map_err(RtSetupError::CpuDmaLatency)?;
+    file.write_all(&0_i32.to_ne_bytes())
+        .map_err(RtSetupError::CpuDmaLatency)?;
+    Ok(file)
+}
+
+fn pin_to_cpu(cpu: usize) -> Result<(), RtSetupError> {
+    let cores = core_affinity::get_core_ids().unwrap_or_default();
+    let Some(&core) = cores.get(cpu) else {
+        return Err(RtSetupError::Affinity {
+            cpu,
+            reason: format!("only {} CPUs are available to this process", cores.len()),
+        });
+    };
+    if core_affinity::set_for_current(core) {
+        Ok(())
+    } else {
+        Err(RtSetupError::Affinity {
+            cpu,
+            reason: "sched_setaffinity refused".to_owned(),
+        })
+    }
+}
+
+fn set_fifo_priority(priority: u8) -> Result<(), RtSetupError> {
+    let scheduler_error = |reason: String| RtSetupError::Scheduler { priority, reason };
+    let value =
+        ThreadPriorityValue::try_from(priority).map_err(|e| scheduler_error(e.to_string()))?;
+    thread_priority::set_thread_priority_and_policy(
+        thread_priority::thread_native_id(),
+        ThreadPriority::Crossplatform(value),
+        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+    )
+    .map_err(|e| scheduler_error(format!("{e:?}")))
+}

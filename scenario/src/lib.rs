@@ -1,0 +1,255 @@
+//! Scenario files: what one run is.
+//!
+//! The plant reads the initial state, payload events, current, other disturbance and the
+//! duration; the controller reads the reference and the actuator limits. Both read the same
+//! file, so a scenario is data, not code (`scenarios/task1.toml`, `scenarios/task2.toml`).
+//!
+//! Units: SI throughout (m, rad, s, kg, N, N m) unless a key's name says otherwise
+//! (`heading_deg`). Channel order is `q = [x, y, z, phi, theta, psi, th1, th2, th3]`.
+
+use serde::{Deserialize, Serialize};
+
+use auvms_config::{check_positive, check_range, ConfigError};
+use auvms_control::CHANNELS;
+
+pub use auvms_control::reference::ChannelTrajectory;
+
+/// One run: where it starts, what to follow, what happens to the vehicle on the way.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name used in reports (`task1`).
+    pub name: String,
+    /// One line for humans.
+    #[serde(default)]
+    pub description: String,
+    /// Length of the run, s. Allowed: (0, 86400].
+    pub duration_s: f64,
+    /// Seed of the current's and the disturbance's random processes.
+    #[serde(default)]
+    pub seed: u64,
+    pub initial: InitialState,
+    /// Reference trajectory per channel, nine entries in channel order.
+    pub reference: [ChannelTrajectory; CHANNELS],
+    /// Payloads picked up and dropped off at the end effector.
+    #[serde(default)]
+    pub payload: Vec<PayloadEvent>,
+    #[serde(default)]
+    pub current: CurrentSpec,
+    #[serde(default)]
+    pub disturbance: DisturbanceSpec,
+    /// Actuator limit per channel in q-coordinates, |u_i| <= limit_i (N for x, y, z; N m for
+    /// the angles and joints). Allowed: each in (0, 1e6].
+    pub actuator_limits: [f64; CHANNELS],
+}
+
+/// Initial generalized coordinates and rates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialState {
+    /// `q(0)`: m and rad.
+    pub q: [f64; CHANNELS],
+    /// `q'(0)`: m/s and rad/s; zero when omitted.
+    #[serde(default)]
+    pub qd: [f64; CHANNELS],
+}
+
+/// A payload rigidly attached at the end effector between `attach_s` and `detach_s`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadEvent {
+    /// Allowed: (0, 1000] kg.
+    pub mass_kg: f64,
+    /// Allowed: [100, 50000] kg/m^3; its volume sets its buoyancy.
+    pub density_kg_m3: f64,
+    /// Run time of pick-up, s.
+    pub attach_s: f64,
+    /// Run time of drop-off, s; kept to the end of the run when omitted.
+    #[serde(default)]
+    pub detach_s: Option<f64>,
+}
+
+/// The ocean current: speed and direction, each a bounded first-order Gauss-Markov process
+/// (paper eq. 5) about its mean, or constant when `gauss_markov` is off.
+///
+/// The current's earth-frame (NED) velocity is
+/// `V [cos(el) cos(hd), cos(el) sin(hd), sin(el)]` with `hd` the heading (the direction the water
+/// flows towards, clockwise from north = x) and `el` the elevation (positive downwards).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurrentSpec {
+    /// Mean speed, m/s. Allowed: [0, 5].
+    #[serde(default)]
+    pub speed_m_s: f64,
+    /// Mean heading, degrees clockwise from north.
+    #[serde(default)]
+    pub heading_deg: f64,
+    /// Mean elevation, degrees, positive down. Allowed: [-90, 90].
+    #[serde(default)]
+    pub elevation_deg: f64,
+    /// Random variation about the means; off when omitted.
+    #[serde(default)]
+    pub gauss_markov: Option<CurrentGaussMarkov>,
+}
+
+impl Default for CurrentSpec {
+    fn default() -> Self {
+        Self {
+            speed_m_s: 0.0,
+            heading_deg: 0.0,
+            elevation_deg: 0.0,
+            gauss_markov: None,
+        }
+    }
+}
+
+/// Parameters of the three Gauss-Markov states of the current.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurrentGaussMarkov {
+    pub speed: GaussMarkov,
+    pub heading: GaussMarkov,
+    pub elevation: GaussMarkov,
+}
+
+/// `x' = -mu (x - m) + w`, discretised exactly:
+/// `x <- m + exp(-mu h)(x - m) + sigma sqrt(1 - exp(-2 mu h)) N(0, 1)`, then clamped to
+/// `[m - bound, m + bound]`. `sigma` is the stationary standard deviation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaussMarkov {
+    /// Inverse correlation time, 1/s. Allowed: (0, 1000].
+    pub mu_per_s: f64,
+    /// Stationary standard deviation, in the state's unit (m/s or degrees). Allowed: [0, 1e3].
+    pub sigma: f64,
+    /// Largest departure from the mean, same unit. Allowed: [0, 1e3].
+    pub bound: f64,
+}
+
+/// Other disturbance `tau_o` (paper eq. 9), generalized forces in q-coordinates added to the
+/// input. Off by default.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceSpec {
+    #[serde(default)]
+    pub sinusoids: Vec<Sinusoid>,
+    #[serde(default)]
+    pub noise: Option<BandLimitedNoise>,
+}
+
+/// `amplitude * sin(2 pi frequency_hz t + phase_rad)` on one channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sinusoid {
+    /// Allowed: 0..=8.
+    pub channel: usize,
+    /// N or N m.
+    pub amplitude: f64,
+    /// Allowed: [0, 500] Hz.
+    pub frequency_hz: f64,
+    #[serde(default)]
+    pub phase_rad: f64,
+}
+
+/// White noise through a first-order low-pass at `bandwidth_hz`, per channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BandLimitedNoise {
+    /// Stationary standard deviation per channel, N or N m. Allowed: each in [0, 1e4].
+    pub std: [f64; CHANNELS],
+    /// Allowed: (0, 500] Hz.
+    pub bandwidth_hz: f64,
+}
+
+impl Scenario {
+    /// Checks every value against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check_positive("duration_s", self.duration_s, 86_400.0)?;
+        for i in 0..CHANNELS {
+            check_range(&format!("initial.q[{i}]"), self.initial.q[i], -1e6, 1e6)?;
+            check_range(&format!("initial.qd[{i}]"), self.initial.qd[i], -1e3, 1e3)?;
+            check_positive(
+                &format!("actuator_limits[{i}]"),
+                self.actuator_limits[i],
+                1e6,
+            )?;
+        }
+        for (i, trajectory) in self.reference.iter().enumerate() {
+            trajectory.validate(&format!("reference[{i}]"))?;
+        }
+        for (i, p) in self.payload.iter().enumerate() {
+            let key = |k: &str| format!("payload[{i}].{k}");
+            check_positive(&key("mass_kg"), p.mass_kg, 1000.0)?;
+            check_range(&key("density_kg_m3"), p.density_kg_m3, 100.0, 50_000.0)?;
+            check_range(&key("attach_s"), p.attach_s, 0.0, self.duration_s)?;
+            if let Some(detach) = p.detach_s {
+                check_range(&key("detach_s"), detach, p.attach_s, f64::MAX)?;
+            }
+        }
+        let c = &self.current;
+        check_range("current.speed_m_s", c.speed_m_s, 0.0, 5.0)?;
+        check_range("current.heading_deg", c.heading_deg, -360.0, 360.0)?;
+        check_range("current.elevation_deg", c.elevation_deg, -90.0, 90.0)?;
+        if let Some(gm) = &c.gauss_markov {
+            for (name, g) in [
+                ("speed", &gm.speed),
+                ("heading", &gm.heading),
+                ("elevation", &gm.elevation),
+            ] {
+                let key = |k: &str| format!("current.gauss_markov.{name}.{k}");
+                check_positive(&key("mu_per_s"), g.mu_per_s, 1000.0)?;
+                check_range(&key("sigma"), g.sigma, 0.0, 1e3)?;
+                check_range(&key("bound"), g.bound, 0.0, 1e3)?;
+            }
+        }
+        for (i, s) in self.disturbance.sinusoids.iter().enumerate() {
+            let key = |k: &str| format!("disturbance.sinusoids[{i}].{k}");
+            if s.channel >= CHANNELS {
+                return Err(ConfigError::invalid(
+                    key("channel"),
+                    s.channel,
+                    "allowed: a channel index 0..=8",
+                ));
+            }
+            check_range(&key("amplitude"), s.amplitude, -1e6, 1e6)?;
+            check_range(&key("frequency_hz"), s.frequency_hz, 0.0, 500.0)?;
+            check_range(&key("phase_rad"), s.phase_rad, -1e3, 1e3)?;
+        }
+        if let Some(n) = &self.disturbance.noise {
+            for i in 0..CHANNELS {
+                check_range(&format!("disturbance.noise.std[{i}]"), n.std[i], 0.0, 1e4)?;
+            }
+            check_positive("disturbance.noise.bandwidth_hz", n.bandwidth_hz, 500.0)?;
+        }
+        Ok(())
+    }
+}
+
+/// The scenarios that ship with the project, embedded so that every binary can run them
+/// without a file.
+pub mod builtin {
+    /// Paper Task I (`scenarios/task1.toml`).
+    pub const TASK1_TOML: &str = include_str!("../../scenarios/task1.toml");
+    /// Paper Task II (`scenarios/task2.toml`).
+    pub const TASK2_TOML: &str = include_str!("../../scenarios/task2.toml");
+
+    /// The embedded scenario called `name`, as TOML text.
+    pub fn toml(name: &str) -> Option<&'static str> {
+        match name {
+            "task1" => Some(TASK1_TOML),
+            "task2" => Some(TASK2_TOML),
+            _ => None,
+        }
+    }
+}
+
+/// Reads a scenario: `task1` / `task2` name an embedded one, anything else is a file path.
+pub fn load_scenario(name_or_path: &str) -> Result<Scenario, ConfigError> {
+    let path = std::path::Path::new(name_or_path);
+    let scenario: Scenario = match builtin::toml(name_or_path) {
+        Some(text) => auvms_config::parse_toml(text, path)?,
+        None => auvms_config::load_toml(path)?,
+    };
+    scenario.validate().map_err(|e| e.in_file(path))?;
+    Ok(scenario)
+}
