@@ -6,6 +6,5 @@
 //! never links the plant simulator.
 
 pub mod config;
-pub mod ipc;
 pub mod rt;
 pub mod timing;

@@ -26,8 +26,8 @@ use ipc_types::{CommandMode, ControlCommand, HeaderError, ServiceNames, StateFla
 
 use crate::config::PlantConfig;
 use crate::inject::{self, Fault, FaultPlan};
-use crate::state::{write_state, StateStamp};
-use auvms_ipc::{EventWait, IpcError, Listener, Notifier, Publisher, Subscriber};
+use crate::state::{state_message, StateStamp};
+use auvms_ipc::{EventWait, IpcError, PlantPorts};
 use auvms_runtime::clock::{Clock, MonotonicClock, TickSchedule};
 use auvms_runtime::notify;
 use auvms_runtime::rt_setup::{self, RtSetupError};
@@ -74,52 +74,6 @@ struct HeldCommand {
     safe: bool,
 }
 
-/// The plant's ports; created on the loop's thread.
-struct PlantPorts {
-    state: Publisher<ipc_types::PlantState>,
-    state_notifier: Notifier,
-    command: Subscriber<ControlCommand>,
-    command_listener: Listener,
-}
-
-impl PlantPorts {
-    fn open(
-        names: &ServiceNames,
-    ) -> Result<
-        (
-            iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
-            Self,
-        ),
-        IpcError,
-    > {
-        let node = auvms_ipc::create_node("auvms-plant")?;
-        let s = auvms_ipc::open_services(&node, names)?;
-        let ports = Self {
-            state: s
-                .state
-                .publisher_builder()
-                .create()
-                .map_err(|e| auvms_ipc::port_error(&names.plant_state(), e))?,
-            state_notifier: s
-                .state_event
-                .notifier_builder()
-                .create()
-                .map_err(|e| auvms_ipc::port_error(&names.plant_state_event(), e))?,
-            command: s
-                .command
-                .subscriber_builder()
-                .create()
-                .map_err(|e| auvms_ipc::port_error(&names.controller_command(), e))?,
-            command_listener: s
-                .command_event
-                .listener_builder()
-                .create()
-                .map_err(|e| auvms_ipc::port_error(&names.controller_command_event(), e))?,
-        };
-        Ok((node, ports))
-    }
-}
-
 /// Commands as they arrive, and the round trip of the last state published.
 struct CommandInbox {
     run_id: u64,
@@ -134,7 +88,7 @@ struct CommandInbox {
 impl CommandInbox {
     /// Takes the newest command waiting, if any, and timestamps its arrival.
     fn take(&mut self, ports: &PlantPorts, clock: &impl Clock, summary: &mut PlantRunSummary) {
-        let Ok(Some(command)) = auvms_ipc::receive_latest(&ports.command) else {
+        let Ok(Some(command)) = ports.latest_command() else {
             return;
         };
         let arrival_ns = clock.now_ns();
@@ -216,7 +170,7 @@ pub fn serve(
     let rt = rt_setup::apply_to_current_thread(&config.rt, require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
     auvms_runtime::alloc::recycle_on_this_thread();
-    let (_node, ports) = PlantPorts::open(&names)?;
+    let ports = PlantPorts::open(&names, "auvms-plant")?;
     let clock = MonotonicClock::new();
     let mut faults = FaultPlan::new(faults);
     if !faults.is_empty() {
@@ -268,7 +222,7 @@ pub fn serve(
                 // (and its arrival timestamped) before its notification is consumed; see
                 // `auvms_ipc::wait_for_notification_until` for why the second read is needed.
                 let deadline = schedule.next_deadline_ns();
-                let listener = &ports.command_listener;
+                let listener = ports.command_listener();
                 loop {
                     inbox.take(&ports, &clock, &mut summary);
                     auvms_ipc::drain_events(listener);
@@ -285,7 +239,7 @@ pub fn serve(
             }
             LoopMode::Lockstep if seq > 0 => {
                 let give_up = clock.now_ns() + lockstep_wait_ns;
-                let listener = &ports.command_listener;
+                let listener = ports.command_listener();
                 let answered =
                     |inbox: &CommandInbox| inbox.held.is_some_and(|c| c.state_seq == seq - 1);
                 loop {
@@ -353,15 +307,9 @@ pub fn serve(
             last_command_age_ns,
             flags: mode_flag | timeout_flag | end_flag | fault_flag,
         };
-        let published = auvms_ipc::publish_with(&ports.state, |slot| {
-            stamp.publish_time_ns = clock.now_ns();
-            write_state(slot, &snapshot, &stamp);
-        });
-        match published {
-            Ok(()) => {
-                summary.states_published += 1;
-                let _ = ports.state_notifier.notify();
-            }
+        stamp.publish_time_ns = clock.now_ns();
+        match ports.publish_state(&state_message(&snapshot, &stamp)) {
+            Ok(()) => summary.states_published += 1,
             Err(_) => summary.publish_failures += 1,
         }
         inbox.last_state_seq = seq;

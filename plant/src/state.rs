@@ -1,10 +1,8 @@
 //! The [`PlantState`] message built from a [`PlantSnapshot`].
 //!
-//! The plant process writes it into shared memory; the in-process runner of the daemon builds
+//! The plant process publishes it over shared memory; the in-process runner builds
 //! the same message with the same function, so both paths hand the controller bit-identical
 //! inputs.
-
-use std::mem::MaybeUninit;
 
 use ipc_types::{Header, PlantState, StateFlags};
 
@@ -46,13 +44,4 @@ pub fn state_message(snapshot: &PlantSnapshot, stamp: &StateStamp) -> PlantState
         flags,
         reserved: 0,
     }
-}
-
-/// Writes the message for `snapshot` into a loaned sample.
-pub fn write_state(
-    slot: &mut MaybeUninit<PlantState>,
-    snapshot: &PlantSnapshot,
-    stamp: &StateStamp,
-) {
-    slot.write(state_message(snapshot, stamp));
 }

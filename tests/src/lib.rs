@@ -6,8 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use auvms_ipc::Subscriber;
-use iceoryx2::prelude::{ipc, Node};
+use auvms_ipc::ObserverPorts;
 use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
 
 /// The folder of the workspace's binaries: the test executable lives in `target/<profile>/deps`.
@@ -167,34 +166,23 @@ impl Drop for ChildGuard {
 
 /// Subscribes to a deployment's telemetry and keeps every sample.
 pub struct TelemetryRecorder {
-    _node: Node<ipc::Service>,
-    subscriber: Subscriber<Telemetry>,
+    ports: ObserverPorts,
     pub samples: Vec<Telemetry>,
 }
 
 impl TelemetryRecorder {
     pub fn new(prefix: &str) -> Self {
         let names = ServiceNames::new(prefix).expect("test prefixes are valid");
-        let node = auvms_ipc::create_node("auvms-test-recorder").expect("node");
-        let s = auvms_ipc::open_services(&node, &names).expect("services");
-        let subscriber = s
-            .telemetry
-            .subscriber_builder()
-            .buffer_size(auvms_ipc::TELEMETRY_BUFFER)
-            .create()
-            .expect("telemetry subscriber");
         Self {
-            _node: node,
-            subscriber,
+            ports: ObserverPorts::open(&names, "auvms-test-recorder").expect("observer ports"),
             samples: Vec::new(),
         }
     }
 
     /// Takes everything waiting.
     pub fn drain(&mut self) {
-        while let Ok(Some(sample)) = self.subscriber.receive() {
-            self.samples.push(*sample.payload());
-        }
+        let samples = &mut self.samples;
+        let _ = self.ports.drain_telemetry(|t| samples.push(*t));
     }
 
     /// Drains until `done` holds for the samples so far, or `timeout`.
@@ -211,37 +199,23 @@ impl TelemetryRecorder {
 /// Watches a deployment's latest-value services (state and command) the way a peer sees them:
 /// polling returns the newest message, if a new one came.
 pub struct PeerWatcher {
-    _node: Node<ipc::Service>,
-    state: Subscriber<PlantState>,
-    command: Subscriber<ControlCommand>,
+    ports: ObserverPorts,
 }
 
 impl PeerWatcher {
     pub fn new(prefix: &str) -> Self {
         let names = ServiceNames::new(prefix).expect("test prefixes are valid");
-        let node = auvms_ipc::create_node("auvms-test-watcher").expect("node");
-        let s = auvms_ipc::open_services(&node, &names).expect("services");
         Self {
-            state: s
-                .state
-                .subscriber_builder()
-                .create()
-                .expect("state subscriber"),
-            command: s
-                .command
-                .subscriber_builder()
-                .create()
-                .expect("command subscriber"),
-            _node: node,
+            ports: ObserverPorts::open(&names, "auvms-test-watcher").expect("observer ports"),
         }
     }
 
     pub fn state(&self) -> Option<PlantState> {
-        auvms_ipc::receive_latest(&self.state).ok().flatten()
+        self.ports.latest_state().ok().flatten()
     }
 
     pub fn command(&self) -> Option<ControlCommand> {
-        auvms_ipc::receive_latest(&self.command).ok().flatten()
+        self.ports.latest_command().ok().flatten()
     }
 }
 

@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use auvms_ipc;
+use auvms_ipc::PlantPorts;
 use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir};
 use iceoryx2::prelude::*;
 use ipc_types::{Header, PlantState, ServiceNames, PROTOCOL_VERSION};
@@ -23,14 +23,11 @@ fn a_state_service_of_another_message_layout_is_refused_at_start_up() {
     let prefix = unique_prefix("layout-mismatch");
     let dir = ScratchDir::new("layout-mismatch");
     let names = ServiceNames::new(&prefix).unwrap();
+    // A peer of another build opens the state service with its own type, through the same
+    // latest-value QoS.
     let node = auvms_ipc::create_node("future-plant").unwrap();
-    let _future_state = node
-        .service_builder(&ServiceName::new(&names.plant_state()).unwrap())
-        .publish_subscribe::<FuturePlantState>()
-        .history_size(1)
-        .subscriber_max_buffer_size(1)
-        .open_or_create()
-        .unwrap();
+    let _future_state =
+        auvms_ipc::services::latest_value::<FuturePlantState>(&node, &names.plant_state()).unwrap();
 
     let mut controller = ChildGuard::spawn(
         &binary("auvms-controller"),
@@ -72,17 +69,10 @@ fn a_state_stamped_with_another_protocol_version_is_refused_with_that_version_na
     );
     controller.wait_for_log("serving lockstep", Duration::from_secs(10));
 
-    let node = auvms_ipc::create_node("foreign-plant").unwrap();
-    let s = auvms_ipc::open_services(&node, &names).unwrap();
-    let publisher = s.state.publisher_builder().create().unwrap();
-    let notifier = s.state_event.notifier_builder().create().unwrap();
+    let plant = PlantPorts::open(&names, "foreign-plant").unwrap();
     let mut state = PlantState::at_rest(7, 0, 1_000_000, auvms_runtime::clock::monotonic_now_ns());
     state.header.protocol_version = FOREIGN_VERSION;
-    auvms_ipc::publish_with(&publisher, |slot| {
-        slot.write(state);
-    })
-    .unwrap();
-    notifier.notify().unwrap();
+    plant.publish_state(&state).unwrap();
 
     controller.wait_for_log(
         &format!(

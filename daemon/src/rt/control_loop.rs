@@ -48,8 +48,8 @@ use super::boundary::{self, CommandCheck, StateChecks, StateRejection};
 use super::events::{EventLog, LoopEvent, SafeCause};
 use super::law::{ControlLaw, LawOutput};
 use crate::config::DaemonConfig;
-use crate::ipc::ControllerPorts;
 use crate::timing::{report, Metric, RunCounters, RunTiming};
+use auvms_ipc::ControllerPorts;
 use auvms_runtime::notify;
 
 /// Why the daemon could not serve.
@@ -134,7 +134,7 @@ pub fn serve(
     // iceoryx2's per-loan boxes are recycled on this thread (when the binary installs
     // `RecyclingAllocator`), so the steady-state loop does not touch the heap.
     auvms_runtime::alloc::recycle_on_this_thread();
-    let (_node, ports) = ControllerPorts::open(&names)?;
+    let ports = ControllerPorts::open(&names, "auvms-controller")?;
     let clock = MonotonicClock::new();
 
     let interval_ns = (config.timing.interval_s * 1e9).round() as u64;
@@ -359,7 +359,7 @@ impl Loop<'_> {
         let mut rejected = 0_u64;
         while !self.stopped() {
             self.advanced();
-            if let Ok(Some(state)) = auvms_ipc::receive_latest(&self.ports.state) {
+            if let Ok(Some(state)) = self.ports.latest_state() {
                 let checked = state
                     .header
                     .check::<PlantState>()
@@ -389,14 +389,14 @@ impl Loop<'_> {
                 }
             }
             let deadline = self.clock.now_ns() + IDLE_WAIT_NS;
-            auvms_ipc::wait_for_event_until(&self.ports.state_listener, self.clock, deadline);
+            auvms_ipc::wait_for_event_until(self.ports.state_listener(), self.clock, deadline);
         }
         None
     }
 
     /// The newest state waiting, if it is one this tick can use; refusals are counted.
     fn take(&mut self, wanted: &Wanted, counters: &mut RunCounters) -> Option<Incoming> {
-        let state = auvms_ipc::receive_latest(&self.ports.state).ok()??;
+        let state = self.ports.latest_state().ok()??;
         match classify(&state, wanted, &self.checks) {
             Ok(incoming) => incoming,
             Err(rejection) => {
@@ -414,7 +414,7 @@ impl Loop<'_> {
     /// every wait the notifications are consumed and the state service read once more, so a
     /// state landing between a read and the drain is found by that read.
     fn receive(&mut self, wanted: Wanted, give_up_ns: u64, counters: &mut RunCounters) -> Incoming {
-        let listener = &self.ports.state_listener;
+        let listener = self.ports.state_listener();
         loop {
             if let Some(incoming) = self.take(&wanted, counters) {
                 return incoming;
@@ -683,47 +683,38 @@ impl Loop<'_> {
     }
 
     fn publish_command(&self, run_id: u64, tick: u64, view: &TickView) {
-        let clock = self.clock;
-        let sent = auvms_ipc::publish_with(&self.ports.command, |slot| {
-            slot.write(ControlCommand {
-                header: Header::new::<ControlCommand>(run_id, tick, clock.now_ns()),
-                state_seq: view.state_seq,
-                state_publish_time_ns: view.state_publish_ns,
-                u: view.law.output.u,
-                mode: view.mode,
-                reserved: 0,
-            });
+        let _ = self.ports.publish_command(&ControlCommand {
+            header: Header::new::<ControlCommand>(run_id, tick, self.clock.now_ns()),
+            state_seq: view.state_seq,
+            state_publish_time_ns: view.state_publish_ns,
+            u: view.law.output.u,
+            mode: view.mode,
+            reserved: 0,
         });
-        if sent.is_ok() {
-            let _ = self.ports.command_notifier.notify();
-        }
     }
 
     fn publish_telemetry(&self, run_id: u64, tick: u64, view: &TickView, timing: &TickTiming) {
-        let clock = self.clock;
         let d = &view.law.output.diagnostics;
         let r = &view.law.reference;
-        let _ = auvms_ipc::publish_with(&self.ports.telemetry, |slot| {
-            slot.write(Telemetry {
-                header: Header::new::<Telemetry>(run_id, tick, clock.now_ns()),
-                state_seq: view.state_seq,
-                sim_time_ns: view.sim_time_ns,
-                reference_pos: r.pos,
-                reference_vel: r.vel,
-                reference_acc: r.acc,
-                q: view.q,
-                qd: view.qd,
-                u: view.law.output.u,
-                z1: d.z1,
-                z2: d.z2,
-                z3: d.z3,
-                k: d.k,
-                w_o: d.w_o,
-                disturbance_true: view.disturbance_true,
-                timing: *timing,
-                mode: view.mode,
-                state_flags: view.state_flags,
-            });
+        let _ = self.ports.publish_telemetry(&Telemetry {
+            header: Header::new::<Telemetry>(run_id, tick, self.clock.now_ns()),
+            state_seq: view.state_seq,
+            sim_time_ns: view.sim_time_ns,
+            reference_pos: r.pos,
+            reference_vel: r.vel,
+            reference_acc: r.acc,
+            q: view.q,
+            qd: view.qd,
+            u: view.law.output.u,
+            z1: d.z1,
+            z2: d.z2,
+            z3: d.z3,
+            k: d.k,
+            w_o: d.w_o,
+            disturbance_true: view.disturbance_true,
+            timing: *timing,
+            mode: view.mode,
+            state_flags: view.state_flags,
         });
     }
 }

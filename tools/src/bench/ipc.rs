@@ -13,16 +13,12 @@
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
+use auvms_ipc::pingpong::{PairNames, PairPorts};
 use hdrhistogram::Histogram;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use ipc_types::{ControlCommand, PlantState};
 
 use super::figure::{latency_histogram, record};
-use auvms_ipc::wait_for_event_until;
 use auvms_runtime::clock::{monotonic_now_ns as monotonic_ns, Clock, MonotonicClock, TickSchedule};
 use auvms_runtime::rt_setup::{apply_to_current_thread, RtConfig};
 
@@ -103,149 +99,6 @@ pub struct PingPongRun {
     pub lost: u64,
     /// RT set-up steps of the measuring thread that did not take effect.
     pub shortfall: Option<String>,
-}
-
-/// The four services of one ping-pong pair, under a prefix of its own.
-struct Names {
-    ping: ServiceName,
-    pong: ServiceName,
-    ping_event: ServiceName,
-    pong_event: ServiceName,
-}
-
-impl Names {
-    fn new(prefix: &str) -> Result<Self, IpcBenchError> {
-        let name = |suffix: &str| {
-            ServiceName::new(&format!("{prefix}/{suffix}")).map_err(iox("service name"))
-        };
-        Ok(Self {
-            ping: name("ping")?,
-            pong: name("pong")?,
-            ping_event: name("ping/event")?,
-            pong_event: name("pong/event")?,
-        })
-    }
-}
-
-/// One side's ports: it publishes `Out`, receives `In`, and notifies/listens for wake-ups.
-struct Ports<
-    Out: std::fmt::Debug + ZeroCopySend + 'static,
-    In: std::fmt::Debug + ZeroCopySend + 'static,
-> {
-    publisher: Publisher<ipc::Service, Out, ()>,
-    subscriber: Subscriber<ipc::Service, In, ()>,
-    notifier: Notifier<ipc::Service>,
-    listener: Listener<ipc::Service>,
-    // Dropped last: the ports refer to the node's resources.
-    _node: Node<ipc::Service>,
-}
-
-impl<Out, In> Ports<Out, In>
-where
-    Out: std::fmt::Debug + ZeroCopySend + 'static,
-    In: std::fmt::Debug + ZeroCopySend + 'static,
-{
-    fn open(
-        out: &ServiceName,
-        inbound: &ServiceName,
-        notify: &ServiceName,
-        listen: &ServiceName,
-    ) -> Result<Self, IpcBenchError> {
-        let node = NodeBuilder::new()
-            .create::<ipc::Service>()
-            .map_err(iox("creating the node"))?;
-        let out_service = node
-            .service_builder(out)
-            .publish_subscribe::<Out>()
-            .subscriber_max_buffer_size(1)
-            .history_size(0)
-            .open_or_create()
-            .map_err(iox("opening the outbound service"))?;
-        let in_service = node
-            .service_builder(inbound)
-            .publish_subscribe::<In>()
-            .subscriber_max_buffer_size(1)
-            .history_size(0)
-            .open_or_create()
-            .map_err(iox("opening the inbound service"))?;
-        let notify_service = node
-            .service_builder(notify)
-            .event()
-            .open_or_create()
-            .map_err(iox("opening the outbound event"))?;
-        let listen_service = node
-            .service_builder(listen)
-            .event()
-            .open_or_create()
-            .map_err(iox("opening the inbound event"))?;
-        Ok(Self {
-            publisher: out_service
-                .publisher_builder()
-                .create()
-                .map_err(iox("creating the publisher"))?,
-            subscriber: in_service
-                .subscriber_builder()
-                .create()
-                .map_err(iox("creating the subscriber"))?,
-            notifier: notify_service
-                .notifier_builder()
-                .create()
-                .map_err(iox("creating the notifier"))?,
-            listener: listen_service
-                .listener_builder()
-                .create()
-                .map_err(iox("creating the listener"))?,
-            _node: node,
-        })
-    }
-
-    /// Writes `message` into a loaned sample, sends it, and (event-driven) wakes the peer.
-    fn send(&self, message: Out, waiting: Waiting) -> Result<(), IpcBenchError> {
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(iox("loaning a sample"))?;
-        sample
-            .write_payload(message)
-            .send()
-            .map_err(iox("sending"))?;
-        if waiting == Waiting::EventDriven {
-            self.notifier.notify().map_err(iox("notifying"))?;
-        }
-        Ok(())
-    }
-
-    /// The newest message received until `deadline_ns` that `accept` takes, spinning or
-    /// sleeping in the listener as `waiting` says.
-    fn receive_until(
-        &self,
-        waiting: Waiting,
-        deadline_ns: u64,
-        mut accept: impl FnMut(&In) -> bool,
-    ) -> Result<Option<In>, IpcBenchError>
-    where
-        In: Copy,
-    {
-        loop {
-            while let Some(sample) = self.subscriber.receive().map_err(iox("receiving"))? {
-                if accept(sample.payload()) {
-                    return Ok(Some(*sample.payload()));
-                }
-            }
-            let now = monotonic_ns();
-            if now >= deadline_ns {
-                return Ok(None);
-            }
-            match waiting {
-                Waiting::BusyPoll => std::hint::spin_loop(),
-                Waiting::EventDriven => {
-                    // The daemon's wait: ppoll on the listener's descriptor, a
-                    // high-resolution timeout, then the notifications drained.
-                    wait_for_event_until(&self.listener, &MonotonicClock::new(), deadline_ns);
-                }
-            }
-        }
-    }
 }
 
 /// Runs the ping-pong for `duration` at the control rate: the measuring thread is set up with
@@ -345,13 +198,14 @@ fn measure(
     rt: RtConfig,
     duration: Duration,
 ) -> Result<PingPongRun, IpcBenchError> {
-    let names = Names::new(prefix)?;
-    let ports = Ports::<Ping, Pong>::open(
+    let names = PairNames::new(prefix);
+    let ports = PairPorts::<Ping, Pong>::open(
         &names.ping,
         &names.pong,
         &names.ping_event,
         &names.pong_event,
-    )?;
+    )
+    .map_err(iox("opening the ping-pong ports"))?;
     // Ports first, RT set-up second: mlockall then covers the shared memory just mapped.
     // Best effort never fails; shortfalls are reported with the figure.
     let guard = apply_to_current_thread(&rt, false).unwrap_or_default();
@@ -359,10 +213,13 @@ fn measure(
     // Until the peer has connected, pings are lost; repeat the first one until it answers.
     let connect_deadline = monotonic_ns() + CONNECT_TIMEOUT.as_nanos() as u64;
     loop {
-        ports.send(ping(0), waiting)?;
+        ports
+            .send(&ping(0), waiting == Waiting::EventDriven)
+            .map_err(iox("sending"))?;
         let wait_ns = monotonic_ns() + PERIOD_NS * 10;
         if ports
-            .receive_until(waiting, wait_ns, |p| p.seq == 0)?
+            .receive_until(waiting == Waiting::BusyPoll, wait_ns, |p| p.seq == 0)
+            .map_err(iox("receiving"))?
             .is_some()
         {
             break;
@@ -387,14 +244,23 @@ fn measure(
         }
         schedule.advance(woke);
         let sent = ping(seq);
-        ports.send(sent, waiting)?;
+        ports
+            .send(&sent, waiting == Waiting::EventDriven)
+            .map_err(iox("sending"))?;
         let answer_deadline = sent.sent_ns + ANSWER_TIMEOUT.as_nanos() as u64;
-        match ports.receive_until(waiting, answer_deadline, |p| p.seq == seq)? {
+        match ports
+            .receive_until(waiting == Waiting::BusyPoll, answer_deadline, |p| {
+                p.seq == seq
+            })
+            .map_err(iox("receiving"))?
+        {
             Some(_) => record(&mut round_trip, monotonic_ns() - sent.sent_ns),
             None => lost += 1,
         }
     }
-    ports.send(ping(STOP_SEQ), waiting)?;
+    ports
+        .send(&ping(STOP_SEQ), waiting == Waiting::EventDriven)
+        .map_err(iox("sending"))?;
     Ok(PingPongRun {
         round_trip,
         lost,
@@ -405,29 +271,33 @@ fn measure(
 /// The peer's side (`auvms bench --ipc-peer ...`): answers every ping with a pong until told
 /// to stop, or until the measuring side has been silent for [`PEER_IDLE_TIMEOUT`].
 pub fn serve_peer(waiting: Waiting, prefix: &str, rt: RtConfig) -> Result<(), IpcBenchError> {
-    let names = Names::new(prefix)?;
-    let ports = Ports::<Pong, Ping>::open(
+    let names = PairNames::new(prefix);
+    let ports = PairPorts::<Pong, Ping>::open(
         &names.pong,
         &names.ping,
         &names.pong_event,
         &names.ping_event,
-    )?;
+    )
+    .map_err(iox("opening the ping-pong ports"))?;
     let _guard = apply_to_current_thread(&rt, false).unwrap_or_default();
     loop {
         let idle_deadline = monotonic_ns() + PEER_IDLE_TIMEOUT.as_nanos() as u64;
-        let Some(ping) = ports.receive_until(waiting, idle_deadline, |_| true)? else {
+        let Some(ping) = ports
+            .receive_until(waiting == Waiting::BusyPoll, idle_deadline, |_| true)
+            .map_err(iox("receiving"))?
+        else {
             return Ok(());
         };
         if ping.seq == STOP_SEQ {
             return Ok(());
         }
-        ports.send(
-            Pong {
-                seq: ping.seq,
-                ping_sent_ns: ping.sent_ns,
-                padding: [0; size_of::<ControlCommand>() - SEQ_BYTES],
-            },
-            waiting,
-        )?;
+        let pong = Pong {
+            seq: ping.seq,
+            ping_sent_ns: ping.sent_ns,
+            padding: [0; size_of::<ControlCommand>() - SEQ_BYTES],
+        };
+        ports
+            .send(&pong, waiting == Waiting::EventDriven)
+            .map_err(iox("sending"))?;
     }
 }

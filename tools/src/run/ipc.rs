@@ -13,11 +13,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use auvms_daemon::config::DaemonConfig;
-use auvms_ipc::{create_node, open_services, Subscriber};
+use auvms_ipc::ObserverPorts;
 use auvms_plant::config::PlantConfig;
 use auvms_runtime::LoopMode;
 use auvms_scenario::Scenario;
-use iceoryx2::prelude::*;
 use ipc_types::{ServiceNames, StateFlags, Telemetry};
 use plant_sim::ModelParams;
 
@@ -91,39 +90,15 @@ impl<'a> Source<'a> {
 }
 
 /// Subscribes before any process starts; refuses a prefix another deployment is using.
-fn subscribe(
-    node: &Node<ipc::Service>,
-    names: &ServiceNames,
-) -> Result<Subscriber<Telemetry>, RunError> {
-    let services = open_services(node, names).map_err(ipc_error)?;
-    let publishers = services.state.dynamic_config().number_of_publishers()
-        + services.telemetry.dynamic_config().number_of_publishers();
-    if publishers > 0 {
+fn subscribe(names: &ServiceNames) -> Result<ObserverPorts, RunError> {
+    let ports = ObserverPorts::open(names, "auvms-recorder").map_err(ipc_error)?;
+    if ports.plants_connected() + ports.controllers_connected() > 0 {
         return Err(RunError::Ipc(format!(
             "service prefix {:?} is in use by another deployment",
             names.prefix()
         )));
     }
-    let subscriber = services
-        .telemetry
-        .subscriber_builder()
-        .create()
-        .map_err(|e| {
-            RunError::Ipc(format!(
-                "cannot subscribe to {}: {e:?}",
-                names.controller_telemetry()
-            ))
-        })?;
-    // The port keeps the service open; the factories may go.
-    Ok(subscriber)
-}
-
-fn telemetry_publishers(
-    node: &Node<ipc::Service>,
-    names: &ServiceNames,
-) -> Result<usize, RunError> {
-    let services = open_services(node, names).map_err(ipc_error)?;
-    Ok(services.telemetry.dynamic_config().number_of_publishers())
+    Ok(ports)
 }
 
 fn exited_early(process: &mut Managed, log: &Path) -> Option<RunError> {
@@ -172,8 +147,7 @@ impl TraceSource for Source<'_> {
         let plant_config = self.out.join(format!("plant_{controller}.toml"));
         self.write(&plant_config, &plant.to_toml())?;
 
-        let node = create_node("auvms-recorder").map_err(ipc_error)?;
-        let subscriber = subscribe(&node, &names)?;
+        let recorder = subscribe(&names)?;
 
         let daemon_log = self.out.join(format!("controller_{controller}.log"));
         let mut daemon_process = Managed::spawn(
@@ -188,7 +162,7 @@ impl TraceSource for Source<'_> {
             &daemon_log,
         )?;
         let started = Instant::now();
-        while telemetry_publishers(&node, &names)? == 0 {
+        while recorder.controllers_connected() == 0 {
             if let Some(e) = exited_early(&mut daemon_process, &daemon_log) {
                 return Err(e);
             }
@@ -221,23 +195,17 @@ impl TraceSource for Source<'_> {
         let mut plant_done_at: Option<Instant> = None;
         let mut run_id = 0u64;
         loop {
-            let mut got = false;
-            loop {
-                match subscriber.receive() {
-                    Ok(Some(sample)) => {
-                        let tick = *sample.payload();
-                        got = true;
-                        if run_id == 0 {
-                            run_id = tick.header.run_id;
-                        }
-                        if tick.header.run_id == run_id {
-                            ticks.push(tick);
-                        }
+            let got = recorder
+                .drain_telemetry(|tick| {
+                    if run_id == 0 {
+                        run_id = tick.header.run_id;
                     }
-                    Ok(None) => break,
-                    Err(e) => return Err(RunError::Ipc(format!("telemetry receive: {e:?}"))),
-                }
-            }
+                    if tick.header.run_id == run_id {
+                        ticks.push(*tick);
+                    }
+                })
+                .map_err(|e| RunError::Ipc(format!("telemetry receive: {e}")))?
+                > 0;
             if let Some(last) = ticks.last() {
                 progress(last.sim_time_ns as f64 * 1e-9);
                 if StateFlags(last.state_flags).contains(StateFlags::RUN_END)

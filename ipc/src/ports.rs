@@ -1,0 +1,244 @@
+//! The ports of each role, opened in one call each.
+//!
+//! | role | publishes | receives | wakes / is woken by |
+//! |---|---|---|---|
+//! | [`PlantPorts`] | state | command (latest value) | notifies the state event, listens on the command event |
+//! | [`ControllerPorts`] | command, telemetry | state (latest value) | notifies the command event, listens on the state event |
+//! | [`ObserverPorts`] | nothing | telemetry (every sample), state and command (latest value) | nothing: it polls |
+//!
+//! Each holds the node its ports live on, declared last so that it is dropped after them.
+
+use iceoryx2::prelude::*;
+use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
+
+use crate::services::{
+    create_node, open_services, port_error, CommandService, StateService, TelemetryService,
+    TELEMETRY_BUFFER,
+};
+use crate::{
+    publish, receive_latest, IpcError, Listener, Notifier, PublishError, Publisher, ReceiveFailed,
+    Subscriber,
+};
+
+/// The plant's side: state out, command in.
+pub struct PlantPorts {
+    state: Publisher<PlantState>,
+    state_notifier: Notifier,
+    command: Subscriber<ControlCommand>,
+    command_listener: Listener,
+    command_service: CommandService,
+    _node: Node<ipc::Service>,
+}
+
+impl PlantPorts {
+    /// Opens the deployment `names` as its plant; `node_name` names this process's node.
+    pub fn open(names: &ServiceNames, node_name: &str) -> Result<Self, IpcError> {
+        let node = create_node(node_name)?;
+        let s = open_services(&node, names)?;
+        Ok(Self {
+            state: s
+                .state
+                .publisher_builder()
+                .create()
+                .map_err(|e| port_error(&names.plant_state(), e))?,
+            state_notifier: s
+                .state_event
+                .notifier_builder()
+                .create()
+                .map_err(|e| port_error(&names.plant_state_event(), e))?,
+            command: s
+                .command
+                .subscriber_builder()
+                .create()
+                .map_err(|e| port_error(&names.controller_command(), e))?,
+            command_listener: s
+                .command_event
+                .listener_builder()
+                .create()
+                .map_err(|e| port_error(&names.controller_command_event(), e))?,
+            command_service: s.command,
+            _node: node,
+        })
+    }
+
+    /// Publishes `state` and wakes the controller.
+    pub fn publish_state(&self, state: &PlantState) -> Result<(), PublishError> {
+        publish(&self.state, state)?;
+        // A lost wake-up costs the controller its state wait, not the state: it reads the
+        // latest value before every wait.
+        let _ = self.state_notifier.notify();
+        Ok(())
+    }
+
+    /// The newest command, if one came since the last call.
+    pub fn latest_command(&self) -> Result<Option<ControlCommand>, ReceiveFailed> {
+        receive_latest(&self.command)
+    }
+
+    /// The event the controller notifies after each command.
+    pub fn command_listener(&self) -> &Listener {
+        &self.command_listener
+    }
+
+    /// How many command publishers (controllers) are connected now.
+    pub fn controllers_connected(&self) -> usize {
+        self.command_service.dynamic_config().number_of_publishers()
+    }
+}
+
+/// The controller's side: state in, command and telemetry out.
+pub struct ControllerPorts {
+    state: Subscriber<PlantState>,
+    state_listener: Listener,
+    command: Publisher<ControlCommand>,
+    command_notifier: Notifier,
+    telemetry: Publisher<Telemetry>,
+    state_service: StateService,
+    _node: Node<ipc::Service>,
+}
+
+impl ControllerPorts {
+    /// Opens the deployment `names` as its controller; `node_name` names this process's node.
+    pub fn open(names: &ServiceNames, node_name: &str) -> Result<Self, IpcError> {
+        let node = create_node(node_name)?;
+        let s = open_services(&node, names)?;
+        Ok(Self {
+            state: s
+                .state
+                .subscriber_builder()
+                .create()
+                .map_err(|e| port_error(&names.plant_state(), e))?,
+            state_listener: s
+                .state_event
+                .listener_builder()
+                .create()
+                .map_err(|e| port_error(&names.plant_state_event(), e))?,
+            command: s
+                .command
+                .publisher_builder()
+                .create()
+                .map_err(|e| port_error(&names.controller_command(), e))?,
+            command_notifier: s
+                .command_event
+                .notifier_builder()
+                .create()
+                .map_err(|e| port_error(&names.controller_command_event(), e))?,
+            telemetry: s
+                .telemetry
+                .publisher_builder()
+                .create()
+                .map_err(|e| port_error(&names.controller_telemetry(), e))?,
+            state_service: s.state,
+            _node: node,
+        })
+    }
+
+    /// The newest state, if one came since the last call.
+    pub fn latest_state(&self) -> Result<Option<PlantState>, ReceiveFailed> {
+        receive_latest(&self.state)
+    }
+
+    /// The event the plant notifies after each state.
+    pub fn state_listener(&self) -> &Listener {
+        &self.state_listener
+    }
+
+    /// Publishes `command` and wakes the plant.
+    pub fn publish_command(&self, command: &ControlCommand) -> Result<(), PublishError> {
+        publish(&self.command, command)?;
+        let _ = self.command_notifier.notify();
+        Ok(())
+    }
+
+    /// Publishes one telemetry sample; recorders poll, so nobody is woken.
+    pub fn publish_telemetry(&self, telemetry: &Telemetry) -> Result<(), PublishError> {
+        publish(&self.telemetry, telemetry)
+    }
+
+    /// How many state publishers (plants) are connected now.
+    pub fn plants_connected(&self) -> usize {
+        self.state_service.dynamic_config().number_of_publishers()
+    }
+}
+
+/// A bystander's side (a recorder, a test, a monitor): every telemetry sample, and the latest
+/// state and command the way the peers see them. It publishes nothing and wakes no one.
+pub struct ObserverPorts {
+    telemetry: Subscriber<Telemetry>,
+    state: Subscriber<PlantState>,
+    command: Subscriber<ControlCommand>,
+    state_service: StateService,
+    telemetry_service: TelemetryService,
+    _node: Node<ipc::Service>,
+}
+
+impl ObserverPorts {
+    /// Opens the deployment `names` as an observer; `node_name` names this process's node.
+    ///
+    /// Telemetry has no history: subscribe before the controller's first tick to see it all.
+    pub fn open(names: &ServiceNames, node_name: &str) -> Result<Self, IpcError> {
+        let node = create_node(node_name)?;
+        let s = open_services(&node, names)?;
+        Ok(Self {
+            telemetry: s
+                .telemetry
+                .subscriber_builder()
+                .buffer_size(TELEMETRY_BUFFER)
+                .create()
+                .map_err(|e| port_error(&names.controller_telemetry(), e))?,
+            state: s
+                .state
+                .subscriber_builder()
+                .create()
+                .map_err(|e| port_error(&names.plant_state(), e))?,
+            command: s
+                .command
+                .subscriber_builder()
+                .create()
+                .map_err(|e| port_error(&names.controller_command(), e))?,
+            state_service: s.state,
+            telemetry_service: s.telemetry,
+            _node: node,
+        })
+    }
+
+    /// Hands every telemetry sample waiting to `take`, oldest first; returns how many.
+    pub fn drain_telemetry(
+        &self,
+        mut take: impl FnMut(&Telemetry),
+    ) -> Result<usize, ReceiveFailed> {
+        let mut count = 0;
+        loop {
+            match self.telemetry.receive() {
+                Ok(Some(sample)) => {
+                    take(sample.payload());
+                    count += 1;
+                }
+                Ok(None) => return Ok(count),
+                Err(_) => return Err(ReceiveFailed),
+            }
+        }
+    }
+
+    /// The newest state, if one came since the last call.
+    pub fn latest_state(&self) -> Result<Option<PlantState>, ReceiveFailed> {
+        receive_latest(&self.state)
+    }
+
+    /// The newest command, if one came since the last call.
+    pub fn latest_command(&self) -> Result<Option<ControlCommand>, ReceiveFailed> {
+        receive_latest(&self.command)
+    }
+
+    /// How many state publishers (plants) are connected now.
+    pub fn plants_connected(&self) -> usize {
+        self.state_service.dynamic_config().number_of_publishers()
+    }
+
+    /// How many telemetry publishers (controllers) are connected now.
+    pub fn controllers_connected(&self) -> usize {
+        self.telemetry_service
+            .dynamic_config()
+            .number_of_publishers()
+    }
+}
