@@ -138,7 +138,7 @@ pub struct TuneArgs {
     /// Cost evaluations (in-process runs) allowed.
     #[arg(long, default_value_t = 150)]
     pub budget: usize,
-    /// Write the tuned section into this tuned-gains file (normally daemon/src/control/tuned.toml).
+    /// Write the tuned section into this tuned-gains file (normally control/src/tuned.toml).
     #[arg(long)]
     pub write: Option<PathBuf>,
     #[arg(long)]

@@ -1,5 +1,5 @@
 //! The controller config each run uses: the shipped defaults (which carry the gains found by
-//! `auvms tune`, `daemon/src/control/tuned.toml`), and b0 computed from the plant model over
+//! `auvms tune`, `control/src/tuned.toml`), and b0 computed from the plant model over
 //! the configurations the scenario asks for ([`b0_for_task`], docs/model.md).
 
 use auvms_config::ConfigError;
@@ -10,7 +10,7 @@ use ipc_types::CHANNELS;
 use plant_sim::ModelParams;
 
 /// The tuned-gains file's path in the source tree, for `auvms tune --write` and error messages.
-pub const TUNED_PATH: &str = "daemon/src/control/tuned.toml";
+pub const TUNED_PATH: &str = "control/src/tuned.toml";
 
 /// The controller kind called `name`.
 pub fn kind_of(name: &str) -> Option<ControllerKind> {
