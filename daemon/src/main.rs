@@ -122,13 +122,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         print!("{}", config.to_toml());
         return Ok(());
     }
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .init();
+    auvms_runtime::logging::init("RUST_LOG", "info");
 
     if let Some(seconds) = cli.baseline {
         return run_baseline(&config, cli.require_rt, seconds);

@@ -7,10 +7,12 @@
 //! * [`alloc`]: the recycling allocator that keeps a loop thread off the heap.
 //! * [`shutdown`]: the SIGTERM / SIGINT flag.
 //! * [`notify`]: systemd's `READY=1` and watchdog pings that follow the loop's progress.
+//! * [`logging`]: the binaries' log set-up (colour only on a terminal).
 //! * [`mode`]: how the two processes pace each other ([`LoopMode`]).
 
 pub mod alloc;
 pub mod clock;
+pub mod logging;
 pub mod mode;
 pub mod notify;
 pub mod rt_setup;

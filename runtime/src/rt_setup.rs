@@ -21,7 +21,9 @@ pub struct RtConfig {
     /// SCHED_FIFO priority of the loop thread, 1..=99; 0 leaves the normal scheduler.
     #[serde(default = "default_priority")]
     pub fifo_priority: u8,
-    /// CPU to pin the loop thread to (an index into the online CPUs); none leaves it free.
+    /// CPU to pin the loop thread to: a CPU id as the kernel numbers them (`/proc/cpuinfo`,
+    /// `taskset`, systemd's `CPUAffinity=`), which must be in the process's allowed set; none
+    /// leaves the thread on the process's CPUs.
     #[serde(default)]
     pub cpu: Option<usize>,
     /// `mlockall(MCL_CURRENT | MCL_FUTURE)`: no page fault on the loop's path.
@@ -88,6 +90,11 @@ pub enum RtSetupError {
     Scheduler { priority: u8, reason: String },
     #[error("pinning to CPU {cpu}: {reason}")]
     Affinity { cpu: usize, reason: String },
+    #[error(
+        "pinning to CPU {cpu}: not among the CPUs this process may use ({allowed}); \
+         `rt.cpu` is a CPU id, so it must lie inside the process's mask (taskset, CPUAffinity=)"
+    )]
+    CpuNotAllowed { cpu: usize, allowed: String },
     #[error("mlockall: {0} (needs root or CAP_IPC_LOCK / LimitMEMLOCK=infinity)")]
     LockMemory(std::io::Error),
     #[error("/dev/cpu_dma_latency: {0}")]
@@ -139,6 +146,11 @@ impl RtGuard {
 /// logged as a warning and skipped.
 pub fn apply_to_current_thread(config: &RtConfig, required: bool) -> Result<RtGuard, RtSetupError> {
     let mut guard = RtGuard::default();
+    if let Some(cpus) = current_cpus() {
+        // The first set-up in the process sees the process's mask: no loop thread has pinned
+        // itself yet. Later calls keep that first reading.
+        let _ = PROCESS_CPUS.set(cpus);
+    }
     let outcome = |result: Result<(), RtSetupError>| -> Result<(), RtSetupError> {
         match result {
             Err(e) if required => Err(e),
@@ -170,24 +182,46 @@ pub fn apply_to_current_thread(config: &RtConfig, required: bool) -> Result<RtGu
     Ok(guard)
 }
 
-/// Returns the calling thread to ordinary scheduling: SCHED_OTHER and every CPU.
+/// The CPUs the process was allowed before any loop thread pinned itself: what helper threads
+/// return to. Read once, by the first [`apply_to_current_thread`] (before its pinning step).
+static PROCESS_CPUS: std::sync::OnceLock<libc::cpu_set_t> = std::sync::OnceLock::new();
+
+/// The calling thread's CPU mask.
+fn current_cpus() -> Option<libc::cpu_set_t> {
+    // SAFETY: an all-zero cpu_set_t is a valid empty set; sched_getaffinity writes at most
+    // `size_of::<cpu_set_t>()` bytes into it.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        (libc::sched_getaffinity(0, size_of::<libc::cpu_set_t>(), &mut set) == 0).then_some(set)
+    }
+}
+
+/// The ids in `set`, for messages (`0,2-3` style is not needed on the machines this runs on).
+fn cpu_list(set: &libc::cpu_set_t) -> String {
+    let ids: Vec<String> = (0..libc::CPU_SETSIZE as usize)
+        // SAFETY: CPU_ISSET reads one bit of a valid set; `cpu` is below CPU_SETSIZE.
+        .filter(|&cpu| unsafe { libc::CPU_ISSET(cpu, set) })
+        .map(|cpu| cpu.to_string())
+        .collect();
+    ids.join(",")
+}
+
+/// Returns the calling thread to ordinary scheduling: SCHED_OTHER on the process's own CPUs.
 ///
 /// A thread inherits its creator's scheduling policy, priority and CPU mask, so a helper that a
 /// real-time loop thread starts (file writers, the log thread, the watchdog) would otherwise
 /// compete with the loop at its own SCHED_FIFO priority on its own core. Each such helper calls
-/// this first. Best effort: a helper that stays at the loop's priority is slower to be
-/// scheduled, not wrong.
+/// this first. It goes back to the CPUs the process had before the loop pinned itself (the
+/// mask of `taskset` or systemd's `CPUAffinity=`), never wider. Best effort: a helper that
+/// stays at the loop's priority is slower to be scheduled, not wrong.
 pub fn demote_current_thread() {
     let param = libc::sched_param { sched_priority: 0 };
-    // SAFETY: plain syscalls on the calling thread (pid 0) with a valid, initialised argument.
+    // SAFETY: plain syscalls on the calling thread (pid 0) with valid, initialised arguments.
     unsafe {
         libc::sched_setscheduler(0, libc::SCHED_OTHER, &param);
-        let mut all: libc::cpu_set_t = std::mem::zeroed();
-        let cpus = libc::sysconf(libc::_SC_NPROCESSORS_CONF).clamp(1, libc::CPU_SETSIZE as i64);
-        for cpu in 0..cpus as usize {
-            libc::CPU_SET(cpu, &mut all);
+        if let Some(cpus) = PROCESS_CPUS.get() {
+            libc::sched_setaffinity(0, size_of::<libc::cpu_set_t>(), cpus);
         }
-        libc::sched_setaffinity(0, size_of::<libc::cpu_set_t>(), &all);
     }
 }
 
@@ -226,14 +260,20 @@ fn hold_cpu_dma_latency_at_zero() -> Result<File, RtSetupError> {
 }
 
 fn pin_to_cpu(cpu: usize) -> Result<(), RtSetupError> {
-    let cores = core_affinity::get_core_ids().unwrap_or_default();
-    let Some(&core) = cores.get(cpu) else {
-        return Err(RtSetupError::Affinity {
-            cpu,
-            reason: format!("only {} CPUs are available to this process", cores.len()),
-        });
+    let allowed = PROCESS_CPUS.get().copied().or_else(current_cpus);
+    // SAFETY: CPU_ISSET reads one bit of a valid set; `cpu` is checked below CPU_SETSIZE.
+    let in_mask = |set: &libc::cpu_set_t| {
+        cpu < libc::CPU_SETSIZE as usize && unsafe { libc::CPU_ISSET(cpu, set) }
     };
-    if core_affinity::set_for_current(core) {
+    if let Some(set) = allowed.filter(|set| !in_mask(set)) {
+        return Err(RtSetupError::CpuNotAllowed {
+            cpu,
+            allowed: cpu_list(&set),
+        });
+    }
+    // core_affinity's `CoreId` is the kernel's CPU id; the list it returns is only the allowed
+    // ones, so the id is looked up, never used as an index into it.
+    if core_affinity::set_for_current(core_affinity::CoreId { id: cpu }) {
         Ok(())
     } else {
         Err(RtSetupError::Affinity {

@@ -58,6 +58,15 @@ fn a_second_run_against_the_same_daemon_works_without_restarting_it() {
         "{}",
         controller.stderr()
     );
+    // Log files hold plain text: colour codes only go to a terminal.
+    for log in ["controller.log", "plant-101.log", "plant-102.log"] {
+        let text = std::fs::read_to_string(dir.path().join(log)).unwrap();
+        assert!(!text.is_empty(), "{log} is empty");
+        assert!(
+            !text.contains('\u{1b}'),
+            "{log} holds ANSI escape codes:\n{text}"
+        );
+    }
     for run_id in ["101", "102"] {
         let timing = read_timing_json(&out.join(format!("run-{run_id}")));
         assert_eq!(

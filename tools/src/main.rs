@@ -39,13 +39,7 @@ enum ModelCommand {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("AUVMS_LOG")
-                .unwrap_or_else(|_| "warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    auvms_runtime::logging::init("AUVMS_LOG", "warn");
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Run(args) => commands::run(args),
