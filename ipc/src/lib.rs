@@ -19,7 +19,7 @@ use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
 
 pub use ports::{ControllerPorts, ObserverPorts, PlantPorts};
-pub use services::{create_node, TELEMETRY_BUFFER, TELEMETRY_MAX_SUBSCRIBERS};
+pub use services::{create_node, OBSERVER_BUFFER, TELEMETRY_BUFFER, TELEMETRY_MAX_SUBSCRIBERS};
 pub use wait::{drain_events, wait_for_event_until, wait_for_notification_until, EventWait};
 
 /// Why the services could not be opened.

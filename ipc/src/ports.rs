@@ -4,7 +4,7 @@
 //! |---|---|---|---|
 //! | [`PlantPorts`] | state | command (latest value) | notifies the state event, listens on the command event |
 //! | [`ControllerPorts`] | command, telemetry | state (latest value) | notifies the command event, listens on the state event |
-//! | [`ObserverPorts`] | nothing | telemetry (every sample), state and command (latest value) | nothing: it polls |
+//! | [`ObserverPorts`] | nothing | telemetry, state and command (every sample, or the latest) | nothing: it polls |
 //!
 //! Each holds the node its ports live on, declared last so that it is dropped after them.
 
@@ -13,7 +13,7 @@ use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
 
 use crate::services::{
     create_node, open_services, port_error, CommandService, StateService, TelemetryService,
-    TELEMETRY_BUFFER,
+    LATEST_VALUE_BUFFER, OBSERVER_BUFFER, TELEMETRY_BUFFER,
 };
 use crate::{
     publish, receive_latest, IpcError, Listener, Notifier, PublishError, Publisher, ReceiveFailed,
@@ -49,6 +49,7 @@ impl PlantPorts {
             command: s
                 .command
                 .subscriber_builder()
+                .buffer_size(LATEST_VALUE_BUFFER)
                 .create()
                 .map_err(|e| port_error(&names.controller_command(), e))?,
             command_listener: s
@@ -106,6 +107,7 @@ impl ControllerPorts {
             state: s
                 .state
                 .subscriber_builder()
+                .buffer_size(LATEST_VALUE_BUFFER)
                 .create()
                 .map_err(|e| port_error(&names.plant_state(), e))?,
             state_listener: s
@@ -189,11 +191,13 @@ impl ObserverPorts {
             state: s
                 .state
                 .subscriber_builder()
+                .buffer_size(OBSERVER_BUFFER)
                 .create()
                 .map_err(|e| port_error(&names.plant_state(), e))?,
             command: s
                 .command
                 .subscriber_builder()
+                .buffer_size(OBSERVER_BUFFER)
                 .create()
                 .map_err(|e| port_error(&names.controller_command(), e))?,
             state_service: s.state,
@@ -203,29 +207,30 @@ impl ObserverPorts {
     }
 
     /// Hands every telemetry sample waiting to `take`, oldest first; returns how many.
-    pub fn drain_telemetry(
-        &self,
-        mut take: impl FnMut(&Telemetry),
-    ) -> Result<usize, ReceiveFailed> {
-        let mut count = 0;
-        loop {
-            match self.telemetry.receive() {
-                Ok(Some(sample)) => {
-                    take(sample.payload());
-                    count += 1;
-                }
-                Ok(None) => return Ok(count),
-                Err(_) => return Err(ReceiveFailed),
-            }
-        }
+    pub fn drain_telemetry(&self, take: impl FnMut(&Telemetry)) -> Result<usize, ReceiveFailed> {
+        drain(&self.telemetry, take)
     }
 
-    /// The newest state, if one came since the last call.
+    /// Hands every state waiting (up to the last [`OBSERVER_BUFFER`]) to `take`, oldest first.
+    pub fn drain_states(&self, take: impl FnMut(&PlantState)) -> Result<usize, ReceiveFailed> {
+        drain(&self.state, take)
+    }
+
+    /// Hands every command waiting (up to the last [`OBSERVER_BUFFER`]) to `take`, oldest
+    /// first.
+    pub fn drain_commands(
+        &self,
+        take: impl FnMut(&ControlCommand),
+    ) -> Result<usize, ReceiveFailed> {
+        drain(&self.command, take)
+    }
+
+    /// The newest state, if one came since the last call (older ones are dropped).
     pub fn latest_state(&self) -> Result<Option<PlantState>, ReceiveFailed> {
         receive_latest(&self.state)
     }
 
-    /// The newest command, if one came since the last call.
+    /// The newest command, if one came since the last call (older ones are dropped).
     pub fn latest_command(&self) -> Result<Option<ControlCommand>, ReceiveFailed> {
         receive_latest(&self.command)
     }
@@ -240,5 +245,23 @@ impl ObserverPorts {
         self.telemetry_service
             .dynamic_config()
             .number_of_publishers()
+    }
+}
+
+/// Hands every sample waiting on `subscriber` to `take`, oldest first; returns how many.
+fn drain<T>(subscriber: &Subscriber<T>, mut take: impl FnMut(&T)) -> Result<usize, ReceiveFailed>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+{
+    let mut count = 0;
+    loop {
+        match subscriber.receive() {
+            Ok(Some(sample)) => {
+                take(sample.payload());
+                count += 1;
+            }
+            Ok(None) => return Ok(count),
+            Err(_) => return Err(ReceiveFailed),
+        }
     }
 }

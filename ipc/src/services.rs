@@ -4,9 +4,10 @@
 //! are identical by construction (iceoryx2 refuses to open a service whose settings do not
 //! cover the requested ones).
 //!
-//! * `{prefix}/plant/state` and `{prefix}/controller/command`: latest value only (history 1,
-//!   subscriber buffer 1, safe overflow): a reader always gets the newest message and a slow
-//!   reader never blocks the writer.
+//! * `{prefix}/plant/state` and `{prefix}/controller/command`: latest value (history 1, safe
+//!   overflow; the peer's subscriber holds one sample, an observer's up to 2 s): the peer always
+//!   gets the newest message, a recorder every message, and a slow reader never blocks the
+//!   writer.
 //! * `{prefix}/controller/telemetry`: a deep subscriber buffer, so a recorder that is scheduled
 //!   late loses nothing; still safe overflow, so the controller never waits for a recorder.
 //! * one event service per direction to wake the peer; the payload is read from the
@@ -28,6 +29,14 @@ use crate::IpcError;
 
 /// Samples a telemetry subscriber can hold: 4 s at 1 kHz.
 pub const TELEMETRY_BUFFER: usize = 4096;
+/// Samples a peer's state or command subscriber holds: the latest only.
+pub const LATEST_VALUE_BUFFER: usize = 1;
+/// Samples an observer's state or command subscriber can hold: 2 s at 1 kHz, so a recorder
+/// polling every few milliseconds sees every message. The peers' own subscribers hold one.
+pub const OBSERVER_BUFFER: usize = 2048;
+/// Subscribers of the state and command services: the peer, and up to three observers
+/// (recorders, bridges, tests).
+pub const LATEST_VALUE_MAX_SUBSCRIBERS: usize = 4;
 /// Telemetry subscribers (recorders) per deployment.
 pub const TELEMETRY_MAX_SUBSCRIBERS: usize = 4;
 
@@ -129,9 +138,10 @@ pub fn open_services(
     })
 }
 
-/// A latest-value service: history 1, subscriber buffer 1, safe overflow. A reader always gets
-/// the newest message, a slow reader never blocks the writer, and a late subscriber still sees
-/// the last message sent.
+/// A latest-value service: history 1, safe overflow, and subscribers that hold one sample (the
+/// peers, [`LATEST_VALUE_BUFFER`]) or up to [`OBSERVER_BUFFER`] (observers that record every
+/// message). A peer always gets the newest message, a slow reader never blocks the writer, and
+/// a late subscriber still sees the last message sent.
 pub fn latest_value<T>(
     node: &Node<ipc::Service>,
     name: &str,
@@ -142,7 +152,8 @@ where
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<T>()
         .history_size(1)
-        .subscriber_max_buffer_size(1)
+        .subscriber_max_buffer_size(OBSERVER_BUFFER)
+        .max_subscribers(LATEST_VALUE_MAX_SUBSCRIBERS)
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| pubsub_error::<T>(name, e))

@@ -30,6 +30,8 @@ enum Command {
     Model(ModelCommand),
     /// Latency and jitter against this machine's own limits, as ratios.
     Bench(auvms_tools::bench::BenchArgs),
+    /// Record a live deployment's states, commands and telemetry to an MCAP file.
+    Record(auvms_tools::record::RecordArgs),
 }
 
 #[derive(Subcommand)]
@@ -47,6 +49,17 @@ fn main() -> ExitCode {
         Command::Sweep(args) => commands::sweep(args),
         Command::Model(ModelCommand::B0(args)) => commands::model_b0(args),
         Command::Bench(args) => auvms_tools::bench::run(args).map_err(Into::into),
+        Command::Record(args) => auvms_tools::record::run(args)
+            .map(|n| {
+                eprintln!(
+                    "recorded {} states, {} commands, {} telemetry samples into {}",
+                    n.states,
+                    n.commands,
+                    n.telemetry,
+                    args.out.display()
+                )
+            })
+            .map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -12,6 +12,44 @@ use crate::report::{ControllerReport, Report};
 use crate::timing::{missed_deadlines, Mode, TimingHistograms};
 use crate::trace::Trace;
 
+/// The trace's states, commands and telemetry as one MCAP file, merged in publish-time order
+/// (so its chunks do not overlap in time, which readers seek fastest).
+fn write_mcap(trace: &Trace, path: &Path) -> Result<(), OutputError> {
+    let mut log = crate::mcap::McapLog::create(path)?;
+    let (mut s, mut c, mut t) = (0, 0, 0);
+    let time = |h: &ipc_types::Header| h.publish_time_ns;
+    loop {
+        let next = [
+            trace.states.get(s).map(|m| time(&m.header)),
+            trace.commands.get(c).map(|m| time(&m.header)),
+            trace.ticks.get(t).map(|m| time(&m.header)),
+        ];
+        let Some((which, _)) = next
+            .iter()
+            .enumerate()
+            .filter_map(|(i, v)| v.map(|v| (i, v)))
+            .min_by_key(|&(_, v)| v)
+        else {
+            break;
+        };
+        match which {
+            0 => {
+                log.state(&trace.states[s])?;
+                s += 1;
+            }
+            1 => {
+                log.command(&trace.commands[c])?;
+                c += 1;
+            }
+            _ => {
+                log.telemetry(&trace.ticks[t])?;
+                t += 1;
+            }
+        }
+    }
+    Ok(log.finish()?)
+}
+
 /// Why the outputs could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
@@ -22,6 +60,8 @@ pub enum OutputError {
     },
     #[error(transparent)]
     Figure(#[from] figures::FigureError),
+    #[error(transparent)]
+    Mcap(#[from] crate::mcap::McapError),
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
@@ -72,6 +112,8 @@ pub fn write_all(
     for trace in traces {
         let path = dir.join(format!("telemetry_{}.csv", trace.controller));
         crate::csv::write_file(trace, &path).map_err(io(&path))?;
+        let path = dir.join(format!("telemetry_{}.mcap", trace.controller));
+        write_mcap(trace, &path)?;
     }
     let set = FigureSet {
         task: &scenario.name,

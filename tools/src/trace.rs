@@ -3,7 +3,7 @@
 //! Every source of a run (the iceoryx2 recorder of `auvms run`, the in-process runs of `tune`
 //! and `sweep`) produces the same [`Trace`], so metrics, CSV and figures have one input type.
 
-use ipc_types::{Telemetry, CHANNELS};
+use ipc_types::{ControlCommand, PlantState, Telemetry, CHANNELS};
 
 /// Channel names in `q` order, as CSV headers and figure labels use them.
 pub const CHANNEL_NAMES: [&str; CHANNELS] =
@@ -25,6 +25,10 @@ pub struct Trace {
     /// Compute time of every step, ns, where the source keeps it as a histogram rather than
     /// per tick (in-process runs).
     pub compute_ns: Option<hdrhistogram::Histogram<u64>>,
+    /// Every state the plant published and every command the controller sent, in order, where
+    /// the source saw them (empty otherwise); they go to the run's MCAP file.
+    pub states: Vec<PlantState>,
+    pub commands: Vec<ControlCommand>,
 }
 
 impl Trace {
@@ -33,6 +37,8 @@ impl Trace {
             controller: controller.into(),
             ticks,
             compute_ns: None,
+            states: Vec::new(),
+            commands: Vec::new(),
         }
     }
 

@@ -17,7 +17,7 @@ use auvms_ipc::ObserverPorts;
 use auvms_plant::config::PlantConfig;
 use auvms_runtime::LoopMode;
 use auvms_scenario::Scenario;
-use ipc_types::{ServiceNames, StateFlags, Telemetry};
+use ipc_types::{ControlCommand, PlantState, ServiceNames, StateFlags, Telemetry};
 use plant_sim::ModelParams;
 
 use super::processes::{last_log_line, sibling_binary, Managed, CONTROLLER_BIN, PLANT_BIN};
@@ -190,8 +190,10 @@ impl TraceSource for Source<'_> {
         }
         let mut plant_process = Managed::spawn(&self.plant_bin, &plant_args, &plant_log)?;
 
-        let mut ticks: Vec<Telemetry> =
-            Vec::with_capacity((scenario.duration_s * 1000.0) as usize + 16);
+        let capacity = (scenario.duration_s * 1000.0) as usize + 16;
+        let mut ticks: Vec<Telemetry> = Vec::with_capacity(capacity);
+        let mut states: Vec<PlantState> = Vec::with_capacity(capacity);
+        let mut commands: Vec<ControlCommand> = Vec::with_capacity(capacity);
         let mut plant_done_at: Option<Instant> = None;
         let mut run_id = 0u64;
         loop {
@@ -206,6 +208,21 @@ impl TraceSource for Source<'_> {
                 })
                 .map_err(|e| RunError::Ipc(format!("telemetry receive: {e}")))?
                 > 0;
+            // The states and commands of this run, every one (the observer's buffers hold 2 s).
+            recorder
+                .drain_states(|state| {
+                    if run_id == 0 || state.header.run_id == run_id {
+                        states.push(*state);
+                    }
+                })
+                .map_err(|e| RunError::Ipc(format!("state receive: {e}")))?;
+            recorder
+                .drain_commands(|command| {
+                    if run_id == 0 || command.header.run_id == run_id {
+                        commands.push(*command);
+                    }
+                })
+                .map_err(|e| RunError::Ipc(format!("command receive: {e}")))?;
             if let Some(last) = ticks.last() {
                 progress(last.sim_time_ns as f64 * 1e-9);
                 if StateFlags(last.state_flags).contains(StateFlags::RUN_END)
@@ -269,6 +286,13 @@ impl TraceSource for Source<'_> {
                 ),
             });
         }
-        Ok(Trace::new(controller, ticks))
+        // States that arrived before the first telemetry named the run are kept above; drop
+        // any of another run now that the run is known.
+        states.retain(|s| s.header.run_id == run_id);
+        commands.retain(|c| c.header.run_id == run_id);
+        let mut trace = Trace::new(controller, ticks);
+        trace.states = states;
+        trace.commands = commands;
+        Ok(trace)
     }
 }
