@@ -33,6 +33,12 @@ pub struct RtConfig {
     /// enter a deep C-state (on this kind of VM, a halted vCPU costs tens of us to wake).
     #[serde(default = "yes")]
     pub hold_cpu_dma_latency: bool,
+    /// Whether `--require-rt` covers the `/dev/cpu_dma_latency` hold. The device is
+    /// `root:root 0600` unless a udev rule opens it (`deploy/udev/`); on a host without that
+    /// rule, `false` lets a required set-up go on with a warning instead of refusing to start.
+    /// Without `--require-rt` a failed hold is a warning either way.
+    #[serde(default = "yes")]
+    pub require_cpu_dma_latency: bool,
     /// `PR_SET_TIMERSLACK` in ns; the default 50 us slack would blur every wake-up.
     #[serde(default = "default_timer_slack_ns")]
     pub timer_slack_ns: u64,
@@ -57,6 +63,7 @@ impl Default for RtConfig {
             cpu: None,
             lock_memory: true,
             hold_cpu_dma_latency: true,
+            require_cpu_dma_latency: true,
             timer_slack_ns: default_timer_slack_ns(),
         }
     }
@@ -169,7 +176,15 @@ pub fn apply_to_current_thread(config: &RtConfig, required: bool) -> Result<RtGu
         outcome(lock_memory().map(|()| guard.memory_locked = true))?;
     }
     if config.hold_cpu_dma_latency {
-        outcome(hold_cpu_dma_latency_at_zero().map(|file| guard.cpu_dma_latency = Some(file)))?;
+        match hold_cpu_dma_latency_at_zero() {
+            Ok(file) => guard.cpu_dma_latency = Some(file),
+            Err(e) if required && !config.require_cpu_dma_latency => {
+                tracing::warn!(
+                    "real-time set-up step skipped (rt.require_cpu_dma_latency = false): {e}"
+                );
+            }
+            Err(e) => outcome(Err(e))?,
+        }
     }
     if let Some(cpu) = config.cpu {
         outcome(pin_to_cpu(cpu).map(|()| guard.cpu = Some(cpu)))?;
