@@ -3,28 +3,16 @@
 //! folders, and a telemetry recorder.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Command, ExitStatus};
 use std::time::{Duration, Instant};
 
 use auvms_ipc::ObserverPorts;
+use auvms_process::{sibling_binary, ChildProcess};
 use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
-
-/// The folder of the workspace's binaries: the test executable lives in `target/<profile>/deps`.
-pub fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("the test executable has a path");
-    let deps = exe.parent().expect("the test executable is in a folder");
-    deps.parent().unwrap_or(deps).to_path_buf()
-}
 
 /// Path of the workspace binary `name`, with a clear failure if it was not built.
 pub fn binary(name: &str) -> PathBuf {
-    let path = bin_dir().join(name);
-    assert!(
-        path.exists(),
-        "{} not found: build the workspace first (cargo test --workspace --release builds it)",
-        path.display()
-    );
-    path
+    sibling_binary(name).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// A service prefix no other test (or test run) uses.
@@ -55,11 +43,8 @@ impl Drop for ScratchDir {
 }
 
 /// A child process killed when dropped, so a failing test leaves nothing running. Its stderr
-/// goes to a file for the test to read.
-pub struct ChildGuard {
-    child: Option<Child>,
-    stderr_path: PathBuf,
-}
+/// goes to a file for the test to read; every failure panics with that log.
+pub struct ChildGuard(ChildProcess);
 
 impl ChildGuard {
     /// Starts `program args` with stderr captured to `stderr_path`.
@@ -74,93 +59,65 @@ impl ChildGuard {
         env: &[(&str, &str)],
         stderr_path: &Path,
     ) -> Self {
-        let stderr = std::fs::File::create(stderr_path).expect("log file is writable");
-        let child = Command::new(program)
-            .args(args)
-            .envs(env.iter().copied())
-            .stdout(Stdio::null())
-            .stderr(stderr)
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {}: {e}", program.display()));
-        Self {
-            child: Some(child),
-            stderr_path: stderr_path.to_owned(),
-        }
+        let mut command = Command::new(program);
+        command.args(args).envs(env.iter().copied());
+        Self(ChildProcess::spawn(&mut command, stderr_path).unwrap_or_else(|e| panic!("{e}")))
     }
 
     pub fn stderr(&self) -> String {
-        std::fs::read_to_string(&self.stderr_path).unwrap_or_default()
+        self.0.log()
     }
 
-    /// Waits until stderr contains `needle`; panics with the log after `timeout`.
+    /// Waits until stderr contains `needle`; panics with the log if the process exits first or
+    /// after `timeout`.
     pub fn wait_for_log(&mut self, needle: &str, timeout: Duration) {
-        let start = Instant::now();
-        while start.elapsed() < timeout {
-            if self.stderr().contains(needle) {
-                return;
-            }
-            if let Some(status) = self.try_status() {
-                panic!(
-                    "process exited ({status}) before logging {needle:?}:\n{}",
-                    self.stderr()
-                );
-            }
-            std::thread::sleep(Duration::from_millis(10));
+        if let Err(e) = self.0.wait_for_log(needle, timeout) {
+            panic!("{e}\n{}", self.stderr());
         }
-        panic!("no {needle:?} within {timeout:?}:\n{}", self.stderr());
     }
 
     /// Sends `signal` (`libc::SIGKILL`, `libc::SIGTERM`, ...) to the process.
     pub fn signal(&mut self, signal: libc::c_int) {
-        if let Some(child) = &self.child {
-            // SAFETY: kill(2) on our own child's pid; it has not been reaped yet.
-            unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+        if let Err(e) = self.0.signal(signal) {
+            panic!("{e}\n{}", self.stderr());
         }
     }
 
     /// SIGKILL, and reap it: nothing of it is left but what it left in shared memory.
     pub fn kill_hard(&mut self) {
-        self.signal(libc::SIGKILL);
-        if let Some(child) = self.child.as_mut() {
-            let _ = child.wait();
+        if let Err(e) = self.0.kill() {
+            panic!("{e}\n{}", self.stderr());
         }
     }
 
     /// Whether the process is still running.
     pub fn is_running(&mut self) -> bool {
-        self.child.is_some() && self.try_status().is_none()
+        self.try_status().is_none()
     }
 
     pub fn try_status(&mut self) -> Option<ExitStatus> {
-        self.child
-            .as_mut()
-            .and_then(|c| c.try_wait().ok().flatten())
+        self.0
+            .try_status()
+            .unwrap_or_else(|e| panic!("{e}\n{}", self.stderr()))
     }
 
     /// Waits for the process to exit; kills it and panics with its log after `timeout`.
     pub fn wait_exit(&mut self, timeout: Duration) -> ExitStatus {
-        let start = Instant::now();
-        while start.elapsed() < timeout {
-            if let Some(status) = self.try_status() {
-                return status;
+        match self.0.wait_exit(timeout) {
+            Ok(status) => status,
+            Err(e) => {
+                let _ = self.0.kill();
+                panic!("{e}\n{}", self.stderr());
             }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        self.kill();
-        panic!("still running after {timeout:?}:\n{}", self.stderr());
-    }
-
-    fn kill(&mut self) {
-        if let Some(mut child) = self.child.take() {
-            let _ = child.kill();
-            let _ = child.wait();
         }
     }
 }
 
 impl Drop for ChildGuard {
     fn drop(&mut self) {
-        self.kill();
+        // Killed at once, as a crash would leave it; the tests that need a clean stop send
+        // SIGTERM themselves.
+        let _ = self.0.kill();
     }
 }
 

@@ -6,39 +6,45 @@
 //! benchmark's SCHED_FIFO priority, the placement of the IPC baseline.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 use auvms_daemon::timing::Metric;
+use auvms_process::{sibling_binary, ChildProcess, FindError, SpawnError, WaitError};
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::Histogram;
 
 use super::figure::latency_histogram;
+use crate::run::{CONTROLLER_BIN, PLANT_BIN};
 
 /// The scenario both processes run, cut to the step's length.
 const SCENARIO: &str = "task1";
-const CONTROLLER_EXE: &str = "auvms-controller";
-const PLANT_EXE: &str = "auvms-plant";
 /// Beyond the run's own length: start-up, the end of the run, writing the files.
 const GRACE: Duration = Duration::from_secs(30);
-const POLL: Duration = Duration::from_millis(50);
 
 /// Why the daemon step failed.
 #[derive(Debug, thiserror::Error)]
 pub enum DaemonRunError {
-    #[error("{exe} not found next to {dir} (build it: cargo build --release -p auvms-daemon -p plant-sim)")]
-    MissingBinary { exe: &'static str, dir: PathBuf },
+    #[error(transparent)]
+    MissingBinary(#[from] FindError),
+    #[error(transparent)]
+    Start(#[from] SpawnError),
+    /// A process did not finish in time (it is stopped), or could not be waited for.
+    #[error(transparent)]
+    Wait(#[from] WaitError),
     #[error("{what} {path}: {source}")]
     Io {
         what: &'static str,
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{exe} exited with {status}")]
-    Failed { exe: &'static str, status: String },
-    #[error("{exe} did not finish within {0:?}", GRACE)]
-    Hung { exe: &'static str },
+    #[error("{exe} exited with {status}: {last_line}")]
+    Failed {
+        exe: String,
+        status: String,
+        last_line: String,
+    },
     #[error("no run folder (run-*) with timing files in {0}")]
     NoRun(PathBuf),
     #[error("scenario {SCENARIO}: {0}")]
@@ -69,9 +75,8 @@ pub struct DaemonPlacement<'a> {
 
 /// Runs the plant for `duration` of realtime simulation against a controller started first.
 pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun, DaemonRunError> {
-    let dir = binary_dir()?;
-    let controller_exe = find(&dir, CONTROLLER_EXE)?;
-    let plant_exe = find(&dir, PLANT_EXE)?;
+    let controller_exe = sibling_binary(CONTROLLER_BIN)?;
+    let plant_exe = sibling_binary(PLANT_BIN)?;
     let work = placement.work_dir;
     let io = |what, path: &Path| {
         let path = path.to_owned();
@@ -94,57 +99,46 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
     std::fs::write(&scenario, scenario_of_length(duration)?).map_err(io("writing", &scenario))?;
     let timing_root = work.join("timing");
 
-    let mut controller = Command::new(&controller_exe)
-        .arg("--config")
-        .arg(&controller_config)
-        .args([
-            "--mode",
-            "realtime",
-            "--prefix",
-            placement.prefix,
-            "--runs",
-            "1",
-        ])
-        .arg("--scenario")
-        .arg(&scenario)
-        .arg("--output-dir")
-        .arg(&timing_root)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(log_file(work, "controller.log")?)
-        .spawn()
-        .map_err(io("starting", &controller_exe))?;
-    let plant = Command::new(&plant_exe)
-        .arg("serve")
-        .arg("--config")
-        .arg(&plant_config)
-        .args(["--mode", "realtime", "--prefix", placement.prefix])
-        .arg("--scenario")
-        .arg(&scenario)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(log_file(work, "plant.log")?)
-        .spawn();
-    let plant = match plant {
-        Ok(plant) => plant,
-        Err(source) => {
-            terminate(&mut controller);
-            return Err(DaemonRunError::Io {
-                what: "starting",
-                path: plant_exe,
-                source,
+    // Both are stopped (SIGTERM, then SIGKILL) if anything below fails.
+    let mut controller = ChildProcess::spawn(
+        Command::new(&controller_exe)
+            .arg("--config")
+            .arg(&controller_config)
+            .args([
+                "--mode",
+                "realtime",
+                "--prefix",
+                placement.prefix,
+                "--runs",
+                "1",
+            ])
+            .arg("--scenario")
+            .arg(&scenario)
+            .arg("--output-dir")
+            .arg(&timing_root),
+        &work.join("controller.log"),
+    )?;
+    let mut plant = ChildProcess::spawn(
+        Command::new(&plant_exe)
+            .arg("serve")
+            .arg("--config")
+            .arg(&plant_config)
+            .args(["--mode", "realtime", "--prefix", placement.prefix])
+            .arg("--scenario")
+            .arg(&scenario),
+        &work.join("plant.log"),
+    )?;
+    // The plant ends the run; the daemon, started with `--runs 1`, exits right after it.
+    for (process, timeout) in [(&mut plant, duration + GRACE), (&mut controller, GRACE)] {
+        let status = process.wait_exit(timeout)?;
+        if !status.success() {
+            return Err(DaemonRunError::Failed {
+                exe: process.name().into(),
+                status: status.to_string(),
+                last_line: process.last_log_line(),
             });
         }
-    };
-    let give_up = Instant::now() + duration + GRACE;
-    let mut children = [(PLANT_EXE, plant), (CONTROLLER_EXE, controller)];
-    let waited = wait_all(&mut children, give_up);
-    if waited.is_err() {
-        for (_, child) in &mut children {
-            terminate(child);
-        }
     }
-    waited?;
 
     let timing_dir = latest_run_dir(&timing_root)?;
     Ok(DaemonRun {
@@ -169,78 +163,6 @@ fn scenario_of_length(duration: Duration) -> Result<String, DaemonRunError> {
 
 fn hlog(metric: Metric) -> String {
     format!("{}.hlog", metric.name())
-}
-
-/// The folder of the running executable, where cargo puts all the workspace's binaries
-/// (integration tests run from its `deps/` subfolder).
-fn binary_dir() -> Result<PathBuf, DaemonRunError> {
-    let exe = std::env::current_exe().map_err(|source| DaemonRunError::Io {
-        what: "locating",
-        path: PathBuf::from("the current executable"),
-        source,
-    })?;
-    let dir = exe.parent().map(Path::to_owned).unwrap_or_default();
-    Ok(match dir.file_name() {
-        Some(name) if name == "deps" => dir.parent().map(Path::to_owned).unwrap_or(dir),
-        _ => dir,
-    })
-}
-
-fn find(dir: &Path, exe: &'static str) -> Result<PathBuf, DaemonRunError> {
-    let path = dir.join(exe);
-    if path.is_file() {
-        Ok(path)
-    } else {
-        Err(DaemonRunError::MissingBinary {
-            exe,
-            dir: dir.to_owned(),
-        })
-    }
-}
-
-fn log_file(dir: &Path, name: &str) -> Result<std::fs::File, DaemonRunError> {
-    let path = dir.join(name);
-    std::fs::File::create(&path).map_err(|source| DaemonRunError::Io {
-        what: "creating",
-        path,
-        source,
-    })
-}
-
-fn wait_all(
-    children: &mut [(&'static str, Child)],
-    give_up: Instant,
-) -> Result<(), DaemonRunError> {
-    for (exe, child) in children.iter_mut() {
-        let status = loop {
-            match child.try_wait() {
-                Ok(Some(status)) => break status,
-                Ok(None) if Instant::now() < give_up => std::thread::sleep(POLL),
-                Ok(None) => return Err(DaemonRunError::Hung { exe }),
-                Err(source) => {
-                    return Err(DaemonRunError::Io {
-                        what: "waiting for",
-                        path: PathBuf::from(*exe),
-                        source,
-                    })
-                }
-            }
-        };
-        if !status.success() {
-            return Err(DaemonRunError::Failed {
-                exe,
-                status: status.to_string(),
-            });
-        }
-    }
-    Ok(())
-}
-
-/// SIGTERM (both binaries write their files and exit on it), then reap.
-fn terminate(child: &mut Child) {
-    // SAFETY: signalling our own child by its pid.
-    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
-    let _ = child.wait();
 }
 
 fn latest_run_dir(root: &Path) -> Result<PathBuf, DaemonRunError> {

@@ -10,17 +10,19 @@
 use auvms_config::ConfigFile;
 use auvms_plant::inject::Fault;
 use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use auvms_daemon::config::DaemonConfig;
 use auvms_ipc::ObserverPorts;
 use auvms_plant::config::PlantConfig;
+use auvms_process::{sibling_binary, ChildProcess};
 use auvms_runtime::LoopMode;
 use auvms_scenario::Scenario;
 use ipc_types::{ServiceNames, StateFlags, Telemetry};
 use plant_sim::ModelParams;
 
-use super::processes::{last_log_line, sibling_binary, Managed, CONTROLLER_BIN, PLANT_BIN};
+use super::binaries::{build_missing_binaries, CONTROLLER_BIN, PLANT_BIN};
 use super::{RunError, TraceSource};
 use crate::timing::Mode;
 use crate::trace::Trace;
@@ -62,7 +64,7 @@ impl<'a> Source<'a> {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_nanos() % 1_000_000_000_000);
-        super::processes::build_missing_binaries()?;
+        build_missing_binaries()?;
         Ok(Self {
             model,
             mode,
@@ -99,17 +101,6 @@ fn subscribe(names: &ServiceNames) -> Result<ObserverPorts, RunError> {
         )));
     }
     Ok(ports)
-}
-
-fn exited_early(process: &mut Managed, log: &Path) -> Option<RunError> {
-    let status = process.try_status()?;
-    Some(RunError::Binary {
-        name: process.name().to_owned(),
-        reason: format!(
-            "exited ({status}) before the run ended: {}",
-            last_log_line(log)
-        ),
-    })
 }
 
 impl TraceSource for Source<'_> {
@@ -150,45 +141,28 @@ impl TraceSource for Source<'_> {
         let recorder = subscribe(&names)?;
 
         let daemon_log = self.out.join(format!("controller_{controller}.log"));
-        let mut daemon_process = Managed::spawn(
-            &self.controller_bin,
-            &[
-                "--config".into(),
-                daemon_config.to_string_lossy().into_owned(),
+        let mut daemon_process = ChildProcess::spawn(
+            Command::new(&self.controller_bin)
+                .arg("--config")
+                .arg(&daemon_config)
                 // One run, then the daemon writes its timing files and exits by itself.
-                "--runs".into(),
-                "1".into(),
-            ],
+                .args(["--runs", "1"]),
             &daemon_log,
         )?;
-        let started = Instant::now();
-        while recorder.controllers_connected() == 0 {
-            if let Some(e) = exited_early(&mut daemon_process, &daemon_log) {
-                return Err(e);
-            }
-            if started.elapsed() > DAEMON_START_TIMEOUT {
-                return Err(RunError::Binary {
-                    name: CONTROLLER_BIN.into(),
-                    reason: format!(
-                        "did not open its telemetry within {} s: {}",
-                        DAEMON_START_TIMEOUT.as_secs(),
-                        last_log_line(&daemon_log)
-                    ),
-                });
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        daemon_process.wait_until("its telemetry port", DAEMON_START_TIMEOUT, || {
+            recorder.controllers_connected() > 0
+        })?;
 
         let plant_log = self.out.join(format!("plant_{controller}.log"));
-        let mut plant_args = vec![
-            "serve".to_owned(),
-            "--config".to_owned(),
-            plant_config.to_string_lossy().into_owned(),
-        ];
+        let mut plant_command = Command::new(&self.plant_bin);
+        plant_command
+            .arg("serve")
+            .arg("--config")
+            .arg(&plant_config);
         for fault in &self.faults {
-            plant_args.extend(["--inject".to_owned(), fault.to_string()]);
+            plant_command.arg("--inject").arg(fault.to_string());
         }
-        let mut plant_process = Managed::spawn(&self.plant_bin, &plant_args, &plant_log)?;
+        let mut plant_process = ChildProcess::spawn(&mut plant_command, &plant_log)?;
 
         let mut ticks: Vec<Telemetry> =
             Vec::with_capacity((scenario.duration_s * 1000.0) as usize + 16);
@@ -215,11 +189,11 @@ impl TraceSource for Source<'_> {
                 }
             }
             if plant_done_at.is_none() {
-                if let Some(status) = plant_process.try_status() {
+                if let Some(status) = plant_process.try_status()? {
                     if !status.success() {
                         return Err(RunError::Binary {
                             name: PLANT_BIN.into(),
-                            reason: format!("exited ({status}): {}", last_log_line(&plant_log)),
+                            reason: format!("exited ({status}): {}", plant_process.last_log_line()),
                         });
                     }
                     plant_done_at = Some(Instant::now());
@@ -227,11 +201,11 @@ impl TraceSource for Source<'_> {
             }
             // With `--runs 1` the daemon exits by itself once the run is over, which in lockstep
             // can be before the last samples are read here; only a failure is an error.
-            if let Some(status) = daemon_process.try_status() {
+            if let Some(status) = daemon_process.try_status()? {
                 if !status.success() {
                     return Err(RunError::Binary {
                         name: CONTROLLER_BIN.into(),
-                        reason: format!("exited ({status}): {}", last_log_line(&daemon_log)),
+                        reason: format!("exited ({status}): {}", daemon_process.last_log_line()),
                     });
                 }
                 plant_done_at.get_or_insert_with(Instant::now);
@@ -243,11 +217,12 @@ impl TraceSource for Source<'_> {
                 std::thread::sleep(POLL);
             }
         }
-        plant_process.terminate();
+        plant_process.stop()?;
         // The daemon ends its one run (RUN_END seen, or the plant silent) and exits; SIGTERM
         // only if it does not.
-        daemon_process.wait_for(DAEMON_EXIT_TIMEOUT);
-        daemon_process.terminate();
+        if daemon_process.wait_exit(DAEMON_EXIT_TIMEOUT).is_err() {
+            daemon_process.stop()?;
+        }
         let lost = ticks
             .windows(2)
             .filter(|w| w[1].header.seq != w[0].header.seq + 1)
@@ -265,7 +240,7 @@ impl TraceSource for Source<'_> {
                 controller: controller.into(),
                 reason: format!(
                     "no telemetry recorded (controller log: {})",
-                    last_log_line(&daemon_log)
+                    daemon_process.last_log_line()
                 ),
             });
         }

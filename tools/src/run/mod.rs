@@ -5,9 +5,9 @@
 //! controller's telemetry through this process's own iceoryx2 subscriber. In `inprocess` mode
 //! the plant and the controller run in this process (no IPC, no timing beyond compute time).
 
+mod binaries;
 pub mod inprocess;
 pub mod ipc;
-mod processes;
 
 use std::path::PathBuf;
 
@@ -20,13 +20,21 @@ use crate::report::Report;
 use crate::timing::Mode;
 use crate::trace::Trace;
 
-pub use processes::{last_log_line, sibling_binary, Managed, CONTROLLER_BIN, PLANT_BIN};
+pub use binaries::{CONTROLLER_BIN, PLANT_BIN};
 
 /// Why a run failed. Each variant prints as one line that says what to do.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     #[error("{name}: {reason}")]
     Binary { name: String, reason: String },
+    #[error(transparent)]
+    Find(#[from] auvms_process::FindError),
+    #[error(transparent)]
+    Spawn(#[from] auvms_process::SpawnError),
+    #[error(transparent)]
+    Wait(#[from] auvms_process::WaitError),
+    #[error(transparent)]
+    Stop(#[from] auvms_process::StopError),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
