@@ -39,7 +39,7 @@ pub fn build_missing_binaries() -> Result<(), RunError> {
     command.args([
         "build",
         "-p",
-        "plant-sim",
+        "auvms-plant",
         "-p",
         "auvms-daemon",
         "--bins",
