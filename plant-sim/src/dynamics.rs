@@ -18,14 +18,19 @@
 //! `M` is the composite-rigid-body mass matrix with the added mass inside (never a lagged
 //! force), `b` the recursive Newton-Euler pass with `zeta' = 0` (McMillan, Orin and McGhee
 //! 1995); `zeta'` comes from a 9x9 Cholesky solve. Everything is on the stack.
+//!
+//! The integrator's stages go through [`AuvmsModel::state_rate`], which builds each
+//! configuration's transforms once (six `sin_cos`, no body-to-NED products: the water and
+//! gravity vectors are carried down the chain instead), factors `M` once with a fixed-size
+//! Cholesky and returns only `x'`; [`AuvmsModel::evaluate`] adds `q''` and keeps the factor.
 
-use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3, Vector6, U9};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 use crate::hydro::{vehicle_damping, StripCylinder};
 use crate::kinematics::Attitude;
 use crate::model::payload::PayloadModel;
-use crate::model::{AuvmsModel, LINKS};
-use crate::spatial::{ang, cross_force, cross_motion, join, lin, Placement};
+use crate::model::{AuvmsModel, BodyInertia, LINKS};
+use crate::spatial::{ang, cross_force, join, lin, Placement};
 
 /// Degrees of freedom.
 pub const DOF: usize = 9;
@@ -91,7 +96,7 @@ pub struct Evaluation {
 /// that the same state with another input costs two triangular solves, not a dynamics pass.
 #[derive(Debug, Clone)]
 pub struct InputResponse {
-    mass: Cholesky<f64, U9>,
+    mass: MassFactor,
     ned_to_body: Matrix3<f64>,
     rate_transform_t: Matrix3<f64>,
 }
@@ -110,23 +115,140 @@ impl InputResponse {
         zeta_dot += d_zeta_dot;
         out
     }
+
+    /// `T zeta`: the q-coordinate rates `q'` of the quasi-velocities `zeta` at the evaluated
+    /// configuration, from the transforms already at hand.
+    pub(crate) fn quasi_to_q(&self, zeta: &Vector9) -> Vector9 {
+        let mut qd = *zeta;
+        let lin = self
+            .ned_to_body
+            .tr_mul(&Vector3::new(zeta[0], zeta[1], zeta[2]));
+        let ang = self
+            .rate_transform_t
+            .tr_mul(&Vector3::new(zeta[3], zeta[4], zeta[5]));
+        qd.fixed_rows_mut::<3>(0).copy_from(&lin);
+        qd.fixed_rows_mut::<3>(3).copy_from(&ang);
+        qd
+    }
+}
+
+/// `M = L D L^T` for the 9x9 mass matrix, `L` unit lower triangular (kept by rows) and `D`
+/// diagonal (kept as reciprocals). Sizes are fixed, so the loops unroll; it replaces
+/// nalgebra's generic column-oriented Cholesky, whose factor-and-solve was a fifth of an
+/// evaluation, and needs no square roots: the factorisation's critical path is one division
+/// per column. `M` is symmetric positive definite exactly when every pivot is positive.
+#[derive(Debug, Clone, Copy)]
+struct MassFactor {
+    l: [[f64; DOF]; DOF],
+    inv_d: [f64; DOF],
+}
+
+// Triangular factor and substitutions are index loops over rows and columns: they read best
+// as the textbook's.
+#[allow(clippy::needless_range_loop)]
+impl MassFactor {
+    /// Factors the lower triangle of `m`; `None` unless `m` is positive definite (a
+    /// non-finite entry fails the pivot test too).
+    #[inline]
+    fn new(m: &Matrix9) -> Option<Self> {
+        let mut l = [[0.0; DOF]; DOF];
+        // `ld[i][k] = L_ik D_k`, so that each entry is one dot product.
+        let mut ld = [[0.0; DOF]; DOF];
+        let mut inv_d = [0.0; DOF];
+        for j in 0..DOF {
+            let mut d = m[(j, j)];
+            for k in 0..j {
+                d -= ld[j][k] * l[j][k];
+            }
+            if d.is_nan() || d <= 0.0 {
+                return None;
+            }
+            let inv = 1.0 / d;
+            inv_d[j] = inv;
+            l[j][j] = 1.0;
+            for i in j + 1..DOF {
+                let mut sum = m[(i, j)];
+                for k in 0..j {
+                    sum -= ld[i][k] * l[j][k];
+                }
+                ld[i][j] = sum;
+                l[i][j] = sum * inv;
+            }
+        }
+        Some(Self { l, inv_d })
+    }
+
+    /// `M^-1 b`: `L y = b`, then `L^T x = D^-1 y`.
+    #[inline]
+    fn solve(&self, b: &Vector9) -> Vector9 {
+        let mut y = [0.0; DOF];
+        for i in 0..DOF {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= self.l[i][k] * y[k];
+            }
+            y[i] = s;
+        }
+        for i in 0..DOF {
+            y[i] *= self.inv_d[i];
+        }
+        // Back substitution by columns of L^T (rows of L): contiguous updates.
+        for i in (0..DOF).rev() {
+            let x = y[i];
+            for k in 0..i {
+                y[k] -= self.l[i][k] * x;
+            }
+        }
+        Vector9::from(y)
+    }
+}
+
+/// One evaluation's results that [`AuvmsModel::evaluate`] needs beyond `x'`.
+struct Stage {
+    rate: StateVector,
+    zeta_dot: Vector9,
+    mass: MassFactor,
+    attitude: Attitude,
+    body_to_ned: Matrix3<f64>,
+    rate_transform: Matrix3<f64>,
+    euler_rates: Vector3<f64>,
+}
+
+/// Kirchhoff's inertial force of one body (Fossen's `M_RB a + C_RB(v) v + M_A (a - a_c) +
+/// C_A(v_r) v_r`, eq. 1 per body), with `a_c = [-w x v_c; 0]` the water's acceleration seen
+/// in the body frame: `(I_RB + M_A) a + M_A[:, lin] (w x v_c) + v x* I_RB v + v_r x* M_A v_r`.
+/// `accel` is `None` for the hull, whose bias acceleration is zero.
+#[inline(always)]
+fn inertial_force(
+    body: &BodyInertia,
+    v: &Vector6<f64>,
+    accel: Option<&Vector6<f64>>,
+    water: &Vector3<f64>,
+) -> Vector6<f64> {
+    let v_r = Vector6::new(
+        v[0] - water[0],
+        v[1] - water[1],
+        v[2] - water[2],
+        v[3],
+        v[4],
+        v[5],
+    );
+    let minus_a_c = ang(v).cross(water);
+    let mut f = cross_force(v, &(body.rigid * v))
+        + cross_force(&v_r, &(body.added * v_r))
+        + body.added.fixed_columns::<3>(0) * minus_a_c;
+    if let Some(a) = accel {
+        f += body.total * a;
+    }
+    f
 }
 
 impl AuvmsModel {
     /// Frames of the configuration in `x`.
     pub fn frames(&self, x: &StateVector) -> Frames {
-        let attitude = Attitude::new(x[index::ETA + 3], x[index::ETA + 4], x[index::ETA + 5]);
+        let attitude = attitude_of(x);
         let body_to_ned = attitude.rotation();
-        let joint = |i: usize| x[index::JOINT + i] + self.links[i].theta_offset_rad();
-        let first = Placement {
-            rotation: crate::spatial::rot_z(joint(0)),
-            position: self.mount_m,
-        };
-        let placements = [
-            first,
-            self.links[0].child_placement(x[index::JOINT + 1], self.links[1].theta_offset_rad()),
-            self.links[1].child_placement(x[index::JOINT + 2], self.links[2].theta_offset_rad()),
-        ];
+        let placements = self.placements(x);
         let mut to_ned = [body_to_ned; LINKS + 1];
         for i in 0..LINKS {
             to_ned[i + 1] = to_ned[i] * placements[i].rotation;
@@ -139,22 +261,54 @@ impl AuvmsModel {
         }
     }
 
+    /// Link i's frame in its parent (the hull for link 0) at the joint angles in `x`.
+    #[inline]
+    fn placements(&self, x: &StateVector) -> [Placement; LINKS] {
+        let joint = |i: usize| x[index::JOINT + i] + self.links[i].theta_offset_rad();
+        let first = Placement {
+            rotation: crate::spatial::rot_z(joint(0)),
+            position: self.mount_m,
+        };
+        [
+            first,
+            self.links[0].child_placement(x[index::JOINT + 1], self.links[1].theta_offset_rad()),
+            self.links[1].child_placement(x[index::JOINT + 2], self.links[2].theta_offset_rad()),
+        ]
+    }
+
     /// `M(theta)` in quasi-velocities by the composite-rigid-body algorithm.
     pub fn mass_matrix_quasi(&self, frames: &Frames, payload: Option<&PayloadModel>) -> Matrix9 {
-        let mut composite = [0, 1, 2, 3].map(|i| self.body_inertia(i, payload).total);
-        for i in (1..=LINKS).rev() {
-            let up = frames.placements[i - 1].inertia_to_parent(&composite[i]);
-            composite[i - 1] += up;
-        }
+        self.composite_rigid_body(&frames.placements, payload)
+    }
+
+    /// [`Self::mass_matrix_quasi`] from the placements alone.
+    #[inline]
+    fn composite_rigid_body(
+        &self,
+        placements: &[Placement; LINKS],
+        payload: Option<&PayloadModel>,
+    ) -> Matrix9 {
+        // Composite inertias from the tip down, each built in place (no array of copies).
+        let total = |i: usize| &self.body_inertia(i, payload).total;
+        let third = total(3);
+        let second = total(2) + placements[2].inertia_to_parent(third);
+        let first = total(1) + placements[1].inertia_to_parent(&second);
+        let hull = total(0) + placements[0].inertia_to_parent(&first);
         let mut m = Matrix9::zeros();
-        m.fixed_view_mut::<6, 6>(0, 0).copy_from(&composite[0]);
-        for (i, body) in composite.iter().enumerate().skip(1) {
+        m.fixed_view_mut::<6, 6>(0, 0).copy_from(&hull);
+        let joint_columns: [Vector6<f64>; LINKS] = [
+            first.column(5).into_owned(),
+            second.column(5).into_owned(),
+            third.column(5).into_owned(),
+        ];
+        for (k, column) in joint_columns.iter().enumerate() {
+            let i = k + 1;
             // Force needed to give joint i unit acceleration, carried down the chain.
-            let mut f: Vector6<f64> = body.column(5).into_owned();
+            let mut f = *column;
             let col = 5 + i;
             m[(col, col)] = f[5];
             for j in (1..=i).rev() {
-                f = frames.placements[j - 1].force_to_parent(&f);
+                f = placements[j - 1].force_to_parent(&f);
                 if j > 1 {
                     m[(5 + j - 1, col)] = f[5];
                     m[(col, 5 + j - 1)] = f[5];
@@ -176,85 +330,162 @@ impl AuvmsModel {
         x: &StateVector,
         env: &Environment,
     ) -> (Vector9, Vector3<f64>) {
-        let rho = self.water.density_kg_m3;
-        let g = self.water.gravity_m_s2;
-        let gravity_ned = Vector3::new(0.0, 0.0, g);
+        self.newton_euler(&frames.body_to_ned, &frames.placements, x, env)
+    }
 
-        let mut velocity = [Vector6::zeros(); LINKS + 1];
-        let mut accel = [Vector6::zeros(); LINKS + 1];
-        velocity[0] = x.fixed_rows::<6>(index::NU).into_owned();
-        for i in 1..=LINKS {
-            let rate = x[index::JOINT_RATE + i - 1];
-            let joint_motion = Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, rate);
-            let p = &frames.placements[i - 1];
-            velocity[i] = p.motion_to_child(&velocity[i - 1]) + joint_motion;
-            accel[i] = p.motion_to_child(&accel[i - 1]) + cross_motion(&velocity[i], &joint_motion);
+    /// [`Self::bias`] from the hull's attitude and the placements. The water's velocity and
+    /// gravity are taken into each body's frame by rotating the parent's vectors, one 3x3
+    /// product per body instead of composing every body's frame to NED.
+    #[inline]
+    fn newton_euler(
+        &self,
+        body_to_ned: &Matrix3<f64>,
+        placements: &[Placement; LINKS],
+        x: &StateVector,
+        env: &Environment,
+    ) -> (Vector9, Vector3<f64>) {
+        let rho = self.water.density_kg_m3;
+        let mut water = body_to_ned.tr_mul(&env.current_ned_m_s);
+        // R^T [0, 0, g]: the third row of R.
+        let mut gravity = Vector3::new(
+            body_to_ned[(2, 0)],
+            body_to_ned[(2, 1)],
+            body_to_ned[(2, 2)],
+        ) * self.water.gravity_m_s2;
+
+        // The hull (body 0): bias acceleration zero.
+        let v0: Vector6<f64> = x.fixed_rows::<6>(index::NU).into_owned();
+        let mut force = [Vector6::zeros(); LINKS + 1];
+        {
+            let vehicle = &self.vehicle;
+            let v_r = Vector6::new(
+                v0[0] - water[0],
+                v0[1] - water[1],
+                v0[2] - water[2],
+                v0[3],
+                v0[4],
+                v0[5],
+            );
+            // eq. (4): weight at the CG (origin), buoyancy at the CB.
+            let weight = gravity * vehicle.mass_kg;
+            let buoyancy = -gravity * (rho * vehicle.displaced_volume_m3);
+            let external = join(
+                &(weight + buoyancy),
+                &vehicle.center_of_buoyancy_m.cross(&buoyancy),
+            ) + vehicle_damping(vehicle, &v_r);
+            force[0] =
+                inertial_force(self.body_inertia(0, env.payload), &v0, None, &water) - external;
         }
 
         let mut phase_rate = Vector3::zeros();
-        let mut force = [Vector6::zeros(); LINKS + 1];
-        for i in 0..=LINKS {
-            let body = self.body_inertia(i, env.payload);
-            let (rigid, added) = (&body.rigid, &body.added);
-            let ned_to_body = frames.to_ned[i].transpose();
-            let water = ned_to_body * env.current_ned_m_s;
-            let gravity = ned_to_body * gravity_ned;
-            let v = velocity[i];
-            let v_r = v - join(&water, &Vector3::zeros());
-            let a_c = join(&(-ang(&v).cross(&water)), &Vector3::zeros());
-            let mut f = rigid * accel[i]
-                + cross_force(&v, &(rigid * v))
-                + added * (accel[i] - a_c)
-                + cross_force(&v_r, &(added * v_r));
-
-            let external = if i == 0 {
-                let vehicle = &self.vehicle;
-                // eq. (4): weight at the CG (origin), buoyancy at the CB.
-                let weight = gravity * vehicle.mass_kg;
-                let buoyancy = -gravity * (rho * vehicle.displaced_volume_m3);
-                join(
-                    &(weight + buoyancy),
-                    &vehicle.center_of_buoyancy_m.cross(&buoyancy),
-                ) + vehicle_damping(vehicle, &v_r)
+        let (mut v, mut a) = (v0, Vector6::zeros());
+        for i in 1..=LINKS {
+            let p = &placements[i - 1];
+            let rate = x[index::JOINT_RATE + i - 1];
+            // v_i = X v_parent + S qd, a_i = X a_parent + v_i x S qd with S = [0; e_z].
+            v = p.motion_to_child(&v);
+            v[5] += rate;
+            a = if i == 1 {
+                Vector6::zeros()
             } else {
-                let link = &self.links[i - 1];
-                let net_weight = gravity * (link.mass_kg - rho * link.volume_m3);
-                let centre = link.centre_m();
-                let cylinder = StripCylinder {
-                    flow: &self.flow,
-                    axis: link.axis,
-                    length_m: link.length_m,
-                    radius_m: link.radius_m,
-                    strips: self.strips_per_link,
-                    density_kg_m3: rho,
-                    kinematic_viscosity_m2_s: self.water.kinematic_viscosity_m2_s,
-                };
-                let (hydro, rate) = cylinder.load(&v, &water, x[index::PHASE + i - 1]);
-                phase_rate[i - 1] = rate;
-                let mut ext = join(&net_weight, &centre.cross(&net_weight)) + hydro;
-                if i == LINKS {
-                    if let Some(p) = env.payload {
-                        let net = gravity * (p.mass_kg - rho * p.volume_m3);
-                        let v_point = lin(&v) + ang(&v).cross(&p.position_m) - water;
-                        let drag = -p.drag_factor * v_point.norm() * v_point;
-                        let total = net + drag;
-                        ext += join(&total, &p.position_m.cross(&total));
-                    }
-                }
-                ext
+                p.motion_to_child(&a)
             };
-            f -= external;
-            force[i] = f;
+            a[0] += v[1] * rate;
+            a[1] -= v[0] * rate;
+            a[3] += v[4] * rate;
+            a[4] -= v[3] * rate;
+            water = p.rotation.tr_mul(&water);
+            gravity = p.rotation.tr_mul(&gravity);
+
+            let link = &self.links[i - 1];
+            let net_weight = gravity * (link.mass_kg - rho * link.volume_m3);
+            let cylinder = StripCylinder {
+                flow: &self.flow,
+                axis: link.axis,
+                length_m: link.length_m,
+                radius_m: link.radius_m,
+                strips: self.strips_per_link,
+                density_kg_m3: rho,
+                kinematic_viscosity_m2_s: self.water.kinematic_viscosity_m2_s,
+            };
+            let (hydro, rate) = cylinder.load(&v, &water, x[index::PHASE + i - 1]);
+            phase_rate[i - 1] = rate;
+            let mut external = join(&net_weight, &link.centre_m().cross(&net_weight)) + hydro;
+            if i == LINKS {
+                if let Some(p) = env.payload {
+                    let net = gravity * (p.mass_kg - rho * p.volume_m3);
+                    let v_point = lin(&v) + ang(&v).cross(&p.position_m) - water;
+                    let drag = -p.drag_factor * v_point.norm() * v_point;
+                    let total = net + drag;
+                    external += join(&total, &p.position_m.cross(&total));
+                }
+            }
+            force[i] =
+                inertial_force(self.body_inertia(i, env.payload), &v, Some(&a), &water) - external;
         }
 
         let mut b = Vector9::zeros();
         for i in (1..=LINKS).rev() {
             b[5 + i] = force[i][5];
-            let down = frames.placements[i - 1].force_to_parent(&force[i]);
+            let down = placements[i - 1].force_to_parent(&force[i]);
             force[i - 1] += down;
         }
         b.fixed_rows_mut::<6>(0).copy_from(&force[0]);
         (b, phase_rate)
+    }
+
+    /// One pass of the dynamics at `x` for `u_q`: transforms, `M`, `b`, one factorisation
+    /// and the solve. `None` when `M` is not positive definite.
+    #[inline(always)]
+    fn stage(&self, x: &StateVector, u_q: &Vector9, env: &Environment) -> Option<Stage> {
+        let attitude = attitude_of(x);
+        let r = attitude.rotation();
+        let placements = self.placements(x);
+        let m = self.composite_rigid_body(&placements, env.payload);
+        let (b, phase_rate) = self.newton_euler(&r, &placements, x, env);
+        let t_theta = attitude.rate_transform();
+        let u_lin = Vector3::new(u_q[0], u_q[1], u_q[2]);
+        let u_ang = Vector3::new(u_q[3], u_q[4], u_q[5]);
+        let mut tau = *u_q;
+        tau.fixed_rows_mut::<3>(0).copy_from(&r.tr_mul(&u_lin));
+        tau.fixed_rows_mut::<3>(3)
+            .copy_from(&t_theta.tr_mul(&u_ang));
+        let mass = MassFactor::new(&m)?;
+        let zeta_dot = mass.solve(&(tau - b));
+
+        let v = Vector3::new(x[index::NU], x[index::NU + 1], x[index::NU + 2]);
+        let w = Vector3::new(x[index::NU + 3], x[index::NU + 4], x[index::NU + 5]);
+        let euler_rates = t_theta * w;
+
+        let mut xd = StateVector::zeros();
+        xd.fixed_rows_mut::<3>(index::ETA).copy_from(&(r * v));
+        xd.fixed_rows_mut::<3>(index::ETA + 3)
+            .copy_from(&euler_rates);
+        for j in 0..LINKS {
+            xd[index::JOINT + j] = x[index::JOINT_RATE + j];
+        }
+        xd.fixed_rows_mut::<9>(index::NU).copy_from(&zeta_dot);
+        xd.fixed_rows_mut::<3>(index::PHASE).copy_from(&phase_rate);
+        Some(Stage {
+            rate: xd,
+            zeta_dot,
+            mass,
+            attitude,
+            body_to_ned: r,
+            rate_transform: t_theta,
+            euler_rates,
+        })
+    }
+
+    /// `x'` for the generalized force `u_q` in q-coordinates, as [`Self::evaluate`] but
+    /// without `q''` and the input response: what an integration stage needs.
+    pub fn state_rate(
+        &self,
+        x: &StateVector,
+        u_q: &Vector9,
+        env: &Environment,
+    ) -> Option<StateVector> {
+        self.stage(x, u_q, env).map(|s| s.rate)
     }
 
     /// `x'` and `q''` for the generalized force `u_q` in q-coordinates (eq. 21: earth-frame
@@ -267,52 +498,32 @@ impl AuvmsModel {
         u_q: &Vector9,
         env: &Environment,
     ) -> Option<Evaluation> {
-        let frames = self.frames(x);
-        let m = self.mass_matrix_quasi(&frames, env.payload);
-        let (b, phase_rate) = self.bias(&frames, x, env);
-        let r = frames.body_to_ned;
-        let t_theta = frames.attitude.rate_transform();
-        let u_lin = Vector3::new(u_q[0], u_q[1], u_q[2]);
-        let u_ang = Vector3::new(u_q[3], u_q[4], u_q[5]);
-        let mut tau = Vector9::zeros();
-        tau.fixed_rows_mut::<3>(0)
-            .copy_from(&(r.transpose() * u_lin));
-        tau.fixed_rows_mut::<3>(3)
-            .copy_from(&(t_theta.transpose() * u_ang));
-        for j in 0..LINKS {
-            tau[6 + j] = u_q[6 + j];
-        }
-        let mass = m.cholesky()?;
-        let zeta_dot = mass.solve(&(tau - b));
-
+        let Stage {
+            rate,
+            zeta_dot,
+            mass,
+            attitude,
+            body_to_ned: r,
+            rate_transform: t_theta,
+            euler_rates,
+        } = self.stage(x, u_q, env)?;
         let v = Vector3::new(x[index::NU], x[index::NU + 1], x[index::NU + 2]);
         let w = Vector3::new(x[index::NU + 3], x[index::NU + 4], x[index::NU + 5]);
         let v_dot = Vector3::new(zeta_dot[0], zeta_dot[1], zeta_dot[2]);
         let w_dot = Vector3::new(zeta_dot[3], zeta_dot[4], zeta_dot[5]);
-        let euler_rates = t_theta * w;
-
-        let mut xd = StateVector::zeros();
-        xd.fixed_rows_mut::<3>(index::ETA).copy_from(&(r * v));
-        xd.fixed_rows_mut::<3>(index::ETA + 3)
-            .copy_from(&euler_rates);
-        for j in 0..LINKS {
-            xd[index::JOINT + j] = x[index::JOINT_RATE + j];
-        }
-        xd.fixed_rows_mut::<9>(index::NU).copy_from(&zeta_dot);
-        xd.fixed_rows_mut::<3>(index::PHASE).copy_from(&phase_rate);
 
         // q'' = T zeta' + T' zeta: d/dt(R v) = R (v' + w x v), d/dt(T w) = T w' + T' w.
         let mut qdd = Vector9::zeros();
         qdd.fixed_rows_mut::<3>(0)
             .copy_from(&(r * (v_dot + w.cross(&v))));
-        let t_dot = frames.attitude.rate_transform_derivative(&euler_rates);
+        let t_dot = attitude.rate_transform_derivative(&euler_rates);
         qdd.fixed_rows_mut::<3>(3)
             .copy_from(&(t_theta * w_dot + t_dot * w));
         for j in 0..LINKS {
             qdd[6 + j] = zeta_dot[6 + j];
         }
         Some(Evaluation {
-            state_rate: xd,
+            state_rate: rate,
             qdd,
             input_response: InputResponse {
                 mass,
@@ -380,6 +591,12 @@ impl AuvmsModel {
         let position = Vector3::new(x[index::ETA], x[index::ETA + 1], x[index::ETA + 2]);
         (linear, angular_body + position.cross(&linear))
     }
+}
+
+/// The hull's attitude in `x`.
+#[inline]
+fn attitude_of(x: &StateVector) -> Attitude {
+    Attitude::new(x[index::ETA + 3], x[index::ETA + 4], x[index::ETA + 5])
 }
 
 /// A state with configuration `q` and all rates zero.

@@ -151,7 +151,7 @@ impl Simulator {
         let (model, disturbance) = (&self.model, &self.disturbance);
         let rate = |t: f64, x: &StateVector| {
             let u_total = applied + disturbance.at(t);
-            model.evaluate(x, &u_total, &env).map(|e| e.state_rate)
+            model.state_rate(x, &u_total, &env)
         };
         let mut x = self.x;
         let mut ok = true;
@@ -276,9 +276,7 @@ impl Simulator {
     }
 
     fn report(&mut self, applied: &Vector9) {
-        let frames = self.model.frames(&self.x);
         let zeta: Vector9 = self.x.fixed_rows::<9>(index::NU).into_owned();
-        let qd = quasi_to_q(&frames) * zeta;
         let t = self.time_s();
         let env = Environment {
             current_ned_m_s: self.current.velocity_ned_m_s(),
@@ -286,6 +284,11 @@ impl Simulator {
         };
         let u_total = applied + self.disturbance.at(t);
         let evaluation = self.model.evaluate(&self.x, &u_total, &env);
+        // The evaluation already holds this configuration's transforms.
+        let qd = match &evaluation {
+            Some(e) => e.input_response.quasi_to_q(&zeta),
+            None => quasi_to_q(&self.model.frames(&self.x)) * zeta,
+        };
         let qdd = evaluation.as_ref().map_or(Vector9::zeros(), |e| e.qdd);
         self.first_stage = evaluation.map(|e| (e.state_rate, *applied, e.input_response));
         let s = &mut self.snapshot;

@@ -3,6 +3,8 @@
 //! Newton-Euler with every body's frame composed from NED, strip loads summed strip by strip,
 //! and nalgebra's own Cholesky solve. The plant's evaluation is restructured for speed; this
 //! keeps it honest: `M`, `b`, `zeta'` and `q''` must agree to 1e-12 relative on random states.
+// Bodies and joints are indexed in parallel arrays, as in the equations: index loops read best.
+#![allow(clippy::needless_range_loop)]
 
 use nalgebra::{Matrix6, SMatrix, SVector, Vector3, Vector6};
 use plant_sim::dynamics::{index, Environment, StateVector};
@@ -181,8 +183,8 @@ impl Reference<'_> {
                     &veh.center_of_buoyancy_m.cross(&buoyancy),
                 );
                 for k in 0..6 {
-                    let d = -(veh.linear_damping[k] + veh.quadratic_damping[k] * v_r[k].abs())
-                        * v_r[k];
+                    let d =
+                        -(veh.linear_damping[k] + veh.quadratic_damping[k] * v_r[k].abs()) * v_r[k];
                     f[k] -= d;
                 }
             } else {
@@ -256,7 +258,8 @@ fn mass_matrix_bias_and_accelerations_match_the_plain_reference_on_random_states
     let payload = model.payload(3.25, 2700.0);
     let mut rng = Lcg(0xD1_5EA5E);
     let pi = std::f64::consts::PI;
-    let (mut worst_m, mut worst_b, mut worst_zd, mut worst_qdd) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+    let (mut worst_m, mut worst_b, mut worst_zd, mut worst_qdd) =
+        (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
     for n in 0..STATES {
         let mut x = StateVector::zeros();
         for k in 0..3 {
@@ -300,11 +303,17 @@ fn mass_matrix_bias_and_accelerations_match_the_plain_reference_on_random_states
         let (b_ref, phase_rate_ref) = reference.bias(&x, &current);
         worst_b = worst_b.max(max_abs(&(b - b_ref)) / max_abs(&b_ref));
         let phase_error = max_abs(&(phase_rate - phase_rate_ref)) / max_abs(&phase_rate_ref);
-        assert!(phase_error < RELATIVE, "state {n}: phase rate {phase_error}");
+        assert!(
+            phase_error < RELATIVE,
+            "state {n}: phase rate {phase_error}"
+        );
 
         let evaluation = model.evaluate(&x, &u, &env).expect("finite state");
         let (zd_ref, qdd_ref) = reference.accelerations(&x, &u, &current);
-        let zd = evaluation.state_rate.fixed_rows::<9>(index::NU).into_owned();
+        let zd = evaluation
+            .state_rate
+            .fixed_rows::<9>(index::NU)
+            .into_owned();
         worst_zd = worst_zd.max(max_abs(&(zd - zd_ref)) / max_abs(&zd_ref));
         worst_qdd = worst_qdd.max(max_abs(&(evaluation.qdd - qdd_ref)) / max_abs(&qdd_ref));
     }
