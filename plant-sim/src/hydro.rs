@@ -106,23 +106,47 @@ impl StripCylinder<'_> {
         let reynolds_per_speed = diameter / self.kinematic_viscosity_m2_s;
         let dx = self.length_m / self.strips as f64;
         let q_per_speed = 0.5 * self.density_kg_m3 * diameter * dx;
-        let sin_phase = shedding_phase_rad.sin();
-        let mut force = Vector3::zeros();
-        // Sum of s F(s): the moment about the origin is axis x (sum of s F).
-        let mut first_moment = Vector3::zeros();
-        for k in 0..self.strips {
-            let s = (k as f64 + 0.5) * dx;
-            let v_n = n0 + n1 * s;
-            let speed = v_n.norm();
-            if speed == 0.0 {
-                continue;
+        // Each strip's force is `q_per_speed |v_n| (-C_D v_n + C_L sin(phase) axis x v_n)` with
+        // `v_n = n0 + s n1`: only the scalars `|v_n| C` vary along the link, so the loop sums
+        // their zeroth to second moments in s, and the force and first moment
+        // `sum s F(s)` follow from six 3-vector products after it.
+        let (mut drag0, mut drag1, mut drag2) = (0.0, 0.0, 0.0);
+        let (mut lift0, mut lift1, mut lift2) = (0.0, 0.0, 0.0);
+        // In chunks: first every strip's speed (branch-free, so the square roots vectorise),
+        // then the coefficients and the sums.
+        const CHUNK: usize = 16;
+        let mut first = 0;
+        while first < self.strips {
+            let count = (self.strips - first).min(CHUNK);
+            let mut position = [0.0; CHUNK];
+            let mut speed = [0.0; CHUNK];
+            for k in 0..count {
+                let s = ((first + k) as f64 + 0.5) * dx;
+                position[k] = s;
+                speed[k] = (n0 + n1 * s).norm();
             }
-            let c = self.flow.coefficients(speed * reynolds_per_speed);
-            let q = q_per_speed * speed;
-            let strip_force = v_n * (-q * c.drag) + (t0 + t1 * s) * (q * c.lift * sin_phase);
-            force += strip_force;
-            first_moment += strip_force * s;
+            for k in 0..count {
+                let (s, speed) = (position[k], speed[k]);
+                if speed == 0.0 {
+                    continue;
+                }
+                let c = self.flow.coefficients(speed * reynolds_per_speed);
+                let (drag, lift) = (speed * c.drag, speed * c.lift);
+                drag0 += drag;
+                drag1 += drag * s;
+                drag2 += drag * s * s;
+                lift0 += lift;
+                lift1 += lift * s;
+                lift2 += lift * s * s;
+            }
+            first += count;
         }
+        let drag_gain = -q_per_speed;
+        let lift_gain = q_per_speed * shedding_phase_rad.sin();
+        let force = (n0 * drag0 + n1 * drag1) * drag_gain + (t0 * lift0 + t1 * lift1) * lift_gain;
+        // The moment about the origin is axis x (sum of s F).
+        let first_moment =
+            (n0 * drag1 + n1 * drag2) * drag_gain + (t0 * lift1 + t1 * lift2) * lift_gain;
         let mid_speed = (n0 + n1 * (0.5 * self.length_m)).norm();
         let st = self
             .flow
