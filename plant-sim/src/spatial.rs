@@ -101,18 +101,34 @@ impl Placement {
     /// with `X` = [`Self::motion_matrix`], worked in 3x3 blocks: with `I = [[A, B], [B^T, C]]`
     /// rotated into parent axes (`A' = E A E^T`, ...) and `S = skew(p)`, `D = B' - A' S`, the
     /// result is `[[A', D], [D^T, C' + S D - B'^T S]]`.
+    ///
+    /// `inertia` must be symmetric, as every spatial inertia is: `A'` and the lower-right
+    /// block are then symmetric, only their upper triangles are computed, and the products
+    /// with `S` are cross products. This is the composite-rigid-body pass's inner step, three
+    /// times per evaluation.
+    #[inline]
     pub fn inertia_to_parent(&self, inertia: &Matrix6<f64>) -> Matrix6<f64> {
         let e = &self.rotation;
-        let et = e.transpose();
-        let block = |r: usize, c: usize| -> Matrix3<f64> {
-            Matrix3::from_fn(|i, j| inertia[(r + i, c + j)])
-        };
-        let a = e * block(0, 0) * et;
-        let b = e * block(0, 3) * et;
-        let c = e * block(3, 3) * et;
-        let s = skew(&self.position);
-        let d = b - a * s;
-        let lower = c + s * d - b.transpose() * s;
+        let block =
+            |r: usize, c: usize| -> Matrix3<f64> { inertia.fixed_view::<3, 3>(r, c).into_owned() };
+        let a = rotate_symmetric(e, &block(0, 0));
+        let b = e * block(0, 3) * e.transpose();
+        let c = rotate_symmetric(e, &block(3, 3));
+        let p = &self.position;
+        // Row i of M S is row_i(M) x p; column j of S M is p x column_j(M).
+        let d = b - rows_cross(&a, p);
+        let s_d = Matrix3::from_columns(&[
+            p.cross(&d.column(0)),
+            p.cross(&d.column(1)),
+            p.cross(&d.column(2)),
+        ]);
+        // B'^T S: row i is column_i(B') x p.
+        let bt_s = Matrix3::from_rows(&[
+            b.column(0).cross(p).transpose(),
+            b.column(1).cross(p).transpose(),
+            b.column(2).cross(p).transpose(),
+        ]);
+        let lower = symmetric_from_upper(&(c + s_d - bt_s));
         let mut out = Matrix6::zeros();
         out.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
         out.fixed_view_mut::<3, 3>(0, 3).copy_from(&d);
@@ -129,6 +145,45 @@ impl Placement {
             position: self.position + self.rotation * child.position,
         }
     }
+}
+
+/// `E A E^T` for a symmetric `A`: `E A` in full, then only the upper triangle of the
+/// product with `E^T`, mirrored.
+#[inline(always)]
+fn rotate_symmetric(e: &Matrix3<f64>, a: &Matrix3<f64>) -> Matrix3<f64> {
+    let ea = e * a;
+    let entry = |i: usize, j: usize| {
+        ea[(i, 0)] * e[(j, 0)] + ea[(i, 1)] * e[(j, 1)] + ea[(i, 2)] * e[(j, 2)]
+    };
+    let (m00, m01, m02) = (entry(0, 0), entry(0, 1), entry(0, 2));
+    let (m11, m12, m22) = (entry(1, 1), entry(1, 2), entry(2, 2));
+    Matrix3::new(m00, m01, m02, m01, m11, m12, m02, m12, m22)
+}
+
+/// `M S(p)`: each row of `M` crossed with `p`.
+#[inline(always)]
+fn rows_cross(m: &Matrix3<f64>, p: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_rows(&[
+        m.row(0).transpose().cross(p).transpose(),
+        m.row(1).transpose().cross(p).transpose(),
+        m.row(2).transpose().cross(p).transpose(),
+    ])
+}
+
+/// The symmetric matrix with the upper triangle of `m`.
+#[inline(always)]
+fn symmetric_from_upper(m: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::new(
+        m[(0, 0)],
+        m[(0, 1)],
+        m[(0, 2)],
+        m[(0, 1)],
+        m[(1, 1)],
+        m[(1, 2)],
+        m[(0, 2)],
+        m[(1, 2)],
+        m[(2, 2)],
+    )
 }
 
 /// Rotation about x by `angle`.
