@@ -49,6 +49,9 @@ pub struct OceanCurrent {
     speed_m_s: f64,
     heading_deg: f64,
     elevation_deg: f64,
+    /// The NED velocity of the three above, formed once per period: the simulator asks for
+    /// it twice a period and it costs two `sin_cos`.
+    velocity_ned_m_s: Vector3<f64>,
     random: Option<[GaussMarkovState; 3]>,
     rng: Rng,
 }
@@ -67,6 +70,7 @@ impl OceanCurrent {
             speed_m_s: spec.speed_m_s,
             heading_deg: spec.heading_deg,
             elevation_deg: spec.elevation_deg,
+            velocity_ned_m_s: polar_to_ned(spec.speed_m_s, spec.heading_deg, spec.elevation_deg),
             random,
             rng: Rng::new(seed),
         }
@@ -81,6 +85,8 @@ impl OceanCurrent {
             self.speed_m_s = states[0].value;
             self.heading_deg = states[1].value;
             self.elevation_deg = states[2].value;
+            self.velocity_ned_m_s =
+                polar_to_ned(self.speed_m_s, self.heading_deg, self.elevation_deg);
         }
     }
 
@@ -91,8 +97,13 @@ impl OceanCurrent {
 
     /// The water's velocity in NED, m/s.
     pub fn velocity_ned_m_s(&self) -> Vector3<f64> {
-        let (sh, ch) = self.heading_deg.to_radians().sin_cos();
-        let (se, ce) = self.elevation_deg.to_radians().sin_cos();
-        self.speed_m_s * Vector3::new(ce * ch, ce * sh, se)
+        self.velocity_ned_m_s
     }
+}
+
+/// `V [cos(el) cos(hd), cos(el) sin(hd), sin(el)]`.
+fn polar_to_ned(speed_m_s: f64, heading_deg: f64, elevation_deg: f64) -> Vector3<f64> {
+    let (sh, ch) = heading_deg.to_radians().sin_cos();
+    let (se, ce) = elevation_deg.to_radians().sin_cos();
+    speed_m_s * Vector3::new(ce * ch, ce * sh, se)
 }
