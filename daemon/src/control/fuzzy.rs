@@ -133,6 +133,35 @@ pub fn partition_centroid<const N: usize>(alpha: &[f64; N]) -> f64 {
     }
 }
 
+/// [`partition_centroid`] of two three-set outputs at once, `[t(alpha), t(beta)]`, with the
+/// same operations in the same order (so the same bits): the four neighbouring pairs
+/// `(alpha_0, alpha_1)`, `(alpha_1, alpha_2)`, `(beta_0, beta_1)`, `(beta_1, beta_2)` go
+/// through [`clipped_pair_integrals`] as four lanes of straight-line code, which the compiler
+/// turns into vector instructions, instead of four scalar calls with a branch each.
+#[inline(always)]
+pub fn three_set_centroids(alpha: &[f64; 3], beta: &[f64; 3]) -> [f64; 2] {
+    let a = [alpha[0], alpha[1], beta[0], beta[1]];
+    let b = [alpha[1], alpha[2], beta[1], beta[2]];
+    let mut area = [0.0; 4];
+    let mut moment = [0.0; 4];
+    for l in 0..4 {
+        (area[l], moment[l]) = clipped_pair_integrals(a[l], b[l]);
+    }
+    // As partition_centroid::<3>: segment 0 adds (area0, moment0), segment 1 adds
+    // (area1, 1 * area1 + moment1); x = (j + u) / 2. Both quotients are formed before the
+    // nothing-fired test (0 / 0 is then discarded), so the two divisions run as one.
+    let mut t = [0.0; 2];
+    for (o, t) in t.iter_mut().enumerate() {
+        let first = 2 * o;
+        let total_area = 0.0 + area[first] + area[first + 1];
+        let total_moment =
+            0.0 + (0.0 * area[first] + moment[first]) + (area[first + 1] + moment[first + 1]);
+        let quotient = total_moment / (total_area * 2.0);
+        *t = if total_area > 0.0 { quotient } else { 0.5 };
+    }
+    t
+}
+
 /// Area and first moment over `u` in [0, 1] of `g(u) = max(min(a, 1 - u), min(b, u))`: the
 /// aggregate between two neighbouring peaks, the left set falling and clipped at `a`, the right
 /// set rising and clipped at `b`.
@@ -142,11 +171,13 @@ pub fn partition_centroid<const N: usize>(alpha: &[f64; N]) -> f64 {
 /// increases and the two sides cross once, at height and abscissa `v = min(a, 1/2)`: `g` is
 /// the plateau `a` on `[0, p]` with `p = min(v, 1 - a)`, the ramp `1 - u` on `[p, v]`, the
 /// ramp `u` on `[v, b]` and the plateau `b` on `[b, 1]`. Branch-free apart from the mirror.
+#[inline(always)]
 fn clipped_pair_integrals(a: f64, b: f64) -> (f64, f64) {
     const THIRD: f64 = 1.0 / 3.0;
-    let (low, high) = if a <= b { (a, b) } else { (b, a) };
-    let v = low.min(0.5);
-    let p = v.min(1.0 - low);
+    let mirrored = a > b;
+    let (low, high) = if mirrored { (b, a) } else { (a, b) };
+    let v = min_of(low, 0.5);
+    let p = min_of(v, 1.0 - low);
     let (p2, v2, h2) = (p * p, v * v, high * high);
     let (p3, v3, h3) = (p2 * p, v2 * v, h2 * high);
     // Plateau `low` on [0, p].
@@ -161,10 +192,27 @@ fn clipped_pair_integrals(a: f64, b: f64) -> (f64, f64) {
     // Plateau `high` on [high, 1].
     area += high * (1.0 - high);
     moment += 0.5 * high * (1.0 - h2);
-    if a <= b {
-        (area, moment)
+    (area, if mirrored { area - moment } else { moment })
+}
+
+/// `min(a, b)` for operands that are never NaN (memberships and clipping levels): one
+/// compare-and-select (`minsd`) instead of `f64::min`'s NaN handling, same result otherwise.
+#[inline(always)]
+pub fn min_of(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
     } else {
-        (area, area - moment)
+        b
+    }
+}
+
+/// `max(a, b)` for operands that are never NaN; see [`min_of`].
+#[inline(always)]
+pub fn max_of(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 

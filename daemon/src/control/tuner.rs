@@ -2,7 +2,10 @@
 //! gain `k` and the observer bandwidth `w_o` of one channel from the tracking error and its
 //! derivative, on the principle "large errors, low gains; small errors, high gains".
 
-use super::fuzzy::{partition_centroid, sampled_centroid, MamdaniSpec, Partition};
+use super::fuzzy::{
+    max_of, min_of, partition_centroid, sampled_centroid, three_set_centroids, MamdaniSpec,
+    Partition,
+};
 
 /// An output set of `k` or `w_o`: small, medium, big.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -114,9 +117,38 @@ impl FuzzyTuner {
         }
     }
 
-    /// `(k, w_o)` for `e = r - y` and its derivative, with the exact centroid. At most four
-    /// rules fire (two sets per input); allocation-free.
+    /// `(k, w_o)` for `e = r - y` and its derivative, with the exact centroid.
+    ///
+    /// The controller's hot path, nine times a tick: the four rules of the input cell (two
+    /// sets per input) fire with `min` of their memberships, each output's three clipping
+    /// levels are their `max` per set (formed without data-dependent branches), and both
+    /// outputs' centroids come from one four-lane evaluation of the closed form
+    /// ([`three_set_centroids`]). Bit for bit the same as [`Self::tune_reference`].
     pub fn tune(&self, e: f64, e_dot: f64) -> TunedGains {
+        let column = self.e.fuzzify(e);
+        let row = self.e_dot.fuzzify(e_dot);
+        let (c, r) = (column.index, row.index);
+        let (u, v) = (column.upper, row.upper);
+        // Rules (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1).
+        let strength = [
+            min_of(1.0 - v, 1.0 - u),
+            min_of(1.0 - v, u),
+            min_of(v, 1.0 - u),
+            min_of(v, u),
+        ];
+        let alpha_k = aggregate(&strength, &K_MASKS[r][c]);
+        let alpha_w = aggregate(&strength, &W_O_MASKS[r][c]);
+        let [t_k, t_w] = three_set_centroids(&alpha_k, &alpha_w);
+        TunedGains {
+            k: self.k.at(t_k),
+            w_o: self.w_o.at(t_w),
+        }
+    }
+
+    /// The same inference written generically: the four rules through the pairs of
+    /// [`super::fuzzy::Fuzzified`], aggregation by indexed `max`, and the N-set centroid
+    /// [`partition_centroid`]. The reference [`Self::tune`] is checked against.
+    pub fn tune_reference(&self, e: f64, e_dot: f64) -> TunedGains {
         let column = self.e.fuzzify(e);
         let row = self.e_dot.fuzzify(e_dot);
         let mut alpha_k = [0.0_f64; 3];
@@ -167,6 +199,53 @@ impl FuzzyTuner {
     pub fn input_centres(&self, i: usize) -> (f64, f64) {
         (self.e.centre(i), self.e_dot.centre(i))
     }
+}
+
+/// Per input cell `(e_dot set r, e set c)` and output: for each of the cell's four rules
+/// (in the order of [`FuzzyTuner::tune`]'s strengths), a 0/1 mask over the three output sets
+/// marking the rule's set in [`K_RULES`] / [`W_O_RULES`]. Derived from the tables at compile
+/// time, so the tables stay the one place the rules live.
+type CellMasks = [[[f64; 3]; 4]; 6];
+
+const fn rule_masks(table: &[[Level; 7]; 7]) -> [CellMasks; 6] {
+    let mut masks = [[[[0.0; 3]; 4]; 6]; 6];
+    let mut r = 0;
+    while r < 6 {
+        let mut c = 0;
+        while c < 6 {
+            let sets = [
+                table[r][c] as usize,
+                table[r][c + 1] as usize,
+                table[r + 1][c] as usize,
+                table[r + 1][c + 1] as usize,
+            ];
+            let mut rule = 0;
+            while rule < 4 {
+                masks[r][c][rule][sets[rule]] = 1.0;
+                rule += 1;
+            }
+            c += 1;
+        }
+        r += 1;
+    }
+    masks
+}
+
+const K_MASKS: [CellMasks; 6] = rule_masks(&K_RULES);
+const W_O_MASKS: [CellMasks; 6] = rule_masks(&W_O_RULES);
+
+/// Max aggregation of four rules' strengths onto three output sets: `alpha_j` is the largest
+/// strength of the rules whose output is set `j` (0 when none is). Strengths are in [0, 1] and
+/// never NaN (fuzzifying clamps), so `strength * mask` is the strength or +0 exactly, and the
+/// max over a balanced tree is the reference's sequential max: no branches, no indexed stores.
+#[inline(always)]
+fn aggregate(strength: &[f64; 4], masks: &[[f64; 3]; 4]) -> [f64; 3] {
+    let mut alpha = [0.0_f64; 3];
+    for (j, a) in alpha.iter_mut().enumerate() {
+        let fired = |rule: usize| strength[rule] * masks[rule][j];
+        *a = max_of(max_of(fired(0), fired(1)), max_of(fired(2), fired(3)));
+    }
+    alpha
 }
 
 fn level_indices(table: &[[Level; 7]; 7]) -> [[usize; 7]; 7] {
