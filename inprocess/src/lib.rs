@@ -91,7 +91,7 @@ pub fn run(
             last_command_age_ns: u64::MAX,
             flags: 0,
         };
-        let state = state_message(&sim.snapshot(), &stamp);
+        let state = state_message(&sim.snapshot().into(), &stamp);
         if seq == 0 {
             law.reset(&state);
         }

@@ -14,15 +14,57 @@ use serde::{Deserialize, Serialize};
 use auvms_runtime::rt_setup::RtConfig;
 use auvms_runtime::LoopMode;
 
+/// Which [`Plant`](crate::plant::Plant) the process serves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    /// The coupled 9-DOF model (`plant-sim`); needs the `simulator` feature.
+    #[default]
+    Simulator,
+    /// Nine decoupled double integrators ([`crate::loopback`]), to stage a controller on.
+    Loopback,
+}
+
+impl PlantKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Simulator => "simulator",
+            Self::Loopback => "loopback",
+        }
+    }
+}
+
+impl std::fmt::Display for PlantKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for PlantKind {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "simulator" => Ok(Self::Simulator),
+            "loopback" => Ok(Self::Loopback),
+            other => Err(format!(
+                "unknown plant {other:?} (allowed: simulator, loopback)"
+            )),
+        }
+    }
+}
+
 /// The embedded default config, as shipped.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../auvms-plant.toml");
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
+    /// What is served: the simulator or the loopback stub.
+    pub plant: PlantKind,
     pub mode: LoopMode,
     pub service_prefix: String,
-    /// Model file; the embedded default model when absent.
+    /// Model file (the simulator's); the embedded default model when absent.
     pub model: Option<PathBuf>,
     /// `task1`, `task2` or a scenario file.
     pub scenario: String,
@@ -42,6 +84,7 @@ pub struct PlantConfig {
 impl Default for PlantConfig {
     fn default() -> Self {
         Self {
+            plant: PlantKind::Simulator,
             mode: LoopMode::Realtime,
             service_prefix: ipc_types::service::DEFAULT_PREFIX.to_owned(),
             model: None,
@@ -83,6 +126,7 @@ impl PlantConfig {
     }
 
     /// The model parameters.
+    #[cfg(feature = "simulator")]
     pub fn model(&self) -> Result<plant_sim::ModelParams, ConfigError> {
         match &self.model {
             Some(path) => plant_sim::load_model(path),

@@ -9,8 +9,17 @@
 //!   nothing, as a hung process would; then it resumes where it was.
 //! * `exit@T`: at `T` the process ends at once with [`CRASH_EXIT_CODE`], releasing nothing,
 //!   as a crash would.
+//!
+//! They act through [`FaultyPlant`], a [`Plant`] wrapped around the real one, so the serve loop
+//! has no fault code: a fault fires when the loop reads the state of its time, before that
+//! state is published.
 
 use std::str::FromStr;
+
+use auvms_runtime::clock::{Clock, MonotonicClock};
+use ipc_types::CHANNELS;
+
+use crate::plant::{Plant, PlantError, PlantReading};
 
 /// How long `nan@T` corrupts the states when no duration is given: long enough for any
 /// `stale_after_ticks` up to 10 at 1 kHz.
@@ -84,27 +93,57 @@ impl std::fmt::Display for Fault {
 }
 
 /// What the faults ask of one tick.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct TickFaults {
     /// Publish this tick's state with a NaN.
     pub corrupt_state: bool,
-    /// Stop for this long (wall clock) before the tick, ns.
+    /// Stop for this long (wall clock) before the tick's state is published, ns.
     pub freeze_ns: u64,
     /// End the process now.
     pub crash: bool,
 }
 
+/// Seconds to whole ns; the parser admits only finite times >= 0.
+fn to_ns(seconds: f64) -> u64 {
+    (seconds * 1e9).round() as u64
+}
+
+/// One fault on the run's ns time line, and whether a one-shot fault has fired.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Scheduled {
+    fault: Fault,
+    at_ns: u64,
+    until_ns: u64,
+    fired: bool,
+}
+
 /// The faults of a run and which one-shot faults have fired. Built before the loop; asking it
-/// does not allocate.
+/// does not allocate. Times are compared in whole ns, as the plant reports its time, so a
+/// window `[T, T + DURATION)` holds exactly the ticks inside it.
 #[derive(Debug, Clone, Default)]
 pub struct FaultPlan {
-    faults: Vec<(Fault, bool)>,
+    faults: Vec<Scheduled>,
 }
 
 impl FaultPlan {
     pub fn new(faults: &[Fault]) -> Self {
+        let scheduled = |&fault: &Fault| {
+            let at_ns = to_ns(fault.at_s());
+            let duration_ns = match fault {
+                Fault::Nan { duration_s, .. } | Fault::Freeze { duration_s, .. } => {
+                    to_ns(duration_s)
+                }
+                Fault::Exit { .. } => 0,
+            };
+            Scheduled {
+                fault,
+                at_ns,
+                until_ns: at_ns.saturating_add(duration_ns),
+                fired: false,
+            }
+        };
         Self {
-            faults: faults.iter().map(|&f| (f, false)).collect(),
+            faults: faults.iter().map(scheduled).collect(),
         }
     }
 
@@ -112,26 +151,91 @@ impl FaultPlan {
         self.faults.is_empty()
     }
 
-    /// The faults due at run time `t_s`.
-    pub fn at(&mut self, t_s: f64) -> TickFaults {
+    /// The faults due at run time `t_ns`.
+    pub fn at(&mut self, t_ns: u64) -> TickFaults {
         let mut tick = TickFaults::default();
-        for (fault, fired) in &mut self.faults {
-            if t_s < fault.at_s() {
+        for s in &mut self.faults {
+            if t_ns < s.at_ns {
                 continue;
             }
-            match *fault {
-                Fault::Nan { at_s, duration_s } => {
-                    tick.corrupt_state |= t_s < at_s + duration_s;
+            match s.fault {
+                Fault::Nan { .. } => tick.corrupt_state |= t_ns < s.until_ns,
+                Fault::Freeze { .. } if !s.fired => {
+                    s.fired = true;
+                    tick.freeze_ns += s.until_ns - s.at_ns;
                 }
-                Fault::Freeze { duration_s, .. } if !*fired => {
-                    *fired = true;
-                    tick.freeze_ns += (duration_s * 1e9).round() as u64;
-                }
-                Fault::Exit { .. } => tick.crash = true,
                 Fault::Freeze { .. } => {}
+                Fault::Exit { .. } => tick.crash = true,
             }
         }
         tick
+    }
+}
+
+/// A [`Plant`] with faults injected into what it reports: at each read, the faults due at the
+/// reading's time fire (exit: the process ends; freeze: the read blocks on `clock`; nan: the
+/// reading carries a NaN in `q[0]` and `fault_injected`). The plant inside is never touched, so
+/// the run resumes where it was. With no faults it reports exactly what the plant inside does.
+#[derive(Debug, Clone)]
+pub struct FaultyPlant<P, C = MonotonicClock> {
+    inner: P,
+    plan: FaultPlan,
+    clock: C,
+}
+
+impl<P: Plant, C: Clock> FaultyPlant<P, C> {
+    /// `inner` with `faults`; a freeze sleeps on `clock`.
+    pub fn new(inner: P, faults: &[Fault], clock: C) -> Self {
+        Self {
+            inner,
+            plan: FaultPlan::new(faults),
+            clock,
+        }
+    }
+
+    /// Whether any fault is planned.
+    pub fn has_faults(&self) -> bool {
+        !self.plan.is_empty()
+    }
+
+    /// The plant inside.
+    pub fn inner(&self) -> &P {
+        &self.inner
+    }
+}
+
+impl<P: Plant, C: Clock> Plant for FaultyPlant<P, C> {
+    fn period_ns(&self) -> u64 {
+        self.inner.period_ns()
+    }
+
+    fn run_periods(&self) -> Option<u64> {
+        self.inner.run_periods()
+    }
+
+    fn read(&mut self) -> Result<PlantReading, PlantError> {
+        let mut reading = self.inner.read()?;
+        let due = self.plan.at(reading.time_ns);
+        if due.crash {
+            crash();
+        }
+        if due.freeze_ns > 0 {
+            self.clock
+                .sleep_until_ns(self.clock.now_ns().saturating_add(due.freeze_ns));
+        }
+        if due.corrupt_state {
+            reading.q[0] = f64::NAN;
+            reading.fault_injected = true;
+        }
+        Ok(reading)
+    }
+
+    fn write(&mut self, u: &[f64; CHANNELS]) -> Result<(), PlantError> {
+        self.inner.write(u)
+    }
+
+    fn advance(&mut self) -> Result<(), PlantError> {
+        self.inner.advance()
     }
 }
 
@@ -145,6 +249,11 @@ pub fn crash() -> ! {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::cell::Cell;
+
+    use crate::loopback::{LoopbackPlant, LOOPBACK_PERIOD_NS};
+
+    const MS: u64 = 1_000_000;
 
     #[test]
     fn a_fault_reads_back_from_its_text() {
@@ -195,10 +304,10 @@ mod tests {
             at_s: 1.0,
             duration_s: 0.5,
         }]);
-        assert!(!plan.at(0.999).corrupt_state);
-        assert!(plan.at(1.0).corrupt_state);
-        assert!(plan.at(1.499).corrupt_state);
-        assert!(!plan.at(1.5).corrupt_state);
+        assert!(!plan.at(999 * MS).corrupt_state);
+        assert!(plan.at(1_000 * MS).corrupt_state);
+        assert!(plan.at(1_499 * MS).corrupt_state);
+        assert!(!plan.at(1_500 * MS).corrupt_state);
     }
 
     #[test]
@@ -207,8 +316,84 @@ mod tests {
             at_s: 1.0,
             duration_s: 0.2,
         }]);
-        assert_eq!(plan.at(0.5).freeze_ns, 0);
-        assert_eq!(plan.at(1.001).freeze_ns, 200_000_000);
-        assert_eq!(plan.at(1.002).freeze_ns, 0);
+        assert_eq!(plan.at(500 * MS).freeze_ns, 0);
+        assert_eq!(plan.at(1_001 * MS).freeze_ns, 200 * MS);
+        assert_eq!(plan.at(1_002 * MS).freeze_ns, 0);
+    }
+
+    /// A clock that only moves when slept on, and remembers how long it slept.
+    #[derive(Default)]
+    struct SleepRecorder {
+        now_ns: Cell<u64>,
+    }
+
+    impl Clock for SleepRecorder {
+        fn now_ns(&self) -> u64 {
+            self.now_ns.get()
+        }
+
+        fn sleep_until_ns(&self, deadline_ns: u64) -> u64 {
+            self.now_ns.set(self.now_ns.get().max(deadline_ns));
+            self.now_ns.get()
+        }
+    }
+
+    fn loopback() -> LoopbackPlant {
+        LoopbackPlant::new(&auvms_scenario::load_scenario("task1").unwrap())
+    }
+
+    /// Advances `plant` to run time `t_ns` and reads there.
+    fn read_at(plant: &mut impl Plant, t_ns: u64) -> PlantReading {
+        while plant.read().unwrap().time_ns < t_ns {
+            plant.advance().unwrap();
+        }
+        plant.read().unwrap()
+    }
+
+    #[test]
+    fn a_nan_fault_corrupts_the_readings_of_its_window_and_not_the_plant() {
+        let fault = Fault::Nan {
+            at_s: 0.010,
+            duration_s: 0.002,
+        };
+        let mut plant = FaultyPlant::new(loopback(), &[fault], SleepRecorder::default());
+        let before = read_at(&mut plant, 9 * MS);
+        assert!(!before.fault_injected && before.q[0].is_finite());
+        for t in [10 * MS, 11 * MS] {
+            let r = read_at(&mut plant, t);
+            assert!(r.fault_injected && r.q[0].is_nan(), "at {t} ns");
+            assert!(plant.inner().clone().read().unwrap().q[0].is_finite());
+        }
+        let after = read_at(&mut plant, 12 * MS);
+        assert!(!after.fault_injected && after.q[0].is_finite());
+    }
+
+    #[test]
+    fn a_freeze_blocks_one_read_for_its_duration_on_the_clock() {
+        let fault = Fault::Freeze {
+            at_s: 0.005,
+            duration_s: 0.25,
+        };
+        let mut plant = FaultyPlant::new(loopback(), &[fault], SleepRecorder::default());
+        read_at(&mut plant, 4 * MS);
+        assert_eq!(plant.clock.now_ns(), 0);
+        read_at(&mut plant, 5 * MS);
+        assert_eq!(plant.clock.now_ns(), 250 * MS);
+        read_at(&mut plant, 5 * MS + LOOPBACK_PERIOD_NS);
+        assert_eq!(plant.clock.now_ns(), 250 * MS, "a freeze fires once");
+    }
+
+    #[test]
+    fn without_faults_the_wrapper_reports_what_the_plant_does() {
+        let mut bare = loopback();
+        let mut wrapped = FaultyPlant::new(loopback(), &[], SleepRecorder::default());
+        for k in 0..100 {
+            let u = [k as f64; CHANNELS];
+            bare.write(&u).unwrap();
+            wrapped.write(&u).unwrap();
+            bare.advance().unwrap();
+            wrapped.advance().unwrap();
+            assert_eq!(bare.read(), wrapped.read(), "tick {k}");
+        }
     }
 }

@@ -31,12 +31,16 @@ enum Command {
     Simulate(SimulateArgs),
     /// Print the nominal input gain b0_i = (M^-1)_ii per channel at a configuration.
     B0(B0Args),
-    /// Run a scenario over iceoryx2 against auvms-controller (realtime or lockstep).
+    /// Run a scenario over iceoryx2 against auvms-controller (realtime or lockstep), on the
+    /// simulator or the loopback stub.
     Serve(ServeArgs),
 }
 
 #[derive(clap::Args)]
 struct ServeArgs {
+    /// Overrides `plant` (simulator, loopback).
+    #[arg(long)]
+    plant: Option<auvms_plant::config::PlantKind>,
     /// Config file (TOML); keys left out keep the embedded defaults.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -240,6 +244,9 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         Some(path) => PlantConfig::load(path)?,
         None => PlantConfig::embedded()?,
     };
+    if let Some(plant) = args.plant {
+        config.plant = plant;
+    }
     if let Some(mode) = args.mode {
         config.mode = mode;
     }
@@ -280,6 +287,12 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     )?;
     if let Some(e) = summary.first_rejection {
         tracing::error!("refused commands from the controller: {e}");
+    }
+    if let Some(e) = summary.first_plant_error {
+        tracing::error!(
+            "the plant refused {} reads, writes or advances; the first: {e}",
+            summary.plant_errors
+        );
     }
     tracing::info!(
         "run {} done: {} states, {} missed ticks, {} steps without a fresh command, {} commands \

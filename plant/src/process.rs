@@ -1,19 +1,20 @@
 //! The plant process loop: `auvms-plant serve`.
 //!
-//! Set-up (model, scenario, simulator, RT, ports on this thread), then one run:
+//! [`serve`] does the set-up (config, scenario, the plant, RT, ports on this thread) and then
+//! one run of [`serve_loop`], the same for every [`Plant`]:
 //!
 //! ```text
 //! for k in 0..=N:
 //!     realtime: wait for tick k's absolute deadline, taking commands as they arrive
 //!               (each arrival is timestamped: the round trip of state k-1 ends there)
 //!     lockstep: wait for the command answering state k-1
-//!     k > 0:    step the simulator over one period with the command held (zero-order hold),
-//!               or with zero force if the last command is older than command_timeout
-//!     publish state k (flag RUN_END at k = N) and notify the controller
+//!     k > 0:    write the command held (zero force if it is older than command_timeout)
+//!               and advance the plant one period (zero-order hold)
+//!     read state k, publish it (flag RUN_END at k = N) and notify the controller
 //! ```
 //!
-//! Injected faults ([`crate::inject`]) act at the start of a tick (freeze, crash) and on the
-//! state published (NaN).
+//! Injected faults are not the loop's business: [`serve`] wraps the plant in a
+//! [`FaultyPlant`], which acts when the loop reads.
 //!
 //! The plant is the sensor clock: in realtime mode it never waits for the controller; the
 //! controller phase-aligns to the plant's ticks. Nothing here allocates, logs or writes files
@@ -24,23 +25,27 @@ use std::sync::Arc;
 
 use ipc_types::{CommandMode, ControlCommand, HeaderError, ServiceNames, StateFlags, CHANNELS};
 
-use crate::config::PlantConfig;
-use crate::inject::{self, Fault, FaultPlan};
+use crate::config::{PlantConfig, PlantKind};
+use crate::inject::{Fault, FaultyPlant};
+use crate::loopback::LoopbackPlant;
+use crate::plant::{Plant, PlantError};
 use crate::state::{state_message, StateStamp};
 use auvms_ipc::{EventWait, IpcError, PlantPorts};
 use auvms_runtime::clock::{Clock, MonotonicClock, TickSchedule};
 use auvms_runtime::notify;
 use auvms_runtime::rt_setup::{self, RtSetupError};
 use auvms_runtime::LoopMode;
-use plant_sim::{SimError, Simulator};
 
 /// Why the plant could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum ServeError {
     #[error(transparent)]
     Config(#[from] auvms_config::ConfigError),
+    #[cfg(feature = "simulator")]
     #[error("simulator: {0}")]
-    Sim(#[from] SimError),
+    Sim(#[from] plant_sim::SimError),
+    #[error("plant = \"simulator\": this build has no simulator (feature `simulator`)")]
+    NoSimulator,
     #[error("real-time set-up (--require-rt): {0}")]
     Rt(#[from] RtSetupError),
     #[error(transparent)]
@@ -61,8 +66,303 @@ pub struct PlantRunSummary {
     pub rejected_commands: u64,
     pub first_rejection: Option<HeaderError>,
     pub publish_failures: u64,
+    /// Reads, writes or advances the plant refused; a tick whose read failed publishes nothing.
+    pub plant_errors: u64,
+    pub first_plant_error: Option<PlantError>,
     /// The run ended early on SIGTERM / SIGINT.
     pub interrupted: bool,
+}
+
+/// How the loop paces itself and judges commands: the config's values in the loop's units.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServeSettings {
+    pub mode: LoopMode,
+    /// Stamped on every state; commands of other runs are refused.
+    pub run_id: u64,
+    /// realtime: a command is held over a period only while it stays younger than this, ns.
+    pub command_timeout_ns: u64,
+    /// lockstep: how long to wait for the command answering a state before stepping with zero
+    /// force, ns.
+    pub lockstep_wait_ns: u64,
+    /// realtime: tick 0 is this long after the loop starts, ns.
+    pub start_delay_ns: u64,
+}
+
+impl ServeSettings {
+    pub fn from_config(config: &PlantConfig, run_id: u64) -> Self {
+        Self {
+            mode: config.mode,
+            run_id,
+            command_timeout_ns: (config.command_timeout_ms * 1e6).round() as u64,
+            lockstep_wait_ns: config.lockstep_wait_ms * 1_000_000,
+            start_delay_ns: config.start_delay_ms * 1_000_000,
+        }
+    }
+}
+
+/// A run id that differs between starts: the monotonic clock mixed with the pid; never 0.
+pub fn fresh_run_id() -> u64 {
+    let t = auvms_runtime::clock::monotonic_now_ns();
+    let mixed = (t ^ (u64::from(std::process::id()) << 40)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    mixed.max(1)
+}
+
+/// Runs one scenario on the plant `config.plant` against whatever controller answers on
+/// `config.service_prefix`, with `faults` injected.
+pub fn serve(
+    config: &PlantConfig,
+    require_rt: bool,
+    faults: &[Fault],
+    stop: &AtomicBool,
+) -> Result<PlantRunSummary, ServeError> {
+    match config.plant {
+        #[cfg(feature = "simulator")]
+        PlantKind::Simulator => {
+            let model = config.model()?;
+            let scenario = config.scenario()?;
+            let plant = crate::simulated::SimulatedPlant::new(&model, &scenario)?;
+            serve_plant(plant, &scenario.name, config, require_rt, faults, stop)
+        }
+        #[cfg(not(feature = "simulator"))]
+        PlantKind::Simulator => Err(ServeError::NoSimulator),
+        PlantKind::Loopback => {
+            let scenario = config.scenario()?;
+            let plant = LoopbackPlant::new(&scenario);
+            serve_plant(plant, &scenario.name, config, require_rt, faults, stop)
+        }
+    }
+}
+
+/// The set-up around [`serve_loop`]: everything that allocates or can fail happens here.
+fn serve_plant<P: Plant>(
+    plant: P,
+    scenario_name: &str,
+    config: &PlantConfig,
+    require_rt: bool,
+    faults: &[Fault],
+    stop: &AtomicBool,
+) -> Result<PlantRunSummary, ServeError> {
+    let names = ServiceNames::new(&config.service_prefix).map_err(IpcError::from)?;
+    let run_id = if config.run_id == 0 {
+        fresh_run_id()
+    } else {
+        config.run_id
+    };
+    let rt = rt_setup::apply_to_current_thread(&config.rt, require_rt)?;
+    tracing::info!("real-time set-up: {}", rt.summary());
+    auvms_runtime::alloc::recycle_on_this_thread();
+    let ports = PlantPorts::open(&names, "auvms-plant")?;
+    let clock = MonotonicClock::new();
+    let mut plant = FaultyPlant::new(plant, faults, clock);
+    if plant.has_faults() {
+        tracing::warn!("injecting faults: {faults:?}");
+    }
+    let progress = Arc::new(AtomicU64::new(0));
+    let _watchdog = notify::announce_ready(&progress);
+
+    let settings = ServeSettings::from_config(config, run_id);
+    let states = match plant.run_periods() {
+        Some(n) => format!("{} states", n + 1),
+        None => "states until stopped".to_owned(),
+    };
+    tracing::info!(
+        "run {run_id}: {} mode, {} plant, scenario {scenario_name}, {states} at {} ns on {}",
+        config.mode,
+        config.plant,
+        plant.period_ns(),
+        names.prefix()
+    );
+    let summary = serve_loop(&mut plant, &ports, &clock, &settings, stop, &progress);
+    drop(rt);
+    Ok(summary)
+}
+
+/// One run of `plant` over `ports`: the loop of the module docs. Returns when the run ends
+/// (after state `N`) or `stop` is set; `progress` counts the ticks served (the systemd
+/// watchdog follows it). Never allocates, logs or panics.
+pub fn serve_loop<P: Plant, C: Clock>(
+    plant: &mut P,
+    ports: &PlantPorts,
+    clock: &C,
+    settings: &ServeSettings,
+    stop: &AtomicBool,
+    progress: &AtomicU64,
+) -> PlantRunSummary {
+    let last_seq = plant.run_periods().unwrap_or(u64::MAX);
+    let mode_flag = match settings.mode {
+        LoopMode::Realtime => 0,
+        LoopMode::Lockstep => StateFlags::LOCKSTEP,
+    };
+    let period_ns = plant.period_ns();
+    let mut server = Server {
+        plant,
+        ports,
+        clock,
+        settings,
+        stop,
+        period_ns,
+        inbox: CommandInbox::new(settings.run_id),
+        summary: PlantRunSummary {
+            run_id: settings.run_id,
+            ..PlantRunSummary::default()
+        },
+        last_command_age_ns: u64::MAX,
+    };
+    let mut schedule = TickSchedule::new(clock.now_ns() + settings.start_delay_ns, period_ns);
+
+    for seq in 0..=last_seq {
+        match settings.mode {
+            LoopMode::Realtime => server.take_commands_until(schedule.next_deadline_ns()),
+            LoopMode::Lockstep if seq > 0 => server.wait_for_answer_to(seq - 1),
+            LoopMode::Lockstep => {}
+        }
+        if server.stopped() {
+            server.summary.interrupted = true;
+            break;
+        }
+        progress.fetch_add(1, Ordering::Relaxed);
+
+        let timeout_flag = if seq > 0 {
+            server.advance_holding_the_command()
+        } else {
+            0
+        };
+        let end_flag = if seq == last_seq {
+            StateFlags::RUN_END
+        } else {
+            0
+        };
+        server.publish_state(seq, mode_flag | timeout_flag | end_flag);
+
+        if settings.mode == LoopMode::Realtime {
+            server.summary.missed_ticks += schedule.advance(clock.now_ns());
+        }
+    }
+    server.summary
+}
+
+/// The loop's state between ticks, and its steps.
+struct Server<'a, P, C> {
+    plant: &'a mut P,
+    ports: &'a PlantPorts,
+    clock: &'a C,
+    settings: &'a ServeSettings,
+    stop: &'a AtomicBool,
+    period_ns: u64,
+    inbox: CommandInbox,
+    summary: PlantRunSummary,
+    /// Age of the command applied over the last period, when it was applied (`u64::MAX`: none).
+    last_command_age_ns: u64,
+}
+
+impl<P: Plant, C: Clock> Server<'_, P, C> {
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
+    fn take_command(&mut self) {
+        self.inbox.take(self.ports, self.clock, &mut self.summary);
+    }
+
+    /// realtime: sleeps to `deadline_ns`, waking for every command on the way. A command is
+    /// read (and its arrival timestamped) before its notification is consumed; see
+    /// `auvms_ipc::wait_for_notification_until` for why the second read is needed.
+    fn take_commands_until(&mut self, deadline_ns: u64) {
+        let ports = self.ports;
+        let listener = ports.command_listener();
+        loop {
+            self.take_command();
+            auvms_ipc::drain_events(listener);
+            self.take_command();
+            match auvms_ipc::wait_for_notification_until(listener, self.clock, deadline_ns) {
+                EventWait::DeadlineReached => break,
+                EventWait::Notified | EventWait::Interrupted => {}
+            }
+            if self.stopped() {
+                break;
+            }
+        }
+        self.take_command();
+    }
+
+    /// lockstep: waits for the command answering state `state_seq`; after `lockstep_wait`
+    /// without one, drops the held command so that the next period has zero force.
+    fn wait_for_answer_to(&mut self, state_seq: u64) {
+        let give_up = self.clock.now_ns() + self.settings.lockstep_wait_ns;
+        let ports = self.ports;
+        let listener = ports.command_listener();
+        loop {
+            self.take_command();
+            if self.inbox.answers(state_seq) || self.stopped() {
+                return;
+            }
+            auvms_ipc::drain_events(listener);
+            self.take_command();
+            if self.inbox.answers(state_seq) {
+                return;
+            }
+            if auvms_ipc::wait_for_notification_until(listener, self.clock, give_up)
+                == EventWait::DeadlineReached
+            {
+                self.inbox.held = None;
+                return;
+            }
+        }
+    }
+
+    /// Writes the force to hold over the next period and advances the plant over it. Returns
+    /// `COMMAND_TIMEOUT` when no command was fresh enough and the force was zero.
+    fn advance_holding_the_command(&mut self) -> u32 {
+        // Lockstep applies the answer whatever its age (a slow controller must not change
+        // the trajectory); realtime holds the last command for at most command_timeout.
+        let timeout =
+            (self.settings.mode == LoopMode::Realtime).then_some(self.settings.command_timeout_ns);
+        let (u, age, timed_out) =
+            self.inbox
+                .force_to_apply(self.clock.now_ns(), self.period_ns, timeout);
+        self.last_command_age_ns = age;
+        if let Err(e) = self.plant.write(&u) {
+            self.plant_failed(e);
+        }
+        if let Err(e) = self.plant.advance() {
+            self.plant_failed(e);
+        }
+        if timed_out {
+            self.summary.command_timeouts += 1;
+            StateFlags::COMMAND_TIMEOUT
+        } else {
+            0
+        }
+    }
+
+    /// Reads the plant and publishes state `seq` with `flags`; the round trip of this state
+    /// starts here.
+    fn publish_state(&mut self, seq: u64, flags: u32) {
+        let reading = match self.plant.read() {
+            Ok(reading) => reading,
+            Err(e) => return self.plant_failed(e),
+        };
+        let stamp = StateStamp {
+            run_id: self.settings.run_id,
+            seq,
+            publish_time_ns: self.clock.now_ns(),
+            last_round_trip_ns: self.inbox.last_round_trip_ns,
+            last_command_age_ns: self.last_command_age_ns,
+            flags,
+        };
+        match self.ports.publish_state(&state_message(&reading, &stamp)) {
+            Ok(()) => self.summary.states_published += 1,
+            Err(_) => self.summary.publish_failures += 1,
+        }
+        self.inbox.last_state_seq = seq;
+        self.inbox.last_state_publish_ns = stamp.publish_time_ns;
+        self.inbox.last_round_trip_ns = 0;
+    }
+
+    fn plant_failed(&mut self, error: PlantError) {
+        self.summary.plant_errors += 1;
+        self.summary.first_plant_error.get_or_insert(error);
+    }
 }
 
 /// The last command accepted.
@@ -86,6 +386,21 @@ struct CommandInbox {
 }
 
 impl CommandInbox {
+    fn new(run_id: u64) -> Self {
+        Self {
+            run_id,
+            held: None,
+            last_state_seq: 0,
+            last_state_publish_ns: 0,
+            last_round_trip_ns: 0,
+        }
+    }
+
+    /// Whether the command held answers state `state_seq`.
+    fn answers(&self, state_seq: u64) -> bool {
+        self.held.is_some_and(|c| c.state_seq == state_seq)
+    }
+
     /// Takes the newest command waiting, if any, and timestamps its arrival.
     fn take(&mut self, ports: &PlantPorts, clock: &impl Clock, summary: &mut PlantRunSummary) {
         let Ok(Some(command)) = ports.latest_command() else {
@@ -141,185 +456,4 @@ impl CommandInbox {
             }
         }
     }
-}
-
-/// A run id that differs between starts: the monotonic clock mixed with the pid; never 0.
-pub fn fresh_run_id() -> u64 {
-    let t = auvms_runtime::clock::monotonic_now_ns();
-    let mixed = (t ^ (u64::from(std::process::id()) << 40)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    mixed.max(1)
-}
-
-/// Runs one scenario against whatever controller answers on `config.service_prefix`.
-pub fn serve(
-    config: &PlantConfig,
-    require_rt: bool,
-    faults: &[Fault],
-    stop: &AtomicBool,
-) -> Result<PlantRunSummary, ServeError> {
-    // --- set-up: everything that allocates or can fail happens here ---
-    let model = config.model()?;
-    let scenario = config.scenario()?;
-    let mut sim = Simulator::new(&model, &scenario)?;
-    let names = ServiceNames::new(&config.service_prefix).map_err(IpcError::from)?;
-    let run_id = if config.run_id == 0 {
-        fresh_run_id()
-    } else {
-        config.run_id
-    };
-    let rt = rt_setup::apply_to_current_thread(&config.rt, require_rt)?;
-    tracing::info!("real-time set-up: {}", rt.summary());
-    auvms_runtime::alloc::recycle_on_this_thread();
-    let ports = PlantPorts::open(&names, "auvms-plant")?;
-    let clock = MonotonicClock::new();
-    let mut faults = FaultPlan::new(faults);
-    if !faults.is_empty() {
-        tracing::warn!("injecting faults: {faults:?}");
-    }
-    let progress = Arc::new(AtomicU64::new(0));
-    let _watchdog = notify::announce_ready(&progress);
-
-    let period_ns = (sim.period_s() * 1e9).round() as u64;
-    let last_seq = (scenario.duration_s / sim.period_s()).round() as u64;
-    let command_timeout_ns = (config.command_timeout_ms * 1e6).round() as u64;
-    let lockstep_wait_ns = config.lockstep_wait_ms * 1_000_000;
-    let mode_flag = match config.mode {
-        LoopMode::Realtime => 0,
-        LoopMode::Lockstep => StateFlags::LOCKSTEP,
-    };
-    tracing::info!(
-        "run {run_id}: {} mode, scenario {}, {} states at {} ns on {}",
-        config.mode,
-        scenario.name,
-        last_seq + 1,
-        period_ns,
-        names.prefix()
-    );
-
-    let mut summary = PlantRunSummary {
-        run_id,
-        ..PlantRunSummary::default()
-    };
-    let mut inbox = CommandInbox {
-        run_id,
-        held: None,
-        last_state_seq: 0,
-        last_state_publish_ns: 0,
-        last_round_trip_ns: 0,
-    };
-    let mut schedule = TickSchedule::new(
-        clock.now_ns() + config.start_delay_ms * 1_000_000,
-        period_ns,
-    );
-    let mut last_command_age_ns = u64::MAX;
-
-    // --- the loop ---
-    for seq in 0..=last_seq {
-        let mut timeout_flag = 0;
-        match config.mode {
-            LoopMode::Realtime => {
-                // Sleep to the tick, waking for every command on the way. A command is read
-                // (and its arrival timestamped) before its notification is consumed; see
-                // `auvms_ipc::wait_for_notification_until` for why the second read is needed.
-                let deadline = schedule.next_deadline_ns();
-                let listener = ports.command_listener();
-                loop {
-                    inbox.take(&ports, &clock, &mut summary);
-                    auvms_ipc::drain_events(listener);
-                    inbox.take(&ports, &clock, &mut summary);
-                    match auvms_ipc::wait_for_notification_until(listener, &clock, deadline) {
-                        EventWait::DeadlineReached => break,
-                        EventWait::Notified | EventWait::Interrupted => {}
-                    }
-                    if stop.load(Ordering::Relaxed) {
-                        break;
-                    }
-                }
-                inbox.take(&ports, &clock, &mut summary);
-            }
-            LoopMode::Lockstep if seq > 0 => {
-                let give_up = clock.now_ns() + lockstep_wait_ns;
-                let listener = ports.command_listener();
-                let answered =
-                    |inbox: &CommandInbox| inbox.held.is_some_and(|c| c.state_seq == seq - 1);
-                loop {
-                    inbox.take(&ports, &clock, &mut summary);
-                    if answered(&inbox) || stop.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    auvms_ipc::drain_events(listener);
-                    inbox.take(&ports, &clock, &mut summary);
-                    if answered(&inbox) {
-                        break;
-                    }
-                    if auvms_ipc::wait_for_notification_until(listener, &clock, give_up)
-                        == EventWait::DeadlineReached
-                    {
-                        inbox.held = None;
-                        break;
-                    }
-                }
-            }
-            LoopMode::Lockstep => {}
-        }
-        if stop.load(Ordering::Relaxed) {
-            summary.interrupted = true;
-            break;
-        }
-        progress.fetch_add(1, Ordering::Relaxed);
-        let injected = faults.at(seq as f64 * sim.period_s());
-        if injected.crash {
-            inject::crash();
-        }
-        if injected.freeze_ns > 0 {
-            clock.sleep_until_ns(clock.now_ns() + injected.freeze_ns);
-        }
-
-        if seq > 0 {
-            // Lockstep applies the answer whatever its age (a slow controller must not change
-            // the trajectory); realtime holds the last command for at most command_timeout.
-            let timeout = (config.mode == LoopMode::Realtime).then_some(command_timeout_ns);
-            let (u, age, timed_out) = inbox.force_to_apply(clock.now_ns(), period_ns, timeout);
-            if timed_out {
-                summary.command_timeouts += 1;
-                timeout_flag = StateFlags::COMMAND_TIMEOUT;
-            }
-            last_command_age_ns = age;
-            sim.step(&u);
-        }
-
-        let mut snapshot = sim.snapshot();
-        let mut fault_flag = 0;
-        if injected.corrupt_state {
-            snapshot.q[0] = f64::NAN;
-            fault_flag = StateFlags::FAULT_INJECTED;
-        }
-        let end_flag = if seq == last_seq {
-            StateFlags::RUN_END
-        } else {
-            0
-        };
-        let mut stamp = StateStamp {
-            run_id,
-            seq,
-            publish_time_ns: 0,
-            last_round_trip_ns: inbox.last_round_trip_ns,
-            last_command_age_ns,
-            flags: mode_flag | timeout_flag | end_flag | fault_flag,
-        };
-        stamp.publish_time_ns = clock.now_ns();
-        match ports.publish_state(&state_message(&snapshot, &stamp)) {
-            Ok(()) => summary.states_published += 1,
-            Err(_) => summary.publish_failures += 1,
-        }
-        inbox.last_state_seq = seq;
-        inbox.last_state_publish_ns = stamp.publish_time_ns;
-        inbox.last_round_trip_ns = 0;
-
-        if config.mode == LoopMode::Realtime {
-            summary.missed_ticks += schedule.advance(clock.now_ns());
-        }
-    }
-    drop(rt);
-    Ok(summary)
 }
