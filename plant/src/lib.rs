@@ -8,8 +8,10 @@
 //! * [`process`]: the serve loop over any [`Plant`].
 //! * [`config`]: the plant process's config file.
 //! * [`state`]: the state message built from a [`PlantReading`].
+//! * [`conformance`]: the checks every [`Plant`] must pass, written once.
 
 pub mod config;
+pub mod conformance;
 pub mod inject;
 pub mod loopback;
 pub mod plant;
