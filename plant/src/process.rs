@@ -32,6 +32,7 @@ use crate::plant::{Plant, PlantError};
 use crate::state::{state_message, StateStamp};
 use auvms_ipc::{EventWait, IpcError, PlantPorts};
 use auvms_runtime::clock::{Clock, MonotonicClock, TickSchedule};
+use auvms_runtime::events::EventLog;
 use auvms_runtime::notify;
 use auvms_runtime::rt_setup::{self, RtSetupError};
 use auvms_runtime::LoopMode;
@@ -50,6 +51,8 @@ pub enum ServeError {
     Rt(#[from] RtSetupError),
     #[error(transparent)]
     Ipc(#[from] IpcError),
+    #[error("cannot start the event-log thread: {0}")]
+    Thread(std::io::Error),
 }
 
 /// What happened in a run, for the log line at the end.
@@ -172,7 +175,10 @@ fn serve_plant<P: Plant>(
         plant.period_ns(),
         names.prefix()
     );
-    let summary = serve_loop(&mut plant, &ports, &clock, &settings, stop, &progress);
+    let events = EventLog::start("plant-events", log_event).map_err(ServeError::Thread)?;
+    let summary = serve_loop(
+        &mut plant, &ports, &clock, &settings, stop, &progress, &events,
+    );
     drop(rt);
     Ok(summary)
 }
@@ -187,6 +193,7 @@ pub fn serve_loop<P: Plant, C: Clock>(
     settings: &ServeSettings,
     stop: &AtomicBool,
     progress: &AtomicU64,
+    events: &EventLog<PlantEvent>,
 ) -> PlantRunSummary {
     let last_seq = plant.run_periods().unwrap_or(u64::MAX);
     let mode_flag = match settings.mode {
@@ -207,6 +214,8 @@ pub fn serve_loop<P: Plant, C: Clock>(
             ..PlantRunSummary::default()
         },
         last_command_age_ns: u64::MAX,
+        controller: Controller::NotYetHeard,
+        events,
     };
     let mut schedule = TickSchedule::new(clock.now_ns() + settings.start_delay_ns, period_ns);
 
@@ -223,7 +232,7 @@ pub fn serve_loop<P: Plant, C: Clock>(
         progress.fetch_add(1, Ordering::Relaxed);
 
         let timeout_flag = if seq > 0 {
-            server.advance_holding_the_command()
+            server.advance_holding_the_command(seq)
         } else {
             0
         };
@@ -253,6 +262,47 @@ struct Server<'a, P, C> {
     summary: PlantRunSummary,
     /// Age of the command applied over the last period, when it was applied (`u64::MAX`: none).
     last_command_age_ns: u64,
+    /// Whether a controller answers, for the "lost" and "back" log lines.
+    controller: Controller,
+    events: &'a EventLog<PlantEvent>,
+}
+
+/// Whether the plant has a controller, as its commands show.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Controller {
+    /// No command has been applied in this run yet (the controller may still be starting).
+    NotYetHeard,
+    /// The last period applied a fresh command.
+    Answering,
+    /// Commands had been applied, and the last period had none fresh enough.
+    Lost,
+}
+
+/// What the plant's loop has to say, logged by another thread.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlantEvent {
+    /// No fresh command for the period ending at run time `time_s` (realtime: older than
+    /// `command_timeout_ms`; lockstep: none within `lockstep_wait_ms`): zero force from here.
+    ControllerLost { run_id: u64, seq: u64, time_s: f64 },
+    /// Fresh commands again from the period ending at `time_s`.
+    ControllerBack { run_id: u64, seq: u64, time_s: f64 },
+}
+
+fn log_event(event: &PlantEvent) {
+    match *event {
+        PlantEvent::ControllerLost {
+            run_id,
+            seq,
+            time_s,
+        } => tracing::warn!(
+            "run {run_id} state {seq} (t = {time_s:.3} s): controller lost, holding zero force"
+        ),
+        PlantEvent::ControllerBack {
+            run_id,
+            seq,
+            time_s,
+        } => tracing::info!("run {run_id} state {seq} (t = {time_s:.3} s): controller back"),
+    }
 }
 
 impl<P: Plant, C: Clock> Server<'_, P, C> {
@@ -310,9 +360,10 @@ impl<P: Plant, C: Clock> Server<'_, P, C> {
         }
     }
 
-    /// Writes the force to hold over the next period and advances the plant over it. Returns
-    /// `COMMAND_TIMEOUT` when no command was fresh enough and the force was zero.
-    fn advance_holding_the_command(&mut self) -> u32 {
+    /// Writes the force to hold over the period ending at state `seq` and advances the plant
+    /// over it. Returns `COMMAND_TIMEOUT` when no command was fresh enough and the force was
+    /// zero.
+    fn advance_holding_the_command(&mut self, seq: u64) -> u32 {
         // Lockstep applies the answer whatever its age (a slow controller must not change
         // the trajectory); realtime holds the last command for at most command_timeout.
         let timeout =
@@ -327,6 +378,7 @@ impl<P: Plant, C: Clock> Server<'_, P, C> {
         if let Err(e) = self.plant.advance() {
             self.plant_failed(e);
         }
+        self.note_controller(seq, timed_out);
         if timed_out {
             self.summary.command_timeouts += 1;
             StateFlags::COMMAND_TIMEOUT
@@ -357,6 +409,32 @@ impl<P: Plant, C: Clock> Server<'_, P, C> {
         self.inbox.last_state_seq = seq;
         self.inbox.last_state_publish_ns = stamp.publish_time_ns;
         self.inbox.last_round_trip_ns = 0;
+    }
+
+    /// Follows whether a controller answers and posts each change, once.
+    fn note_controller(&mut self, seq: u64, timed_out: bool) {
+        let run_id = self.settings.run_id;
+        let time_s = seq as f64 * self.period_ns as f64 * 1e-9;
+        self.controller = match (self.controller, timed_out) {
+            (Controller::Answering, true) => {
+                self.events.post(PlantEvent::ControllerLost {
+                    run_id,
+                    seq,
+                    time_s,
+                });
+                Controller::Lost
+            }
+            (Controller::Lost, false) => {
+                self.events.post(PlantEvent::ControllerBack {
+                    run_id,
+                    seq,
+                    time_s,
+                });
+                Controller::Answering
+            }
+            (Controller::NotYetHeard, false) => Controller::Answering,
+            (unchanged, _) => unchanged,
+        };
     }
 
     fn plant_failed(&mut self, error: PlantError) {

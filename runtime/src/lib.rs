@@ -7,11 +7,13 @@
 //! * [`alloc`]: the recycling allocator that keeps a loop thread off the heap.
 //! * [`shutdown`]: the SIGTERM / SIGINT flag.
 //! * [`notify`]: systemd's `READY=1` and watchdog pings that follow the loop's progress.
+//! * [`events`]: a loop's transitions logged by another thread, off the hot path.
 //! * [`logging`]: the binaries' log set-up (colour only on a terminal).
 //! * [`mode`]: how the two processes pace each other ([`LoopMode`]).
 
 pub mod alloc;
 pub mod clock;
+pub mod events;
 pub mod logging;
 pub mod mode;
 pub mod notify;

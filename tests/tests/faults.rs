@@ -264,10 +264,12 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
         );
     }
     assert!(plant.is_running(), "{}", plant.stderr());
+    plant.wait_for_log("controller lost, holding zero force", WITHIN);
 
     let _second = d.controller("controller-2.log");
     watch_states(&watcher, WITHIN, |_| {}, applies_a_command);
     assert!(plant.is_running(), "{}", plant.stderr());
+    plant.wait_for_log("controller back", WITHIN);
 }
 
 #[test]

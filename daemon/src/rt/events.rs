@@ -1,16 +1,8 @@
-//! What the loop has to say (it went SAFE, it left SAFE), said by another thread: the loop
-//! posts a plain `Copy` event into a bounded queue allocated at start-up and never formats or
-//! writes a log line itself.
-
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
-use std::sync::Arc;
-use std::thread::JoinHandle;
+//! What the loop has to say (it went SAFE, it left SAFE), said by another thread
+//! ([`auvms_runtime::events`]): the loop posts a plain `Copy` event and never formats or writes
+//! a log line itself.
 
 use super::boundary::StateRejection;
-
-/// Events waiting to be logged; the loop drops (and counts) events beyond this.
-const QUEUE: usize = 64;
 
 /// Why the controller went SAFE.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,57 +57,17 @@ fn log(event: &LoopEvent) {
     }
 }
 
-/// The queue and the thread that logs its events; dropping it logs what is left and joins.
-pub struct EventLog {
-    sender: Option<SyncSender<LoopEvent>>,
-    dropped: Arc<AtomicU64>,
-    thread: Option<JoinHandle<()>>,
-}
+/// The daemon's event log: [`LoopEvent`]s logged by a normal-priority thread.
+pub struct EventLog(auvms_runtime::events::EventLog<LoopEvent>);
 
 impl EventLog {
     pub fn start() -> std::io::Result<Self> {
-        let (sender, receiver): (SyncSender<LoopEvent>, Receiver<LoopEvent>) =
-            mpsc::sync_channel(QUEUE);
-        let dropped = Arc::new(AtomicU64::new(0));
-        let lost = Arc::clone(&dropped);
-        let thread = std::thread::Builder::new()
-            .name("loop-events".into())
-            .spawn(move || {
-                auvms_runtime::rt_setup::demote_current_thread();
-                for event in receiver {
-                    log(&event);
-                }
-                let lost = lost.load(Ordering::Relaxed);
-                if lost > 0 {
-                    tracing::warn!("{lost} loop events were not logged (queue full)");
-                }
-            })?;
-        Ok(Self {
-            sender: Some(sender),
-            dropped,
-            thread: Some(thread),
-        })
+        auvms_runtime::events::EventLog::start("loop-events", log).map(Self)
     }
 
-    /// Hands `event` to the logging thread without waiting for it or allocating (the queue is
-    /// a fixed array); a full queue drops it and counts it. Waking the logging thread, when it
-    /// sleeps in `recv`, takes the channel's waker lock and one futex wake; that thread holds
-    /// the lock only to register or deregister itself, and this happens once per SAFE
-    /// transition, not per tick.
+    /// Hands `event` to the logging thread without waiting or allocating (see
+    /// [`auvms_runtime::events::EventLog::post`]).
     pub fn post(&self, event: LoopEvent) {
-        if let Some(sender) = &self.sender {
-            if let Err(TrySendError::Full(_)) = sender.try_send(event) {
-                self.dropped.fetch_add(1, Ordering::Relaxed);
-            }
-        }
-    }
-}
-
-impl Drop for EventLog {
-    fn drop(&mut self) {
-        self.sender.take();
-        if let Some(thread) = self.thread.take() {
-            let _ = thread.join();
-        }
+        self.0.post(event);
     }
 }
