@@ -9,7 +9,8 @@ pub const NS_PER_S: u64 = 1_000_000_000;
 
 /// A source of monotonic time that can sleep to an absolute deadline.
 ///
-/// The real-time loops use [`MonotonicClock`]; tests inject clocks that do not sleep.
+/// The real-time loops use [`MonotonicClock`]; tests inject a [`MockClock`], which does not
+/// sleep.
 pub trait Clock {
     /// Now, in ns since an arbitrary fixed origin.
     fn now_ns(&self) -> u64;
@@ -28,6 +29,45 @@ pub struct MonotonicClock;
 impl MonotonicClock {
     pub fn new() -> Self {
         Self
+    }
+}
+
+/// A clock that only moves when told to: `now_ns` reads a cell, and sleeping jumps straight to
+/// the deadline. Tests drive a loop with it tick by tick, at no cost in wall time, and can make
+/// time jump (a stall) where they want one.
+#[derive(Debug, Default)]
+pub struct MockClock {
+    now_ns: std::cell::Cell<u64>,
+}
+
+impl MockClock {
+    /// A clock reading `now_ns`.
+    pub fn starting_at(now_ns: u64) -> Self {
+        Self {
+            now_ns: std::cell::Cell::new(now_ns),
+        }
+    }
+
+    /// Moves the clock `by_ns` forward.
+    pub fn advance_ns(&self, by_ns: u64) {
+        self.now_ns.set(self.now_ns.get().saturating_add(by_ns));
+    }
+
+    /// Moves the clock forward to `t_ns`; a time in the past leaves it where it is (it is
+    /// monotonic).
+    pub fn advance_to_ns(&self, t_ns: u64) {
+        self.now_ns.set(self.now_ns.get().max(t_ns));
+    }
+}
+
+impl Clock for MockClock {
+    fn now_ns(&self) -> u64 {
+        self.now_ns.get()
+    }
+
+    fn sleep_until_ns(&self, deadline_ns: u64) -> u64 {
+        self.advance_to_ns(deadline_ns);
+        self.now_ns.get()
     }
 }
 
@@ -191,6 +231,25 @@ mod tests {
         assert_eq!(schedule.next_tick(), 2);
         let early = TickSchedule::starting_after(ORIGIN_NS, PERIOD_NS, ORIGIN_NS - 1);
         assert_eq!(early.next_tick(), 0);
+    }
+
+    #[test]
+    fn the_mock_clock_sleeps_by_jumping_to_the_deadline() {
+        let clock = MockClock::starting_at(ORIGIN_NS);
+        assert_eq!(
+            clock.sleep_until_ns(ORIGIN_NS + PERIOD_NS),
+            ORIGIN_NS + PERIOD_NS
+        );
+        assert_eq!(clock.now_ns(), ORIGIN_NS + PERIOD_NS);
+    }
+
+    #[test]
+    fn the_mock_clock_never_goes_backwards() {
+        let clock = MockClock::starting_at(ORIGIN_NS);
+        clock.advance_ns(3 * PERIOD_NS);
+        assert_eq!(clock.sleep_until_ns(ORIGIN_NS), ORIGIN_NS + 3 * PERIOD_NS);
+        clock.advance_to_ns(ORIGIN_NS + PERIOD_NS);
+        assert_eq!(clock.now_ns(), ORIGIN_NS + 3 * PERIOD_NS);
     }
 
     #[test]

@@ -16,5 +16,5 @@ pub mod notify;
 pub mod rt_setup;
 pub mod shutdown;
 
-pub use clock::{Clock, MonotonicClock, TickSchedule};
+pub use clock::{Clock, MockClock, MonotonicClock, TickSchedule};
 pub use mode::LoopMode;
