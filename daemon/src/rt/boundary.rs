@@ -79,9 +79,9 @@ pub enum StateRejection {
 
 /// What a state must satisfy besides its header and sequence: plausible values, and a
 /// simulated time on the controller's period grid.
-#[derive(Debug, Clone, Copy)]
-pub struct StateChecks<'a> {
-    pub bounds: &'a StateBounds,
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateChecks {
+    pub bounds: StateBounds,
     /// The controller's period, ns.
     pub period_ns: u64,
 }
@@ -176,11 +176,9 @@ mod tests {
     const PERIOD_NS: u64 = 1_000_000;
     const SEQ: u64 = 40;
 
-    fn checks() -> StateChecks<'static> {
-        static BOUNDS: std::sync::LazyLock<StateBounds> =
-            std::sync::LazyLock::new(StateBounds::default);
+    fn checks() -> StateChecks {
         StateChecks {
-            bounds: &BOUNDS,
+            bounds: StateBounds::default(),
             period_ns: PERIOD_NS,
         }
     }

@@ -2,26 +2,29 @@
 //!
 //! ```text
 //! every tick:
-//!     realtime: sleep to the tick's absolute deadline (clock_nanosleep TIMER_ABSTIME); the
-//!               deadlines lie on the plant's tick grid, `phase_lead_us` ahead of it
+//!     wake:     realtime: sleep to the tick's absolute deadline (clock_nanosleep TIMER_ABSTIME);
+//!               the deadlines lie on the plant's tick grid, `phase_lead_us` ahead of it
 //!     receive:  the newest state; if it is not there yet, block on the state event (never
 //!               spin) until it comes or `state_wait_us` past the plant's tick (lockstep: until
-//!               `plant_silent_ms`)
-//!     step:     the control law on the fresh state (reset first when the run starts or
-//!               after a non-finite command; resumed, keeping its disturbance estimates, when
-//!               the loop comes back from SAFE)
-//!     check:    a state is refused (and counted) when its header, run id, sequence number
-//!               or values are wrong, or its simulated time is off the controller's period
-//!               grid (`boundary::check_state_values`); a refused state is no
-//!               fresh state
-//!     publish:  command k (zero-copy) and notify the plant; after `stale_after_ticks` ticks
-//!               without a fresh state, a zero SAFE command instead. Right before publishing,
-//!               the command is checked: finite (else zero and SAFE) and within the actuator
-//!               limits (else clamped)
+//!               `plant_silent_ms`). A state is refused (and counted) when its header, run id,
+//!               sequence number or values are wrong, or its simulated time is off the
+//!               controller's period grid (`boundary::check_state_values`); a refused state is
+//!               no fresh state
+//!     step:     the tick (`tick::ControllerTick`, the same one the in-process runner runs): the
+//!               control law on the fresh state (reset first when the run starts or after a
+//!               non-finite command; resumed, keeping its disturbance estimates, when the loop
+//!               comes back from SAFE), then the command guard: finite (else zero and SAFE) and
+//!               within the actuator limits (else clamped). After `stale_after_ticks` ticks
+//!               without a fresh state, a zero SAFE command instead
+//!     publish:  command k (zero-copy) and notify the plant
 //!     record:   the tick's timing into the pre-allocated histograms, then telemetry; a SAFE
 //!               transition is counted here and posted, once, to the thread that logs it
 //!     next:     late? count the missed deadlines and skip to the next future one
 //! ```
+//!
+//! The loop is generic over its [`Clock`] and its ports ([`ControllerIo`]): the daemon runs it
+//! on `CLOCK_MONOTONIC` and iceoryx2, its unit tests on the mock clock and a scripted plant.
+//! It allocates nothing, logs nothing and writes no file once a run has started.
 //!
 //! On SIGTERM the loop publishes a SAFE command before it returns.
 //!
@@ -39,14 +42,12 @@ use auvms_ipc::{EventWait, IpcError};
 use auvms_runtime::clock::{Clock, MonotonicClock, TickSchedule};
 use auvms_runtime::rt_setup::{self, RtSetupError};
 use auvms_runtime::LoopMode;
-use ipc_types::{
-    CommandMode, ControlCommand, Header, PlantState, ServiceNames, StateFlags, Telemetry,
-    TickTiming, CHANNELS,
-};
+use ipc_types::{CommandMode, PlantState, ServiceNames, StateFlags, TickTiming, CHANNELS};
 
-use super::boundary::{self, CommandCheck, StateChecks, StateRejection};
+use super::boundary::{CommandCheck, StateChecks, StateRejection};
 use super::events::{EventLog, LoopEvent, SafeCause};
-use super::law::{ControlLaw, LawOutput};
+use super::io::ControllerIo;
+use super::tick::{self, CheckedState, ControllerTick};
 use crate::config::DaemonConfig;
 use crate::timing::{report, Metric, RunCounters, RunTiming};
 use auvms_ipc::ControllerPorts;
@@ -124,10 +125,16 @@ pub fn serve(
     // --- set-up: everything that allocates or can fail ---
     config.validate()?;
     let scenario = auvms_scenario::load_scenario(&config.scenario)?;
-    let mut law = ControlLaw::new(&config.controller, &scenario)?;
-    let limits = config
-        .controller
-        .effective_limits(&scenario.actuator_limits)?;
+    let checks = StateChecks {
+        bounds: config.state_bounds.clone(),
+        period_ns: config.period_ns(),
+    };
+    let tick = ControllerTick::new(
+        &config.controller,
+        &scenario,
+        checks,
+        config.thresholds.stale_after_ticks,
+    )?;
     let names = ServiceNames::new(&config.service_prefix).map_err(IpcError::from)?;
     let rt = rt_setup::apply_to_current_thread(&config.rt, options.require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
@@ -142,7 +149,7 @@ pub fn serve(
         "serving {} mode on {} ({} at {} Hz, scenario {})",
         config.mode,
         names.prefix(),
-        law.controller().kind(),
+        tick.law().controller().kind(),
         config.rate_hz,
         scenario.name
     );
@@ -153,22 +160,18 @@ pub fn serve(
     let events = EventLog::start().map_err(ServeError::Thread)?;
 
     let mut loop_state = Loop {
-        config,
-        ports: &ports,
+        settings: LoopSettings::of(config),
+        io: &ports,
         clock: &clock,
         stop,
-        limits,
-        checks: StateChecks {
-            bounds: &config.state_bounds,
-            period_ns: config.period_ns(),
-        },
+        tick,
         progress: &progress,
         stall_after_ticks: options.stall_after_ticks,
         first_rejection: None,
         latest_rejection: None,
         events: &events,
     };
-    let mut pending: Option<PlantState> = None;
+    let mut pending: Option<CheckedState> = None;
     let mut writer: Option<std::thread::JoinHandle<RunReport>> = None;
     let mut last_run_id = 0;
     let mut runs = 0;
@@ -181,9 +184,9 @@ pub fn serve(
                 None => break,
             },
         };
-        let run_id = first.header.run_id;
+        let run_id = first.state().header.run_id;
         tracing::info!("run {run_id} started");
-        let (end, next) = loop_state.run(first, &mut law, &mut timing, observer);
+        let (end, next) = loop_state.run(first, &mut timing, observer);
         pending = next;
         last_run_id = run_id;
         runs += 1;
@@ -226,25 +229,12 @@ fn report_run(writer: std::thread::JoinHandle<RunReport>, on_run: &mut impl FnMu
     }
 }
 
-/// How the controller picks up at the next fresh state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-enum Restart {
-    /// It carries on stepping.
-    No,
-    /// After an outage within the run (SAFE for want of fresh states): it keeps what it has
-    /// learnt of the disturbance and re-seats on the measurement (`Controller::resume`).
-    Resume,
-    /// At the run's start, or after a non-finite command (the law's own state is suspect):
-    /// from scratch, bumpless from the measurement and the force applied last.
-    Reset,
-}
-
 /// A state as the loop sees it.
 enum Incoming {
-    /// Newer than the last one used, of this run.
-    Fresh(PlantState),
-    /// Of another run.
-    OtherRun(PlantState),
+    /// Newer than the last one used, of this run, its values checked.
+    Fresh(CheckedState),
+    /// Of another run, its values checked.
+    OtherRun(CheckedState),
     /// Nothing new before the wait limit.
     Nothing,
 }
@@ -296,29 +286,82 @@ impl PhaseEstimate {
     }
 }
 
-/// What one tick did, for the statistics and the telemetry.
-#[derive(Clone, Copy, Default)]
-struct TickView {
-    state_seq: u64,
-    state_publish_ns: u64,
-    sim_time_ns: u64,
-    state_flags: u32,
-    q: [f64; CHANNELS],
-    qd: [f64; CHANNELS],
-    disturbance_true: [f64; CHANNELS],
-    law: LawOutput,
-    mode: u32,
+/// The loop's settings, in the units it uses (ns), read once from the config.
+#[derive(Debug, Clone, Copy)]
+struct LoopSettings {
+    mode: LoopMode,
+    period_ns: u64,
+    /// How far before the plant's tick the deadline lies (`phase_lead_us`).
+    lead_ns: u64,
+    /// How long past the plant's tick a realtime tick waits for the state (`state_wait_us`).
+    state_wait_ns: u64,
+    /// No fresh state for this long ends the run (`plant_silent_ms`).
+    silent_ns: u64,
+    /// Ticks without a fresh state before SAFE (`stale_after_ticks`), to name in the log.
+    stale_after_ticks: u32,
 }
 
-struct Loop<'a> {
-    config: &'a DaemonConfig,
-    ports: &'a ControllerPorts,
-    clock: &'a MonotonicClock,
+impl LoopSettings {
+    fn of(config: &DaemonConfig) -> Self {
+        let t = &config.thresholds;
+        Self {
+            mode: config.mode,
+            period_ns: config.period_ns(),
+            lead_ns: t.phase_lead_us * 1_000,
+            state_wait_ns: t.state_wait_us * 1_000,
+            silent_ns: t.plant_silent_ms * 1_000_000,
+            stale_after_ticks: t.stale_after_ticks,
+        }
+    }
+}
+
+/// Where a run stands between two ticks.
+struct RunProgress {
+    run_id: u64,
+    /// The controller's tick index within the run (the `seq` of its commands and telemetry).
+    tick: u64,
+    phase: PhaseEstimate,
+    schedule: TickSchedule,
+    /// The run's first state, answered by tick 0 without waiting.
+    in_hand: Option<CheckedState>,
+    /// Sequence number of the last fresh state.
+    last_seq: u64,
+    /// When the last fresh state was received.
+    last_fresh_ns: u64,
+    previous_wake_ns: Option<u64>,
+}
+
+/// When this tick's stages happened.
+#[derive(Debug, Clone, Copy)]
+struct TickTimes {
+    /// The tick slept to a deadline of the schedule (realtime, after the run's first tick).
+    scheduled: bool,
+    deadline_ns: u64,
+    wake_ns: u64,
+    /// The state in hand (or the wait given up).
+    state_ns: u64,
+    /// The command published (or not).
+    published_ns: u64,
+}
+
+/// What the step did.
+#[derive(Debug, Clone, Copy)]
+struct Stepped {
+    /// The fresh state it answered.
+    fresh: Option<PlantState>,
+    /// A command goes out: an answer to the fresh state, or SAFE.
+    publish: bool,
+    /// The command before this tick was SAFE.
+    was_safe: bool,
+}
+
+struct Loop<'a, C: Clock, Io: ControllerIo> {
+    settings: LoopSettings,
+    io: &'a Io,
+    clock: &'a C,
     stop: &'a AtomicBool,
-    /// Actuator limits the published command is clamped onto (N, N m).
-    limits: [f64; CHANNELS],
-    /// What a state must satisfy besides its header and sequence.
-    checks: StateChecks<'a>,
+    /// Checks, law, guard and the count towards SAFE: the tick the in-process runner runs too.
+    tick: ControllerTick,
     /// Bumped every time the loop advances; the watchdog thread pings only while it moves.
     progress: &'a AtomicU64,
     stall_after_ticks: Option<u64>,
@@ -330,7 +373,7 @@ struct Loop<'a> {
     events: &'a EventLog,
 }
 
-impl Loop<'_> {
+impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
     fn stopped(&self) -> bool {
         self.stop.load(Ordering::Relaxed)
     }
@@ -353,18 +396,18 @@ impl Loop<'_> {
     }
 
     /// Idle until a plant starts a run other than `last_run_id`. Not on the hot path.
-    fn wait_for_new_run(&mut self, last_run_id: u64) -> Option<PlantState> {
+    fn wait_for_new_run(&mut self, last_run_id: u64) -> Option<CheckedState> {
         const IDLE_WAIT_NS: u64 = 100_000_000;
-        let silent_ns = self.config.thresholds.plant_silent_ms * 1_000_000;
+        let silent_ns = self.settings.silent_ns;
         let mut rejected = 0_u64;
         while !self.stopped() {
             self.advanced();
-            if let Ok(Some(state)) = self.ports.latest_state() {
+            if let Some(state) = self.io.latest_state() {
                 let checked = state
                     .header
                     .check::<PlantState>()
                     .map_err(StateRejection::from)
-                    .and_then(|()| boundary::check_state_values(&state, &self.checks));
+                    .and_then(|()| CheckedState::check(&state, self.tick.checks()));
                 match checked {
                     Err(e) => {
                         rejected += 1;
@@ -372,7 +415,7 @@ impl Loop<'_> {
                             tracing::error!("refusing states on the state service: {e}");
                         }
                     }
-                    Ok(()) => {
+                    Ok(checked) => {
                         let age = self
                             .clock
                             .now_ns()
@@ -383,21 +426,152 @@ impl Loop<'_> {
                         // The history sample of a run that ended before this daemon looked is
                         // not a run start.
                         if new_run && !ended && age < silent_ns {
-                            return Some(state);
+                            return Some(checked);
                         }
                     }
                 }
             }
             let deadline = self.clock.now_ns() + IDLE_WAIT_NS;
-            auvms_ipc::wait_for_event_until(self.ports.state_listener(), self.clock, deadline);
+            if self.io.wait_for_state_until(self.clock, deadline) == EventWait::Notified {
+                self.io.drain_state_events();
+            }
         }
         None
     }
 
+    /// One run, from its first state. Returns how it ended and, when a state of another run
+    /// ended it, that state.
+    fn run(
+        &mut self,
+        first: CheckedState,
+        timing: &mut RunTiming,
+        observer: &mut impl TickObserver,
+    ) -> (RunEnd, Option<CheckedState>) {
+        let s = self.settings;
+        let phase = PhaseEstimate::new(first.state(), s.period_ns);
+        let mut run = RunProgress {
+            run_id: first.state().header.run_id,
+            tick: 0,
+            schedule: TickSchedule::new(phase.schedule_origin_ns(s.lead_ns), s.period_ns),
+            phase,
+            in_hand: Some(first),
+            last_seq: 0,
+            last_fresh_ns: self.clock.now_ns(),
+            previous_wake_ns: None,
+        };
+        self.tick.start_run();
+        timing.start(self.clock.now_ns());
+
+        loop {
+            // --- wake ---
+            // The run's first tick answers the state in hand at once; realtime ticks after it
+            // sleep to their absolute deadline.
+            let scheduled = s.mode == LoopMode::Realtime && run.tick > 0;
+            let deadline_ns = run.schedule.next_deadline_ns();
+            let wake_ns = if scheduled {
+                self.clock.sleep_until_ns(deadline_ns)
+            } else {
+                self.clock.now_ns()
+            };
+            if self.stopped() {
+                self.publish_safe_before_stopping(&run);
+                return (RunEnd::Stopped, None);
+            }
+
+            let incoming = self.receive(&mut run, scheduled, deadline_ns, wake_ns, timing);
+            let state_ns = self.clock.now_ns();
+            let stepped = match incoming {
+                Incoming::OtherRun(state) => return (RunEnd::NewRun, Some(state)),
+                Incoming::Fresh(state) => self.step(Some(&state), &mut run, state_ns, timing),
+                Incoming::Nothing => self.step(None, &mut run, state_ns, timing),
+            };
+            if stepped.publish {
+                self.publish(&run);
+            }
+            let times = TickTimes {
+                scheduled,
+                deadline_ns,
+                wake_ns,
+                state_ns,
+                published_ns: self.clock.now_ns(),
+            };
+            self.record(&mut run, &stepped, &times, timing);
+            observer.on_tick(run.run_id, run.tick);
+            self.advanced();
+
+            // --- end of run? ---
+            if stepped
+                .fresh
+                .is_some_and(|state| StateFlags(state.flags).contains(StateFlags::RUN_END))
+            {
+                return (RunEnd::Completed, None);
+            }
+            let now = self.clock.now_ns();
+            if now.saturating_sub(run.last_fresh_ns) > s.silent_ns {
+                return (RunEnd::PlantSilent, None);
+            }
+
+            // --- next deadline: skip the missed ones, no burst ---
+            if scheduled {
+                timing.counters_mut().missed_deadlines += run.schedule.advance(now);
+            } else if s.mode == LoopMode::Realtime {
+                // The run's first tick was not on the schedule: start at the first future
+                // deadline of the plant's grid.
+                run.schedule = TickSchedule::starting_after(
+                    run.phase.schedule_origin_ns(s.lead_ns),
+                    s.period_ns,
+                    now,
+                );
+            }
+            timing.maybe_rotate(now);
+            run.tick += 1;
+        }
+    }
+
+    /// Receive: the state in hand, or the newest usable state, waiting for it until the tick
+    /// gives up: `state_wait_us` past the plant's tick (realtime), at once (the run's first
+    /// realtime tick), or `plant_silent_ms` (lockstep).
+    fn receive(
+        &mut self,
+        run: &mut RunProgress,
+        scheduled: bool,
+        deadline_ns: u64,
+        wake_ns: u64,
+        timing: &mut RunTiming,
+    ) -> Incoming {
+        if let Some(state) = run.in_hand.take() {
+            return Incoming::Fresh(state);
+        }
+        let s = self.settings;
+        let give_up_ns = match s.mode {
+            LoopMode::Realtime if scheduled => deadline_ns + s.lead_ns + s.state_wait_ns,
+            LoopMode::Realtime => wake_ns,
+            LoopMode::Lockstep => wake_ns + s.silent_ns,
+        };
+        // realtime: a state published more than half a period before this tick's plant tick
+        // belongs to an earlier tick (this loop was late for it); answering it now would lock
+        // the loop one tick behind the plant, so wait for this tick's state instead.
+        let not_before_ns =
+            scheduled.then(|| (deadline_ns + s.lead_ns).saturating_sub(s.period_ns / 2));
+        let wanted = Wanted {
+            run_id: run.run_id,
+            after_seq: run.last_seq,
+            not_before_ns,
+            // A plant that went away may be replaced at any time; while the run is live only a
+            // plant just starting (a new run id at a low sequence number) ends it.
+            other_run_from_seq: if self.tick.current().is_safe() {
+                u64::MAX
+            } else {
+                u64::from(s.stale_after_ticks)
+            },
+        };
+        self.wait_for_state(wanted, give_up_ns, timing.counters_mut())
+    }
+
     /// The newest state waiting, if it is one this tick can use; refusals are counted.
     fn take(&mut self, wanted: &Wanted, counters: &mut RunCounters) -> Option<Incoming> {
-        let state = self.ports.latest_state().ok()??;
-        match classify(&state, wanted, &self.checks) {
+        let state = self.io.latest_state()?;
+        match classify(&state, wanted, self.tick.checks()) {
             Ok(incoming) => incoming,
             Err(rejection) => {
                 self.refused(rejection, counters);
@@ -413,20 +587,24 @@ impl Loop<'_> {
     /// at the next tick's first look, before the state is due). Nothing is lost by it: before
     /// every wait the notifications are consumed and the state service read once more, so a
     /// state landing between a read and the drain is found by that read.
-    fn receive(&mut self, wanted: Wanted, give_up_ns: u64, counters: &mut RunCounters) -> Incoming {
-        let listener = self.ports.state_listener();
+    fn wait_for_state(
+        &mut self,
+        wanted: Wanted,
+        give_up_ns: u64,
+        counters: &mut RunCounters,
+    ) -> Incoming {
         loop {
             if let Some(incoming) = self.take(&wanted, counters) {
                 return incoming;
             }
-            auvms_ipc::drain_events(listener);
+            self.io.drain_state_events();
             if let Some(incoming) = self.take(&wanted, counters) {
                 return incoming;
             }
             if self.stopped() {
                 return Incoming::Nothing;
             }
-            let woke = auvms_ipc::wait_for_notification_until(listener, self.clock, give_up_ns);
+            let woke = self.io.wait_for_state_until(self.clock, give_up_ns);
             if woke == EventWait::DeadlineReached {
                 // One last look: the state may have landed with the deadline.
                 return self.take(&wanted, counters).unwrap_or(Incoming::Nothing);
@@ -434,231 +612,143 @@ impl Loop<'_> {
         }
     }
 
-    /// One run, from its first state. Returns how it ended and, when a state of another run
-    /// ended it, that state.
-    fn run(
+    /// Step: the tick on the fresh state (law and command guard), or, without one, a tick
+    /// towards SAFE.
+    fn step(
         &mut self,
-        first: PlantState,
-        law: &mut ControlLaw,
+        fresh: Option<&CheckedState>,
+        run: &mut RunProgress,
+        state_ns: u64,
         timing: &mut RunTiming,
-        observer: &mut impl TickObserver,
-    ) -> (RunEnd, Option<PlantState>) {
-        let config = self.config;
-        let clock = self.clock;
-        let mode = config.mode;
-        let period_ns = config.period_ns();
-        let lead_ns = config.thresholds.phase_lead_us * 1_000;
-        let state_wait_ns = config.thresholds.state_wait_us * 1_000;
-        let silent_ns = config.thresholds.plant_silent_ms * 1_000_000;
-        let stale_after = u64::from(config.thresholds.stale_after_ticks);
-
-        let run_id = first.header.run_id;
-        let mut phase = PhaseEstimate::new(&first, period_ns);
-        let mut schedule = TickSchedule::new(phase.schedule_origin_ns(lead_ns), period_ns);
-        let mut in_hand = Some(first);
-        let mut restart = Restart::Reset;
-        let mut last_seq = 0;
-        let mut last_fresh_ns = clock.now_ns();
-        let mut stale_in_a_row = 0_u64;
-        let mut previous_wake_ns: Option<u64> = None;
-        let mut view = TickView::default();
-        timing.start(clock.now_ns());
-
-        let mut tick = 0_u64;
-        loop {
-            // --- wake ---
-            // The run's first tick answers the state in hand at once; realtime ticks after it
-            // sleep to their absolute deadline.
-            let scheduled = mode == LoopMode::Realtime && tick > 0;
-            let deadline_ns = schedule.next_deadline_ns();
-            let wake_ns = if scheduled {
-                clock.sleep_until_ns(deadline_ns)
-            } else {
-                clock.now_ns()
-            };
-            if self.stopped() {
-                view.law.output.u = [0.0; CHANNELS];
-                view.mode = CommandMode::Safe as u32;
-                self.publish_command(run_id, tick, &view);
-                return (RunEnd::Stopped, None);
-            }
-
-            // --- receive ---
-            let give_up_ns = match mode {
-                LoopMode::Realtime if scheduled => deadline_ns + lead_ns + state_wait_ns,
-                LoopMode::Realtime => wake_ns,
-                LoopMode::Lockstep => wake_ns + silent_ns,
-            };
-            let incoming = match in_hand.take() {
-                Some(state) => Incoming::Fresh(state),
-                None => {
-                    // realtime: a state published more than half a period before this tick's
-                    // plant tick belongs to an earlier tick (this loop was late for it);
-                    // answering it now would lock the loop one tick behind the plant, so wait
-                    // for this tick's state instead.
-                    let not_before_ns =
-                        scheduled.then(|| (deadline_ns + lead_ns).saturating_sub(period_ns / 2));
-                    let wanted = Wanted {
-                        run_id,
-                        after_seq: last_seq,
-                        not_before_ns,
-                        // A plant that went away may be replaced at any time; while the run is
-                        // live only a plant just starting (a new run id at a low sequence
-                        // number) ends it.
-                        other_run_from_seq: if view.mode == CommandMode::Safe as u32 {
-                            u64::MAX
-                        } else {
-                            stale_after
-                        },
-                    };
-                    self.receive(wanted, give_up_ns, timing.counters_mut())
+    ) -> Stepped {
+        let was_safe = self.tick.current().is_safe();
+        let counters = timing.counters_mut();
+        let answered = match fresh {
+            Some(checked) => match self.tick.step(checked) {
+                Ok(_) => {
+                    self.latest_rejection = None;
+                    run.last_seq = checked.state().header.seq;
+                    run.last_fresh_ns = state_ns;
+                    Some(*checked.state())
                 }
-            };
-            let state_ns = clock.now_ns();
-
-            // --- step and publish ---
-            let mut fresh: Option<PlantState> = None;
-            let was_safe = view.mode == CommandMode::Safe as u32;
-            match incoming {
-                Incoming::OtherRun(state) => return (RunEnd::NewRun, Some(state)),
-                Incoming::Fresh(state) => {
-                    match restart {
-                        Restart::Reset => law.reset(&state),
-                        Restart::Resume => law.resume(&state),
-                        Restart::No => {}
-                    }
-                    match law.step(&state) {
-                        Ok(out) => {
-                            restart = Restart::No;
-                            stale_in_a_row = 0;
-                            self.latest_rejection = None;
-                            last_seq = state.header.seq;
-                            last_fresh_ns = state_ns;
-                            view = TickView {
-                                state_seq: state.header.seq,
-                                state_publish_ns: state.header.publish_time_ns,
-                                sim_time_ns: state.sim_time_ns,
-                                state_flags: state.flags,
-                                q: state.q,
-                                qd: state.qd,
-                                disturbance_true: state.disturbance_true,
-                                law: out,
-                                mode: CommandMode::Normal as u32,
-                            };
-                            fresh = Some(state);
-                        }
-                        Err(_) => timing.counters_mut().rejected_states += 1,
-                    }
+                Err(_) => {
+                    counters.rejected_states += 1;
+                    None
                 }
-                Incoming::Nothing => {}
+            },
+            None => None,
+        };
+        let mut publish = answered.is_some();
+        if answered.is_none() {
+            counters.stale_ticks += 1;
+            // SAFE: zero force until fresh states come back, then pick up again.
+            if self.tick.without_state().is_some() {
+                counters.safe_ticks += 1;
+                publish = true;
             }
-            if fresh.is_none() {
-                timing.counters_mut().stale_ticks += 1;
-                stale_in_a_row += 1;
-                if stale_in_a_row >= stale_after {
-                    // SAFE: zero force until fresh states come back, then pick up again.
-                    restart = restart.max(Restart::Resume);
-                    view.law.output.u = [0.0; CHANNELS];
-                    view.mode = CommandMode::Safe as u32;
-                    timing.counters_mut().safe_ticks += 1;
-                }
-            }
-            let publish_command = fresh.is_some() || view.mode == CommandMode::Safe as u32;
-            let mut check = CommandCheck::Passed;
-            if publish_command {
-                check = boundary::guard_command(&mut view.law.output.u, &self.limits);
-                if check == CommandCheck::NonFinite {
-                    view.mode = CommandMode::Safe as u32;
-                    restart = Restart::Reset;
-                }
-                self.publish_command(run_id, tick, &view);
-            }
-            let published_ns = clock.now_ns();
-            let is_safe = view.mode == CommandMode::Safe as u32;
-
-            // --- record (after the deadline-critical part) ---
-            match check {
-                CommandCheck::Passed => {}
-                CommandCheck::Clamped => timing.counters_mut().clamped_commands += 1,
-                CommandCheck::NonFinite => timing.counters_mut().non_finite_commands += 1,
-            }
-            if is_safe != was_safe {
-                self.note_safe_transition(run_id, tick, is_safe, check, timing.counters_mut());
-            }
-            timing.counters_mut().ticks += 1;
-            let mut tick_timing = TickTiming {
-                missed_deadlines: timing.counters().missed_deadlines,
-                stale_ticks: timing.counters().stale_ticks,
-                ..TickTiming::default()
-            };
-            if scheduled {
-                let latency = wake_ns.saturating_sub(deadline_ns);
-                timing.record(Metric::WakeLatency, latency);
-                tick_timing.wake_latency_ns = wake_ns as i64 - deadline_ns as i64;
-                if let Some(previous) = previous_wake_ns {
-                    timing.record(Metric::LoopPeriod, wake_ns - previous);
-                }
-                previous_wake_ns = Some(wake_ns);
-            }
-            if let Some(state) = &fresh {
-                let compute = published_ns - state_ns;
-                let age = state_ns.saturating_sub(state.header.publish_time_ns);
-                timing.record(Metric::Compute, compute);
-                tick_timing.compute_ns = compute;
-                // The first state was received while no run was live; its age includes the
-                // run's set-up (its histograms, the start-up log line), not the loop's wait.
-                if tick > 0 {
-                    timing.record(Metric::StateAge, age);
-                    tick_timing.state_age_ns = age;
-                }
-                if state.last_round_trip_ns != 0 {
-                    timing.record(Metric::RoundTrip, state.last_round_trip_ns);
-                    tick_timing.round_trip_ns = state.last_round_trip_ns;
-                }
-                if state.last_command_age_ns != u64::MAX {
-                    timing.record(Metric::CommandAge, state.last_command_age_ns);
-                }
-                if mode == LoopMode::Realtime && phase.refine(state) {
-                    schedule.realign(phase.schedule_origin_ns(lead_ns));
-                }
-            }
-            self.publish_telemetry(run_id, tick, &view, &tick_timing);
-            observer.on_tick(run_id, tick);
-            self.advanced();
-
-            // --- end of run? ---
-            if fresh.is_some_and(|s| StateFlags(s.flags).contains(StateFlags::RUN_END)) {
-                return (RunEnd::Completed, None);
-            }
-            let now = clock.now_ns();
-            if now.saturating_sub(last_fresh_ns) > silent_ns {
-                return (RunEnd::PlantSilent, None);
-            }
-
-            // --- next deadline: skip the missed ones, no burst ---
-            if scheduled {
-                timing.counters_mut().missed_deadlines += schedule.advance(now);
-            } else if mode == LoopMode::Realtime {
-                // The run's first tick was not on the schedule: start at the first future
-                // deadline of the plant's grid.
-                schedule =
-                    TickSchedule::starting_after(phase.schedule_origin_ns(lead_ns), period_ns, now);
-            }
-            timing.maybe_rotate(now);
-            tick += 1;
         }
+        Stepped {
+            fresh: answered,
+            publish,
+            was_safe,
+        }
+    }
+
+    /// Publish: command k (zero-copy), and the plant is woken.
+    fn publish(&self, run: &RunProgress) {
+        let out = self.tick.current();
+        let now = self.clock.now_ns();
+        self.io
+            .publish_command(&tick::command(run.run_id, run.tick, now, out));
+    }
+
+    /// On SIGTERM: a zero SAFE command, so the plant does not hold the last force.
+    fn publish_safe_before_stopping(&self, run: &RunProgress) {
+        let mut out = *self.tick.current();
+        out.law.output.u = [0.0; CHANNELS];
+        out.mode = CommandMode::Safe;
+        let now = self.clock.now_ns();
+        self.io
+            .publish_command(&tick::command(run.run_id, run.tick, now, &out));
+    }
+
+    /// Record, after the deadline-critical part: counters, the SAFE transition, the tick's
+    /// timing into the pre-allocated histograms, the phase estimate, then telemetry.
+    fn record(
+        &mut self,
+        run: &mut RunProgress,
+        stepped: &Stepped,
+        times: &TickTimes,
+        timing: &mut RunTiming,
+    ) {
+        let s = self.settings;
+        let out = *self.tick.current();
+        match out.check {
+            CommandCheck::Passed => {}
+            CommandCheck::Clamped => timing.counters_mut().clamped_commands += 1,
+            CommandCheck::NonFinite => timing.counters_mut().non_finite_commands += 1,
+        }
+        if out.is_safe() != stepped.was_safe {
+            self.note_safe_transition(run, out.is_safe(), out.check, timing.counters_mut());
+        }
+        timing.counters_mut().ticks += 1;
+        let mut tick_timing = TickTiming {
+            missed_deadlines: timing.counters().missed_deadlines,
+            stale_ticks: timing.counters().stale_ticks,
+            ..TickTiming::default()
+        };
+        if times.scheduled {
+            let latency = times.wake_ns.saturating_sub(times.deadline_ns);
+            timing.record(Metric::WakeLatency, latency);
+            tick_timing.wake_latency_ns = times.wake_ns as i64 - times.deadline_ns as i64;
+            if let Some(previous) = run.previous_wake_ns {
+                timing.record(Metric::LoopPeriod, times.wake_ns - previous);
+            }
+            run.previous_wake_ns = Some(times.wake_ns);
+        }
+        if let Some(state) = &stepped.fresh {
+            let compute = times.published_ns - times.state_ns;
+            let age = times.state_ns.saturating_sub(state.header.publish_time_ns);
+            timing.record(Metric::Compute, compute);
+            tick_timing.compute_ns = compute;
+            // The first state was received while no run was live; its age includes the
+            // run's set-up (its histograms, the start-up log line), not the loop's wait.
+            if run.tick > 0 {
+                timing.record(Metric::StateAge, age);
+                tick_timing.state_age_ns = age;
+            }
+            if state.last_round_trip_ns != 0 {
+                timing.record(Metric::RoundTrip, state.last_round_trip_ns);
+                tick_timing.round_trip_ns = state.last_round_trip_ns;
+            }
+            if state.last_command_age_ns != u64::MAX {
+                timing.record(Metric::CommandAge, state.last_command_age_ns);
+            }
+            if s.mode == LoopMode::Realtime && run.phase.refine(state) {
+                run.schedule
+                    .realign(run.phase.schedule_origin_ns(s.lead_ns));
+            }
+        }
+        let now = self.clock.now_ns();
+        self.io.publish_telemetry(&tick::telemetry(
+            run.run_id,
+            run.tick,
+            now,
+            &out,
+            &tick_timing,
+        ));
     }
 
     /// Counts a SAFE transition and posts it to the logging thread, once per transition;
     /// called after the command is published, never before.
     fn note_safe_transition(
         &mut self,
-        run_id: u64,
-        tick: u64,
+        run: &RunProgress,
         entered: bool,
         check: CommandCheck,
         counters: &mut RunCounters,
     ) {
+        let (run_id, tick) = (run.run_id, run.tick);
         let event = if entered {
             counters.safe_entries += 1;
             let cause = if check == CommandCheck::NonFinite {
@@ -667,7 +757,7 @@ impl Loop<'_> {
                 match self.latest_rejection.take() {
                     Some(rejection) => SafeCause::Refused(rejection),
                     None => SafeCause::NoFreshState {
-                        ticks: self.config.thresholds.stale_after_ticks,
+                        ticks: self.settings.stale_after_ticks,
                     },
                 }
             };
@@ -680,42 +770,6 @@ impl Loop<'_> {
             LoopEvent::SafeLeft { run_id, tick }
         };
         self.events.post(event);
-    }
-
-    fn publish_command(&self, run_id: u64, tick: u64, view: &TickView) {
-        let _ = self.ports.publish_command(&ControlCommand {
-            header: Header::new::<ControlCommand>(run_id, tick, self.clock.now_ns()),
-            state_seq: view.state_seq,
-            state_publish_time_ns: view.state_publish_ns,
-            u: view.law.output.u,
-            mode: view.mode,
-            reserved: 0,
-        });
-    }
-
-    fn publish_telemetry(&self, run_id: u64, tick: u64, view: &TickView, timing: &TickTiming) {
-        let d = &view.law.output.diagnostics;
-        let r = &view.law.reference;
-        let _ = self.ports.publish_telemetry(&Telemetry {
-            header: Header::new::<Telemetry>(run_id, tick, self.clock.now_ns()),
-            state_seq: view.state_seq,
-            sim_time_ns: view.sim_time_ns,
-            reference_pos: r.pos,
-            reference_vel: r.vel,
-            reference_acc: r.acc,
-            q: view.q,
-            qd: view.qd,
-            u: view.law.output.u,
-            z1: d.z1,
-            z2: d.z2,
-            z3: d.z3,
-            k: d.k,
-            w_o: d.w_o,
-            disturbance_true: view.disturbance_true,
-            timing: *timing,
-            mode: view.mode,
-            state_flags: view.state_flags,
-        });
     }
 }
 
@@ -750,8 +804,9 @@ fn classify(
                 received: h.run_id,
             });
         }
-        boundary::check_state_values(state, checks)?;
-        return Ok(Some(Incoming::OtherRun(*state)));
+        return Ok(Some(Incoming::OtherRun(CheckedState::check(
+            state, checks,
+        )?)));
     }
     if h.seq <= wanted.after_seq {
         // Each sample is delivered once, so an old sequence number is a plant going back.
@@ -769,9 +824,11 @@ fn classify(
     {
         return Ok(None);
     }
-    boundary::check_state_values(state, checks)?;
-    Ok(Some(Incoming::Fresh(*state)))
+    Ok(Some(Incoming::Fresh(CheckedState::check(state, checks)?)))
 }
+
+#[cfg(test)]
+mod loop_tests;
 
 #[cfg(test)]
 mod tests {
@@ -798,9 +855,8 @@ mod tests {
     }
 
     fn sort(state: &PlantState, wanted: &Wanted) -> Result<&'static str, StateRejection> {
-        let bounds = StateBounds::default();
         let checks = StateChecks {
-            bounds: &bounds,
+            bounds: StateBounds::default(),
             period_ns: PERIOD_NS,
         };
         classify(state, wanted, &checks).map(|incoming| match incoming {

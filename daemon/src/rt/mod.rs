@@ -1,5 +1,6 @@
-//! The real-time side of the daemon: the control law per tick ([`law`]) and the loop
-//! ([`control_loop`]).
+//! The real-time side of the daemon: the control law ([`law`]), one tick of it with its
+//! boundaries ([`tick`], shared with the in-process runner), the ports it needs ([`io`]) and
+//! the loop ([`control_loop`]).
 //!
 //! The clock, the tick schedule, the real-time set-up, the recycling allocator and the SIGTERM
 //! flag are shared with the plant process and live in `auvms-runtime`.
@@ -8,5 +9,7 @@ pub mod baseline;
 pub mod boundary;
 pub mod control_loop;
 pub mod events;
+pub mod io;
 pub mod law;
 pub mod summary;
+pub mod tick;
