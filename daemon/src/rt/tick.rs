@@ -213,17 +213,20 @@ impl ControllerTick {
     }
 
     /// A tick without a fresh state. After `stale_after_ticks` of them in a row, returns the
-    /// zero SAFE command to publish (every such tick, until a fresh state comes); before that,
-    /// `None`: the plant holds the last command.
+    /// zero SAFE command to publish (every such tick, until a fresh state comes), and the next
+    /// fresh state resumes the law. Before that, `None`: the plant holds the last command,
+    /// unless that was already SAFE (a non-finite output), which is repeated.
     pub fn without_state(&mut self) -> Option<&TickOutput> {
         self.stale_in_a_row += 1;
         self.current.check = CommandCheck::Passed;
-        if self.stale_in_a_row < self.stale_after {
+        if self.stale_in_a_row >= self.stale_after {
+            self.restart = self.restart.max(Restart::Resume);
+            self.current.law.output.u = [0.0; CHANNELS];
+            self.current.mode = CommandMode::Safe;
+        }
+        if !self.current.is_safe() {
             return None;
         }
-        self.restart = self.restart.max(Restart::Resume);
-        self.current.law.output.u = [0.0; CHANNELS];
-        self.current.mode = CommandMode::Safe;
         self.current.check = boundary::guard_command(&mut self.current.law.output.u, &self.limits);
         Some(&self.current)
     }

@@ -95,7 +95,7 @@ pub struct RunCounters {
     pub missed_deadlines: u64,
     /// Ticks that found no fresh state in time.
     pub stale_ticks: u64,
-    /// Ticks that published a SAFE command.
+    /// Ticks without a fresh state that published a SAFE command.
     pub safe_ticks: u64,
     /// States refused (wrong header, other run, sequence going backwards, non-finite).
     pub rejected_states: u64,

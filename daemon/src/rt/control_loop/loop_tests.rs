@@ -108,7 +108,9 @@ impl ControllerIo for ScriptedPlant<'_> {
 
     fn publish_command(&self, command: &ControlCommand) {
         self.commands.borrow_mut().push(*command);
-        if self.stall_at_state == Some(command.state_seq) && command.mode == 0 {
+        if self.stall_at_state == Some(command.state_seq)
+            && command.mode == CommandMode::Normal as u32
+        {
             self.clock.advance_ns(STALL_NS);
         }
     }
