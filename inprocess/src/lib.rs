@@ -1,60 +1,34 @@
 //! Plant and controller in one process, no IPC, no sleeping: the entry point for tests, tuning
 //! and sweeps.
 //!
-//! The order of operations is exactly lockstep's over IPC (the plant builds the same
-//! [`PlantState`](ipc_types::PlantState) message, the controller runs the same
-//! [`ControlLaw`]), so a lockstep run over iceoryx2 gives a bit-identical trajectory:
+//! The controller is the daemon's own tick ([`ControllerTick`]: state checks, law, command
+//! guard, SAFE after `stale_after_ticks` refused states), and the plant builds the same
+//! [`PlantState`](ipc_types::PlantState) message the plant process publishes, in the order of
+//! lockstep over IPC, so a lockstep run over iceoryx2 gives a bit-identical trajectory:
 //!
 //! ```text
-//! state 0 = initial snapshot; reset the controller from it
-//! for k in 0..=N:  u_k = controller(state k);  if k < N: state k+1 = plant.step(u_k)
+//! state 0 = initial snapshot (the tick resets the law from it)
+//! for k in 0..=N:  u_k = tick(state k);  if k < N: state k+1 = plant.step(u_k)
 //! ```
+//!
+//! The record of a run is the [`Telemetry`] the daemon would have published, built by the same
+//! function ([`tick::telemetry`]).
 
 use auvms_config::ConfigError;
+use auvms_daemon::config::DaemonConfig;
+use auvms_daemon::rt::boundary::StateChecks;
+use auvms_daemon::rt::tick::{self, ControllerTick};
 use auvms_plant::state::{state_message, StateStamp};
 use auvms_runtime::clock::{Clock, MonotonicClock};
 use auvms_scenario::Scenario;
-use hdrhistogram::Histogram;
-use ipc_types::CHANNELS;
+use ipc_types::{Telemetry, TickTiming, CHANNELS};
 use plant_sim::params::ModelParams;
 use plant_sim::{SimError, Simulator};
 
 use auvms_control::config::ControllerConfig;
-use auvms_control::reference::ReferenceSample;
-use auvms_control::Diagnostics;
-use auvms_daemon::rt::law::{reference_time_s, ControlLaw};
-use auvms_daemon::timing::new_histogram;
 
 /// The run id the in-process plant stamps on its states.
 pub const IN_PROCESS_RUN_ID: u64 = 1;
-
-/// One controller tick.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TickRecord {
-    /// Simulated time of the state the tick answered, s.
-    pub time_s: f64,
-    pub reference: ReferenceSample,
-    /// Measured `q` (m, rad) and `q'` (m/s, rad/s).
-    pub q: [f64; CHANNELS],
-    pub qd: [f64; CHANNELS],
-    /// The command computed (N, N m); the plant holds it over the next period.
-    pub u: [f64; CHANNELS],
-    /// Observer states and chosen gains.
-    pub diagnostics: Diagnostics,
-    /// The plant's true total disturbance `xi` at this state (units of `q''`).
-    pub disturbance_true: [f64; CHANNELS],
-    /// The controller refused the state (a non-finite input); `u` is zero then.
-    pub refused: bool,
-}
-
-/// A whole in-process run.
-#[derive(Debug, Clone)]
-pub struct RunRecord {
-    /// One record per state, `N + 1` for a scenario of `N` periods.
-    pub ticks: Vec<TickRecord>,
-    /// Wall time of each controller step, ns.
-    pub compute_ns: Histogram<u64>,
-}
 
 /// Why an in-process run could not start.
 #[derive(Debug, thiserror::Error)]
@@ -65,20 +39,39 @@ pub enum InProcessError {
     Controller(#[from] ConfigError),
 }
 
-/// Runs `scenario` with the plant `model` under the controller `controller`.
+/// Runs `scenario` with the plant `model` under the controller `controller`, and returns the
+/// telemetry of every tick: `N + 1` records for a scenario of `N` periods, tick k answering
+/// state k.
+///
+/// The state bounds and `stale_after_ticks` are the daemon's embedded defaults, as a lockstep
+/// run without `--config` uses them. A refused state is a tick without a fresh state, as in the
+/// daemon: the plant holds the last command until the tick goes SAFE (zero force). Each
+/// record's `timing.compute_ns` is the wall time of its tick; publish times are 0 (nothing is
+/// published).
 pub fn run(
     model: &ModelParams,
     scenario: &Scenario,
     controller: &ControllerConfig,
-) -> Result<RunRecord, InProcessError> {
+) -> Result<Vec<Telemetry>, InProcessError> {
     let mut sim = Simulator::new(model, scenario)?;
-    let mut law = ControlLaw::new(controller, scenario)?;
+    let daemon = DaemonConfig::embedded()?;
+    let checks = StateChecks {
+        bounds: daemon.state_bounds,
+        period_ns: (sim.period_s() * 1e9).round() as u64,
+    };
+    let mut tick = ControllerTick::new(
+        controller,
+        scenario,
+        checks,
+        daemon.thresholds.stale_after_ticks,
+    )?;
+    tick.start_run();
     let clock = MonotonicClock::new();
     let last_seq = (scenario.duration_s / sim.period_s()).round() as u64;
-    let mut ticks = Vec::with_capacity(last_seq as usize + 1);
-    let mut compute_ns = new_histogram();
+    let mut records = Vec::with_capacity(last_seq as usize + 1);
 
     let mut u = [0.0; CHANNELS];
+    let mut stale_ticks = 0;
     for seq in 0..=last_seq {
         if seq > 0 {
             sim.step(&u);
@@ -92,32 +85,30 @@ pub fn run(
             flags: 0,
         };
         let state = state_message(&sim.snapshot(), &stamp);
-        if seq == 0 {
-            law.reset(&state);
-        }
         let started = clock.now_ns();
-        let stepped = law.step(&state);
-        compute_ns.saturating_record(clock.now_ns() - started);
-        let (reference, diagnostics, refused) = match stepped {
-            Ok(out) => {
-                u = out.output.u;
-                (out.reference, out.output.diagnostics, false)
-            }
+        let command = match tick.on_state(&state) {
+            Ok(out) => Some(out.law.output.u),
             Err(_) => {
-                u = [0.0; CHANNELS];
-                (ReferenceSample::default(), Diagnostics::default(), true)
+                stale_ticks += 1;
+                tick.without_state().map(|out| out.law.output.u)
             }
         };
-        ticks.push(TickRecord {
-            time_s: reference_time_s(&state),
-            reference,
-            q: state.q,
-            qd: state.qd,
-            u,
-            diagnostics,
-            disturbance_true: state.disturbance_true,
-            refused,
-        });
+        let compute_ns = clock.now_ns() - started;
+        if let Some(command) = command {
+            u = command;
+        }
+        let timing = TickTiming {
+            compute_ns,
+            stale_ticks,
+            ..TickTiming::default()
+        };
+        records.push(tick::telemetry(
+            IN_PROCESS_RUN_ID,
+            seq,
+            0,
+            tick.current(),
+            &timing,
+        ));
     }
-    Ok(RunRecord { ticks, compute_ns })
+    Ok(records)
 }

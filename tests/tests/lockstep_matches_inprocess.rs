@@ -67,9 +67,9 @@ fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
 
     let over_ipc = &recorder.samples;
     assert_eq!(over_ipc.len(), TASK1_TICKS, "telemetry of every tick");
-    assert_eq!(expected.ticks.len(), TASK1_TICKS);
+    assert_eq!(expected.len(), TASK1_TICKS);
     let bits = |v: &[f64; 9]| v.map(f64::to_bits);
-    for (k, (ipc, local)) in over_ipc.iter().zip(&expected.ticks).enumerate() {
+    for (k, (ipc, local)) in over_ipc.iter().zip(&expected).enumerate() {
         assert_eq!(
             ipc.state_seq, k as u64,
             "tick {k} answered state {}",
@@ -78,5 +78,7 @@ fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
         assert_eq!(bits(&ipc.q), bits(&local.q), "q differs at tick {k}");
         assert_eq!(bits(&ipc.qd), bits(&local.qd), "q' differs at tick {k}");
         assert_eq!(bits(&ipc.u), bits(&local.u), "u differs at tick {k}");
+        assert_eq!(bits(&ipc.z3), bits(&local.z3), "z3 differs at tick {k}");
+        assert_eq!(ipc.mode, local.mode, "mode differs at tick {k}");
     }
 }

@@ -241,8 +241,10 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
             .par_iter()
             .map(|sample| {
                 let (scenario, config) = perturbed(&scenario, &config, sample);
+                // A run the controller had to put in SAFE diverged (its states were refused).
                 inprocess::run(&model, &scenario, &config)
                     .ok()
+                    .filter(|trace| !trace.went_safe())
                     .map(|trace| metrics::compute(&trace, &scenario.actuator_limits, &fk))
             })
             .collect();

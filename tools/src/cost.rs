@@ -9,8 +9,9 @@
 //!   so no channel dominates by its unit.
 //! - The energy term, mean mechanical power over `POWER_SCALE_W`, weighted by `ENERGY_WEIGHT`,
 //!   only breaks ties between gains that track alike, in favour of the thriftier one.
-//! - A run whose state or command goes non-finite, or whose tracking error explodes, costs
-//!   `DIVERGED` so the optimiser steps back.
+//! - A run whose state or command goes non-finite, in which the controller went SAFE (it
+//!   refuses a non-finite or implausible state, so the recorded state stops there), or whose
+//!   tracking error explodes, costs `DIVERGED` so the optimiser steps back.
 
 use ipc_types::CHANNELS;
 
@@ -32,7 +33,7 @@ pub fn tuning_cost(trace: &Trace, limits: &[f64; CHANNELS], duration_s: f64) -> 
         .ticks
         .iter()
         .all(|t| t.q.iter().chain(&t.u).all(|v| v.is_finite()));
-    if !finite || trace.ticks.is_empty() {
+    if !finite || trace.ticks.is_empty() || trace.went_safe() {
         return DIVERGED;
     }
     let errors = rms_channel_errors(trace);

@@ -72,7 +72,7 @@ pub struct TimingHistograms {
     pub compute_ns: Histogram<u64>,
 }
 
-/// The daemon's histogram shape, so in-process histograms add into it exactly.
+/// The daemon's histogram shape.
 fn histogram() -> Histogram<u64> {
     auvms_daemon::timing::new_histogram()
 }
@@ -96,10 +96,6 @@ impl TimingHistograms {
             if t.compute_ns > 0 {
                 out.compute_ns.saturating_record(t.compute_ns);
             }
-        }
-        if let Some(compute) = &trace.compute_ns {
-            // Same bounds, so adding cannot fail.
-            let _ = out.compute_ns.add(compute);
         }
         out
     }

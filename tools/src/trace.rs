@@ -22,9 +22,6 @@ pub struct Trace {
     /// Controller name (`fsmadrc`, `pid`, ...).
     pub controller: String,
     pub ticks: Vec<Telemetry>,
-    /// Compute time of every step, ns, where the source keeps it as a histogram rather than
-    /// per tick (in-process runs).
-    pub compute_ns: Option<hdrhistogram::Histogram<u64>>,
 }
 
 impl Trace {
@@ -32,13 +29,20 @@ impl Trace {
         Self {
             controller: controller.into(),
             ticks,
-            compute_ns: None,
         }
     }
 
     /// Simulated time of tick `i`, s.
     pub fn time_s(&self, i: usize) -> f64 {
         self.ticks[i].sim_time_ns as f64 * 1e-9
+    }
+
+    /// Whether the controller went SAFE in the run. In process that happens only when it refused
+    /// states (non-finite or beyond the state bounds): the run diverged.
+    pub fn went_safe(&self) -> bool {
+        self.ticks
+            .iter()
+            .any(|t| t.mode == ipc_types::CommandMode::Safe as u32)
     }
 
     /// Whether the controller has an extended state observer (its `z3` or `w_o` is ever

@@ -1,44 +1,14 @@
-//! In-process runs (`auvms_inprocess`: the plant and one controller in this thread, no
-//! IPC, the same order of operations as lockstep over IPC), recorded as a [`Trace`]. Used by
+//! In-process runs (`auvms_inprocess`: the plant and the daemon's own tick in this thread, no
+//! IPC, the same order of operations as lockstep over IPC); their record is already the
+//! daemon's telemetry, so it is the [`Trace`] as it stands. Used by
 //! `auvms run --mode inprocess`, `auvms tune` and `auvms sweep`.
 
 use auvms_control::config::ControllerConfig;
-use auvms_inprocess::{RunRecord, IN_PROCESS_RUN_ID};
 use auvms_scenario::Scenario;
-use ipc_types::Telemetry;
 use plant_sim::ModelParams;
 
 use super::RunError;
-use crate::trace::{blank_telemetry, Trace};
-
-/// The run's ticks as telemetry records, so every output reads one type.
-fn to_trace(name: &str, record: RunRecord) -> Trace {
-    let ticks: Vec<Telemetry> = record
-        .ticks
-        .iter()
-        .enumerate()
-        .map(|(k, r)| {
-            let mut tick = blank_telemetry();
-            tick.header.run_id = IN_PROCESS_RUN_ID;
-            tick.header.seq = k as u64;
-            tick.state_seq = k as u64;
-            tick.sim_time_ns = (r.time_s * 1e9).round() as u64;
-            tick.reference_pos = r.reference.pos;
-            tick.reference_vel = r.reference.vel;
-            tick.reference_acc = r.reference.acc;
-            tick.q = r.q;
-            tick.qd = r.qd;
-            tick.u = r.u;
-            let d = &r.diagnostics;
-            (tick.z1, tick.z2, tick.z3, tick.k, tick.w_o) = (d.z1, d.z2, d.z3, d.k, d.w_o);
-            tick.disturbance_true = r.disturbance_true;
-            tick
-        })
-        .collect();
-    let mut trace = Trace::new(name, ticks);
-    trace.compute_ns = Some(record.compute_ns);
-    trace
-}
+use crate::trace::Trace;
 
 /// One in-process run of `config` on `scenario`.
 pub fn run(
@@ -46,11 +16,11 @@ pub fn run(
     scenario: &Scenario,
     config: &ControllerConfig,
 ) -> Result<Trace, RunError> {
-    let record = auvms_inprocess::run(model, scenario, config).map_err(|e| RunError::Failed {
+    let ticks = auvms_inprocess::run(model, scenario, config).map_err(|e| RunError::Failed {
         controller: config.kind.name().into(),
         reason: e.to_string(),
     })?;
-    Ok(to_trace(config.kind.name(), record))
+    Ok(Trace::new(config.kind.name(), ticks))
 }
 
 /// [`super::TraceSource`] running each controller in process with its run config.
