@@ -159,20 +159,14 @@ pub fn current_observer_gains(w_o: f64, h: f64) -> [f64; 3] {
     gains_from_pole(w_o * h, 1.0 / h)
 }
 
-/// Above this `w_o h`, `1 - beta` is formed from `exp` directly: `beta <= exp(-1/4)`, so the
-/// subtraction loses at most two bits over `expm1` (`1 - beta >= 0.22`), while `exp` costs a
-/// third of `expm1`. The FSMADRC retunes nine observers every tick in a transient, at
-/// `w_o h` in [0.53, 1.07] with the paper's ranges.
-const DIRECT_EXP_ABOVE: f64 = 0.25;
-
+/// `1 - beta` comes from `expm1`, never from `1 - exp(-w_o h)`: besides the bits the
+/// subtraction loses, `exp` gave results one unit in the last place apart in the daemon and in
+/// the in-process runner on the same machine (the two are separate binaries), which broke
+/// lockstep's bit-identity with in-process runs; `expm1` agrees across both.
 /// The gains from `w_o h` and `1 / h`.
 #[inline]
 fn gains_from_pole(w_o_h: f64, inv_h: f64) -> [f64; 3] {
-    let one_minus_beta = if w_o_h > DIRECT_EXP_ABOVE {
-        1.0 - (-w_o_h).exp()
-    } else {
-        -(-w_o_h).exp_m1()
-    };
+    let one_minus_beta = -(-w_o_h).exp_m1();
     let beta = 1.0 - one_minus_beta;
     let cube = one_minus_beta * one_minus_beta * one_minus_beta;
     [
