@@ -30,8 +30,9 @@
 //!
 //! A run starts with the first state of a new run id and ends at the state flagged RUN_END,
 //! when the plant has been silent for `plant_silent_ms`, when a state of another run arrives
-//! (which starts the next run at once), or on SIGTERM. Between runs, and only there, the timing
-//! files are written and the loop logs.
+//! (which starts the next run at once), or on SIGTERM. The timing files are written as the run
+//! goes by a normal-priority thread (`crate::timing`); between runs, and only there, the run's
+//! final files are written and the loop logs.
 
 use auvms_config::ConfigFile;
 use std::path::PathBuf;
@@ -49,7 +50,7 @@ use super::events::{EventLog, LoopEvent, SafeCause};
 use super::io::ControllerIo;
 use super::tick::{self, CheckedState, ControllerTick};
 use crate::config::DaemonConfig;
-use crate::timing::{report, Metric, RunCounters, RunTiming};
+use crate::timing::{report, Metric, RunCounters, RunFiles, RunTiming};
 use auvms_ipc::ControllerPorts;
 use auvms_runtime::notify;
 
@@ -176,7 +177,11 @@ pub fn serve(
     let mut last_run_id = 0;
     let mut runs = 0;
     while !stop.load(Ordering::Relaxed) && options.max_runs.is_none_or(|max| runs < max) {
-        let mut timing = RunTiming::new(interval_ns).map_err(ServeError::Thread)?;
+        let files = RunFiles {
+            output_dir: config.output_dir.clone(),
+            mode: config.mode,
+        };
+        let mut timing = RunTiming::new(interval_ns, files).map_err(ServeError::Thread)?;
         let first = match pending.take() {
             Some(state) => state,
             None => match loop_state.wait_for_new_run(last_run_id) {
@@ -460,7 +465,7 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             previous_wake_ns: None,
         };
         self.tick.start_run();
-        timing.start(self.clock.now_ns());
+        timing.start(run.run_id, self.clock.now_ns());
 
         loop {
             // --- wake ---

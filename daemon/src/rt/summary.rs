@@ -1,7 +1,8 @@
 //! `summary.json` of a run: how it ended and its counters, next to its timing files.
 //!
-//! Written under a temporary name and renamed, so a process killed mid-write (SIGKILL) leaves
-//! either the whole file or none.
+//! Written when the run starts and after every interval with `end: null` (the run is in
+//! progress), and once more when it ends. Always under a temporary name and renamed, so a
+//! process killed mid-write (SIGKILL) leaves the previous version whole.
 
 use std::path::{Path, PathBuf};
 
@@ -10,7 +11,8 @@ use serde::Serialize;
 use auvms_runtime::LoopMode;
 
 use super::control_loop::{RunEnd, RunReport};
-use crate::timing::{report, Metric, RunCounters, RunTiming};
+use crate::timing::report::{self, Durability};
+use crate::timing::{Metric, RunCounters, RunTiming};
 
 /// A run that has ended, before its files are written.
 pub struct EndedRun {
@@ -23,22 +25,36 @@ pub struct EndedRun {
 }
 
 impl EndedRun {
-    /// Writes the timing files and `summary.json`, logs the run, and reports it. Runs on its
-    /// own thread: nothing here is on the loop's path.
+    /// Waits for the run's writer thread (the last interval), writes the final timing files and
+    /// `summary.json`, logs the run, and reports it. Runs on its own thread: nothing here is on
+    /// the loop's path.
     pub fn write_files(self, timing: RunTiming) -> RunReport {
         let run_id = self.run_id;
         let finished = timing.finish(self.end_ns);
-        let timing_dir =
-            match report::write_run_files(&self.output_dir, run_id, self.mode.name(), &finished) {
-                Ok(dir) => Some(dir),
-                Err(e) => {
-                    tracing::error!(
-                        "run {run_id}: cannot write timing files in {}: {e}",
-                        self.output_dir.display()
-                    );
-                    None
-                }
-            };
+        let dir = finished
+            .run_dir
+            .clone()
+            .unwrap_or_else(|| report::run_dir(&self.output_dir, run_id));
+        let written = std::fs::create_dir_all(&dir).and_then(|()| {
+            report::write_timing_files(
+                &dir,
+                run_id,
+                self.mode.name(),
+                &finished.totals,
+                &finished.summary,
+                Durability::PowerLoss,
+            )
+        });
+        let timing_dir = match written {
+            Ok(()) => Some(dir),
+            Err(e) => {
+                tracing::error!(
+                    "run {run_id}: cannot write timing files in {}: {e}",
+                    dir.display()
+                );
+                None
+            }
+        };
         if let Some(e) = &self.first_rejection {
             tracing::error!("run {run_id}: refused states from the plant, the first: {e}");
         }
@@ -93,33 +109,49 @@ fn log_run(run: &RunReport) {
 struct SummaryFile<'a> {
     run_id: u64,
     mode: &'a str,
-    end: RunEnd,
+    /// `None` (`null`) while the run is in progress.
+    end: Option<RunEnd>,
     #[serde(flatten)]
     counters: &'a RunCounters,
-    /// The first state refused in the run, if any.
-    first_rejection: Option<String>,
+    /// The first state refused in the run, if any (known at the end).
+    first_rejection: Option<&'a str>,
 }
 
-/// Writes `dir/summary.json` for `run` atomically; returns its path.
+impl SummaryFile<'_> {
+    fn write(&self, dir: &Path, durability: Durability) -> std::io::Result<PathBuf> {
+        let json = serde_json::to_string_pretty(self).map_err(std::io::Error::other)? + "\n";
+        let path = dir.join("summary.json");
+        report::write_atomically(&path, json.as_bytes(), durability)?;
+        Ok(path)
+    }
+}
+
+/// Writes `dir/summary.json` for the ended `run`, whole and synced; returns its path.
 pub fn write(dir: &Path, run: &RunReport) -> std::io::Result<PathBuf> {
-    let file = SummaryFile {
+    SummaryFile {
         run_id: run.run_id,
         mode: run.mode.name(),
-        end: run.end,
+        end: Some(run.end),
         counters: &run.counters,
-        first_rejection: run.first_rejection.clone(),
-    };
-    let json = serde_json::to_string_pretty(&file).map_err(std::io::Error::other)? + "\n";
-    write_atomically(&dir.join("summary.json"), json.as_bytes())
+        first_rejection: run.first_rejection.as_deref(),
+    }
+    .write(dir, Durability::PowerLoss)
 }
 
-/// `path` gets `bytes` whole or not at all: written to `path.tmp`, synced, renamed.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<PathBuf> {
-    use std::io::Write as _;
-    let tmp = path.with_extension("tmp");
-    let mut out = std::fs::File::create(&tmp)?;
-    out.write_all(bytes)?;
-    out.sync_all()?;
-    std::fs::rename(&tmp, path)?;
-    Ok(path.to_owned())
+/// Writes `dir/summary.json` of run `run_id` in progress (`end: null`), whole.
+pub fn write_in_progress(
+    dir: &Path,
+    run_id: u64,
+    mode: LoopMode,
+    counters: &RunCounters,
+) -> std::io::Result<()> {
+    SummaryFile {
+        run_id,
+        mode: mode.name(),
+        end: None,
+        counters,
+        first_rejection: None,
+    }
+    .write(dir, Durability::ProcessCrash)
+    .map(|_| ())
 }

@@ -1,46 +1,69 @@
-//! The `.hlog` writer thread of a run.
+//! The timing writer thread of a run.
 //!
-//! The loop hands over full interval batches through a bounded channel and takes back reset
-//! ones from a second channel; neither side allocates per interval, and the loop never blocks
-//! (`try_send` / `try_recv`). This thread runs at normal priority, serializes each interval
-//! histogram (V2, deflate-compressed, as HdrHistogram's Java `HistogramLogWriter` writes them)
-//! into an in-memory interval log per metric, and returns the texts when the run ends.
+//! The loop hands over full interval sets through a bounded channel and takes back reset ones
+//! from a second channel; neither side allocates per interval, and the loop never blocks
+//! (`try_send` / `try_recv` on channels sized for every set in circulation). This thread runs
+//! at normal priority: it adds each interval into the run totals it keeps, appends the interval
+//! to the run's `.hlog` files and rewrites the run's summaries ([`super::files`]), then resets
+//! the set and gives it back. When the run ends it returns the totals.
 
+use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
-use hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder;
-use hdrhistogram::serialization::V2DeflateSerializer;
+use super::files::OpenRun;
+use super::{new_histogram_set, HistogramSet, IntervalBatch, RunFiles, RunStart};
 
-use super::{IntervalBatch, Metric};
+/// What the loop sends the writer.
+enum ToWriter {
+    /// The run has started: create its folder and files.
+    Start(RunStart),
+    /// A finished interval, to be written and given back.
+    Interval(Box<IntervalBatch>),
+}
+
+/// What the writer leaves when the run ends.
+pub struct Written {
+    /// The sum of every interval received, per metric.
+    pub totals: HistogramSet,
+    /// The run's folder, if it could be created.
+    pub run_dir: Option<PathBuf>,
+    /// Intervals received.
+    pub intervals: u64,
+}
 
 /// The loop's end of the writer thread.
 pub struct Collector {
-    full: Option<SyncSender<Box<IntervalBatch>>>,
+    full: Option<SyncSender<ToWriter>>,
     spares: Receiver<Box<IntervalBatch>>,
-    thread: Option<JoinHandle<Vec<Vec<u8>>>>,
+    thread: Option<JoinHandle<Written>>,
 }
 
 impl Collector {
-    /// Starts the thread with `spare_count` spare batches made by `make`.
+    /// Starts the thread with `spare_count` spare sets made by `make`; the run's files go
+    /// where `files` says (none without it).
     pub fn start(
         spare_count: usize,
         make: impl Fn() -> Box<IntervalBatch>,
+        files: Option<RunFiles>,
     ) -> std::io::Result<Self> {
-        // Capacity for every batch in circulation, so `try_send` of a full batch never fails.
-        let capacity = spare_count + 1;
-        let (full_tx, full_rx) = mpsc::sync_channel::<Box<IntervalBatch>>(capacity);
+        // Room for every set in circulation and the start message, so `try_send` never fails
+        // while the writer lives.
+        let capacity = spare_count + 2;
+        let (full_tx, full_rx) = mpsc::sync_channel::<ToWriter>(capacity);
         let (spare_tx, spare_rx) = mpsc::sync_channel::<Box<IntervalBatch>>(capacity);
         for _ in 0..spare_count {
             spare_tx
                 .send(make())
                 .expect("the receiver is alive and the channel has room");
         }
+        // The totals are allocated here, before the run, not when the first interval comes.
+        let totals = new_histogram_set();
         let thread = std::thread::Builder::new()
-            .name("timing-hlog".to_owned())
+            .name("timing-files".to_owned())
             .spawn(move || {
                 auvms_runtime::rt_setup::demote_current_thread();
-                write_interval_logs(full_rx, spare_tx)
+                write_run(full_rx, spare_tx, files, totals)
             })?;
         Ok(Self {
             full: Some(full_tx),
@@ -49,27 +72,37 @@ impl Collector {
         })
     }
 
-    /// A reset batch, if the writer has one back.
+    /// Tells the writer the run has started. Never blocks; sent once per run.
+    pub fn announce(&mut self, start: RunStart) {
+        if let Some(tx) = &self.full {
+            let _ = tx.try_send(ToWriter::Start(start));
+        }
+    }
+
+    /// A reset set, if the writer has one back.
     pub fn try_take_spare(&mut self) -> Option<Box<IntervalBatch>> {
         self.spares.try_recv().ok()
     }
 
-    /// Gives a full batch to the writer. The channel holds every batch in circulation, so this
-    /// does not block; if the writer thread is gone the batch is dropped (its values are still
-    /// in the run totals).
+    /// Gives a full set to the writer. The channel holds every set in circulation, so this
+    /// does not block; if the writer thread is gone the set is dropped.
     pub fn hand_over(&mut self, batch: Box<IntervalBatch>) {
         if let Some(tx) = &self.full {
-            let _ = tx.try_send(batch);
+            let _ = tx.try_send(ToWriter::Interval(batch));
         }
     }
 
-    /// Closes the channel and returns the `.hlog` text of each metric.
-    pub fn finish(mut self) -> Vec<Vec<u8>> {
+    /// Closes the channel, waits until everything sent is written, and returns the totals.
+    pub fn finish(mut self) -> Written {
         self.full = None;
         self.thread
             .take()
             .and_then(|t| t.join().ok())
-            .unwrap_or_else(|| vec![Vec::new(); Metric::COUNT])
+            .unwrap_or_else(|| Written {
+                totals: new_histogram_set(),
+                run_dir: None,
+                intervals: 0,
+            })
     }
 }
 
@@ -82,53 +115,49 @@ impl Drop for Collector {
     }
 }
 
-fn write_interval_logs(
-    full: Receiver<Box<IntervalBatch>>,
+fn write_run(
+    full: Receiver<ToWriter>,
     spares: SyncSender<Box<IntervalBatch>>,
-) -> Vec<Vec<u8>> {
-    let mut logs: Vec<Vec<u8>> = vec![Vec::new(); Metric::COUNT];
-    let mut serializers: Vec<V2DeflateSerializer> = (0..Metric::COUNT)
-        .map(|_| V2DeflateSerializer::new())
-        .collect();
-    let Ok(mut batch) = full.recv() else {
-        return logs;
-    };
-    let base_ns = batch.start_ns;
-    let wall_start = batch.run_start_wall;
-    {
-        let mut writers = Vec::with_capacity(Metric::COUNT);
-        for ((log, serializer), metric) in
-            logs.iter_mut().zip(serializers.iter_mut()).zip(Metric::ALL)
-        {
-            let mut builder = IntervalLogWriterBuilder::new();
-            builder
-                .add_comment("[Histogram log format version 1.3]")
-                .add_comment(&format!(
-                    "auvms-controller {} (ns); untagged intervals, timestamps in s since BaseTime (the run start)",
-                    metric.name()
-                ))
-                .with_start_time(wall_start)
-                .with_base_time(wall_start)
-                .with_max_value_divisor(1.0);
-            match builder.begin_log_with(log, serializer) {
-                Ok(writer) => writers.push(writer),
-                Err(_) => return Vec::new(),
+    files: Option<RunFiles>,
+    mut totals: HistogramSet,
+) -> Written {
+    let mut open: Option<OpenRun> = None;
+    let mut intervals = 0;
+    while let Ok(message) = full.recv() {
+        match message {
+            ToWriter::Start(start) => {
+                let Some(files) = &files else { continue };
+                open = OpenRun::create(files, start)
+                    .map_err(|e| {
+                        tracing::error!(
+                            "run {}: cannot create its timing files in {}: {e}",
+                            start.run_id,
+                            files.output_dir.display()
+                        );
+                    })
+                    .ok();
             }
-        }
-        loop {
-            let start = std::time::Duration::from_nanos(batch.start_ns.saturating_sub(base_ns));
-            let span = std::time::Duration::from_nanos(batch.end_ns.saturating_sub(batch.start_ns));
-            for (writer, histogram) in writers.iter_mut().zip(batch.histograms.iter_mut()) {
-                let _ = writer.write_histogram(histogram, start, span, None);
-                histogram.reset();
-            }
-            // Fails only when the loop is gone; whatever is still queued is written anyway.
-            let _ = spares.send(batch);
-            match full.recv() {
-                Ok(next) => batch = next,
-                Err(_) => break,
+            ToWriter::Interval(mut batch) => {
+                intervals += 1;
+                for (total, interval) in totals.iter_mut().zip(batch.histograms.iter()) {
+                    // Same bounds on both sides: adding never resizes and cannot fail.
+                    let _ = total.add(interval);
+                }
+                if let Some(run) = open.as_mut() {
+                    run.append_interval(&batch);
+                    run.rewrite_summaries(&totals, batch.counters);
+                }
+                for histogram in batch.histograms.iter_mut() {
+                    histogram.reset();
+                }
+                // Fails only when the loop is gone; whatever is still queued is written anyway.
+                let _ = spares.send(batch);
             }
         }
     }
-    logs
+    Written {
+        totals,
+        run_dir: open.map(|run| run.dir().to_owned()),
+        intervals,
+    }
 }

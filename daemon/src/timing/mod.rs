@@ -1,15 +1,24 @@
-//! Timing records of one run: HdrHistograms filled by the real-time loop, interval histograms
-//! streamed to a writer thread, and the files written at the end of the run.
+//! Timing records of one run: HdrHistograms filled by the real-time loop, and the files they
+//! end up in, written while the run goes.
 //!
-//! The loop only calls [`RunTiming::record`], [`RunTiming::count_missed`] and friends, and
-//! [`RunTiming::maybe_rotate`] once per tick: all histograms are allocated before the run with
-//! fixed bounds (no auto-resize), interval histograms circulate through a fixed pool, and the
-//! `.hlog` text is produced by a normal-priority thread ([`collector`]). Files are written by
-//! [`RunTiming::finish`] after the loop has left the run.
+//! The loop only calls [`RunTiming::start`], [`RunTiming::record`], the counters and
+//! [`RunTiming::maybe_rotate`] once per tick. Every histogram is allocated before the run with
+//! fixed bounds (no auto-resize); interval histograms circulate between the loop and a
+//! normal-priority writer thread ([`collector`]) through two bounded channels, so nothing is
+//! allocated, nothing blocks and nothing is written by the loop. The writer appends each
+//! finished interval to the run's `.hlog` files at once, adds it into the run totals it keeps,
+//! and rewrites the run's `.hgrm`, `timing.json` and `summary.json` ([`files`]): a controller
+//! killed mid-run leaves every interval but the one it was in, and a day-long run holds the same
+//! memory as a minute-long one.
 
 pub mod collector;
+pub mod files;
 pub mod report;
 
+use std::path::PathBuf;
+use std::time::SystemTime;
+
+use auvms_runtime::LoopMode;
 use hdrhistogram::Histogram;
 
 pub use report::{HistogramSummary, TimingSummary};
@@ -66,13 +75,21 @@ pub fn new_histogram() -> Histogram<u64> {
         .expect("constant histogram bounds are valid")
 }
 
-/// The six histograms of one interval, with its span on `CLOCK_MONOTONIC`.
+/// One histogram per [`Metric`], in [`Metric::ALL`] order.
+pub type HistogramSet = [Histogram<u64>; Metric::COUNT];
+
+/// A [`HistogramSet`] of empty histograms with this module's bounds.
+pub fn new_histogram_set() -> HistogramSet {
+    std::array::from_fn(|_| new_histogram())
+}
+
+/// The six histograms of one interval, with its span on `CLOCK_MONOTONIC` and the run's
+/// counters at its end.
 pub struct IntervalBatch {
     pub start_ns: u64,
     pub end_ns: u64,
-    /// Wall-clock time of the run's start, the `.hlog` BaseTime.
-    pub run_start_wall: std::time::SystemTime,
-    pub histograms: [Histogram<u64>; Metric::COUNT],
+    pub counters: RunCounters,
+    pub histograms: HistogramSet,
 }
 
 impl IntervalBatch {
@@ -80,8 +97,8 @@ impl IntervalBatch {
         Box::new(Self {
             start_ns: 0,
             end_ns: 0,
-            run_start_wall: std::time::SystemTime::UNIX_EPOCH,
-            histograms: std::array::from_fn(|_| new_histogram()),
+            counters: RunCounters::default(),
+            histograms: new_histogram_set(),
         })
     }
 }
@@ -105,49 +122,83 @@ pub struct RunCounters {
     pub non_finite_commands: u64,
     /// Commands clamped onto the actuator limits by the check before publishing.
     pub clamped_commands: u64,
+    /// Timing intervals that ran past `timing.interval_s` because the file writer had not yet
+    /// given back a spare set of histograms; their values are kept, in a longer interval.
+    pub late_intervals: u64,
 }
 
-/// All timing of one run. Built before the run starts (it allocates), used by the loop (it does
-/// not), finished after the run (it writes files).
+/// Where a run's files go: `{output_dir}/run-{run_id}/`, and the mode they record.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunFiles {
+    pub output_dir: PathBuf,
+    pub mode: LoopMode,
+}
+
+/// The start of a run, as the writer thread learns it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunStart {
+    pub run_id: u64,
+    /// `CLOCK_MONOTONIC` at the start; interval timestamps count from here.
+    pub start_ns: u64,
+    /// Wall-clock time of the start, the `.hlog` StartTime and BaseTime.
+    pub wall: SystemTime,
+}
+
+/// All timing of one run. Built before the run starts (it allocates and starts the writer
+/// thread), used by the loop (it does not allocate, block or write), finished after the run.
 pub struct RunTiming {
-    totals: [Histogram<u64>; Metric::COUNT],
     current: Option<Box<IntervalBatch>>,
     interval_ns: u64,
     counters: RunCounters,
+    /// The current interval is due but still running (no spare set back from the writer).
+    overdue: bool,
     collector: collector::Collector,
 }
 
-/// Interval histograms in circulation: one being filled, one being written, one spare.
+/// Interval histogram sets in circulation: one being filled, one being written, one spare.
 const INTERVAL_POOL: usize = 3;
 
 impl RunTiming {
-    /// Allocates every histogram of a run and starts the `.hlog` writer thread; `interval_ns` is
-    /// the span of one `.hlog` interval.
-    pub fn new(interval_ns: u64) -> std::io::Result<Self> {
-        let collector = collector::Collector::start(INTERVAL_POOL - 1, IntervalBatch::new)?;
+    /// Allocates every histogram of a run and starts its writer thread; `interval_ns` is the
+    /// span of one `.hlog` interval.
+    pub fn new(interval_ns: u64, files: RunFiles) -> std::io::Result<Self> {
+        Self::with_files(interval_ns, Some(files))
+    }
+
+    /// The same, for a run that leaves no files (the loop's unit tests): the writer thread
+    /// only adds the intervals into the totals.
+    pub fn without_files(interval_ns: u64) -> std::io::Result<Self> {
+        Self::with_files(interval_ns, None)
+    }
+
+    fn with_files(interval_ns: u64, files: Option<RunFiles>) -> std::io::Result<Self> {
+        let collector = collector::Collector::start(INTERVAL_POOL - 1, IntervalBatch::new, files)?;
         Ok(Self {
-            totals: std::array::from_fn(|_| new_histogram()),
             current: Some(IntervalBatch::new()),
             interval_ns: interval_ns.max(1),
             counters: RunCounters::default(),
+            overdue: false,
             collector,
         })
     }
 
-    /// Marks the start of the run (the first interval starts here).
-    pub fn start(&mut self, now_ns: u64) {
+    /// Marks the start of run `run_id` (the first interval starts here); the writer thread
+    /// creates the run's folder and files.
+    pub fn start(&mut self, run_id: u64, now_ns: u64) {
         if let Some(batch) = self.current.as_mut() {
             batch.start_ns = now_ns;
-            batch.run_start_wall = std::time::SystemTime::now();
         }
+        self.collector.announce(RunStart {
+            run_id,
+            start_ns: now_ns,
+            wall: SystemTime::now(),
+        });
     }
 
     /// Records one value. Never allocates; values beyond the bounds saturate.
     pub fn record(&mut self, metric: Metric, value_ns: u64) {
-        let i = metric as usize;
-        self.totals[i].saturating_record(value_ns);
         if let Some(batch) = self.current.as_mut() {
-            batch.histograms[i].saturating_record(value_ns);
+            batch.histograms[metric as usize].saturating_record(value_ns);
         }
     }
 
@@ -160,8 +211,9 @@ impl RunTiming {
     }
 
     /// Hands the current interval to the writer thread when it has lasted `interval_ns`, and
-    /// continues in a spare. Without a spare at hand (the writer is behind), the current
-    /// interval simply grows: nothing is lost and nothing waits.
+    /// continues in the spare set the writer has returned. Without a spare at hand (the writer
+    /// is behind), the current interval simply runs on and is counted once in
+    /// [`RunCounters::late_intervals`]: no value is lost, nothing is allocated, nothing waits.
     pub fn maybe_rotate(&mut self, now_ns: u64) {
         let due = self
             .current
@@ -171,79 +223,188 @@ impl RunTiming {
             return;
         }
         let Some(mut spare) = self.collector.try_take_spare() else {
+            if !self.overdue {
+                self.overdue = true;
+                self.counters.late_intervals += 1;
+            }
             return;
         };
+        self.overdue = false;
         spare.start_ns = now_ns;
-        spare.run_start_wall = self
-            .current
-            .as_ref()
-            .map_or(std::time::SystemTime::UNIX_EPOCH, |b| b.run_start_wall);
         if let Some(mut full) = self.current.replace(spare) {
             full.end_ns = now_ns;
+            full.counters = self.counters;
             self.collector.hand_over(full);
         }
     }
 
-    /// Ends the run: flushes the last interval, waits for the writer thread, and returns the
-    /// summary and the `.hlog` texts.
+    /// Ends the run: hands over the last interval, waits for the writer thread, and returns
+    /// the run's totals (the sum of its intervals).
     pub fn finish(mut self, end_ns: u64) -> FinishedTiming {
         if let Some(mut last) = self.current.take() {
             last.end_ns = end_ns.max(last.start_ns);
+            last.counters = self.counters;
             self.collector.hand_over(last);
         }
-        let hlogs = self.collector.finish();
+        let written = self.collector.finish();
         FinishedTiming {
-            summary: TimingSummary::new(&self.totals, self.counters),
-            totals: self.totals,
-            hlogs,
+            summary: TimingSummary::new(&written.totals, self.counters),
+            totals: written.totals,
+            run_dir: written.run_dir,
+            intervals: written.intervals,
         }
     }
 }
 
-/// A finished run's timing, ready to be written.
+/// A finished run's timing, ready for its final files.
 pub struct FinishedTiming {
     pub summary: TimingSummary,
-    pub totals: [Histogram<u64>; Metric::COUNT],
-    /// `.hlog` text per metric, in [`Metric::ALL`] order.
-    pub hlogs: Vec<Vec<u8>>,
+    /// The whole run per metric, in [`Metric::ALL`] order: the sum of its `.hlog` intervals.
+    pub totals: HistogramSet,
+    /// The run's folder, if the writer could create it.
+    pub run_dir: Option<PathBuf>,
+    /// Intervals the writer received (each one `.hlog` line per metric).
+    pub intervals: u64,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 
     const INTERVAL_NS: u64 = 1_000_000_000;
+    const TICK_NS: u64 = 1_000_000;
+    const RUN: u64 = 7;
+    /// How long a test waits for the writer thread.
+    const WRITER_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
 
-    #[test]
-    fn every_recorded_value_reaches_both_the_total_and_the_interval_logs() {
-        let mut timing = RunTiming::new(INTERVAL_NS).unwrap();
-        timing.start(0);
-        for tick in 0..2_500_u64 {
-            let now = tick * 1_000_000;
-            timing.record(Metric::Compute, 10_000 + tick);
-            timing.maybe_rotate(now);
+    /// A scratch output folder, removed when dropped.
+    struct Scratch(PathBuf);
+
+    impl Scratch {
+        fn new(test: &str) -> Self {
+            let path = std::env::temp_dir()
+                .join(format!("auvms-daemon-timing-{test}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&path);
+            Self(path)
         }
-        let finished = timing.finish(2_500_000_000);
-        assert_eq!(finished.totals[Metric::Compute as usize].len(), 2_500);
-        let text = &finished.hlogs[Metric::Compute as usize];
+
+        fn files(&self) -> RunFiles {
+            RunFiles {
+                output_dir: self.0.clone(),
+                mode: LoopMode::Realtime,
+            }
+        }
+
+        fn hlog(&self, metric: Metric) -> PathBuf {
+            report::run_dir(&self.0, RUN).join(files::hlog_name(metric))
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    /// Interval count and total value count of an `.hlog`, read with the hdrhistogram crate.
+    fn read_hlog(path: &std::path::Path) -> (usize, u64) {
+        let text = std::fs::read(path).unwrap_or_default();
+        let mut intervals = 0;
         let mut total = 0;
-        for entry in hdrhistogram::serialization::interval_log::IntervalLogIterator::new(text) {
-            if let hdrhistogram::serialization::interval_log::LogEntry::Interval(interval) =
-                entry.unwrap()
-            {
+        for entry in IntervalLogIterator::new(&text) {
+            if let LogEntry::Interval(interval) = entry.unwrap() {
                 let bytes = base64_decode(interval.encoded_histogram());
                 let h: Histogram<u64> = hdrhistogram::serialization::Deserializer::new()
                     .deserialize(&mut bytes.as_slice())
                     .unwrap();
+                intervals += 1;
                 total += h.len();
             }
         }
-        assert_eq!(total, 2_500);
+        (intervals, total)
+    }
+
+    /// Runs `ticks` 1 ms ticks, one compute value each, rotating as the loop does.
+    fn run_ticks(timing: &mut RunTiming, ticks: u64) {
+        for tick in 0..ticks {
+            timing.record(Metric::Compute, 10_000 + tick);
+            timing.counters_mut().ticks += 1;
+            timing.maybe_rotate(tick * TICK_NS);
+            // The writer gets its time to give the spare back, as it does between real ticks.
+            if tick % 1_000 == 999 {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+        }
+    }
+
+    #[test]
+    fn every_recorded_value_reaches_both_the_total_and_the_interval_logs() {
+        let scratch = Scratch::new("every-value");
+        let mut timing = RunTiming::new(INTERVAL_NS, scratch.files()).unwrap();
+        timing.start(RUN, 0);
+        run_ticks(&mut timing, 2_500);
+        let finished = timing.finish(2_500 * TICK_NS);
+        assert_eq!(finished.totals[Metric::Compute as usize].len(), 2_500);
+        assert_eq!(finished.intervals, 3);
+        assert_eq!(read_hlog(&scratch.hlog(Metric::Compute)), (3, 2_500));
+    }
+
+    #[test]
+    fn intervals_are_on_disk_before_the_run_ends() {
+        let scratch = Scratch::new("on-disk");
+        let mut timing = RunTiming::new(INTERVAL_NS, scratch.files()).unwrap();
+        timing.start(RUN, 0);
+        run_ticks(&mut timing, 3_500);
+        let dir = report::run_dir(&scratch.0, RUN);
+        let read_json = |name: &str| -> serde_json::Value {
+            std::fs::read_to_string(dir.join(name))
+                .ok()
+                .and_then(|text| serde_json::from_str(&text).ok())
+                .unwrap_or_default()
+        };
+        // The writer appends an interval, then rewrites the summaries, summary.json last.
+        let started = std::time::Instant::now();
+        while read_json("summary.json")["ticks"] != 3_001 {
+            assert!(
+                started.elapsed() < WRITER_WAIT,
+                "the third interval never reached the disk"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        assert_eq!(read_hlog(&scratch.hlog(Metric::Compute)), (3, 3_001));
+        assert_eq!(
+            read_json("timing.json")["histograms"]["compute_ns"]["count"],
+            3_001
+        );
+        let summary = read_json("summary.json");
+        assert!(
+            summary["end"].is_null(),
+            "the run is still going: {summary}"
+        );
+        assert_eq!(summary["ticks"], 3_001);
+        drop(timing.finish(3_500 * TICK_NS));
+    }
+
+    #[test]
+    fn the_hlog_header_is_the_one_hdrhistogram_writes() {
+        let scratch = Scratch::new("header");
+        let mut timing = RunTiming::new(INTERVAL_NS, scratch.files()).unwrap();
+        timing.start(RUN, 0);
+        drop(timing.finish(TICK_NS));
+        let text = std::fs::read_to_string(scratch.hlog(Metric::WakeLatency)).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "#[Histogram log format version 1.3]");
+        assert!(lines[2].starts_with("#[StartTime: "), "{text}");
+        assert!(lines[3].starts_with("#[BaseTime: "), "{text}");
+        assert_eq!(lines[4], files::HLOG_LEGEND);
+        assert!(lines[5].starts_with("0.000,0.001,0.000,"), "{text}");
     }
 
     #[test]
     fn values_beyond_the_bounds_saturate_instead_of_failing() {
-        let mut timing = RunTiming::new(INTERVAL_NS).unwrap();
+        let scratch = Scratch::new("saturate");
+        let mut timing = RunTiming::new(INTERVAL_NS, scratch.files()).unwrap();
         timing.record(Metric::WakeLatency, u64::MAX);
         let finished = timing.finish(1);
         assert_eq!(finished.summary.histogram(Metric::WakeLatency).count, 1);

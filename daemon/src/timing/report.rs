@@ -1,15 +1,16 @@
-//! What a finished run's timing looks like on disk.
+//! What a run's timing looks like on disk.
 //!
-//! Per run, in `{output_dir}/run-{run_id}/`:
+//! Per run, in `{output_dir}/run-{run_id}/`, created when the run starts:
 //! * `{metric}.hlog`: HdrHistogram V2 interval log (one interval per `interval_s`), readable
-//!   by HdrHistogram's `HistogramLogProcessor` and by the `hdrhistogram` crate;
-//! * `{metric}.hgrm`: the percentile table of the whole run, in the format of HdrHistogram's
+//!   by HdrHistogram's `HistogramLogProcessor` and by the `hdrhistogram` crate, appended to
+//!   after every interval ([`super::files`]);
+//! * `{metric}.hgrm`: the percentile table of the run so far, in the format of HdrHistogram's
 //!   `outputPercentileDistribution` (values in ns, 5 ticks per half distance);
 //! * `timing.json`: per metric `count, min, p50, p90, p99, p999, p9999, max` (ns) and the run's
-//!   counters (`missed_deadlines`, `stale_ticks`, ...).
+//!   counters (`missed_deadlines`, `stale_ticks`, ...), so far.
 //!
-//! The folder is written under a temporary name and renamed when complete, so a reader never
-//! sees half a run.
+//! The `.hgrm` files and `timing.json` are rewritten whole after every interval and once more
+//! when the run ends; `summary.json` (`end: null` until then) says whether the run is over.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -17,7 +18,7 @@ use std::path::{Path, PathBuf};
 use hdrhistogram::Histogram;
 use serde::Serialize;
 
-use super::{FinishedTiming, Metric, RunCounters};
+use super::{HistogramSet, Metric, RunCounters};
 
 /// Percentiles of one histogram, ns. An empty histogram has count 0 and all values 0.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
@@ -134,28 +135,42 @@ pub fn run_dir(output_dir: &Path, run_id: u64) -> PathBuf {
     output_dir.join(format!("run-{run_id}"))
 }
 
-/// Writes the run's files; returns the folder.
-pub fn write_run_files(
-    output_dir: &Path,
+/// What a file written whole must survive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Durability {
+    /// The process being killed: renamed into place, not synced (the rewrites after each
+    /// interval; the page cache outlives the process).
+    ProcessCrash,
+    /// The machine going down as well: synced before the rename (the files at the run's end).
+    PowerLoss,
+}
+
+/// `path` gets `bytes` whole or not at all: written to `path.tmp`, synced if asked, renamed.
+pub fn write_atomically(path: &Path, bytes: &[u8], durability: Durability) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let tmp = path.with_extension("tmp");
+    let mut out = std::fs::File::create(&tmp)?;
+    out.write_all(bytes)?;
+    if durability == Durability::PowerLoss {
+        out.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// Writes the run's `.hgrm` files and `timing.json` into `dir` (which exists), each whole.
+pub fn write_timing_files(
+    dir: &Path,
     run_id: u64,
     mode: &str,
-    timing: &FinishedTiming,
-) -> std::io::Result<PathBuf> {
-    let final_dir = run_dir(output_dir, run_id);
-    let tmp_dir = output_dir.join(format!(".run-{run_id}.tmp"));
-    if tmp_dir.exists() {
-        std::fs::remove_dir_all(&tmp_dir)?;
-    }
-    std::fs::create_dir_all(&tmp_dir)?;
+    totals: &HistogramSet,
+    summary: &TimingSummary,
+    durability: Durability,
+) -> std::io::Result<()> {
     for metric in Metric::ALL {
-        let i = metric as usize;
-        std::fs::write(
-            tmp_dir.join(format!("{}.hlog", metric.name())),
-            timing.hlogs.get(i).map_or(&[][..], |v| v.as_slice()),
-        )?;
-        std::fs::write(
-            tmp_dir.join(format!("{}.hgrm", metric.name())),
-            percentile_distribution(&timing.totals[i]),
+        write_atomically(
+            &dir.join(format!("{}.hgrm", metric.name())),
+            percentile_distribution(&totals[metric as usize]).as_bytes(),
+            durability,
         )?;
     }
     #[derive(Serialize)]
@@ -168,15 +183,14 @@ pub fn write_run_files(
     let json = serde_json::to_string_pretty(&TimingFile {
         run_id,
         mode,
-        summary: &timing.summary,
+        summary,
     })
     .map_err(std::io::Error::other)?;
-    std::fs::write(tmp_dir.join("timing.json"), json + "\n")?;
-    if final_dir.exists() {
-        std::fs::remove_dir_all(&final_dir)?;
-    }
-    std::fs::rename(&tmp_dir, &final_dir)?;
-    Ok(final_dir)
+    write_atomically(
+        &dir.join("timing.json"),
+        (json + "\n").as_bytes(),
+        durability,
+    )
 }
 
 #[cfg(test)]

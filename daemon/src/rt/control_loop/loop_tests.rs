@@ -216,7 +216,7 @@ fn serve_one_run(plant: &ScriptedPlant, clock: &MockClock) -> Served {
     let first = control
         .wait_for_new_run(0)
         .expect("the plant's first state");
-    let mut timing = RunTiming::new(PERIOD_NS * 1_000).unwrap();
+    let mut timing = RunTiming::without_files(PERIOD_NS * 1_000).unwrap();
     let (end, _) = control.run(first, &mut timing, &mut ());
     Served {
         end,
