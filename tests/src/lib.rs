@@ -183,25 +183,46 @@ pub fn read_timing_json(run_dir: &Path) -> serde_json::Value {
     serde_json::from_str(&text).expect("timing.json is JSON")
 }
 
-/// The total count of all intervals of an `.hlog` file, decoded with the hdrhistogram crate.
-pub fn hlog_total_count(path: &Path) -> u64 {
+/// One interval of an `.hlog` file, decoded with the hdrhistogram crate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HlogInterval {
+    /// Since the log's BaseTime.
+    pub start: Duration,
+    pub length: Duration,
+    /// Values in the interval's histogram.
+    pub count: u64,
+}
+
+/// Every interval of an `.hlog` file, decoded with the hdrhistogram crate; panics with the
+/// file's name if any part of it does not decode.
+pub fn hlog_intervals(path: &Path) -> Vec<HlogInterval> {
     use base64::Engine as _;
     use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
     use hdrhistogram::serialization::Deserializer;
 
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut deserializer = Deserializer::new();
-    let mut total = 0;
+    let mut intervals = Vec::new();
     for entry in IntervalLogIterator::new(&bytes) {
-        if let LogEntry::Interval(interval) = entry.expect("well-formed interval log") {
+        let entry = entry.unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
+        if let LogEntry::Interval(interval) = entry {
             let encoded = base64::engine::general_purpose::STANDARD
                 .decode(interval.encoded_histogram())
-                .expect("base64 histogram");
+                .unwrap_or_else(|e| panic!("{}: base64: {e}", path.display()));
             let histogram: hdrhistogram::Histogram<u64> = deserializer
                 .deserialize(&mut encoded.as_slice())
-                .expect("V2 histogram");
-            total += histogram.len();
+                .unwrap_or_else(|e| panic!("{}: V2 histogram: {e:?}", path.display()));
+            intervals.push(HlogInterval {
+                start: interval.start_timestamp(),
+                length: interval.duration(),
+                count: histogram.len(),
+            });
         }
     }
-    total
+    intervals
+}
+
+/// The total count of all intervals of an `.hlog` file, decoded with the hdrhistogram crate.
+pub fn hlog_total_count(path: &Path) -> u64 {
+    hlog_intervals(path).iter().map(|i| i.count).sum()
 }
