@@ -91,6 +91,9 @@ fn the_controller_loop_makes_no_heap_allocation_over_10_000_steady_state_ticks()
     // This is the test harness's process: leave its scheduling alone.
     config.rt.fifo_priority = 0;
     config.rt.lock_memory = false;
+    // The shortest timing interval: the counted ticks cross many interval hand-overs to the
+    // file writer thread (and, when it falls behind, intervals that run on).
+    config.timing.interval_s = 0.01;
 
     let controller = std::thread::spawn(move || {
         let stop = AtomicBool::new(false);
