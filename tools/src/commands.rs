@@ -190,7 +190,10 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
 }
 
 #[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct SweepArgs {
+    #[command(subcommand)]
+    pub merge: Option<SweepCommand>,
     #[arg(long, default_value = "task1")]
     pub task: String,
     /// Monte Carlo samples per controller.
@@ -203,6 +206,25 @@ pub struct SweepArgs {
     pub json: bool,
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Run only shard I of N (the draws j with j % N == I) and write them to --out, for
+    /// `auvms sweep merge` (batch schedulers: one shard per array task).
+    #[arg(long, value_name = "I/N", requires = "out")]
+    pub shard: Option<crate::shard::Shard>,
+    /// Folder for the shard's file (`sweep-shard-I-of-N.json`).
+    #[arg(long, requires = "shard")]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum SweepCommand {
+    /// Merge the shards of one sweep and print its table (or --json), as one unsharded run.
+    Merge {
+        /// Folders holding shard files, or shard files.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// One sweep sample's scenario and config.
@@ -225,6 +247,23 @@ fn perturbed(
 
 /// `auvms sweep`.
 pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
+    if let Some(SweepCommand::Merge { dirs, json }) = &args.merge {
+        let merged = crate::shard::merge(dirs)?;
+        let summaries: Vec<_> = merged
+            .controllers
+            .iter()
+            .map(|(name, results)| sweep::summarise(name, results))
+            .collect();
+        let threads = None;
+        return print_sweep(
+            &merged.task,
+            merged.seeds,
+            merged.base_seed,
+            &summaries,
+            (merged.wall_time_s, threads),
+            *json,
+        );
+    }
     if args.seeds == 0 {
         bail!("--seeds 0: allowed at least 1");
     }
@@ -233,46 +272,111 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
     let end_effector = EndEffector::new(&model);
     let fk = |q: &[f64; ipc_types::CHANNELS]| end_effector.position_ned_m(q);
     let samples = sweep::samples(args.seeds, scenario.seed);
+    let owned: Vec<(usize, &sweep::Sample)> = samples
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| args.shard.is_none_or(|s| s.owns(*j)))
+        .collect();
     let started = Instant::now();
-    let mut summaries = Vec::new();
+    let mut digest_parts = vec![
+        toml::to_string(&scenario)?,
+        toml::to_string(&model)?,
+        serde_json::to_string(&samples)?,
+    ];
+    let mut per_controller = Vec::new();
     for name in args.controller.names() {
         let config = configs::for_run(kind(name)?, &model, &scenario)?;
-        let results: Vec<Option<metrics::Metrics>> = samples
+        digest_parts.push(toml::to_string(&config)?);
+        let results: Vec<(usize, Option<metrics::Metrics>)> = owned
             .par_iter()
-            .map(|sample| {
+            .map(|&(j, sample)| {
                 let (scenario, config) = perturbed(&scenario, &config, sample);
                 // A run the controller had to put in SAFE diverged (its states were refused).
-                inprocess::run(&model, &scenario, &config)
+                let metrics = inprocess::run(&model, &scenario, &config)
                     .ok()
                     .filter(|trace| !trace.went_safe())
-                    .map(|trace| metrics::compute(&trace, &scenario.actuator_limits, &fk))
+                    .map(|trace| metrics::compute(&trace, &scenario.actuator_limits, &fk));
+                (j, metrics)
             })
             .collect();
-        summaries.push(sweep::summarise(name, &results));
+        per_controller.push((name, results));
     }
     let wall_s = started.elapsed().as_secs_f64();
-    if args.json {
+    if let (Some(shard), Some(out)) = (args.shard, &args.out) {
+        let file = crate::shard::ShardFile {
+            task: scenario.name.clone(),
+            seeds: args.seeds,
+            base_seed: scenario.seed,
+            shard,
+            digest: crate::shard::digest(&digest_parts),
+            wall_time_s: wall_s,
+            controllers: per_controller
+                .into_iter()
+                .map(|(name, draws)| crate::shard::ControllerDraws {
+                    controller: name.to_owned(),
+                    draws,
+                })
+                .collect(),
+        };
+        let path = crate::shard::write(out, &file)?;
+        eprintln!(
+            "shard {}/{}: {} draws per controller in {wall_s:.1} s, written to {}",
+            shard.index,
+            shard.count,
+            owned.len(),
+            path.display()
+        );
+        return Ok(());
+    }
+    let summaries: Vec<_> = per_controller
+        .iter()
+        .map(|(name, results)| {
+            let results: Vec<Option<metrics::Metrics>> =
+                results.iter().map(|(_, m)| m.clone()).collect();
+            sweep::summarise(name, &results)
+        })
+        .collect();
+    print_sweep(
+        &scenario.name,
+        args.seeds,
+        scenario.seed,
+        &summaries,
+        (wall_s, Some(rayon::current_num_threads())),
+        args.json,
+    )
+}
+
+/// Prints a sweep's summary: the table, or JSON whose `controllers` and header depend only on
+/// the draws' results (the same for a sharded and an unsharded sweep) and whose `timing` says
+/// how long it took.
+fn print_sweep(
+    task: &str,
+    seeds: usize,
+    base_seed: u64,
+    summaries: &[sweep::ControllerSweep],
+    (wall_s, threads): (f64, Option<usize>),
+    json: bool,
+) -> anyhow::Result<()> {
+    if json {
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
-                "task": scenario.name, "seeds": args.seeds, "wall_time_s": wall_s,
-                "threads": rayon::current_num_threads(), "controllers": summaries,
+                "task": task, "seeds": seeds, "base_seed": base_seed,
+                "controllers": summaries,
+                "timing": { "wall_time_s": wall_s, "threads": threads },
             }))?
         );
     } else {
         println!(
-            "# sweep: {} ({} samples per controller: current seeds {}.., payload mass +-{:.0}%, b0 +-{:.0}%)\n",
-            scenario.name,
-            args.seeds,
-            scenario.seed,
+            "# sweep: {task} ({seeds} samples per controller: current seeds {base_seed}.., payload mass +-{:.0}%, b0 +-{:.0}%)\n",
             100.0 * sweep::PAYLOAD_MASS_SPREAD,
             100.0 * sweep::B0_SPREAD
         );
-        println!("{}", sweep::table(&summaries));
-        println!(
-            "wall time {wall_s:.1} s on {} threads",
-            rayon::current_num_threads()
-        );
+        println!("{}", sweep::table(summaries));
+        match threads {
+            Some(threads) => println!("wall time {wall_s:.1} s on {threads} threads"),
+            None => println!("wall time {wall_s:.1} s, summed over the shards"),
+        }
     }
     Ok(())
 }

@@ -18,6 +18,7 @@ pub mod record;
 pub mod report;
 pub mod run;
 pub mod selection;
+pub mod shard;
 pub mod sweep;
 pub mod timing;
 pub mod trace;
