@@ -45,6 +45,35 @@ impl ObserverBank {
         }
     }
 
+    /// Bumpless transfer from another law mid-run. Every observer is re-seated on the
+    /// measurement ([`Leso::resume`]), so that the next step on it predicts onto
+    /// `[y, y', z3]` and corrects nothing; its `z3` is chosen so that `law` then asks for
+    /// `u_target`. The family's laws are affine in `z3` (`u = (v - z3) / b0`), so one probe at
+    /// `z3 = 0` gives `v = b0 u_probe` and `z3 = b0 (u_probe - u_target)`. A non-finite result
+    /// keeps the estimate the observer had.
+    pub fn take_over(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+        u_target: &[f64; CHANNELS],
+        mut law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
+    ) {
+        for (i, leso) in self.leso.iter_mut().enumerate() {
+            let (y, y_dot) = (measurement.q[i], measurement.qd[i]);
+            let probe = law(
+                i,
+                leso,
+                &[y, y_dot, 0.0],
+                &channel_reference(reference, i),
+                y,
+            );
+            let z3 = leso.b0() * (probe.u - u_target[i]);
+            let z3 = if z3.is_finite() { z3 } else { leso.state()[2] };
+            leso.take_over(y, y_dot, u_applied[i], z3);
+        }
+    }
+
     pub fn set_bandwidths(&mut self, w_o: &[f64; CHANNELS]) {
         for (leso, &w) in self.leso.iter_mut().zip(w_o) {
             leso.set_bandwidth(w);

@@ -80,6 +80,16 @@ impl Controller for AnyController {
         dispatch!(self, c => c.resume(measurement, u_applied))
     }
 
+    fn take_over(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+        u_target: &[f64; CHANNELS],
+    ) {
+        dispatch!(self, c => c.take_over(measurement, reference, u_applied, u_target))
+    }
+
     fn step(
         &mut self,
         measurement: &Measurement,

@@ -99,6 +99,33 @@ impl Controller for Cflc {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
     }
 
+    /// The derivative filters are re-seated on the measurement and the bias set to what the
+    /// next step's fuzzy term leaves of `u_target`.
+    fn take_over(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        _u_applied: &[f64; CHANNELS],
+        u_target: &[f64; CHANNELS],
+    ) {
+        FilteredDerivative::reseat_all(&mut self.rate, measurement);
+        let elapsed_s = measurement.elapsed_s(self.h);
+        let g = &self.gains;
+        for i in 0..CHANNELS {
+            let e = reference.pos[i] - measurement.q[i];
+            let rate = {
+                let mut probe = self.rate[i];
+                probe.update(measurement.q[i], elapsed_s)
+            };
+            let e_dot = reference.vel[i] - rate;
+            let surface = fuzzy_surface(e / g.e_max[i], e_dot / g.e_dot_max[i]);
+            let bias = u_target[i] - g.k_c[i] * surface;
+            if bias.is_finite() {
+                self.bias[i] = self.limits.clamp(i, bias);
+            }
+        }
+    }
+
     fn step(
         &mut self,
         measurement: &Measurement,

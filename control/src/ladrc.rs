@@ -5,8 +5,9 @@ use crate::CHANNELS;
 
 use super::adrc::{LawOutput, ObserverBank};
 use super::config::{ControllerKind, LadrcGains};
+use super::leso::Leso;
 use super::{ControlOutput, Controller, Measurement, NonFiniteInput, OutputLimits};
-use crate::reference::ReferenceSample;
+use crate::reference::{ChannelSample, ReferenceSample};
 
 /// `u = (kp (y_d - z1) + kd (y_d' - z2) + y_d'' - z3) / b0`, `kp = w_c^2`, `kd = 2 w_c`: a
 /// double closed-loop pole at `-w_c` once the observer has converged.
@@ -42,25 +43,40 @@ impl Controller for Ladrc {
         self.observers.resume(measurement, u_applied);
     }
 
+    fn take_over(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+        u_target: &[f64; CHANNELS],
+    ) {
+        let law = ladrc_law(&self.kp, &self.kd);
+        self.observers
+            .take_over(measurement, reference, u_applied, u_target, law);
+    }
+
     fn step(
         &mut self,
         measurement: &Measurement,
         reference: &ReferenceSample,
         u_applied: &[f64; CHANNELS],
     ) -> Result<ControlOutput, NonFiniteInput> {
-        let (kp, kd) = (&self.kp, &self.kd);
-        self.observers.step(
-            &self.limits,
-            measurement,
-            reference,
-            u_applied,
-            |i, leso, z, r, _| {
-                let u0 = kp[i] * (r.pos - z[0]) + kd[i] * (r.vel - z[1]) + r.acc;
-                LawOutput {
-                    u: (u0 - z[2]) / leso.b0(),
-                    k: 0.0,
-                }
-            },
-        )
+        let law = ladrc_law(&self.kp, &self.kd);
+        self.observers
+            .step(&self.limits, measurement, reference, u_applied, law)
+    }
+}
+
+/// LADRC's law for one channel.
+fn ladrc_law<'a>(
+    kp: &'a [f64; CHANNELS],
+    kd: &'a [f64; CHANNELS],
+) -> impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput + 'a {
+    |i, leso, z, r, _| {
+        let u0 = kp[i] * (r.pos - z[0]) + kd[i] * (r.vel - z[1]) + r.acc;
+        LawOutput {
+            u: (u0 - z[2]) / leso.b0(),
+            k: 0.0,
+        }
     }
 }

@@ -77,6 +77,14 @@ impl Leso {
         self.z = [y - h * y_dot + 0.5 * h * h * acc, y_dot - h * acc, z3];
     }
 
+    /// Takes over from another control law mid-run: the disturbance estimate becomes `z3`
+    /// (chosen by the caller so that its law continues the applied force), then the estimate
+    /// is re-seated on `y`, `y_dot` as in [`Leso::resume`].
+    pub fn take_over(&mut self, y: f64, y_dot: f64, u_applied: f64, z3: f64) {
+        self.z[2] = z3;
+        self.resume(y, y_dot, u_applied);
+    }
+
     /// Changes the bandwidth; the gains are recomputed only when it actually changes
     /// (one `exp`, no allocation).
     pub fn set_bandwidth(&mut self, w_o: f64) {

@@ -140,6 +140,19 @@ pub trait Controller: Send {
     /// makes the first commands slam to the actuator limits while the observer re-learns it.
     fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]);
 
+    /// Takes over from another law mid-run (bumpless transfer): re-seats on the measurement
+    /// like [`Controller::resume`], and sets what stands for the disturbance (the observers'
+    /// `z3`, PID's integral, CFLC's bias) so that a `step` on this same measurement, reference
+    /// and applied input returns `u_target` (the force the other law commanded last) wherever
+    /// the limits allow. From there the law's own dynamics take over at its own pace.
+    fn take_over(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+        u_target: &[f64; CHANNELS],
+    );
+
     /// One tick: from the measurement, the reference and the input actually applied over the
     /// last period (after saturation), returns the next input.
     fn step(

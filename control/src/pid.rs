@@ -73,6 +73,32 @@ impl Controller for Pid {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
     }
 
+    /// The derivative filters are re-seated on the measurement and the integral set to what
+    /// the next step's `pd` and its own increment `ki h e` leave of `u_target`.
+    fn take_over(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        _u_applied: &[f64; CHANNELS],
+        u_target: &[f64; CHANNELS],
+    ) {
+        FilteredDerivative::reseat_all(&mut self.rate, measurement);
+        let elapsed_s = measurement.elapsed_s(self.h);
+        let g = &self.gains;
+        for i in 0..CHANNELS {
+            let e = reference.pos[i] - measurement.q[i];
+            let y_dot = {
+                let mut probe = self.rate[i];
+                probe.update(measurement.q[i], elapsed_s)
+            };
+            let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
+            let integral = u_target[i] - pd - g.ki[i] * elapsed_s * e;
+            if integral.is_finite() {
+                self.integral[i] = self.limits.clamp(i, integral);
+            }
+        }
+    }
+
     fn step(
         &mut self,
         measurement: &Measurement,

@@ -5,10 +5,11 @@ use crate::CHANNELS;
 
 use super::adrc::{LawOutput, ObserverBank};
 use super::config::{ControllerKind, FsmadrcGains, SmadrcGains};
+use super::leso::Leso;
 use super::sliding::SlidingSurface;
 use super::tuner::FuzzyTuner;
 use super::{ControlOutput, Controller, Measurement, NonFiniteInput, OutputLimits};
-use crate::reference::ReferenceSample;
+use crate::reference::{ChannelSample, ReferenceSample};
 
 /// The paper's controller.
 ///
@@ -59,25 +60,27 @@ impl Controller for Fsmadrc {
         self.observers.resume(measurement, u_applied);
     }
 
+    fn take_over(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+        u_target: &[f64; CHANNELS],
+    ) {
+        let law = fsmadrc_law(&self.surfaces, &self.tuners);
+        self.observers
+            .take_over(measurement, reference, u_applied, u_target, law);
+    }
+
     fn step(
         &mut self,
         measurement: &Measurement,
         reference: &ReferenceSample,
         u_applied: &[f64; CHANNELS],
     ) -> Result<ControlOutput, NonFiniteInput> {
-        let (surfaces, tuners) = (&self.surfaces, &self.tuners);
-        self.observers.step(
-            &self.limits,
-            measurement,
-            reference,
-            u_applied,
-            |i, leso, z, r, y| {
-                let gains = tuners[i].tune(r.pos - y, r.vel - z[1]);
-                let u = surfaces[i].control(gains.k, leso.b0(), z, r);
-                leso.set_bandwidth(gains.w_o);
-                LawOutput { u, k: gains.k }
-            },
-        )
+        let law = fsmadrc_law(&self.surfaces, &self.tuners);
+        self.observers
+            .step(&self.limits, measurement, reference, u_applied, law)
     }
 }
 
@@ -114,22 +117,51 @@ impl Controller for Smadrc {
         self.observers.resume(measurement, u_applied);
     }
 
+    fn take_over(
+        &mut self,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
+        u_target: &[f64; CHANNELS],
+    ) {
+        let law = smadrc_law(&self.surfaces, &self.k);
+        self.observers
+            .take_over(measurement, reference, u_applied, u_target, law);
+    }
+
     fn step(
         &mut self,
         measurement: &Measurement,
         reference: &ReferenceSample,
         u_applied: &[f64; CHANNELS],
     ) -> Result<ControlOutput, NonFiniteInput> {
-        let (surfaces, k) = (&self.surfaces, &self.k);
-        self.observers.step(
-            &self.limits,
-            measurement,
-            reference,
-            u_applied,
-            |i, leso, z, r, _| LawOutput {
-                u: surfaces[i].control(k[i], leso.b0(), z, r),
-                k: k[i],
-            },
-        )
+        let law = smadrc_law(&self.surfaces, &self.k);
+        self.observers
+            .step(&self.limits, measurement, reference, u_applied, law)
+    }
+}
+
+/// FSMADRC's law for one channel: the tuner reads `e = r - y` and `e_dot = r' - z2` and
+/// chooses `k`, used at once, and `w_o`, used from the next correction on.
+fn fsmadrc_law<'a>(
+    surfaces: &'a [SlidingSurface; CHANNELS],
+    tuners: &'a [FuzzyTuner; CHANNELS],
+) -> impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput + 'a {
+    |i, leso, z, r, y| {
+        let gains = tuners[i].tune(r.pos - y, r.vel - z[1]);
+        let u = surfaces[i].control(gains.k, leso.b0(), z, r);
+        leso.set_bandwidth(gains.w_o);
+        LawOutput { u, k: gains.k }
+    }
+}
+
+/// SMADRC's law for one channel, with its fixed `k`.
+fn smadrc_law<'a>(
+    surfaces: &'a [SlidingSurface; CHANNELS],
+    k: &'a [f64; CHANNELS],
+) -> impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput + 'a {
+    |i, leso, z, r, _| LawOutput {
+        u: surfaces[i].control(k[i], leso.b0(), z, r),
+        k: k[i],
     }
 }
