@@ -111,7 +111,7 @@ impl Controller for Cflc {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
-        for i in 0..CHANNELS {
+        for (i, &target) in u_target.iter().enumerate() {
             let e = reference.pos[i] - measurement.q[i];
             let rate = {
                 let mut probe = self.rate[i];
@@ -119,7 +119,7 @@ impl Controller for Cflc {
             };
             let e_dot = reference.vel[i] - rate;
             let surface = fuzzy_surface(e / g.e_max[i], e_dot / g.e_dot_max[i]);
-            let bias = u_target[i] - g.k_c[i] * surface;
+            let bias = target - g.k_c[i] * surface;
             if bias.is_finite() {
                 self.bias[i] = self.limits.clamp(i, bias);
             }

@@ -85,14 +85,14 @@ impl Controller for Pid {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
-        for i in 0..CHANNELS {
+        for (i, &target) in u_target.iter().enumerate() {
             let e = reference.pos[i] - measurement.q[i];
             let y_dot = {
                 let mut probe = self.rate[i];
                 probe.update(measurement.q[i], elapsed_s)
             };
             let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
-            let integral = u_target[i] - pd - g.ki[i] * elapsed_s * e;
+            let integral = target - pd - g.ki[i] * elapsed_s * e;
             if integral.is_finite() {
                 self.integral[i] = self.limits.clamp(i, integral);
             }
