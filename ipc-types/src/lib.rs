@@ -2,14 +2,18 @@
 //!
 //! * [`messages`]: the `#[repr(C)]` zero-copy messages that cross iceoryx2 shared memory
 //!   (`PlantState`, `ControlCommand`, `Telemetry`) and the protocol version they carry.
+//! * [`control`]: the request and response of the controller's control service
+//!   (`auvms ctl`).
 //! * [`service`]: the service-name scheme, `{prefix}/plant/state` and friends.
 //!
 //! Nothing here has logic beyond validation: the physics and its parameter files live in
 //! `plant-sim`, the control laws in `auvms-control`, the scenario files in `auvms-scenario`.
 
+pub mod control;
 pub mod messages;
 pub mod service;
 
+pub use control::{ControlOp, ControlRequest, ControlResponse, ControlStatus, LawId};
 pub use messages::{
     CommandMode, ControlCommand, Header, HeaderError, PlantState, StateFlags, Telemetry,
     TickTiming, CHANNELS, PROTOCOL_VERSION,

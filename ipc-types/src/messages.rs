@@ -16,11 +16,11 @@ use iceoryx2::prelude::ZeroCopySend;
 pub const CHANNELS: usize = 9;
 
 /// Bumped whenever a message's fields change meaning or layout.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// What starts every message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
-#[type_name("auvms::Header.v1")]
+#[type_name("auvms::Header.v2")]
 #[repr(C)]
 pub struct Header {
     /// [`PROTOCOL_VERSION`] of the sender.
@@ -103,7 +103,7 @@ impl StateFlags {
 
 /// The plant's state after a 1 ms period, published every tick on `{prefix}/plant/state`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::PlantState.v1")]
+#[type_name("auvms::PlantState.v2")]
 #[repr(C)]
 pub struct PlantState {
     pub header: Header,
@@ -176,7 +176,7 @@ impl CommandMode {
 
 /// The controller's answer to a state, published on `{prefix}/controller/command`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::ControlCommand.v1")]
+#[type_name("auvms::ControlCommand.v2")]
 #[repr(C)]
 pub struct ControlCommand {
     /// `run_id` is the run of the state answered; `seq` counts the controller's ticks.
@@ -195,7 +195,7 @@ pub struct ControlCommand {
 
 /// Timing of one controller tick, ns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
-#[type_name("auvms::TickTiming.v1")]
+#[type_name("auvms::TickTiming.v2")]
 #[repr(C)]
 pub struct TickTiming {
     /// Actual wake-up minus deadline (negative only if the clock misbehaves).
@@ -215,7 +215,7 @@ pub struct TickTiming {
 
 /// Everything about one controller tick, published on `{prefix}/controller/telemetry`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::Telemetry.v1")]
+#[type_name("auvms::Telemetry.v2")]
 #[repr(C)]
 pub struct Telemetry {
     /// `run_id` of the run; `seq` is the controller's tick.
@@ -248,4 +248,9 @@ pub struct Telemetry {
     pub mode: u32,
     /// The state's [`StateFlags`].
     pub state_flags: u32,
+    /// The law that computed `u`, a [`crate::LawId`] as `u32` (it changes when an operator
+    /// switches the law mid-run, `auvms ctl switch`).
+    pub law: u32,
+    /// Law switches that took effect so far in this run.
+    pub law_switches: u32,
 }

@@ -79,6 +79,12 @@ impl ServiceNames {
         format!("{}/controller/command/event", self.prefix)
     }
 
+    /// Request-response: [`crate::ControlRequest`] to the controller, [`crate::ControlResponse`]
+    /// back (`auvms ctl`).
+    pub fn controller_control(&self) -> String {
+        format!("{}/controller/control", self.prefix)
+    }
+
     /// Publish-subscribe: [`crate::Telemetry`], controller to recorders.
     pub fn controller_telemetry(&self) -> String {
         format!("{}/controller/telemetry", self.prefix)
@@ -102,6 +108,7 @@ mod tests {
             "test-42/a/controller/telemetry"
         );
         assert_ne!(names.plant_state_event(), names.plant_state());
+        assert_eq!(names.controller_control(), "test-42/a/controller/control");
     }
 
     #[test]

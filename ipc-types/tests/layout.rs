@@ -33,9 +33,19 @@ fn control_command_layout_is_pinned() {
 #[test]
 fn telemetry_layout_is_pinned() {
     assert_eq!(size_of::<TickTiming>(), 48);
-    assert_eq!(size_of::<Telemetry>(), 968);
+    assert_eq!(size_of::<Telemetry>(), 976);
+    assert_eq!(std::mem::offset_of!(Telemetry, law), 968);
     assert_eq!(align_of::<Telemetry>(), 8);
     assert_eq!(std::mem::offset_of!(Telemetry, timing), 912);
+}
+
+#[test]
+fn control_messages_layout_is_pinned() {
+    use ipc_types::{ControlRequest, ControlResponse};
+    assert_eq!(size_of::<ControlRequest>(), 80);
+    assert_eq!(std::mem::offset_of!(ControlRequest, value), 72);
+    assert_eq!(size_of::<ControlResponse>(), 296);
+    assert_eq!(std::mem::offset_of!(ControlResponse, message), 136);
 }
 
 #[test]
@@ -48,6 +58,8 @@ fn type_names_carry_the_protocol_version() {
             PlantState::type_name(),
             ControlCommand::type_name(),
             Telemetry::type_name(),
+            ipc_types::ControlRequest::type_name(),
+            ipc_types::ControlResponse::type_name(),
         ]
     };
     for name in names {

@@ -6,10 +6,13 @@
 //! * [`publish`] writes a whole message into a loaned sample and sends it (zero-copy, no
 //!   serialisation, no allocation, no `unsafe`); [`receive_latest`] keeps latest-value
 //!   semantics; [`wait`] blocks for the peer's event to an absolute deadline.
+//! * [`control`]: the controller's control service (request-response): [`ControlServer`]
+//!   for the daemon, [`ControlClient`] for `auvms ctl`.
 //! * [`pingpong`]: the bare ping-pong pair the latency bench measures the project against.
 //!
 //! Ports of `ipc::Service` are not `Send`: open them on the thread that uses them.
 
+pub mod control;
 pub mod pingpong;
 pub mod ports;
 pub mod services;
@@ -18,6 +21,7 @@ pub mod wait;
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
 
+pub use control::{ControlClient, ControlError, ControlServer};
 pub use ports::{ControllerPorts, ObserverPorts, PlantPorts};
 pub use services::{create_node, OBSERVER_BUFFER, TELEMETRY_BUFFER, TELEMETRY_MAX_SUBSCRIBERS};
 pub use wait::{drain_events, wait_for_event_until, wait_for_notification_until, EventWait};

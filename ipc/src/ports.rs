@@ -3,7 +3,7 @@
 //! | role | publishes | receives | wakes / is woken by |
 //! |---|---|---|---|
 //! | [`PlantPorts`] | state | command (latest value) | notifies the state event, listens on the command event |
-//! | [`ControllerPorts`] | command, telemetry | state (latest value) | notifies the command event, listens on the state event |
+//! | [`ControllerPorts`] | command, telemetry | state (latest value); control requests (answered) | notifies the command event, listens on the state event |
 //! | [`ObserverPorts`] | nothing | telemetry, state and command (every sample, or the latest) | nothing: it polls |
 //!
 //! Each holds the node its ports live on, declared last so that it is dropped after them.
@@ -11,6 +11,7 @@
 use iceoryx2::prelude::*;
 use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
 
+use crate::control::ControlServer;
 use crate::services::{
     create_node, open_services, port_error, CommandService, StateService, TelemetryService,
     LATEST_VALUE_BUFFER, OBSERVER_BUFFER, TELEMETRY_BUFFER,
@@ -94,6 +95,7 @@ pub struct ControllerPorts {
     command: Publisher<ControlCommand>,
     command_notifier: Notifier,
     telemetry: Publisher<Telemetry>,
+    control: ControlServer,
     state_service: StateService,
     _node: Node<ipc::Service>,
 }
@@ -130,9 +132,15 @@ impl ControllerPorts {
                 .publisher_builder()
                 .create()
                 .map_err(|e| port_error(&names.controller_telemetry(), e))?,
+            control: ControlServer::open(&node, names)?,
             state_service: s.state,
             _node: node,
         })
+    }
+
+    /// The control service's server: answers operators' requests (`auvms ctl`).
+    pub fn control(&self) -> &ControlServer {
+        &self.control
     }
 
     /// The newest state, if one came since the last call.

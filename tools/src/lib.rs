@@ -7,6 +7,7 @@ pub mod commands;
 pub mod configs;
 pub mod cost;
 pub mod csv;
+pub mod ctl;
 pub mod figures;
 pub mod kinematics;
 pub mod mcap;

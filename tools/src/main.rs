@@ -30,6 +30,9 @@ enum Command {
     Model(ModelCommand),
     /// Latency and jitter against this machine's own limits, as ratios.
     Bench(auvms_tools::bench::BenchArgs),
+    /// A running controller: status, a live law switch, a live setting (exit status 2 on any
+    /// error: unknown law or key, no controller on the prefix, no answer).
+    Ctl(auvms_tools::ctl::CtlArgs),
     /// Record a live deployment's states, commands and telemetry to an MCAP file.
     Record(auvms_tools::record::RecordArgs),
 }
@@ -48,6 +51,7 @@ fn main() -> ExitCode {
         Command::Tune(args) => commands::tune(args),
         Command::Sweep(args) => commands::sweep(args),
         Command::Model(ModelCommand::B0(args)) => commands::model_b0(args),
+        Command::Ctl(args) => return ctl(args),
         Command::Bench(args) => auvms_tools::bench::run(args).map_err(Into::into),
         Command::Record(args) => auvms_tools::record::run(args)
             .map(|n| {
@@ -66,6 +70,21 @@ fn main() -> ExitCode {
         Err(error) => {
             eprintln!("auvms: error: {}", one_line(&error));
             ExitCode::FAILURE
+        }
+    }
+}
+
+/// `auvms ctl`: exit status 2 on every error, with the controller's answer as JSON on stdout
+/// when it refused and `--json` was given.
+fn ctl(args: &auvms_tools::ctl::CtlArgs) -> ExitCode {
+    match auvms_tools::ctl::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            if let (true, auvms_tools::ctl::CtlError::Refused { json, .. }) = (args.json, &error) {
+                println!("{json}");
+            }
+            eprintln!("auvms ctl: error: {error}");
+            ExitCode::from(2)
         }
     }
 }

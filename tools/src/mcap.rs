@@ -249,6 +249,8 @@ pub fn telemetry_json(t: &Telemetry) -> Value {
         "timing": timing_json(&t.timing),
         "mode": t.mode,
         "state_flags": t.state_flags,
+        "law": t.law,
+        "law_switches": t.law_switches,
     })
 }
 

@@ -83,6 +83,8 @@ pub fn blank_telemetry() -> Telemetry {
         timing: Default::default(),
         mode: 0,
         state_flags: 0,
+        law: 0,
+        law_switches: 0,
     }
 }
 

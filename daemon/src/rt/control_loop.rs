@@ -18,7 +18,9 @@
 //!               without a fresh state, a zero SAFE command instead
 //!     publish:  command k (zero-copy) and notify the plant
 //!     record:   the tick's timing into the pre-allocated histograms, then telemetry; a SAFE
-//!               transition is counted here and posted, once, to the thread that logs it
+//!               transition is counted here and posted, once, to the thread that logs it;
+//!               then the control service is polled without blocking (`auvms ctl`: status,
+//!               a law switch taken bumpless at the next fresh state, a live setting)
 //!     next:     late? count the missed deadlines and skip to the next future one
 //! ```
 //!
@@ -34,6 +36,7 @@
 //! files are written and the loop logs.
 
 use auvms_config::ConfigFile;
+use auvms_control::config::ControllerKind;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
@@ -45,6 +48,7 @@ use auvms_runtime::LoopMode;
 use ipc_types::{CommandMode, PlantState, ServiceNames, StateFlags, TickTiming, CHANNELS};
 
 use super::boundary::{CommandCheck, StateChecks, StateRejection};
+use super::control::{self, Change, Standing};
 use super::events::{EventLog, LoopEvent, SafeCause};
 use super::io::ControllerIo;
 use super::tick::{self, CheckedState, ControllerTick};
@@ -170,6 +174,7 @@ pub fn serve(
         first_rejection: None,
         latest_rejection: None,
         events: &events,
+        law_in_effect: config.controller.kind,
     };
     let mut pending: Option<CheckedState> = None;
     let mut writer: Option<std::thread::JoinHandle<RunReport>> = None;
@@ -371,6 +376,8 @@ struct Loop<'a, C: Clock, Io: ControllerIo> {
     latest_rejection: Option<StateRejection>,
     /// Where the loop's transitions go to be logged by another thread.
     events: &'a EventLog,
+    /// The law of the last tick, to log a switch when it takes effect.
+    law_in_effect: ControllerKind,
 }
 
 impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
@@ -431,6 +438,7 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
                     }
                 }
             }
+            self.serve_control(None, 0, &RunCounters::default());
             let deadline = self.clock.now_ns() + IDLE_WAIT_NS;
             if self.io.wait_for_state_until(self.clock, deadline) == EventWait::Notified {
                 self.io.drain_state_events();
@@ -737,6 +745,38 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             &out,
             &tick_timing,
         ));
+        if out.kind != self.law_in_effect {
+            self.events.post(LoopEvent::LawSwitched {
+                run_id: run.run_id,
+                tick: run.tick,
+                from: self.law_in_effect,
+                to: out.kind,
+            });
+            self.law_in_effect = out.kind;
+        }
+        self.serve_control(Some(run.run_id), run.tick, timing.counters());
+    }
+
+    /// Answers the control requests waiting, without blocking; a switch or a setting takes
+    /// effect in the tick, and is posted to the event log.
+    fn serve_control(&mut self, run_id: Option<u64>, tick: u64, counters: &RunCounters) {
+        let standing = Standing {
+            run_id,
+            tick,
+            counters,
+        };
+        let io = self.io;
+        let (controller, settings, events) = (&mut self.tick, &mut self.settings, self.events);
+        io.serve_control(|request| {
+            let (response, change) = control::answer(request, controller, &standing);
+            if let Change::StaleAfterTicks(ticks) = change {
+                settings.stale_after_ticks = ticks;
+            }
+            if let Some(event) = change.event(&standing) {
+                events.post(event);
+            }
+            response
+        });
     }
 
     /// Counts a SAFE transition and posts it to the logging thread, once per transition;

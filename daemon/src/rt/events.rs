@@ -2,7 +2,15 @@
 //! ([`auvms_runtime::events`]): the loop posts a plain `Copy` event and never formats or writes
 //! a log line itself.
 
+use auvms_control::config::ControllerKind;
+
 use super::boundary::StateRejection;
+
+/// A live setting an operator changed, with its new value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Setting {
+    StaleAfterTicks(u32),
+}
 
 /// Why the controller went SAFE.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,6 +33,26 @@ pub enum LoopEvent {
     SafeLeft {
         run_id: u64,
         tick: u64,
+    },
+    /// An operator asked for another law (`auvms ctl switch`).
+    LawRequested {
+        run_id: u64,
+        tick: u64,
+        from: ControllerKind,
+        to: ControllerKind,
+    },
+    /// The law switched (bumpless) at this tick.
+    LawSwitched {
+        run_id: u64,
+        tick: u64,
+        from: ControllerKind,
+        to: ControllerKind,
+    },
+    /// An operator changed a live setting (`auvms ctl set`).
+    SettingChanged {
+        run_id: u64,
+        tick: u64,
+        setting: Setting,
     },
 }
 
@@ -54,6 +82,29 @@ fn log(event: &LoopEvent) {
                 "run {run_id} tick {tick}: fresh states again, leaving SAFE (bumpless restart)"
             )
         }
+        LoopEvent::LawRequested {
+            run_id,
+            tick,
+            from,
+            to,
+        } => {
+            tracing::info!("run {run_id} tick {tick}: law switch {from} -> {to} requested")
+        }
+        LoopEvent::LawSwitched {
+            run_id,
+            tick,
+            from,
+            to,
+        } => tracing::info!("run {run_id} tick {tick}: law switched {from} -> {to} (bumpless)"),
+        LoopEvent::SettingChanged {
+            run_id,
+            tick,
+            setting,
+        } => match setting {
+            Setting::StaleAfterTicks(ticks) => {
+                tracing::info!("run {run_id} tick {tick}: stale_after_ticks set to {ticks}")
+            }
+        },
     }
 }
 

@@ -4,7 +4,7 @@
 
 use auvms_ipc::{ControllerPorts, EventWait};
 use auvms_runtime::clock::Clock;
-use ipc_types::{ControlCommand, PlantState, Telemetry};
+use ipc_types::{ControlCommand, ControlRequest, ControlResponse, PlantState, Telemetry};
 
 /// The controller's side of the link to the plant.
 ///
@@ -28,6 +28,10 @@ pub trait ControllerIo {
 
     /// Publishes one telemetry sample.
     fn publish_telemetry(&self, telemetry: &Telemetry);
+
+    /// Answers the control requests waiting (`auvms ctl`) with `answer`, without blocking.
+    /// Ports without a control service have nothing to answer.
+    fn serve_control(&self, _answer: impl FnMut(&ControlRequest) -> ControlResponse) {}
 }
 
 impl ControllerIo for ControllerPorts {
@@ -49,5 +53,9 @@ impl ControllerIo for ControllerPorts {
 
     fn publish_telemetry(&self, telemetry: &Telemetry) {
         let _ = ControllerPorts::publish_telemetry(self, telemetry);
+    }
+
+    fn serve_control(&self, answer: impl FnMut(&ControlRequest) -> ControlResponse) {
+        self.control().serve(answer);
     }
 }

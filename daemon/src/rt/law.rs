@@ -3,16 +3,21 @@
 
 use auvms_config::ConfigError;
 use auvms_scenario::Scenario;
-use ipc_types::PlantState;
+use ipc_types::{PlantState, CHANNELS};
 
-use auvms_control::config::ControllerConfig;
+use auvms_control::config::{ControllerConfig, ControllerKind};
 use auvms_control::reference::{Reference, ReferenceSample};
 use auvms_control::{AnyController, ControlOutput, Controller, Measurement, NonFiniteInput};
 
-/// The configured control law and the scenario's reference.
+/// The control laws and the scenario's reference: all five laws are built from the config at
+/// start-up (each with the config's gains, `b0` and limits), and the one that runs is chosen by
+/// an index, so that switching law mid-run (`auvms ctl switch`) allocates nothing.
 #[derive(Debug, Clone)]
 pub struct ControlLaw {
-    controller: AnyController,
+    /// One per kind, in the order of [`ControllerKind::ALL`].
+    laws: [AnyController; ControllerKind::ALL.len()],
+    /// The index of the law that runs.
+    active: usize,
     reference: Reference,
     /// Sequence number of the state the controller last stepped on (or was reset from).
     last_seq: Option<u64>,
@@ -23,6 +28,14 @@ pub struct ControlLaw {
 pub struct LawOutput {
     pub reference: ReferenceSample,
     pub output: ControlOutput,
+}
+
+/// The position of `kind` in [`ControllerKind::ALL`] (and in [`ControlLaw`]'s laws).
+fn index_of(kind: ControllerKind) -> usize {
+    ControllerKind::ALL
+        .iter()
+        .position(|&k| k == kind)
+        .unwrap_or_default()
 }
 
 /// The measurement in `state`, `periods` after the previous one.
@@ -41,30 +54,67 @@ pub fn reference_time_s(state: &PlantState) -> f64 {
 
 impl ControlLaw {
     pub fn new(config: &ControllerConfig, scenario: &Scenario) -> Result<Self, ConfigError> {
+        let build = |kind| {
+            let config = ControllerConfig {
+                kind,
+                ..config.clone()
+            };
+            AnyController::from_config(&config, &scenario.actuator_limits)
+        };
+        let [a, b, c, d, e] = ControllerKind::ALL;
         Ok(Self {
-            controller: AnyController::from_config(config, &scenario.actuator_limits)?,
+            laws: [build(a)?, build(b)?, build(c)?, build(d)?, build(e)?],
+            active: index_of(config.kind),
             reference: Reference::new(scenario.reference.clone()),
             last_seq: None,
         })
     }
 
+    /// The law that runs.
     pub fn controller(&self) -> &AnyController {
-        &self.controller
+        &self.laws[self.active]
+    }
+
+    pub fn kind(&self) -> ControllerKind {
+        ControllerKind::ALL[self.active]
+    }
+
+    /// Makes `kind` the law that runs, from the next [`ControlLaw::reset`] on (between runs).
+    pub fn select(&mut self, kind: ControllerKind) {
+        self.active = index_of(kind);
+    }
+
+    /// Switches to `kind` mid-run, bumpless: the new law takes over from the measured `state`
+    /// so that its step on `state` continues `u_last`, the force commanded last
+    /// ([`Controller::take_over`]).
+    pub fn switch_to(
+        &mut self,
+        kind: ControllerKind,
+        state: &PlantState,
+        u_last: &[f64; CHANNELS],
+    ) {
+        self.active = index_of(kind);
+        let reference = self.reference.sample(reference_time_s(state));
+        self.laws[self.active].take_over(
+            &measurement(state, 1),
+            &reference,
+            &state.u_applied,
+            u_last,
+        );
+        self.last_seq = Some(state.header.seq);
     }
 
     /// Re-initialises the controller from `state` (bumpless: from the measured state and the
     /// force the plant applied last).
     pub fn reset(&mut self, state: &PlantState) {
-        self.controller
-            .reset(&measurement(state, 1), &state.u_applied);
+        self.laws[self.active].reset(&measurement(state, 1), &state.u_applied);
         self.last_seq = Some(state.header.seq);
     }
 
     /// Picks up again after an outage within the run, from `state` (see
     /// [`Controller::resume`]).
     pub fn resume(&mut self, state: &PlantState) {
-        self.controller
-            .resume(&measurement(state, 1), &state.u_applied);
+        self.laws[self.active].resume(&measurement(state, 1), &state.u_applied);
         self.last_seq = Some(state.header.seq);
     }
 
@@ -77,9 +127,11 @@ impl ControlLaw {
             .last_seq
             .filter(|&last| seq > last)
             .map_or(1, |last| u32::try_from(seq - last).unwrap_or(u32::MAX));
-        let output =
-            self.controller
-                .step(&measurement(state, periods), &reference, &state.u_applied)?;
+        let output = self.laws[self.active].step(
+            &measurement(state, periods),
+            &reference,
+            &state.u_applied,
+        )?;
         self.last_seq = Some(seq);
         Ok(LawOutput { reference, output })
     }
@@ -88,7 +140,6 @@ impl ControlLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ipc_types::CHANNELS;
 
     const PERIOD_NS: u64 = 1_000_000;
     /// Every channel glides at this rate, no force applied: the total disturbance is zero.

@@ -16,10 +16,12 @@
 //! [`Telemetry`] the daemon publishes ([`telemetry`]).
 
 use auvms_config::ConfigError;
-use auvms_control::config::ControllerConfig;
+use auvms_control::config::{ControllerConfig, ControllerKind};
 use auvms_control::NonFiniteInput;
 use auvms_scenario::Scenario;
-use ipc_types::{CommandMode, ControlCommand, Header, PlantState, Telemetry, TickTiming, CHANNELS};
+use ipc_types::{
+    CommandMode, ControlCommand, Header, LawId, PlantState, Telemetry, TickTiming, CHANNELS,
+};
 
 use super::boundary::{self, CommandCheck, StateChecks, StateRejection};
 use super::law::{ControlLaw, LawOutput};
@@ -84,6 +86,10 @@ pub struct TickOutput {
     pub mode: CommandMode,
     /// What the guard did to this tick's command (`Passed` when the tick published none).
     pub check: CommandCheck,
+    /// The law that computed `law.output`.
+    pub kind: ControllerKind,
+    /// Law switches that took effect so far in the run.
+    pub law_switches: u32,
 }
 
 impl Default for TickOutput {
@@ -99,6 +105,8 @@ impl Default for TickOutput {
             law: LawOutput::default(),
             mode: CommandMode::Normal,
             check: CommandCheck::Passed,
+            kind: ControllerKind::default(),
+            law_switches: 0,
         }
     }
 }
@@ -122,6 +130,8 @@ pub struct ControllerTick {
     stale_after: u64,
     restart: Restart,
     stale_in_a_row: u64,
+    /// A law switch asked for, taken at the next fresh state.
+    pending_law: Option<ControllerKind>,
     current: TickOutput,
 }
 
@@ -141,7 +151,11 @@ impl ControllerTick {
             stale_after: u64::from(stale_after_ticks),
             restart: Restart::Reset,
             stale_in_a_row: 0,
-            current: TickOutput::default(),
+            pending_law: None,
+            current: TickOutput {
+                kind: controller.kind,
+                ..TickOutput::default()
+            },
         })
     }
 
@@ -151,6 +165,29 @@ impl ControllerTick {
 
     pub fn checks(&self) -> &StateChecks {
         &self.checks
+    }
+
+    /// The law that runs from the next fresh state on (a switch asked for included).
+    pub fn next_law(&self) -> ControllerKind {
+        self.pending_law.unwrap_or(self.law.kind())
+    }
+
+    /// Switches to `kind` at the next fresh state: mid-run bumpless from that state and the
+    /// force commanded last ([`ControlLaw::switch_to`]); at a run's start (or between runs) the
+    /// run starts with it. Asking for the law that runs cancels a switch not yet taken.
+    /// Allocates nothing: every law is built already.
+    pub fn switch_law(&mut self, kind: ControllerKind) {
+        self.pending_law = (kind != self.law.kind()).then_some(kind);
+    }
+
+    /// Ticks without a fresh state before SAFE.
+    pub fn stale_after_ticks(&self) -> u64 {
+        self.stale_after
+    }
+
+    /// Sets the ticks without a fresh state before SAFE (the caller checks the range).
+    pub fn set_stale_after_ticks(&mut self, ticks: u32) {
+        self.stale_after = u64::from(ticks);
     }
 
     /// The latest tick's output.
@@ -163,7 +200,10 @@ impl ControllerTick {
     pub fn start_run(&mut self) {
         self.restart = Restart::Reset;
         self.stale_in_a_row = 0;
-        self.current = TickOutput::default();
+        self.current = TickOutput {
+            kind: self.law.kind(),
+            ..TickOutput::default()
+        };
     }
 
     /// The whole tick on a received state: check its values, then [`ControllerTick::step`].
@@ -182,10 +222,25 @@ impl ControllerTick {
     /// the next state.
     pub fn step(&mut self, checked: &CheckedState) -> Result<&TickOutput, NonFiniteInput> {
         let state = checked.state();
-        match self.restart {
-            Restart::Reset => self.law.reset(state),
-            Restart::Resume => self.law.resume(state),
-            Restart::No => {}
+        let mut law_switches = self.current.law_switches;
+        match (self.restart, self.pending_law.take()) {
+            (Restart::Reset, switch) => {
+                if let Some(kind) = switch {
+                    self.law.select(kind);
+                }
+                self.law.reset(state);
+            }
+            (Restart::Resume, None) => self.law.resume(state),
+            // After SAFE the plant applied zero force: the new law continues from that.
+            (Restart::Resume, Some(kind)) => {
+                self.law.switch_to(kind, state, &state.u_applied);
+                law_switches += 1;
+            }
+            (Restart::No, None) => {}
+            (Restart::No, Some(kind)) => {
+                self.law.switch_to(kind, state, &self.current.law.output.u);
+                law_switches += 1;
+            }
         }
         let mut law = self.law.step(state)?;
         self.restart = Restart::No;
@@ -208,6 +263,8 @@ impl ControllerTick {
             law,
             mode,
             check,
+            kind: self.law.kind(),
+            law_switches,
         };
         Ok(&self.current)
     }
@@ -274,6 +331,30 @@ pub fn telemetry(
         timing: *timing,
         mode: out.mode as u32,
         state_flags: out.state_flags,
+        law: law_id(out.kind) as u32,
+        law_switches: out.law_switches,
+    }
+}
+
+/// The wire's name of a law.
+pub fn law_id(kind: ControllerKind) -> LawId {
+    match kind {
+        ControllerKind::Fsmadrc => LawId::Fsmadrc,
+        ControllerKind::Smadrc => LawId::Smadrc,
+        ControllerKind::Ladrc => LawId::Ladrc,
+        ControllerKind::Pid => LawId::Pid,
+        ControllerKind::Cflc => LawId::Cflc,
+    }
+}
+
+/// The law a wire id names.
+pub fn law_kind(id: LawId) -> ControllerKind {
+    match id {
+        LawId::Fsmadrc => ControllerKind::Fsmadrc,
+        LawId::Smadrc => ControllerKind::Smadrc,
+        LawId::Ladrc => ControllerKind::Ladrc,
+        LawId::Pid => ControllerKind::Pid,
+        LawId::Cflc => ControllerKind::Cflc,
     }
 }
 

@@ -7,7 +7,10 @@ use std::sync::atomic::{AtomicBool, AtomicU64};
 
 use auvms_ipc::EventWait;
 use auvms_runtime::clock::{Clock, MockClock};
-use ipc_types::{CommandMode, ControlCommand, PlantState, StateFlags, Telemetry, CHANNELS};
+use ipc_types::{
+    CommandMode, ControlCommand, ControlRequest, ControlResponse, ControlStatus, LawId, PlantState,
+    StateFlags, Telemetry, CHANNELS,
+};
 
 use super::{Loop, LoopSettings, RunEnd};
 use crate::config::DaemonConfig;
@@ -45,6 +48,9 @@ struct ScriptedPlant<'a> {
     stall_at_state: Option<u64>,
     commands: RefCell<Vec<ControlCommand>>,
     telemetry: RefCell<Vec<Telemetry>>,
+    /// Control requests, each sent once the command of its tick is out, oldest first.
+    requests: RefCell<Vec<(u64, ControlRequest)>>,
+    responses: RefCell<Vec<ControlResponse>>,
 }
 
 /// A stall of three and a half periods.
@@ -60,6 +66,8 @@ impl<'a> ScriptedPlant<'a> {
             stall_at_state: None,
             commands: RefCell::new(Vec::new()),
             telemetry: RefCell::new(Vec::new()),
+            requests: RefCell::new(Vec::new()),
+            responses: RefCell::new(Vec::new()),
         }
     }
 
@@ -118,6 +126,17 @@ impl ControllerIo for ScriptedPlant<'_> {
     fn publish_telemetry(&self, telemetry: &Telemetry) {
         self.telemetry.borrow_mut().push(*telemetry);
     }
+
+    fn serve_control(&self, mut answer: impl FnMut(&ControlRequest) -> ControlResponse) {
+        let last_tick = self.commands.borrow().last().map(|c| c.header.seq);
+        let mut requests = self.requests.borrow_mut();
+        if let Some(&(tick, request)) = requests.first() {
+            if last_tick.is_some_and(|t| t >= tick) {
+                requests.remove(0);
+                self.responses.borrow_mut().push(answer(&request));
+            }
+        }
+    }
 }
 
 /// The mock clock, with the deadlines the loop slept to written down.
@@ -164,6 +183,7 @@ struct Served {
     counters: RunCounters,
     commands: Vec<ControlCommand>,
     telemetry: Vec<Telemetry>,
+    responses: Vec<ControlResponse>,
     /// The deadline of every tick after the first, in order.
     deadlines: Vec<u64>,
 }
@@ -211,6 +231,7 @@ fn serve_one_run(plant: &ScriptedPlant, clock: &MockClock) -> Served {
         first_rejection: None,
         latest_rejection: None,
         events: &events,
+        law_in_effect: config.controller.kind,
     };
     clock.advance_to_ns(plant.states[0].header.publish_time_ns);
     let first = control
@@ -220,6 +241,7 @@ fn serve_one_run(plant: &ScriptedPlant, clock: &MockClock) -> Served {
     let (end, _) = control.run(first, &mut timing, &mut ());
     Served {
         end,
+        responses: plant.responses.borrow().clone(),
         counters: *timing.counters(),
         commands: plant.commands.borrow().clone(),
         telemetry: plant.telemetry.borrow().clone(),
@@ -425,4 +447,45 @@ fn resuming_after_safe_keeps_the_disturbance_estimate_that_a_reset_would_drop() 
             resumed[i]
         );
     }
+}
+
+#[test]
+fn an_operator_switches_the_law_mid_run_and_back_without_going_safe() {
+    const TICKS: u64 = 400;
+    let clock = MockClock::starting_at(0);
+    let plant = ScriptedPlant::new(&clock, plant_states(0..TICKS, steady));
+    let mut unknown = ControlRequest::switch(2, LawId::Pid);
+    unknown.law = 42;
+    *plant.requests.borrow_mut() = vec![
+        (100, ControlRequest::switch(1, LawId::Pid)),
+        (200, unknown),
+        (300, ControlRequest::switch(3, LawId::Fsmadrc)),
+        (350, ControlRequest::status(4)),
+    ];
+    let served = serve_one_run(&plant, &clock);
+    assert_eq!(served.end, RunEnd::Completed);
+    assert_eq!(served.counters.safe_entries, 0);
+    let statuses: Vec<u32> = served.responses.iter().map(|r| r.status).collect();
+    let (ok, unknown_law) = (ControlStatus::Ok as u32, ControlStatus::UnknownLaw as u32);
+    assert_eq!(statuses, [ok, unknown_law, ok, ok]);
+    assert_eq!(
+        served.responses[1].law,
+        LawId::Pid as u32,
+        "the refusal changed nothing"
+    );
+    let law_at = |tick: u64| {
+        let t = served
+            .telemetry
+            .iter()
+            .find(|t| t.header.seq == tick)
+            .unwrap();
+        (LawId::from_u32(t.law).unwrap(), t.law_switches)
+    };
+    assert_eq!(law_at(100), (LawId::Fsmadrc, 0));
+    assert_eq!(law_at(101), (LawId::Pid, 1));
+    assert_eq!(law_at(250), (LawId::Pid, 1));
+    assert_eq!(law_at(301), (LawId::Fsmadrc, 2));
+    let status = &served.responses[3];
+    assert_eq!((status.live, status.safe, status.law_switches), (1, 0, 2));
+    assert_eq!(status.tick, 350);
 }
