@@ -7,9 +7,11 @@
 //!   serialisation, no allocation, no `unsafe`); [`receive_latest`] keeps latest-value
 //!   semantics; [`wait`] blocks for the peer's event to an absolute deadline.
 //! * [`pingpong`]: the bare ping-pong pair the latency bench measures the project against.
+//! * [`bridge`]: the ports of `auvms-bridge`, which stands in for the peer on another host.
 //!
 //! Ports of `ipc::Service` are not `Send`: open them on the thread that uses them.
 
+pub mod bridge;
 pub mod pingpong;
 pub mod ports;
 pub mod services;

@@ -6,6 +6,9 @@
 //! | [`ControllerPorts`] | command, telemetry | state (latest value) | notifies the command event, listens on the state event |
 //! | [`ObserverPorts`] | nothing | telemetry (every sample), state and command (latest value) | nothing: it polls |
 //!
+//! A bridge to another host (`auvms-bridge`) plays the absent peer with the port types of
+//! [`crate::bridge`], one per direction.
+//!
 //! Each holds the node its ports live on, declared last so that it is dropped after them.
 
 use iceoryx2::prelude::*;
