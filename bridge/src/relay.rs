@@ -38,6 +38,10 @@ use crate::{BridgeError, Side};
 
 /// Longest a relay thread waits before it looks at the stop flag again, ns.
 pub const IDLE_POLL_NS: u64 = 100_000_000;
+/// How often the controller's host looks for a tick's telemetry after its command, ns.
+pub const TELEMETRY_FOLLOW_NS: u64 = 100_000;
+/// How long after a command it keeps looking, ns.
+pub const TELEMETRY_FOLLOW_LIMIT_NS: u64 = 20_000_000;
 
 type RingSubscriber = Subscriber<RingChannelHandler<Sample>>;
 
@@ -138,6 +142,12 @@ fn states_out(relay: &Relay, publisher: &Publisher<'static>) -> Result<(), Bridg
 }
 
 /// The controller's host: commands (and the telemetry that follows each) to the link.
+///
+/// Telemetry has no wake-up event (recorders poll), and the controller publishes a tick's
+/// telemetry right after its command. So after a command the thread looks again every
+/// [`TELEMETRY_FOLLOW_NS`] until that tick's telemetry is sent (for at most
+/// [`TELEMETRY_FOLLOW_LIMIT_NS`]), instead of leaving it to the next command: the last tick of
+/// a run has no next command, and a controller that exits takes its unread samples with it.
 fn commands_out(
     relay: &Relay,
     command_publisher: &Publisher<'static>,
@@ -147,19 +157,34 @@ fn commands_out(
     let clock = MonotonicClock::new();
     let mut buffer = Vec::with_capacity(size_of::<Telemetry>());
     let counters = relay.counters;
-    let relay_newest = |buffer: &mut Vec<u8>| {
+    // The tick (command seq) whose telemetry is awaited, and since when.
+    let mut awaited: Option<(u64, u64)> = None;
+    let mut relay_newest = |buffer: &mut Vec<u8>| {
         if let Ok(Some(command)) = reader.latest_command() {
             send(&command, buffer, command_publisher, &counters.command);
+            awaited = Some((command.header.seq, clock.now_ns()));
         }
         let _ = reader.drain_telemetry(|telemetry| {
             send(telemetry, buffer, telemetry_publisher, &counters.telemetry);
+            if awaited.is_some_and(|(tick, _)| telemetry.header.seq >= tick) {
+                awaited = None;
+            }
         });
+        let now = clock.now_ns();
+        match awaited {
+            Some((_, since)) if now.saturating_sub(since) < TELEMETRY_FOLLOW_LIMIT_NS => {
+                now + TELEMETRY_FOLLOW_NS
+            }
+            _ => {
+                awaited = None;
+                now + IDLE_POLL_NS
+            }
+        }
     };
     while !relay.halted() {
         relay_newest(&mut buffer);
         drain_events(reader.command_listener());
-        relay_newest(&mut buffer);
-        let deadline = clock.now_ns() + IDLE_POLL_NS;
+        let deadline = relay_newest(&mut buffer);
         wait_for_notification_until(reader.command_listener(), &clock, deadline);
     }
     Ok(())
