@@ -9,9 +9,11 @@
 //! * [`control`]: the controller's control service (request-response): [`ControlServer`]
 //!   for the daemon, [`ControlClient`] for `auvms ctl`.
 //! * [`pingpong`]: the bare ping-pong pair the latency bench measures the project against.
+//! * [`bridge`]: the ports of `auvms-bridge`, which stands in for the peer on another host.
 //!
 //! Ports of `ipc::Service` are not `Send`: open them on the thread that uses them.
 
+pub mod bridge;
 pub mod control;
 pub mod pingpong;
 pub mod ports;
