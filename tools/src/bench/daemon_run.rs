@@ -69,6 +69,16 @@ pub struct DaemonPlacement<'a> {
 
 /// Runs the plant for `duration` of realtime simulation against a controller started first.
 pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun, DaemonRunError> {
+    run_with_plant_on(placement, placement.prefix, duration)
+}
+
+/// [`run`] with the plant on `plant_prefix` instead of the controller's prefix (something else
+/// carries the messages between the two: the bridge step).
+pub fn run_with_plant_on(
+    placement: &DaemonPlacement,
+    plant_prefix: &str,
+    duration: Duration,
+) -> Result<DaemonRun, DaemonRunError> {
     let dir = binary_dir()?;
     let controller_exe = find(&dir, CONTROLLER_EXE)?;
     let plant_exe = find(&dir, PLANT_EXE)?;
@@ -118,7 +128,7 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
         .arg("serve")
         .arg("--config")
         .arg(&plant_config)
-        .args(["--mode", "realtime", "--prefix", placement.prefix])
+        .args(["--mode", "realtime", "--prefix", plant_prefix])
         .arg("--scenario")
         .arg(&scenario)
         .stdin(Stdio::null())
@@ -173,7 +183,7 @@ fn hlog(metric: Metric) -> String {
 
 /// The folder of the running executable, where cargo puts all the workspace's binaries
 /// (integration tests run from its `deps/` subfolder).
-fn binary_dir() -> Result<PathBuf, DaemonRunError> {
+pub(super) fn binary_dir() -> Result<PathBuf, DaemonRunError> {
     let exe = std::env::current_exe().map_err(|source| DaemonRunError::Io {
         what: "locating",
         path: PathBuf::from("the current executable"),
@@ -186,7 +196,7 @@ fn binary_dir() -> Result<PathBuf, DaemonRunError> {
     })
 }
 
-fn find(dir: &Path, exe: &'static str) -> Result<PathBuf, DaemonRunError> {
+pub(super) fn find(dir: &Path, exe: &'static str) -> Result<PathBuf, DaemonRunError> {
     let path = dir.join(exe);
     if path.is_file() {
         Ok(path)
@@ -198,7 +208,7 @@ fn find(dir: &Path, exe: &'static str) -> Result<PathBuf, DaemonRunError> {
     }
 }
 
-fn log_file(dir: &Path, name: &str) -> Result<std::fs::File, DaemonRunError> {
+pub(super) fn log_file(dir: &Path, name: &str) -> Result<std::fs::File, DaemonRunError> {
     let path = dir.join(name);
     std::fs::File::create(&path).map_err(|source| DaemonRunError::Io {
         what: "creating",
@@ -237,7 +247,7 @@ fn wait_all(
 }
 
 /// SIGTERM (both binaries write their files and exit on it), then reap.
-fn terminate(child: &mut Child) {
+pub(super) fn terminate(child: &mut Child) {
     // SAFETY: signalling our own child by its pid.
     unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
     let _ = child.wait();

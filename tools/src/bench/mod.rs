@@ -9,8 +9,13 @@
 //! 4. the project's round trip (state k published to command k received), from step 2;
 //! 5. compute: one nine-channel step of each controller and one plant step, in-process.
 //!
+//! With `--bridge`, step 2 runs a second time in each round with the plant and the controller
+//! on two service prefixes joined by two `auvms-bridge` processes over Zenoh on loopback
+//! ([`bridge`]), and step 4 reports that round trip next to the shared-memory one.
+//!
 //! With `--load`, steps 1-4 run again with a CPU hog on the other core(s).
 
+pub mod bridge;
 pub mod compute;
 pub mod cyclictest;
 pub mod daemon_run;
@@ -43,6 +48,10 @@ pub struct BenchArgs {
     /// one round per second of `--secs`).
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub rounds: u32,
+    /// Also measure the round trip across two `auvms-bridge` processes (Zenoh on loopback),
+    /// next to the shared-memory round trip, in the same rounds.
+    #[arg(long)]
+    pub bridge: bool,
     /// Print `bench.json` on stdout instead of the table (the table goes to stderr).
     #[arg(long)]
     pub json: bool,
@@ -79,6 +88,8 @@ pub enum BenchError {
     Timer(std::io::Error),
     #[error("daemon step: {0}")]
     Daemon(#[from] daemon_run::DaemonRunError),
+    #[error("bridge step: {0}")]
+    Bridge(#[from] bridge::BridgeBenchError),
     #[error("IPC baseline: {0}")]
     Ipc(#[from] ipc::IpcBenchError),
     #[error("compute step: {0}")]
@@ -158,6 +169,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
         duration,
         rounds,
         cyclictest_installed,
+        bridge: args.bridge,
     };
     steps.run("", &mut figures, &mut warnings)?;
     let mut load = None;
@@ -243,6 +255,8 @@ struct LatencySteps<'a> {
     duration: Duration,
     rounds: u32,
     cyclictest_installed: bool,
+    /// Run the bridge step after the daemon step.
+    bridge: bool,
 }
 
 impl LatencySteps<'_> {
@@ -258,6 +272,7 @@ impl LatencySteps<'_> {
             duration,
             rounds,
             cyclictest_installed,
+            bridge,
         } = *self;
         let under_load = !suffix.is_empty();
         let load_label = if under_load { ", load" } else { "" };
@@ -303,6 +318,32 @@ impl LatencySteps<'_> {
             );
             merge(&mut totals.daemon_wake, &daemon.wake_latency);
             merge(&mut totals.round_trip, &daemon.round_trip);
+
+            if bridge {
+                tracing::info!("{round_label}: daemon across two bridges, {segment:?}");
+                let bridged = bridge::run(
+                    &daemon_run::DaemonPlacement {
+                        controller_cpu: placement.cpu,
+                        plant_cpu: placement.other_cpus[0],
+                        fifo_priority: placement.priority,
+                        work_dir: &out
+                            .join(format!("bridge{suffix}"))
+                            .join(format!("round-{round}")),
+                        prefix: &format!(
+                            "auvms-bench-{}-bridge{suffix}-{round}",
+                            std::process::id()
+                        ),
+                    },
+                    segment,
+                )?;
+                merge(&mut totals.bridge_round_trip, &bridged.daemon.round_trip);
+                for counts in bridged.counts {
+                    // "N lost;" is a stream's gap count ("link ..., lost N times" is not).
+                    if counts.contains(" lost;") || counts.contains("refused") {
+                        note(warnings, Some(format!("bridge{load_label}: {counts}")));
+                    }
+                }
+            }
 
             for (waiting, histogram, lost) in [
                 (
@@ -408,6 +449,17 @@ impl LatencySteps<'_> {
             )
             .compared_with(&id("ipc_event")),
         );
+        if !totals.bridge_round_trip.is_empty() {
+            push(
+                Figure::new(
+                    &id("bridge_round_trip"),
+                    &format!("project round trip via 2 Zenoh bridges{load_label}"),
+                    Kind::RoundTrip,
+                    totals.bridge_round_trip,
+                )
+                .compared_with(&id("round_trip")),
+            );
+        }
         Ok(())
     }
 }
@@ -427,6 +479,8 @@ struct LatencyTotals {
     cyclictest: Histogram<u64>,
     daemon_wake: Histogram<u64>,
     round_trip: Histogram<u64>,
+    /// Empty without `--bridge`.
+    bridge_round_trip: Histogram<u64>,
     ipc_busy_poll: Histogram<u64>,
     busy_poll_lost: u64,
     ipc_event: Histogram<u64>,
@@ -441,6 +495,7 @@ impl LatencyTotals {
             cyclictest: latency_histogram(),
             daemon_wake: latency_histogram(),
             round_trip: latency_histogram(),
+            bridge_round_trip: latency_histogram(),
             ipc_busy_poll: latency_histogram(),
             busy_poll_lost: 0,
             ipc_event: latency_histogram(),
