@@ -75,6 +75,16 @@ pub struct DaemonPlacement<'a> {
 
 /// Runs the plant for `duration` of realtime simulation against a controller started first.
 pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun, DaemonRunError> {
+    run_with_plant_on(placement, placement.prefix, duration)
+}
+
+/// [`run`] with the plant on `plant_prefix` instead of the controller's prefix (something else
+/// carries the messages between the two: the bridge step).
+pub fn run_with_plant_on(
+    placement: &DaemonPlacement,
+    plant_prefix: &str,
+    duration: Duration,
+) -> Result<DaemonRun, DaemonRunError> {
     let controller_exe = sibling_binary(CONTROLLER_BIN)?;
     let plant_exe = sibling_binary(PLANT_BIN)?;
     let work = placement.work_dir;
@@ -123,7 +133,7 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
             .arg("serve")
             .arg("--config")
             .arg(&plant_config)
-            .args(["--mode", "realtime", "--prefix", placement.prefix])
+            .args(["--mode", "realtime", "--prefix", plant_prefix])
             .arg("--scenario")
             .arg(&scenario),
         &work.join("plant.log"),
