@@ -31,6 +31,8 @@ pub struct DaemonConfig {
     pub output_dir: PathBuf,
     pub timing: TimingConfig,
     pub thresholds: Thresholds,
+    /// How the loop waits for a state: bounded spins before the event wait.
+    pub wait: WaitConfig,
     /// A state beyond these is refused as corrupt.
     pub state_bounds: StateBounds,
     pub rt: RtConfig,
@@ -54,6 +56,33 @@ pub struct Thresholds {
     pub plant_silent_ms: u64,
 }
 
+/// How the loop waits for a state before it blocks on the state event.
+///
+/// A blocked controller is woken by the plant's event, which costs an inter-processor wake-up
+/// (tens of us on a VM); polling the state service for a bounded time first answers within
+/// about a microsecond of the publish, at the CPU cost of the spin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WaitConfig {
+    /// realtime: after waking, poll for the state for at most this long before blocking on
+    /// the event, us; 0 never spins. The spin covers `phase_lead_us` plus the plant's own
+    /// wake-up and step, so it costs about that much CPU per tick. Default 0; allowed
+    /// [0, period / 4].
+    pub state_spin_us: u64,
+    /// lockstep: poll (yielding the CPU between polls) for at most this long before blocking
+    /// on the event, us; 0 never spins. Default 2000; allowed [0, 100000].
+    pub lockstep_spin_us: u64,
+}
+
+impl Default for WaitConfig {
+    fn default() -> Self {
+        Self {
+            state_spin_us: 0,
+            lockstep_spin_us: 2000,
+        }
+    }
+}
+
 impl Default for DaemonConfig {
     fn default() -> Self {
         Self {
@@ -64,6 +93,7 @@ impl Default for DaemonConfig {
             output_dir: PathBuf::from("timing"),
             timing: TimingConfig::default(),
             thresholds: Thresholds::default(),
+            wait: WaitConfig::default(),
             state_bounds: StateBounds::default(),
             rt: RtConfig::default(),
             controller: ControllerConfig::default(),
@@ -95,6 +125,19 @@ impl DaemonConfig {
             DEFAULT_CONFIG_TOML,
             Path::new("<embedded auvms-controller.toml>"),
         )
+    }
+
+    /// The RT set-up the loop applies: `rt`, except that a lockstep loop that spins
+    /// (`wait.lockstep_spin_us` > 0) keeps the normal scheduler. Lockstep has no deadline for
+    /// SCHED_FIFO to keep, and a spinning SCHED_FIFO thread would starve the normal-priority
+    /// threads of its core (a recorder draining the telemetry); the normal scheduler preempts
+    /// a spinner for them.
+    pub fn rt_for_mode(&self) -> RtConfig {
+        let mut rt = self.rt.clone();
+        if self.mode == LoopMode::Lockstep && self.wait.lockstep_spin_us > 0 {
+            rt.fifo_priority = 0;
+        }
+        rt
     }
 
     /// Loop period, ns.
@@ -153,6 +196,21 @@ impl ConfigFile for DaemonConfig {
             10.0,
             600_000.0,
         )?;
+        // A spin is a fraction of the period: a SCHED_FIFO thread that spins most of a second
+        // is throttled by the kernel.
+        let period_us = 1e6 / self.rate_hz;
+        check_range(
+            "wait.state_spin_us",
+            self.wait.state_spin_us as f64,
+            0.0,
+            (period_us / 4.0).floor(),
+        )?;
+        check_range(
+            "wait.lockstep_spin_us",
+            self.wait.lockstep_spin_us as f64,
+            0.0,
+            100_000.0,
+        )?;
         self.state_bounds.validate("state_bounds")?;
         self.rt.validate("rt")?;
         self.controller
@@ -169,7 +227,6 @@ impl ConfigFile for DaemonConfig {
         // A tick waits for its state until `state_wait_us` past the plant's tick; the next one
         // wakes `phase_lead_us` before the plant's next tick. Overlapping, every wait would
         // run into the next deadline.
-        let period_us = 1e6 / self.rate_hz;
         let window_us = (t.phase_lead_us + t.state_wait_us) as f64;
         if window_us >= period_us {
             return Err(ConfigError::invalid(
@@ -236,6 +293,17 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(error.contains("controller.sample_period_s"), "{error}");
+    }
+
+    #[test]
+    fn a_state_spin_beyond_a_quarter_period_is_refused_with_its_key() {
+        let error =
+            DaemonConfig::from_toml_str("[wait]\nstate_spin_us = 300\n", Path::new("c.toml"))
+                .unwrap_err()
+                .to_string();
+        assert!(error.contains("wait.state_spin_us"), "{error}");
+        let fitting = "[wait]\nstate_spin_us = 60\n";
+        assert!(DaemonConfig::from_toml_str(fitting, Path::new("c.toml")).is_ok());
     }
 
     #[test]

@@ -78,7 +78,34 @@ pub struct PlantConfig {
     pub command_timeout_ms: f64,
     pub lockstep_wait_ms: u64,
     pub start_delay_ms: u64,
+    /// How the loop waits for commands: bounded spins before the event wait.
+    pub wait: WaitConfig,
     pub rt: RtConfig,
+}
+
+/// How the plant waits for the command answering its state before it blocks on the command
+/// event (an inter-processor wake-up, tens of us on a VM): polling for a bounded time first
+/// takes the command within about a microsecond of its publish, at the CPU cost of the spin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WaitConfig {
+    /// realtime: right after publishing a state, poll for its command for at most this long,
+    /// us, then sleep to the next tick as usual; 0 never spins. A controller that spins for
+    /// the state answers within a few us, which is what the spin costs per tick. Default 0;
+    /// allowed [0, 250] us (a quarter of a 1 ms period).
+    pub command_spin_us: u64,
+    /// lockstep: poll (yielding the CPU between polls) for at most this long before blocking
+    /// on the event, us; 0 never spins. Default 2000; allowed [0, 100000].
+    pub lockstep_spin_us: u64,
+}
+
+impl Default for WaitConfig {
+    fn default() -> Self {
+        Self {
+            command_spin_us: 0,
+            lockstep_spin_us: 2000,
+        }
+    }
 }
 
 impl Default for PlantConfig {
@@ -95,6 +122,7 @@ impl Default for PlantConfig {
             command_timeout_ms: 5.0,
             lockstep_wait_ms: 2000,
             start_delay_ms: 10,
+            wait: WaitConfig::default(),
             rt: RtConfig::default(),
         }
     }
@@ -125,6 +153,18 @@ impl PlantConfig {
         Ok(scenario)
     }
 
+    /// The RT set-up the loop applies: `rt`, except that a lockstep loop that spins
+    /// (`wait.lockstep_spin_us` > 0) keeps the normal scheduler: lockstep has no deadline for
+    /// SCHED_FIFO to keep, and a spinning SCHED_FIFO thread would starve the normal-priority
+    /// threads of its core; the normal scheduler preempts a spinner for them.
+    pub fn rt_for_mode(&self) -> RtConfig {
+        let mut rt = self.rt.clone();
+        if self.mode == LoopMode::Lockstep && self.wait.lockstep_spin_us > 0 {
+            rt.fifo_priority = 0;
+        }
+        rt
+    }
+
     /// The model parameters.
     #[cfg(feature = "simulator")]
     pub fn model(&self) -> Result<plant_sim::ModelParams, ConfigError> {
@@ -152,6 +192,20 @@ impl ConfigFile for PlantConfig {
             600_000.0,
         )?;
         check_range("start_delay_ms", self.start_delay_ms as f64, 0.0, 60_000.0)?;
+        // The plant's period is the scenario's (1 ms for the shipped ones); a spin is a
+        // fraction of it, so that a SCHED_FIFO plant is never near the kernel's RT throttling.
+        check_range(
+            "wait.command_spin_us",
+            self.wait.command_spin_us as f64,
+            0.0,
+            250.0,
+        )?;
+        check_range(
+            "wait.lockstep_spin_us",
+            self.wait.lockstep_spin_us as f64,
+            0.0,
+            100_000.0,
+        )?;
         self.rt.validate("rt")?;
         Ok(())
     }
@@ -185,6 +239,19 @@ mod tests {
         assert!(
             error.contains("p.toml") && error.contains("command_timeout_ms"),
             "{error}"
+        );
+    }
+
+    #[test]
+    fn a_command_spin_beyond_a_quarter_period_is_refused_with_its_key() {
+        let error =
+            PlantConfig::from_toml_str("[wait]\ncommand_spin_us = 400\n", Path::new("p.toml"))
+                .unwrap_err()
+                .to_string();
+        assert!(error.contains("wait.command_spin_us"), "{error}");
+        assert!(
+            PlantConfig::from_toml_str("[wait]\ncommand_spin_us = 50\n", Path::new("p.toml"))
+                .is_ok()
         );
     }
 

@@ -11,7 +11,12 @@
 //!     k > 0:    write the command held (zero force if it is older than command_timeout)
 //!               and advance the plant one period (zero-order hold)
 //!     read state k, publish it (flag RUN_END at k = N) and notify the controller
+//!     realtime, `[wait] command_spin_us` > 0: poll for command k for at most that long
 //! ```
+//!
+//! Every wait for a command may start with a bounded poll of the command service (realtime:
+//! `command_spin_us` right after the publish; lockstep: `lockstep_spin_us`) before it blocks
+//! on the command event.
 //!
 //! Injected faults are not the loop's business: [`serve`] wraps the plant in a
 //! [`FaultyPlant`], which acts when the loop reads.
@@ -89,7 +94,16 @@ pub struct ServeSettings {
     pub lockstep_wait_ns: u64,
     /// realtime: tick 0 is this long after the loop starts, ns.
     pub start_delay_ns: u64,
+    /// realtime: how long to poll for the command right after publishing a state, ns (0: no
+    /// spin).
+    pub command_spin_ns: u64,
+    /// lockstep: how long to poll for the command before blocking, ns (0: no spin).
+    pub lockstep_spin_ns: u64,
 }
+
+/// Polls per microsecond of spin at most: the bound of a spin whose clock does not move (a
+/// mock clock). A poll (a receive and a clock read) takes far longer than 10 ns.
+const SPIN_POLLS_PER_US: u64 = 100;
 
 impl ServeSettings {
     pub fn from_config(config: &PlantConfig, run_id: u64) -> Self {
@@ -99,6 +113,8 @@ impl ServeSettings {
             command_timeout_ns: (config.command_timeout_ms * 1e6).round() as u64,
             lockstep_wait_ns: config.lockstep_wait_ms * 1_000_000,
             start_delay_ns: config.start_delay_ms * 1_000_000,
+            command_spin_ns: config.wait.command_spin_us * 1_000,
+            lockstep_spin_ns: config.wait.lockstep_spin_us * 1_000,
         }
     }
 }
@@ -151,7 +167,7 @@ fn serve_plant<P: Plant>(
     } else {
         config.run_id
     };
-    let rt = rt_setup::apply_to_current_thread(&config.rt, require_rt)?;
+    let rt = rt_setup::apply_to_current_thread(&config.rt_for_mode(), require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
     auvms_runtime::alloc::recycle_on_this_thread();
     let ports = PlantPorts::open(&names, "auvms-plant")?;
@@ -244,6 +260,12 @@ pub fn serve_loop<P: Plant, C: Clock>(
         server.publish_state(seq, mode_flag | timeout_flag | end_flag);
 
         if settings.mode == LoopMode::Realtime {
+            // The controller answers within microseconds when it spins for the state: take
+            // the command before it would cost an event wake-up.
+            if settings.command_spin_ns > 0 && seq < last_seq {
+                let until_ns = clock.now_ns() + settings.command_spin_ns;
+                server.spin_for_answer_to(seq, until_ns, settings.command_spin_ns, false);
+            }
             server.summary.missed_ticks += schedule.advance(clock.now_ns());
         }
     }
@@ -335,10 +357,48 @@ impl<P: Plant, C: Clock> Server<'_, P, C> {
         self.take_command();
     }
 
+    /// Polls for the command answering state `state_seq` until the clock reaches `until_ns`,
+    /// and for at most [`SPIN_POLLS_PER_US`] polls per microsecond of `spin_ns` (a clock that
+    /// does not move ends it too); `yielding` gives up the CPU between polls (lockstep: a
+    /// controller on the same core, or a recorder, may need it), else it spins on the CPU.
+    /// The notifications are left pending: the next wait drains them first. True when the
+    /// answer came.
+    fn spin_for_answer_to(
+        &mut self,
+        state_seq: u64,
+        until_ns: u64,
+        spin_ns: u64,
+        yielding: bool,
+    ) -> bool {
+        let max_polls = spin_ns / 1_000 * SPIN_POLLS_PER_US;
+        for _ in 0..max_polls {
+            self.take_command();
+            if self.inbox.answers(state_seq) {
+                return true;
+            }
+            if self.clock.now_ns() >= until_ns || self.stopped() {
+                return false;
+            }
+            if yielding {
+                std::thread::yield_now();
+            } else {
+                std::hint::spin_loop();
+            }
+        }
+        false
+    }
+
     /// lockstep: waits for the command answering state `state_seq`; after `lockstep_wait`
     /// without one, drops the held command so that the next period has zero force.
     fn wait_for_answer_to(&mut self, state_seq: u64) {
-        let give_up = self.clock.now_ns() + self.settings.lockstep_wait_ns;
+        let now = self.clock.now_ns();
+        let give_up = now + self.settings.lockstep_wait_ns;
+        let spin_ns = self.settings.lockstep_spin_ns;
+        if spin_ns > 0
+            && self.spin_for_answer_to(state_seq, (now + spin_ns).min(give_up), spin_ns, true)
+        {
+            return;
+        }
         let ports = self.ports;
         let listener = ports.command_listener();
         loop {

@@ -234,22 +234,32 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
     let fk = |q: &[f64; ipc_types::CHANNELS]| end_effector.position_ned_m(q);
     let samples = sweep::samples(args.seeds, scenario.seed);
     let started = Instant::now();
-    let mut summaries = Vec::new();
-    for name in args.controller.names() {
-        let config = configs::for_run(kind(name)?, &model, &scenario)?;
-        let results: Vec<Option<metrics::Metrics>> = samples
-            .par_iter()
-            .map(|sample| {
-                let (scenario, config) = perturbed(&scenario, &config, sample);
-                // A run the controller had to put in SAFE diverged (its states were refused).
-                inprocess::run(&model, &scenario, &config)
-                    .ok()
-                    .filter(|trace| !trace.went_safe())
-                    .map(|trace| metrics::compute(&trace, &scenario.actuator_limits, &fk))
-            })
-            .collect();
-        summaries.push(sweep::summarise(name, &results));
-    }
+    let names = args.controller.names();
+    let configs = names
+        .iter()
+        .map(|name| Ok(configs::for_run(kind(name)?, &model, &scenario)?))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    // Every (controller, sample) run in one parallel pool, so that no core idles at the end
+    // of one controller's runs while the other finishes its last.
+    let runs: Vec<(usize, &sweep::Sample)> = (0..names.len())
+        .flat_map(|c| samples.iter().map(move |sample| (c, sample)))
+        .collect();
+    let results: Vec<Option<metrics::Metrics>> = runs
+        .par_iter()
+        .map(|&(c, sample)| {
+            let (scenario, config) = perturbed(&scenario, &configs[c], sample);
+            // A run the controller had to put in SAFE diverged (its states were refused).
+            inprocess::run(&model, &scenario, &config)
+                .ok()
+                .filter(|trace| !trace.went_safe())
+                .map(|trace| metrics::compute(&trace, &scenario.actuator_limits, &fk))
+        })
+        .collect();
+    let summaries: Vec<sweep::ControllerSweep> = names
+        .iter()
+        .zip(results.chunks(samples.len()))
+        .map(|(name, results)| sweep::summarise(name, results))
+        .collect();
     let wall_s = started.elapsed().as_secs_f64();
     if args.json {
         println!(

@@ -84,9 +84,23 @@ pub fn build_report(
         .map(|trace| {
             let metrics = metrics::compute(trace, &scenario.actuator_limits, end_effector);
             let timing = TimingHistograms::from_trace(trace).report(mode, missed_deadlines(trace));
+            let simulated_s = trace
+                .ticks
+                .last()
+                .map_or(0.0, |t| t.sim_time_ns as f64 * 1e-9);
+            let real_time_factor = if trace.sim_wall_s > 0.0 {
+                simulated_s / trace.sim_wall_s
+            } else {
+                0.0
+            };
             (
                 trace.controller.clone(),
-                ControllerReport { metrics, timing },
+                ControllerReport {
+                    metrics,
+                    sim_wall_s: trace.sim_wall_s,
+                    real_time_factor,
+                    timing,
+                },
             )
         })
         .collect();

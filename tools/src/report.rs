@@ -15,6 +15,10 @@ use crate::timing::{Mode, Percentiles, TimingReport};
 pub struct ControllerReport {
     #[serde(flatten)]
     pub metrics: Metrics,
+    /// Wall time of the simulation alone (figures, files and process start-up excluded), s.
+    pub sim_wall_s: f64,
+    /// Simulated time over `sim_wall_s`: how many times faster than real time the run was.
+    pub real_time_factor: f64,
     pub timing: TimingReport,
 }
 
@@ -54,14 +58,14 @@ impl Report {
         out.push_str(
             "| controller | rms pos (m) | max pos (m) | rms att (rad) | rms joint (rad) \
              | max joint (rad) | rms ee (m) | energy (J) | effort (N^2 s) | saturated (%) \
-             | compute p99 (us) | round trip p99 (us) | wake p99 (us) |\n",
+             | compute p99 (us) | round trip p99 (us) | wake p99 (us) | sim wall (s) |\n",
         );
-        out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
         for (name, r) in &self.controllers {
             let m = &r.metrics;
             let _ = writeln!(
                 out,
-                "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.3e} | {:.1} | {} | {} | {} |",
+                "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.3e} | {:.1} | {} | {} | {} | {:.3} ({:.0}x) |",
                 m.rms_pos_error_m,
                 m.max_pos_error_m,
                 m.rms_att_error_rad,
@@ -74,6 +78,8 @@ impl Report {
                 us(r.timing.compute_ns, |p| p.p99),
                 us(r.timing.round_trip_ns, |p| p.p99),
                 us(r.timing.wake_latency_ns, |p| p.p99),
+                r.sim_wall_s,
+                r.real_time_factor,
             );
         }
         out

@@ -26,6 +26,10 @@ pub struct Trace {
     /// the source saw them (empty otherwise); they go to the run's MCAP file.
     pub states: Vec<PlantState>,
     pub commands: Vec<ControlCommand>,
+    /// Wall time of the simulation alone, s: the in-process runner's loop, or over IPC the
+    /// first tick's telemetry to the last one's (no start-up, recording or figures). 0 when
+    /// the source does not know it.
+    pub sim_wall_s: f64,
 }
 
 impl Trace {
@@ -35,6 +39,7 @@ impl Trace {
             ticks,
             states: Vec::new(),
             commands: Vec::new(),
+            sim_wall_s: 0.0,
         }
     }
 

@@ -89,6 +89,12 @@ fn assert_report_schema(report: &Value, mode: &str, controllers: &[&str]) {
                 .unwrap_or_else(|| panic!("{name}.{key} missing: {c}"));
             assert!(v.is_finite() && v >= 0.0, "{name}.{key} = {v}");
         }
+        for key in ["sim_wall_s", "real_time_factor"] {
+            let v = c[key]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{name}.{key} missing: {c}"));
+            assert!(v.is_finite() && v > 0.0, "{name}.{key} = {v}");
+        }
         let d = c["rms_disturbance_error"]
             .as_array()
             .expect("rms_disturbance_error");

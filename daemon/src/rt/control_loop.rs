@@ -4,9 +4,9 @@
 //! every tick:
 //!     wake:     realtime: sleep to the tick's absolute deadline (clock_nanosleep TIMER_ABSTIME);
 //!               the deadlines lie on the plant's tick grid, `phase_lead_us` ahead of it
-//!     receive:  the newest state; if it is not there yet, block on the state event (never
-//!               spin) until it comes or `state_wait_us` past the plant's tick (lockstep: until
-//!               `plant_silent_ms`). A state is refused (and counted) when its header, run id,
+//!     receive:  the newest state; if it is not there yet, poll for it for at most
+//!               `[wait] state_spin_us` (lockstep: `lockstep_spin_us`; 0: no spin), then block on the state event until it comes or `state_wait_us`
+//!               past the plant's tick (lockstep: until `plant_silent_ms`). A state is refused (and counted) when its header, run id,
 //!               sequence number or values are wrong, or its simulated time is off the
 //!               controller's period grid (`boundary::check_state_values`); a refused state is
 //!               no fresh state
@@ -136,7 +136,7 @@ pub fn serve(
         config.thresholds.stale_after_ticks,
     )?;
     let names = ServiceNames::new(&config.service_prefix).map_err(IpcError::from)?;
-    let rt = rt_setup::apply_to_current_thread(&config.rt, options.require_rt)?;
+    let rt = rt_setup::apply_to_current_thread(&config.rt_for_mode(), options.require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
     // iceoryx2's per-loan boxes are recycled on this thread (when the binary installs
     // `RecyclingAllocator`), so the steady-state loop does not touch the heap.
@@ -299,6 +299,9 @@ struct LoopSettings {
     silent_ns: u64,
     /// Ticks without a fresh state before SAFE (`stale_after_ticks`), to name in the log.
     stale_after_ticks: u32,
+    /// How long a wait polls for the state before it blocks on the event (`[wait]`
+    /// `state_spin_us` in realtime, `lockstep_spin_us` in lockstep); 0 never spins.
+    spin_ns: u64,
 }
 
 impl LoopSettings {
@@ -311,9 +314,17 @@ impl LoopSettings {
             state_wait_ns: t.state_wait_us * 1_000,
             silent_ns: t.plant_silent_ms * 1_000_000,
             stale_after_ticks: t.stale_after_ticks,
+            spin_ns: match config.mode {
+                LoopMode::Realtime => config.wait.state_spin_us * 1_000,
+                LoopMode::Lockstep => config.wait.lockstep_spin_us * 1_000,
+            },
         }
     }
 }
+
+/// Polls per microsecond of spin at most: the bound of a spin whose clock does not move (the
+/// mock clock). A poll (a receive and a clock read) takes far longer than 10 ns.
+const SPIN_POLLS_PER_US: u64 = 100;
 
 /// Where a run stands between two ticks.
 struct RunProgress {
@@ -565,7 +576,42 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
                 u64::from(s.stale_after_ticks)
             },
         };
-        self.wait_for_state(wanted, give_up_ns, timing.counters_mut())
+        // Spin for the state first, bounded: realtime only on the schedule (the run's first
+        // tick does not wait), from the wake-up, which lies just before the state is due.
+        let spin_until_ns = match s.mode {
+            LoopMode::Realtime if !scheduled => wake_ns,
+            _ => (wake_ns + s.spin_ns).min(give_up_ns),
+        };
+        self.wait_for_state(wanted, spin_until_ns, give_up_ns, timing.counters_mut())
+    }
+
+    /// Polls for a usable state until the clock reaches `until_ns`, and for at most
+    /// [`SPIN_POLLS_PER_US`] polls per microsecond of the spin (so a clock that does not move
+    /// ends it too). Lockstep yields the CPU between polls: a peer on the same core, or a
+    /// recorder, may need it, and there is no deadline to keep; realtime spins on the CPU.
+    /// Refusals are counted.
+    fn spin_for_state(
+        &mut self,
+        wanted: &Wanted,
+        until_ns: u64,
+        counters: &mut RunCounters,
+    ) -> Option<Incoming> {
+        let max_polls = self.settings.spin_ns / 1_000 * SPIN_POLLS_PER_US;
+        let yielding = self.settings.mode == LoopMode::Lockstep;
+        for _ in 0..max_polls {
+            if let Some(incoming) = self.take(wanted, counters) {
+                return Some(incoming);
+            }
+            if self.clock.now_ns() >= until_ns || self.stopped() {
+                return None;
+            }
+            if yielding {
+                std::thread::yield_now();
+            } else {
+                std::hint::spin_loop();
+            }
+        }
+        None
     }
 
     /// The newest state waiting, if it is one this tick can use; refusals are counted.
@@ -580,7 +626,8 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
         }
     }
 
-    /// The newest usable state, waiting on the state event until `give_up_ns`.
+    /// The newest usable state: polled for until `spin_until_ns` (bounded, see
+    /// [`Self::spin_for_state`]), then waited for on the state event until `give_up_ns`.
     ///
     /// Read first, consume the notifications second: woken by the plant's notification, the
     /// loop answers the state without first spending the syscalls that consume it (they come
@@ -590,9 +637,11 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
     fn wait_for_state(
         &mut self,
         wanted: Wanted,
+        spin_until_ns: u64,
         give_up_ns: u64,
         counters: &mut RunCounters,
     ) -> Incoming {
+        let mut spin = self.settings.spin_ns > 0 && spin_until_ns > self.clock.now_ns();
         loop {
             if let Some(incoming) = self.take(&wanted, counters) {
                 return incoming;
@@ -603,6 +652,11 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             }
             if self.stopped() {
                 return Incoming::Nothing;
+            }
+            if std::mem::take(&mut spin) {
+                if let Some(incoming) = self.spin_for_state(&wanted, spin_until_ns, counters) {
+                    return incoming;
+                }
             }
             let woke = self.io.wait_for_state_until(self.clock, give_up_ns);
             if woke == EventWait::DeadlineReached {

@@ -53,6 +53,35 @@ pub enum DaemonRunError {
     BadLog { path: PathBuf, problem: String },
 }
 
+/// The bounded spins of a realtime run (`[wait] state_spin_us` of the controller,
+/// `[wait] command_spin_us` of the plant), and the controller's `phase_lead_us` that goes with
+/// them; `None` in [`DaemonPlacement::spin`] runs the shipped defaults (no spin).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct Spin {
+    pub phase_lead_us: u64,
+    pub state_spin_us: u64,
+    pub command_spin_us: u64,
+}
+
+impl Spin {
+    /// What the bench measures: wake 20 us before the plant's tick, spin up to 60 us for the
+    /// state (the plant's own wake-up and step land inside it), and the plant spins up to 30 us
+    /// for the answer.
+    pub const BENCH: Self = Self {
+        phase_lead_us: 20,
+        state_spin_us: 60,
+        command_spin_us: 30,
+    };
+}
+
+/// CPU time (user + system) of a process over its whole life, s, and its share of the run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct CpuUse {
+    pub cpu_s: f64,
+    /// `cpu_s` over the run's simulated length, %.
+    pub percent: f64,
+}
+
 /// What the daemon's run measured, ns.
 pub struct DaemonRun {
     /// Controller wake-up minus its deadline.
@@ -61,6 +90,11 @@ pub struct DaemonRun {
     pub round_trip: Histogram<u64>,
     /// The folder with the daemon's own files (`timing.json`, `.hlog`, `.hgrm`).
     pub timing_dir: PathBuf,
+    /// CPU time of each process, start-up included (the same in every variant of the step).
+    pub controller_cpu: CpuUse,
+    pub plant_cpu: CpuUse,
+    /// Deadlines the controller missed (`timing.json`).
+    pub missed_deadlines: u64,
 }
 
 /// Where the step runs: cores, priority, files.
@@ -71,6 +105,18 @@ pub struct DaemonPlacement<'a> {
     /// A fresh folder for the configs and the timing files.
     pub work_dir: &'a Path,
     pub prefix: &'a str,
+    /// Bounded spins for the state and the command; `None`: the shipped defaults.
+    pub spin: Option<Spin>,
+}
+
+/// CPU time (user + system) of this process's children that have been waited for, s.
+fn children_cpu_s() -> f64 {
+    // SAFETY: getrusage writes one rusage struct, which lives on this stack.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: a valid pointer to that struct.
+    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) };
+    let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    s(usage.ru_utime) + s(usage.ru_stime)
 }
 
 /// Runs the plant for `duration` of realtime simulation against a controller started first.
@@ -91,9 +137,22 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
             placement.fifo_priority
         )
     };
-    std::fs::write(&controller_config, rt_table(placement.controller_cpu))
-        .map_err(io("writing", &controller_config))?;
-    std::fs::write(&plant_config, rt_table(placement.plant_cpu))
+    let (controller_spin, plant_spin) = match placement.spin {
+        Some(spin) => (
+            format!(
+                "[thresholds]\nphase_lead_us = {}\n[wait]\nstate_spin_us = {}\n",
+                spin.phase_lead_us, spin.state_spin_us
+            ),
+            format!("[wait]\ncommand_spin_us = {}\n", spin.command_spin_us),
+        ),
+        None => (String::new(), String::new()),
+    };
+    std::fs::write(
+        &controller_config,
+        rt_table(placement.controller_cpu) + &controller_spin,
+    )
+    .map_err(io("writing", &controller_config))?;
+    std::fs::write(&plant_config, rt_table(placement.plant_cpu) + &plant_spin)
         .map_err(io("writing", &plant_config))?;
     let scenario = work.join("scenario.toml");
     std::fs::write(&scenario, scenario_of_length(duration)?).map_err(io("writing", &scenario))?;
@@ -129,7 +188,13 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
         &work.join("plant.log"),
     )?;
     // The plant ends the run; the daemon, started with `--runs 1`, exits right after it.
-    for (process, timeout) in [(&mut plant, duration + GRACE), (&mut controller, GRACE)] {
+    // Each one's CPU time is what the children's total grew by when it was reaped.
+    let mut cpu = [CpuUse::default(); 2];
+    for (i, (process, timeout)) in [(&mut plant, duration + GRACE), (&mut controller, GRACE)]
+        .into_iter()
+        .enumerate()
+    {
+        let before = children_cpu_s();
         let status = process.wait_exit(timeout)?;
         if !status.success() {
             return Err(DaemonRunError::Failed {
@@ -138,13 +203,27 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<DaemonRun,
                 last_line: process.last_log_line(),
             });
         }
+        let cpu_s = children_cpu_s() - before;
+        cpu[i] = CpuUse {
+            cpu_s,
+            percent: 100.0 * cpu_s / duration.as_secs_f64(),
+        };
     }
 
     let timing_dir = latest_run_dir(&timing_root)?;
+    let timing_json = timing_dir.join("timing.json");
+    let missed_deadlines = std::fs::read_to_string(&timing_json)
+        .ok()
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+        .and_then(|json| json["missed_deadlines"].as_u64())
+        .unwrap_or(0);
     Ok(DaemonRun {
         wake_latency: read_interval_log(&timing_dir.join(hlog(Metric::WakeLatency)))?,
         round_trip: read_interval_log(&timing_dir.join(hlog(Metric::RoundTrip)))?,
         timing_dir,
+        controller_cpu: cpu[1],
+        plant_cpu: cpu[0],
+        missed_deadlines,
     })
 }
 

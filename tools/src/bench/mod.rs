@@ -159,13 +159,13 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
         rounds,
         cyclictest_installed,
     };
-    steps.run("", &mut figures, &mut warnings)?;
+    let mut cpu = steps.run("", &mut figures, &mut warnings)?;
     let mut load = None;
     if args.load {
         let hog = load::CpuHog::start(&placement.other_cpus);
         load = Some(hog.describe().to_owned());
         tracing::info!("load: {}", hog.describe());
-        steps.run("_load", &mut figures, &mut warnings)?;
+        cpu.extend(steps.run("_load", &mut figures, &mut warnings)?);
     }
 
     let steps =
@@ -197,7 +197,8 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
         load,
         cyclictest: cyclictest_installed,
     };
-    let report = BenchReport::new(settings, &figures, warnings);
+    let mut report = BenchReport::new(settings, &figures, warnings);
+    report.cpu = cpu;
     report::write_all(&args.out, &report, &figures)?;
     if args.json {
         eprint!("{}", report.table());
@@ -231,7 +232,7 @@ fn rt_shortfall(rt: &RtConfig, guard: &RtGuard) -> Option<String> {
 }
 
 /// Steps 1-4 in `rounds` interleaved segments; `suffix` tells the loaded repetition's
-/// figures apart.
+/// figures apart. Returns the CPU cost of the daemon step's two variants.
 ///
 /// Each round runs every step for `duration / rounds` (timer, cyclictest, daemon, busy-poll,
 /// event-driven), and the figures are the union of the rounds. A machine whose latency drifts
@@ -251,7 +252,7 @@ impl LatencySteps<'_> {
         suffix: &str,
         figures: &mut Vec<Figure>,
         warnings: &mut Vec<String>,
-    ) -> Result<(), BenchError> {
+    ) -> Result<Vec<report::CpuRecord>, BenchError> {
         let Self {
             placement,
             out,
@@ -284,25 +285,42 @@ impl LatencySteps<'_> {
                 }
             }
 
-            tracing::info!("{round_label}: daemon, {segment:?} realtime run");
-            let daemon = daemon_run::run(
-                &daemon_run::DaemonPlacement {
-                    controller_cpu: placement.cpu,
-                    plant_cpu: placement.other_cpus[0],
-                    fifo_priority: placement.priority,
-                    work_dir: &out
-                        .join(format!("daemon{suffix}"))
-                        .join(format!("round-{round}")),
-                    prefix: &format!("auvms-bench-{}-daemon{suffix}-{round}", std::process::id()),
-                },
-                segment,
-            )?;
-            tracing::info!(
-                "{round_label}: daemon timing files in {}",
-                daemon.timing_dir.display()
-            );
-            merge(&mut totals.daemon_wake, &daemon.wake_latency);
-            merge(&mut totals.round_trip, &daemon.round_trip);
+            // The daemon as shipped (event waits), then with the bounded spins.
+            for (spin, name) in [
+                (None, "daemon"),
+                (Some(daemon_run::Spin::BENCH), "daemon_spin"),
+            ] {
+                tracing::info!("{round_label}: {name}, {segment:?} realtime run");
+                let daemon = daemon_run::run(
+                    &daemon_run::DaemonPlacement {
+                        controller_cpu: placement.cpu,
+                        plant_cpu: placement.other_cpus[0],
+                        fifo_priority: placement.priority,
+                        work_dir: &out
+                            .join(format!("{name}{suffix}"))
+                            .join(format!("round-{round}")),
+                        prefix: &format!(
+                            "auvms-bench-{}-{name}{suffix}-{round}",
+                            std::process::id()
+                        ),
+                        spin,
+                    },
+                    segment,
+                )?;
+                tracing::info!(
+                    "{round_label}: {name} timing files in {}",
+                    daemon.timing_dir.display()
+                );
+                let cpu = if spin.is_some() {
+                    merge(&mut totals.round_trip_spin, &daemon.round_trip);
+                    &mut totals.spin_cpu
+                } else {
+                    merge(&mut totals.daemon_wake, &daemon.wake_latency);
+                    merge(&mut totals.round_trip, &daemon.round_trip);
+                    &mut totals.event_cpu
+                };
+                cpu.add(&daemon, segment);
+            }
 
             for (waiting, histogram, lost) in [
                 (
@@ -408,7 +426,53 @@ impl LatencySteps<'_> {
             )
             .compared_with(&id("ipc_event")),
         );
-        Ok(())
+        push(
+            Figure::new(
+                &id("round_trip_spin"),
+                &format!("project round trip, bounded spins{load_label}"),
+                Kind::RoundTrip,
+                totals.round_trip_spin,
+            )
+            .compared_with(&id("ipc_busy_poll")),
+        );
+        Ok(vec![
+            totals.event_cpu.record(id("round_trip"), None),
+            totals
+                .spin_cpu
+                .record(id("round_trip_spin"), Some(daemon_run::Spin::BENCH)),
+        ])
+    }
+}
+
+/// CPU time of one variant of the daemon step, summed over the rounds.
+#[derive(Default)]
+struct CpuTotals {
+    run_s: f64,
+    controller_cpu_s: f64,
+    plant_cpu_s: f64,
+    missed_deadlines: u64,
+}
+
+impl CpuTotals {
+    fn add(&mut self, run: &daemon_run::DaemonRun, segment: Duration) {
+        self.run_s += segment.as_secs_f64();
+        self.controller_cpu_s += run.controller_cpu.cpu_s;
+        self.plant_cpu_s += run.plant_cpu.cpu_s;
+        self.missed_deadlines += run.missed_deadlines;
+    }
+
+    fn record(&self, id: String, spin: Option<daemon_run::Spin>) -> report::CpuRecord {
+        let percent = |cpu_s: f64| 100.0 * cpu_s / self.run_s.max(f64::MIN_POSITIVE);
+        report::CpuRecord {
+            id,
+            spin,
+            run_s: self.run_s,
+            controller_cpu_s: self.controller_cpu_s,
+            controller_percent: percent(self.controller_cpu_s),
+            plant_cpu_s: self.plant_cpu_s,
+            plant_percent: percent(self.plant_cpu_s),
+            missed_deadlines: self.missed_deadlines,
+        }
     }
 }
 
@@ -427,6 +491,9 @@ struct LatencyTotals {
     cyclictest: Histogram<u64>,
     daemon_wake: Histogram<u64>,
     round_trip: Histogram<u64>,
+    round_trip_spin: Histogram<u64>,
+    event_cpu: CpuTotals,
+    spin_cpu: CpuTotals,
     ipc_busy_poll: Histogram<u64>,
     busy_poll_lost: u64,
     ipc_event: Histogram<u64>,
@@ -441,6 +508,9 @@ impl LatencyTotals {
             cyclictest: latency_histogram(),
             daemon_wake: latency_histogram(),
             round_trip: latency_histogram(),
+            round_trip_spin: latency_histogram(),
+            event_cpu: CpuTotals::default(),
+            spin_cpu: CpuTotals::default(),
             ipc_busy_poll: latency_histogram(),
             busy_poll_lost: 0,
             ipc_event: latency_histogram(),

@@ -62,14 +62,37 @@ pub struct BenchReport {
     pub settings: Settings,
     pub figures: Vec<FigureRecord>,
     pub targets: Vec<Target>,
+    /// CPU cost of the daemon step's variants (the event wait, the bounded spins).
+    pub cpu: Vec<CpuRecord>,
     /// Set-up steps that failed (RT not available, ...) and other caveats.
     pub warnings: Vec<String>,
 }
 
+/// What one variant of the daemon step cost in CPU, summed over its rounds.
+#[derive(Debug, Clone, Serialize)]
+pub struct CpuRecord {
+    /// The variant's round-trip figure.
+    pub id: String,
+    /// The spins it ran with; absent: the shipped defaults (event waits only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spin: Option<super::daemon_run::Spin>,
+    /// Simulated (= wall) seconds of realtime run, over all rounds.
+    pub run_s: f64,
+    /// CPU time (user + system) of each process over its life (start-up included), s, and
+    /// as a share of `run_s`, %.
+    pub controller_cpu_s: f64,
+    pub controller_percent: f64,
+    pub plant_cpu_s: f64,
+    pub plant_percent: f64,
+    /// Deadlines the controller missed over the rounds.
+    pub missed_deadlines: u64,
+}
+
 /// `(figure id, baseline id, which percentile, limit)`: the targets.
-const TARGETS: [(&str, &str, &str, f64); 2] = [
+const TARGETS: [(&str, &str, &str, f64); 3] = [
     ("daemon_wake", "timer", "p99", 1.2),
     ("round_trip", "ipc_event", "p50", 1.5),
+    ("round_trip_spin", "ipc_busy_poll", "p50", 2.0),
 ];
 
 impl BenchReport {
@@ -101,6 +124,7 @@ impl BenchReport {
             settings,
             figures: records,
             targets,
+            cpu: Vec::new(),
             warnings,
         }
     }
@@ -147,6 +171,22 @@ impl BenchReport {
                 us(p.p99),
                 us(p.p999),
                 us(p.max)
+            );
+        }
+        for c in &self.cpu {
+            let spin = c.spin.map_or_else(
+                || "event waits".to_owned(),
+                |s| {
+                    format!(
+                        "lead {} us, state spin {} us, command spin {} us",
+                        s.phase_lead_us, s.state_spin_us, s.command_spin_us
+                    )
+                },
+            );
+            let _ = writeln!(
+                out,
+                "cpu {} ({spin}): controller {:.1} %, plant {:.1} % of {:.0} s; {} missed deadlines",
+                c.id, c.controller_percent, c.plant_percent, c.run_s, c.missed_deadlines
             );
         }
         for t in &self.targets {

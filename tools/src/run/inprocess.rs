@@ -16,11 +16,14 @@ pub fn run(
     scenario: &Scenario,
     config: &ControllerConfig,
 ) -> Result<Trace, RunError> {
+    let started = std::time::Instant::now();
     let ticks = auvms_inprocess::run(model, scenario, config).map_err(|e| RunError::Failed {
         controller: config.kind.name().into(),
         reason: e.to_string(),
     })?;
-    Ok(Trace::new(config.kind.name(), ticks))
+    let mut trace = Trace::new(config.kind.name(), ticks);
+    trace.sim_wall_s = started.elapsed().as_secs_f64();
+    Ok(trace)
 }
 
 /// [`super::TraceSource`] running each controller in process with its run config.

@@ -265,7 +265,17 @@ impl TraceSource for Source<'_> {
         // any of another run now that the run is known.
         states.retain(|s| s.header.run_id == run_id);
         commands.retain(|c| c.header.run_id == run_id);
+        // The simulation's own wall time: the first tick's publish to the last one's, on the
+        // CLOCK_MONOTONIC both processes stamp with.
+        let sim_wall_ns = match (ticks.first(), ticks.last()) {
+            (Some(first), Some(last)) => last
+                .header
+                .publish_time_ns
+                .saturating_sub(first.header.publish_time_ns),
+            _ => 0,
+        };
         let mut trace = Trace::new(controller, ticks);
+        trace.sim_wall_s = sim_wall_ns as f64 * 1e-9;
         trace.states = states;
         trace.commands = commands;
         Ok(trace)

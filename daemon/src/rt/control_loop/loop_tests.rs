@@ -45,6 +45,11 @@ struct ScriptedPlant<'a> {
     stall_at_state: Option<u64>,
     commands: RefCell<Vec<ControlCommand>>,
     telemetry: RefCell<Vec<Telemetry>>,
+    /// How far the clock moves per look at the state service (a spinning loop's poll).
+    poll_cost_ns: u64,
+    /// Looks at the state service, and blocking waits for the state event, so far.
+    polls: Cell<u64>,
+    waits: Cell<u64>,
 }
 
 /// A stall of three and a half periods.
@@ -60,6 +65,9 @@ impl<'a> ScriptedPlant<'a> {
             stall_at_state: None,
             commands: RefCell::new(Vec::new()),
             telemetry: RefCell::new(Vec::new()),
+            poll_cost_ns: 0,
+            polls: Cell::new(0),
+            waits: Cell::new(0),
         }
     }
 
@@ -73,6 +81,8 @@ impl<'a> ScriptedPlant<'a> {
 
 impl ControllerIo for ScriptedPlant<'_> {
     fn latest_state(&self) -> Option<PlantState> {
+        self.polls.set(self.polls.get() + 1);
+        self.clock.advance_ns(self.poll_cost_ns);
         let published = self.published();
         if published > self.read.get() {
             self.read.set(published);
@@ -83,6 +93,7 @@ impl ControllerIo for ScriptedPlant<'_> {
     }
 
     fn wait_for_state_until(&self, _clock: &impl Clock, deadline_ns: u64) -> EventWait {
+        self.waits.set(self.waits.get() + 1);
         if self.clock.now_ns() >= deadline_ns {
             return EventWait::DeadlineReached;
         }
@@ -192,7 +203,11 @@ fn controller_tick(config: &DaemonConfig) -> ControllerTick {
 
 /// Serves the run `plant` publishes, from its first state, the way `serve` does.
 fn serve_one_run(plant: &ScriptedPlant, clock: &MockClock) -> Served {
-    let config = DaemonConfig::default();
+    serve_one_run_with(&DaemonConfig::default(), plant, clock)
+}
+
+/// [`serve_one_run`] with `config`.
+fn serve_one_run_with(config: &DaemonConfig, plant: &ScriptedPlant, clock: &MockClock) -> Served {
     let recording = RecordingClock {
         clock,
         deadlines: RefCell::new(Vec::new()),
@@ -201,11 +216,11 @@ fn serve_one_run(plant: &ScriptedPlant, clock: &MockClock) -> Served {
     let progress = AtomicU64::new(0);
     let events = EventLog::start().unwrap();
     let mut control = Loop {
-        settings: LoopSettings::of(&config),
+        settings: LoopSettings::of(config),
         io: plant,
         clock: &recording,
         stop: &stop,
-        tick: controller_tick(&config),
+        tick: controller_tick(config),
         progress: &progress,
         stall_after_ticks: None,
         first_rejection: None,
@@ -425,4 +440,84 @@ fn resuming_after_safe_keeps_the_disturbance_estimate_that_a_reset_would_drop() 
             resumed[i]
         );
     }
+}
+
+/// The default config with a state spin of `spin_us` after waking `lead_us` before the plant's
+/// tick.
+fn spinning(lead_us: u64, spin_us: u64) -> DaemonConfig {
+    let mut config = DaemonConfig::default();
+    config.thresholds.phase_lead_us = lead_us;
+    config.wait.state_spin_us = spin_us;
+    config
+}
+
+const SPIN_TICKS: u64 = 30;
+/// Each poll of the state service moves the mock clock this far.
+const POLL_NS: u64 = 1_000;
+
+#[test]
+fn a_spin_that_covers_the_state_s_arrival_answers_it_without_the_event_wait() {
+    const LEAD_US: u64 = 10;
+    const SPIN_US: u64 = 60;
+    let clock = MockClock::default();
+    let mut plant = ScriptedPlant::new(&clock, plant_states(0..=SPIN_TICKS, steady));
+    plant.poll_cost_ns = POLL_NS;
+    let served = serve_one_run_with(&spinning(LEAD_US, SPIN_US), &plant, &clock);
+
+    assert_eq!(served.end, RunEnd::Completed);
+    assert!(served.commands.iter().all(|c| c.state_seq == c.header.seq));
+    // Every state was polled for, none waited for.
+    assert_eq!(plant.waits.get(), 0, "blocking waits for the state event");
+    // The command goes out within a poll of the state's publish.
+    for c in served.commands.iter().filter(|c| c.header.seq >= 2) {
+        let state_publish_ns = plant_tick_ns(c.state_seq) + PLANT_DELAY_NS;
+        assert!(
+            c.header.publish_time_ns - state_publish_ns <= 2 * POLL_NS,
+            "tick {}: answered {} ns after the publish",
+            c.header.seq,
+            c.header.publish_time_ns - state_publish_ns
+        );
+    }
+}
+
+#[test]
+fn a_spin_ends_at_state_spin_us_and_the_tick_blocks_on_the_event_for_a_later_state() {
+    // The loop wakes 100 us before the plant's tick and the state comes 20 us after it: a
+    // 30 us spin ends long before, and the tick waits for the event as without a spin.
+    const SPIN_US: u64 = 30;
+    let clock = MockClock::default();
+    let mut plant = ScriptedPlant::new(&clock, plant_states(0..=SPIN_TICKS, steady));
+    plant.poll_cost_ns = POLL_NS;
+    let served = serve_one_run_with(&spinning(100, SPIN_US), &plant, &clock);
+
+    assert_eq!(served.end, RunEnd::Completed);
+    assert!(served.commands.iter().all(|c| c.state_seq == c.header.seq));
+    let scheduled_ticks = SPIN_TICKS;
+    assert!(
+        plant.waits.get() >= scheduled_ticks,
+        "{} waits",
+        plant.waits.get()
+    );
+    // At most one poll per microsecond of the spin, and a few looks around the wait.
+    let polls_per_tick = plant.polls.get() / scheduled_ticks;
+    assert!(
+        polls_per_tick <= SPIN_US + 5,
+        "{polls_per_tick} polls per tick for a {SPIN_US} us spin"
+    );
+}
+
+#[test]
+fn a_spin_on_a_clock_that_does_not_move_ends_after_its_poll_count() {
+    const SPIN_US: u64 = 30;
+    let clock = MockClock::default();
+    let plant = ScriptedPlant::new(&clock, plant_states(0..=SPIN_TICKS, steady));
+    let served = serve_one_run_with(&spinning(100, SPIN_US), &plant, &clock);
+
+    assert_eq!(served.end, RunEnd::Completed);
+    assert!(served.commands.iter().all(|c| c.state_seq == c.header.seq));
+    let polls_per_tick = plant.polls.get() / SPIN_TICKS;
+    assert!(
+        polls_per_tick <= SPIN_US * super::SPIN_POLLS_PER_US + 5,
+        "{polls_per_tick} polls per tick"
+    );
 }
