@@ -64,12 +64,13 @@ pub struct Spin {
 }
 
 impl Spin {
-    /// What the bench measures: wake 20 us before the plant's tick, spin up to 60 us for the
-    /// state (the plant's own wake-up and step land inside it), and the plant spins up to 30 us
-    /// for the answer.
+    /// What the bench measures: wake 50 us before the plant's tick (more than the two loops'
+    /// wake-up latencies differ at the median on this VM), spin up to 150 us for the state
+    /// (the plant's own wake-up and step land inside it), and the plant spins up to 30 us for
+    /// the answer.
     pub const BENCH: Self = Self {
-        phase_lead_us: 20,
-        state_spin_us: 60,
+        phase_lead_us: 50,
+        state_spin_us: 150,
         command_spin_us: 30,
     };
 }
