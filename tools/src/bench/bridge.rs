@@ -113,7 +113,9 @@ pub fn run(placement: &DaemonPlacement, duration: Duration) -> Result<BridgeRun,
         && controller_side.log_text().contains("link up"))
     {
         if start.elapsed() > LINK_UP_WITHIN {
-            return Err(BridgeBenchError::NoLink(controller_side.0.log_path().to_owned()));
+            return Err(BridgeBenchError::NoLink(
+                controller_side.0.log_path().to_owned(),
+            ));
         }
         std::thread::sleep(POLL);
     }
