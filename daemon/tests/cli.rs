@@ -1,0 +1,32 @@
+//! The `auvms-controller` binary at its edges: `--print-config` prints the effective config as
+//! TOML that reads back, and a bad value is refused with exit code 2 naming the key.
+//!
+//! Being an integration test of this package, it also makes `cargo test` build the binary that
+//! the end-to-end tests in `tests/` start.
+
+use std::process::Command;
+
+const CONTROLLER: &str = env!("CARGO_BIN_EXE_auvms-controller");
+
+#[test]
+fn print_config_prints_toml_that_reads_back_as_the_daemon_config() {
+    let output = Command::new(CONTROLLER)
+        .args(["--print-config", "--mode", "lockstep"])
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let text = String::from_utf8(output.stdout).unwrap();
+    let config: auvms_daemon::config::DaemonConfig = toml::from_str(&text).unwrap();
+    assert_eq!(config.mode, auvms_runtime::LoopMode::Lockstep);
+}
+
+#[test]
+fn a_bad_service_prefix_exits_2_naming_the_key() {
+    let output = Command::new(CONTROLLER)
+        .args(["--print-config", "--prefix", "bad prefix with spaces"])
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(err.contains("prefix"), "{err}");
+}
