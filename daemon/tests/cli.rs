@@ -14,7 +14,11 @@ fn print_config_prints_toml_that_reads_back_as_the_daemon_config() {
         .args(["--print-config", "--mode", "lockstep"])
         .output()
         .unwrap();
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let text = String::from_utf8(output.stdout).unwrap();
     let config: auvms_daemon::config::DaemonConfig = toml::from_str(&text).unwrap();
     assert_eq!(config.mode, auvms_runtime::LoopMode::Lockstep);
