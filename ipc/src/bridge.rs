@@ -19,7 +19,9 @@
 use iceoryx2::prelude::*;
 use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
 
-use crate::services::{create_node, open_services, port_error, TELEMETRY_BUFFER};
+use crate::services::{
+    create_node, open_services, port_error, LATEST_VALUE_BUFFER, TELEMETRY_BUFFER,
+};
 use crate::{
     publish, receive_latest, IpcError, Listener, Notifier, PublishError, Publisher, ReceiveFailed,
     Subscriber,
@@ -40,6 +42,7 @@ impl PlantHostReader {
             state: s
                 .state
                 .subscriber_builder()
+                .buffer_size(LATEST_VALUE_BUFFER)
                 .create()
                 .map_err(|e| port_error(&names.plant_state(), e))?,
             state_listener: s
@@ -124,6 +127,7 @@ impl ControllerHostReader {
             command: s
                 .command
                 .subscriber_builder()
+                .buffer_size(LATEST_VALUE_BUFFER)
                 .create()
                 .map_err(|e| port_error(&names.controller_command(), e))?,
             command_listener: s
@@ -152,21 +156,8 @@ impl ControllerHostReader {
     }
 
     /// Hands every telemetry sample waiting to `take`, oldest first; returns how many.
-    pub fn drain_telemetry(
-        &self,
-        mut take: impl FnMut(&Telemetry),
-    ) -> Result<usize, ReceiveFailed> {
-        let mut count = 0;
-        loop {
-            match self.telemetry.receive() {
-                Ok(Some(sample)) => {
-                    take(sample.payload());
-                    count += 1;
-                }
-                Ok(None) => return Ok(count),
-                Err(_) => return Err(ReceiveFailed),
-            }
-        }
+    pub fn drain_telemetry(&self, take: impl FnMut(&Telemetry)) -> Result<usize, ReceiveFailed> {
+        crate::ports::drain(&self.telemetry, take)
     }
 }
 

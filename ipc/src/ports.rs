@@ -260,7 +260,10 @@ impl ObserverPorts {
 }
 
 /// Hands every sample waiting on `subscriber` to `take`, oldest first; returns how many.
-fn drain<T>(subscriber: &Subscriber<T>, mut take: impl FnMut(&T)) -> Result<usize, ReceiveFailed>
+pub(crate) fn drain<T>(
+    subscriber: &Subscriber<T>,
+    mut take: impl FnMut(&T),
+) -> Result<usize, ReceiveFailed>
 where
     T: std::fmt::Debug + ZeroCopySend + 'static,
 {
