@@ -1,5 +1,16 @@
 //! What the ADRC family (FSMADRC, SMADRC, LADRC) shares: one observer per channel, corrected
 //! each tick with the measurement and the applied input before a control law reads it.
+//!
+//! Where the input gains come from (`b0_mode`):
+//! * `fixed`, `model`: channel i's observer models `y_i'' = b0_i u_i + xi_i` (eq. 23), `b0`
+//!   constant or `(M(q)^-1)_ii` of the nominal model each tick; everything the other channels'
+//!   inputs do to channel i is part of `xi_i`.
+//! * `decoupled`: the observers work in accelerations. The applied input enters as the
+//!   nominal acceleration it gives, `a = M^-1 u` (so `b0 = 1`), and the laws' outputs are
+//!   accelerations mapped to forces by `u = M a`, with `M` the nominal `M(q)`. What the channels
+//!   do to each other through the inertia is then part of the model, not of `xi`: with the
+//!   payload held, the joints and the hull's attitude are strongly coupled, and with diagonal
+//!   gains the observers must be several times faster than the loops to keep up with it.
 
 use crate::CHANNELS;
 
@@ -17,21 +28,93 @@ pub(crate) struct LawOutput {
     pub k: f64,
 }
 
+/// The nominal inertia `M` at one configuration and its inverse, row-major (kg, kg m, kg m^2
+/// entries in q-coordinates): what `b0_mode = "decoupled"` maps the inputs through.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputCoupling {
+    pub m: [[f64; CHANNELS]; CHANNELS],
+    pub m_inv: [[f64; CHANNELS]; CHANNELS],
+}
+
+impl InputCoupling {
+    fn times(a: &[[f64; CHANNELS]; CHANNELS], v: &[f64; CHANNELS]) -> [f64; CHANNELS] {
+        a.map(|row| row.iter().zip(v).map(|(a, v)| a * v).sum())
+    }
+
+    /// The nominal acceleration of the force `u`, `M^-1 u`.
+    pub fn acceleration(&self, u: &[f64; CHANNELS]) -> [f64; CHANNELS] {
+        Self::times(&self.m_inv, u)
+    }
+
+    /// The force that gives the acceleration `a`, `M a`.
+    pub fn force(&self, a: &[f64; CHANNELS]) -> [f64; CHANNELS] {
+        Self::times(&self.m, a)
+    }
+}
+
 /// The nine observers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct ObserverBank {
     leso: [Leso; CHANNELS],
+    /// The coupling the last step's command was formed with (`decoupled` only): the applied
+    /// input is read back through it.
+    coupling: Option<InputCoupling>,
+    /// The coupling at the configuration of the coming step.
+    next_coupling: Option<InputCoupling>,
+    /// Input gains for the coming step, if they change (`b0_mode = "model"`): the step
+    /// predicts with the gains of the period the applied input acted over, then switches to
+    /// these before its law runs.
+    next_b0: Option<[f64; CHANNELS]>,
 }
 
 impl ObserverBank {
     pub fn new(w_o: &[f64; CHANNELS], b0: &[f64; CHANNELS], h: f64) -> Self {
         Self {
             leso: std::array::from_fn(|i| Leso::new(w_o[i], b0[i], h)),
+            next_b0: None,
+            coupling: None,
+            next_coupling: None,
+        }
+    }
+
+    /// Decouples the inputs through `coupling` from the next step on (see the module docs);
+    /// the observers' `b0` become 1.
+    pub fn set_input_coupling(&mut self, coupling: &InputCoupling) {
+        self.next_coupling = Some(*coupling);
+        self.next_b0 = Some([1.0; CHANNELS]);
+    }
+
+    /// The input as the observers see it: the force, or its nominal acceleration when
+    /// decoupled.
+    fn observed_input(&self, u: &[f64; CHANNELS]) -> [f64; CHANNELS] {
+        match &self.coupling {
+            Some(coupling) => coupling.acceleration(u),
+            None => *u,
+        }
+    }
+
+    /// The input gains from the next step on (see `next_b0`).
+    pub fn set_input_gains(&mut self, b0: &[f64; CHANNELS]) {
+        self.next_b0 = Some(*b0);
+    }
+
+    /// Takes up gains set since the last step at once (before a reset, resume or take-over,
+    /// which have no prediction to make with the old ones).
+    fn apply_input_gains(&mut self) {
+        if let Some(coupling) = self.next_coupling.take() {
+            self.coupling = Some(coupling);
+        }
+        if let Some(b0) = self.next_b0.take() {
+            for (leso, &b) in self.leso.iter_mut().zip(&b0) {
+                leso.set_b0(b);
+            }
         }
     }
 
     /// Bumpless start of every observer (see [`Leso::reset`]).
     pub fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
+        self.apply_input_gains();
+        let u_prev = self.observed_input(u_prev);
         for (i, leso) in self.leso.iter_mut().enumerate() {
             leso.reset(measurement.q[i], u_prev[i]);
         }
@@ -40,6 +123,8 @@ impl ObserverBank {
     /// Re-seats every observer on the measurement, keeping its disturbance estimate (see
     /// [`Leso::resume`]).
     pub fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        self.apply_input_gains();
+        let u_applied = self.observed_input(u_applied);
         for (i, leso) in self.leso.iter_mut().enumerate() {
             leso.resume(measurement.q[i], measurement.qd[i], u_applied[i]);
         }
@@ -59,6 +144,9 @@ impl ObserverBank {
         u_target: &[f64; CHANNELS],
         mut law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
     ) {
+        self.apply_input_gains();
+        let u_applied = self.observed_input(u_applied);
+        let u_target = self.observed_input(u_target);
         for (i, leso) in self.leso.iter_mut().enumerate() {
             let (y, y_dot) = (measurement.q[i], measurement.qd[i]);
             let probe = law(
@@ -93,17 +181,33 @@ impl ObserverBank {
         mut law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
     ) -> Result<ControlOutput, NonFiniteInput> {
         check_inputs(measurement, reference, u_applied)?;
+        // The last period's input as the observers model it, through the coupling it was
+        // commanded under; the law then works with the coupling at this configuration.
+        let observed = self.observed_input(u_applied);
+        let coupling = self.next_coupling.or(self.coupling);
         let mut next = self.leso;
         let mut out = ControlOutput::default();
+        let mut law_u = [0.0; CHANNELS];
         for (i, leso) in next.iter_mut().enumerate() {
             let y = measurement.q[i];
-            let z = leso.update(y, u_applied[i], measurement.periods);
+            let z = leso.update(y, observed[i], measurement.periods);
+            if let Some(b0) = &self.next_b0 {
+                leso.set_b0(b0[i]);
+            }
             let law_output = law(i, leso, &z, &channel_reference(reference, i), y);
-            out.u[i] = limits.clamp(i, law_output.u);
+            law_u[i] = law_output.u;
             let d = &mut out.diagnostics;
             [d.z1[i], d.z2[i], d.z3[i]] = z;
             d.k[i] = law_output.k;
             d.w_o[i] = leso.bandwidth();
+        }
+        // Decoupled, the laws asked for accelerations: `u = M a`.
+        let force = match &coupling {
+            Some(coupling) => coupling.force(&law_u),
+            None => law_u,
+        };
+        for (i, u) in out.u.iter_mut().enumerate() {
+            *u = limits.clamp(i, force[i]);
         }
         let d = &out.diagnostics;
         check_result("observer estimate z1", &d.z1)?;
@@ -111,6 +215,9 @@ impl ObserverBank {
         check_result("observer estimate z3", &d.z3)?;
         check_result("control output", &out.u)?;
         self.leso = next;
+        self.next_b0 = None;
+        self.coupling = coupling;
+        self.next_coupling = None;
         Ok(out)
     }
 }

@@ -7,8 +7,8 @@ use auvms_config::ConfigFile;
 
 use super::config::{ControllerConfig, ControllerKind};
 use super::{
-    Cflc, ControlOutput, Controller, Fsmadrc, Ladrc, Measurement, NonFiniteInput, OutputLimits,
-    Pid, Smadrc,
+    Cflc, ControlOutput, Controller, Fsmadrc, InputCoupling, Ladrc, Measurement, NonFiniteInput,
+    OutputLimits, Pid, Smadrc,
 };
 use crate::reference::ReferenceSample;
 
@@ -88,6 +88,14 @@ impl Controller for AnyController {
         u_target: &[f64; CHANNELS],
     ) {
         dispatch!(self, c => c.take_over(measurement, reference, u_applied, u_target))
+    }
+
+    fn set_input_gains(&mut self, b0: &[f64; CHANNELS]) {
+        dispatch!(self, c => c.set_input_gains(b0))
+    }
+
+    fn set_input_coupling(&mut self, coupling: &InputCoupling) {
+        dispatch!(self, c => c.set_input_coupling(coupling))
     }
 
     fn step(

@@ -116,6 +116,24 @@ const fn per_channel(value: f64) -> [f64; CHANNELS] {
     [value; CHANNELS]
 }
 
+/// Where the ADRC family's input gains `b0` come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum InputGainMode {
+    /// Every tick from the nominal model at the measured configuration, with the payload the
+    /// scenario says the arm holds: `b0_i = (M(q)^-1)_ii` (eq. 16, 24; `crate::input_gain`).
+    Model,
+    /// The nominal model's full inertia: the observers see the inputs' nominal
+    /// accelerations `M(q)^-1 u` and the laws' accelerations become forces through `M(q)`
+    /// (`adrc` module docs). PID and CFLC are unaffected. The default: with the payload held,
+    /// diagonal gains leave the joints and the attitude coupled through the inertia, and the
+    /// loops ring unless the observers run several times faster (docs/results.md).
+    #[default]
+    Decoupled,
+    /// The constant `b0` of the config (the paper's ablation: one configuration, no payload).
+    Fixed,
+}
+
 /// Which law runs, and the gains of all of them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -129,6 +147,16 @@ pub struct ControllerConfig {
     /// Allowed: each in [1e-9, 1e9]. Default [`DEFAULT_B0`].
     #[serde(default = "default_b0")]
     pub b0: [f64; CHANNELS],
+    /// `"decoupled"` (default): the inputs go through the nominal inertia `M(q)`; `"model"`:
+    /// `b0` follows the nominal model's `(M(q)^-1)_ii` every tick; in both the `b0` array is
+    /// unused. `"fixed"`: the `b0` array throughout (the paper's ablation). (A key of its own, not a
+    /// string value of `b0`, which already holds the fixed gains.)
+    #[serde(default)]
+    pub b0_mode: InputGainMode,
+    /// The controller's nominal model file for `b0_mode = "model"` (a model file like the
+    /// plant's). Default: the embedded default model, the same the plant starts from.
+    #[serde(default)]
+    pub nominal_model: Option<std::path::PathBuf>,
     /// Optional extra output limits `|u_i| <= limit_i` (N, N m). The controller clamps to the
     /// tighter of these and the actuator limits its caller passes (the scenario's): asking for
     /// more than the actuator gives is never useful, and a config may restrict further for a
@@ -244,7 +272,8 @@ pub struct FsmadrcGains {
     /// Tuner input range of `e_dot`: `[-e_dot_max, e_dot_max]` (m/s, rad/s). Allowed:
     /// (0, 1e6]. Default 3.
     pub e_dot_max: [f64; CHANNELS],
-    /// Sliding gain range, 1/s. Allowed: `0 <= k_min < k_max <= 1e4`. Default [1, 15].
+    /// Sliding gain range, 1/s. Allowed: `0.5 < k_min < k_max <= 1e4` (Theorem 1 needs
+    /// `k > 1/2`). Default [1, 15].
     pub k_min: [f64; CHANNELS],
     pub k_max: [f64; CHANNELS],
     /// Observer bandwidth range, rad/s. Allowed: `0 < w_o_min < w_o_max <= 1e5`.
@@ -288,7 +317,7 @@ impl FsmadrcGains {
 pub struct SmadrcGains {
     /// Sliding surface slope `c`, 1/s. Allowed: (0, 1e4]. Default 10.
     pub c: [f64; CHANNELS],
-    /// Sliding gain `k`, 1/s (Theorem 1 wants `k > 1/2`). Allowed: [0, 1e4].
+    /// Sliding gain `k`, 1/s. Allowed: (0.5, 1e4] (Theorem 1 needs `k > 1/2`).
     /// Default [`TUNER_K_AT_ZERO_ERROR`].
     pub k: [f64; CHANNELS],
     /// Observer bandwidth, rad/s. Allowed: (0, 1e5]. Default [`TUNER_W_O_AT_ZERO_ERROR`].
@@ -409,6 +438,8 @@ impl ControllerConfig {
             kind,
             sample_period_s: DEFAULT_SAMPLE_PERIOD_S,
             b0: DEFAULT_B0,
+            b0_mode: InputGainMode::default(),
+            nominal_model: None,
             output_limits: None,
             fsmadrc: FsmadrcGains::default(),
             smadrc: shipped_smadrc(),
@@ -436,6 +467,21 @@ impl ControllerConfig {
 fn each(key: &str, values: &[f64; CHANNELS], min: f64, max: f64) -> Result<(), ConfigError> {
     for (i, &v) in values.iter().enumerate() {
         check_range(&format!("{key}[{i}]"), v, min, max)?;
+    }
+    Ok(())
+}
+
+/// The sliding gain's floor: the paper's Theorem 1 bounds the tracking error only for
+/// `k > 1/2`, so a gain at or below it (or a tuner range reaching below it) is refused.
+fn theorem_1(key: &str, k: &[f64; CHANNELS]) -> Result<(), ConfigError> {
+    for (i, &k) in k.iter().enumerate() {
+        if !(k > 0.5 && k <= 1e4) {
+            return Err(ConfigError::invalid(
+                format!("{key}[{i}]"),
+                k,
+                "allowed: (0.5, 1e4] (Theorem 1 needs the sliding gain k > 1/2)",
+            ));
+        }
     }
     Ok(())
 }
@@ -472,7 +518,7 @@ impl ConfigFile for ControllerConfig {
         each("fsmadrc.c", &f.c, f64::MIN_POSITIVE, 1e4)?;
         each("fsmadrc.e_max", &f.e_max, f64::MIN_POSITIVE, 1e6)?;
         each("fsmadrc.e_dot_max", &f.e_dot_max, f64::MIN_POSITIVE, 1e6)?;
-        each("fsmadrc.k_min", &f.k_min, 0.0, 1e4)?;
+        theorem_1("fsmadrc.k_min", &f.k_min)?;
         each("fsmadrc.k_max", &f.k_max, 0.0, 1e4)?;
         increasing("fsmadrc.k_min", &f.k_min, "fsmadrc.k_max", &f.k_max)?;
         each("fsmadrc.w_o_min", &f.w_o_min, f64::MIN_POSITIVE, 1e5)?;
@@ -481,7 +527,7 @@ impl ConfigFile for ControllerConfig {
 
         let s = &self.smadrc;
         each("smadrc.c", &s.c, f64::MIN_POSITIVE, 1e4)?;
-        each("smadrc.k", &s.k, 0.0, 1e4)?;
+        theorem_1("smadrc.k", &s.k)?;
         each("smadrc.w_o", &s.w_o, f64::MIN_POSITIVE, 1e5)?;
 
         let l = &self.ladrc;

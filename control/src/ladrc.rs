@@ -3,7 +3,7 @@
 
 use crate::CHANNELS;
 
-use super::adrc::{LawOutput, ObserverBank};
+use super::adrc::{InputCoupling, LawOutput, ObserverBank};
 use super::config::{ControllerKind, LadrcGains};
 use super::leso::Leso;
 use super::{ControlOutput, Controller, Measurement, NonFiniteInput, OutputLimits};
@@ -33,6 +33,14 @@ impl Ladrc {
 impl Controller for Ladrc {
     fn name(&self) -> &'static str {
         ControllerKind::Ladrc.name()
+    }
+
+    fn set_input_gains(&mut self, b0: &[f64; CHANNELS]) {
+        self.observers.set_input_gains(b0);
+    }
+
+    fn set_input_coupling(&mut self, coupling: &InputCoupling) {
+        self.observers.set_input_coupling(coupling);
     }
 
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {

@@ -129,6 +129,13 @@ impl Leso {
         self.w_o
     }
 
+    /// Sets the nominal input gain `b0` (positive and finite, which the caller guarantees) for
+    /// the next prediction and law. Under `b0_mode = "model"` it follows the configuration and
+    /// the payload every tick (`crate::input_gain`).
+    pub fn set_b0(&mut self, b0: f64) {
+        self.b0 = b0;
+    }
+
     /// Nominal input gain `b0`.
     pub fn b0(&self) -> f64 {
         self.b0

@@ -14,6 +14,7 @@
 //! | [`smadrc`] | [`Fsmadrc`] and the fixed-gain [`Smadrc`] |
 //! | [`ladrc`], [`pid`], [`cflc`] | the ablation and the two baselines (eq. 55) |
 //! | [`config`] | [`ControllerConfig`]: kind, gains, `b0`, limits, validation |
+//! | [`input_gain`] | [`InputGainModel`]: `b0` from the nominal model each tick |
 //! | `any` | [`AnyController`], what the real-time loop holds |
 //!
 //! Contract shared by every law:
@@ -38,6 +39,7 @@ mod any;
 pub mod cflc;
 pub mod config;
 pub mod fuzzy;
+pub mod input_gain;
 pub mod ladrc;
 pub mod leso;
 pub mod pid;
@@ -46,9 +48,11 @@ pub mod sliding;
 pub mod smadrc;
 pub mod tuner;
 
+pub use adrc::InputCoupling;
 pub use any::AnyController;
 pub use cflc::Cflc;
-pub use config::{ControllerConfig, ControllerKind};
+pub use config::{ControllerConfig, ControllerKind, InputGainMode};
+pub use input_gain::{HeldPayload, InputGainModel};
 pub use ladrc::Ladrc;
 pub use leso::Leso;
 pub use pid::Pid;
@@ -152,6 +156,16 @@ pub trait Controller: Send {
         u_applied: &[f64; CHANNELS],
         u_target: &[f64; CHANNELS],
     );
+
+    /// The nominal input gains `b0_i` (positive, finite) from the next step on, for the laws
+    /// that use them (the ADRC family); the others ignore them. The step that follows still
+    /// predicts the last period with the gains it acted under.
+    fn set_input_gains(&mut self, _b0: &[f64; CHANNELS]) {}
+
+    /// The nominal inertia at this step's configuration, through which the ADRC family
+    /// decouples its inputs from the next step on (`b0_mode = "decoupled"`, see
+    /// [`InputCoupling`]); the other laws ignore it.
+    fn set_input_coupling(&mut self, _coupling: &InputCoupling) {}
 
     /// One tick: from the measurement, the reference and the input actually applied over the
     /// last period (after saturation), returns the next input.

@@ -3,7 +3,7 @@
 
 use crate::CHANNELS;
 
-use super::adrc::{LawOutput, ObserverBank};
+use super::adrc::{InputCoupling, LawOutput, ObserverBank};
 use super::config::{ControllerKind, FsmadrcGains, SmadrcGains};
 use super::leso::Leso;
 use super::sliding::SlidingSurface;
@@ -48,6 +48,14 @@ impl Fsmadrc {
 impl Controller for Fsmadrc {
     fn name(&self) -> &'static str {
         ControllerKind::Fsmadrc.name()
+    }
+
+    fn set_input_gains(&mut self, b0: &[f64; CHANNELS]) {
+        self.observers.set_input_gains(b0);
+    }
+
+    fn set_input_coupling(&mut self, coupling: &InputCoupling) {
+        self.observers.set_input_coupling(coupling);
     }
 
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
@@ -107,6 +115,14 @@ impl Smadrc {
 impl Controller for Smadrc {
     fn name(&self) -> &'static str {
         ControllerKind::Smadrc.name()
+    }
+
+    fn set_input_gains(&mut self, b0: &[f64; CHANNELS]) {
+        self.observers.set_input_gains(b0);
+    }
+
+    fn set_input_coupling(&mut self, coupling: &InputCoupling) {
+        self.observers.set_input_coupling(coupling);
     }
 
     fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {

@@ -16,28 +16,27 @@
 //! in a body frame is only `a_c = [-w x v_c; 0]`.
 //!
 //! `M` is the composite-rigid-body mass matrix with the added mass inside (never a lagged
-//! force), `b` the recursive Newton-Euler pass with `zeta' = 0` (McMillan, Orin and McGhee
+//! force; `auvms_model::mass`), `b` the recursive Newton-Euler pass with `zeta' = 0` (McMillan, Orin and McGhee
 //! 1995); `zeta'` comes from a 9x9 Cholesky solve. Everything is on the stack.
 //!
-//! The integrator's stages go through [`AuvmsModel::state_rate`], which builds each
+//! The integrator's stages go through [`Dynamics::state_rate`], which builds each
 //! configuration's transforms once (six `sin_cos`, no body-to-NED products: the water and
 //! gravity vectors are carried down the chain instead), factors `M` once with a fixed-size
-//! Cholesky and returns only `x'`; [`AuvmsModel::evaluate`] adds `q''` and keeps the factor.
+//! `L D L^T` factor and returns only `x'`; [`Dynamics::evaluate`] adds `q''` and keeps the factor.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{Matrix3, SVector, Vector3, Vector6};
 
 use crate::hydro::{vehicle_damping, StripCylinder};
-use crate::kinematics::Attitude;
-use crate::model::payload::PayloadModel;
-use crate::model::{AuvmsModel, BodyInertia, LINKS};
-use crate::spatial::{ang, cross_force, join, lin, Placement};
+use auvms_model::bodies::payload::PayloadModel;
+use auvms_model::bodies::{AuvmsModel, BodyInertia, LINKS};
+use auvms_model::kinematics::Attitude;
+use auvms_model::mass::MassFactor;
+use auvms_model::spatial::{ang, cross_force, join, lin, Placement};
 
-/// Degrees of freedom.
-pub const DOF: usize = 9;
+pub use auvms_model::mass::{q_to_quasi, quasi_to_q, Frames, Matrix9, Vector9, DOF};
+
 /// Length of the integrated state.
 pub const STATE_LEN: usize = 21;
-pub type Matrix9 = SMatrix<f64, DOF, DOF>;
-pub type Vector9 = SVector<f64, DOF>;
 /// `[eta (6), theta (3), nu (6), theta' (3), shedding phases (3)]`.
 pub type StateVector = SVector<f64, STATE_LEN>;
 
@@ -68,18 +67,6 @@ impl Environment<'_> {
         current_ned_m_s: Vector3::new(0.0, 0.0, 0.0),
         payload: None,
     };
-}
-
-/// Where every body is for one configuration.
-#[derive(Debug, Clone, Copy)]
-pub struct Frames {
-    pub attitude: Attitude,
-    /// Body 0 to NED.
-    pub body_to_ned: Matrix3<f64>,
-    /// Link i in its parent (the hull for link 0).
-    pub placements: [Placement; LINKS],
-    /// Each body's frame to NED: hull, links.
-    pub to_ned: [Matrix3<f64>; LINKS + 1],
 }
 
 /// Result of one evaluation of the dynamics.
@@ -132,78 +119,7 @@ impl InputResponse {
     }
 }
 
-/// `M = L D L^T` for the 9x9 mass matrix, `L` unit lower triangular (kept by rows) and `D`
-/// diagonal (kept as reciprocals). Sizes are fixed, so the loops unroll; it replaces
-/// nalgebra's generic column-oriented Cholesky, whose factor-and-solve was a fifth of an
-/// evaluation, and needs no square roots: the factorisation's critical path is one division
-/// per column. `M` is symmetric positive definite exactly when every pivot is positive.
-#[derive(Debug, Clone, Copy)]
-struct MassFactor {
-    l: [[f64; DOF]; DOF],
-    inv_d: [f64; DOF],
-}
-
-// Triangular factor and substitutions are index loops over rows and columns: they read best
-// as the textbook's.
-#[allow(clippy::needless_range_loop)]
-impl MassFactor {
-    /// Factors the lower triangle of `m`; `None` unless `m` is positive definite (a
-    /// non-finite entry fails the pivot test too).
-    #[inline]
-    fn new(m: &Matrix9) -> Option<Self> {
-        let mut l = [[0.0; DOF]; DOF];
-        // `ld[i][k] = L_ik D_k`, so that each entry is one dot product.
-        let mut ld = [[0.0; DOF]; DOF];
-        let mut inv_d = [0.0; DOF];
-        for j in 0..DOF {
-            let mut d = m[(j, j)];
-            for k in 0..j {
-                d -= ld[j][k] * l[j][k];
-            }
-            if d.is_nan() || d <= 0.0 {
-                return None;
-            }
-            let inv = 1.0 / d;
-            inv_d[j] = inv;
-            l[j][j] = 1.0;
-            for i in j + 1..DOF {
-                let mut sum = m[(i, j)];
-                for k in 0..j {
-                    sum -= ld[i][k] * l[j][k];
-                }
-                ld[i][j] = sum;
-                l[i][j] = sum * inv;
-            }
-        }
-        Some(Self { l, inv_d })
-    }
-
-    /// `M^-1 b`: `L y = b`, then `L^T x = D^-1 y`.
-    #[inline]
-    fn solve(&self, b: &Vector9) -> Vector9 {
-        let mut y = [0.0; DOF];
-        for i in 0..DOF {
-            let mut s = b[i];
-            for k in 0..i {
-                s -= self.l[i][k] * y[k];
-            }
-            y[i] = s;
-        }
-        for i in 0..DOF {
-            y[i] *= self.inv_d[i];
-        }
-        // Back substitution by columns of L^T (rows of L): contiguous updates.
-        for i in (0..DOF).rev() {
-            let x = y[i];
-            for k in 0..i {
-                y[k] -= self.l[i][k] * x;
-            }
-        }
-        Vector9::from(y)
-    }
-}
-
-/// One evaluation's results that [`AuvmsModel::evaluate`] needs beyond `x'`.
+/// One evaluation's results that [`Dynamics::evaluate`] needs beyond `x'`.
 struct Stage {
     rate: StateVector,
     zeta_dot: Vector9,
@@ -243,261 +159,58 @@ fn inertial_force(
     f
 }
 
-impl AuvmsModel {
+/// The equations of motion on top of the shared model: what only the simulator needs (bias
+/// forces with hydrodynamics, the state rate, energy and momentum checks).
+pub trait Dynamics {
     /// Frames of the configuration in `x`.
-    pub fn frames(&self, x: &StateVector) -> Frames {
-        let attitude = attitude_of(x);
-        let body_to_ned = attitude.rotation();
-        let placements = self.placements(x);
-        let mut to_ned = [body_to_ned; LINKS + 1];
-        for i in 0..LINKS {
-            to_ned[i + 1] = to_ned[i] * placements[i].rotation;
-        }
-        Frames {
-            attitude,
-            body_to_ned,
-            placements,
-            to_ned,
-        }
-    }
-
-    /// Link i's frame in its parent (the hull for link 0) at the joint angles in `x`.
-    #[inline]
-    fn placements(&self, x: &StateVector) -> [Placement; LINKS] {
-        let joint = |i: usize| x[index::JOINT + i] + self.links[i].theta_offset_rad();
-        let first = Placement {
-            rotation: crate::spatial::rot_z(joint(0)),
-            position: self.mount_m,
-        };
-        [
-            first,
-            self.links[0].child_placement(x[index::JOINT + 1], self.links[1].theta_offset_rad()),
-            self.links[1].child_placement(x[index::JOINT + 2], self.links[2].theta_offset_rad()),
-        ]
-    }
-
-    /// `M(theta)` in quasi-velocities by the composite-rigid-body algorithm.
-    pub fn mass_matrix_quasi(&self, frames: &Frames, payload: Option<&PayloadModel>) -> Matrix9 {
-        self.composite_rigid_body(&frames.placements, payload)
-    }
-
-    /// [`Self::mass_matrix_quasi`] from the placements alone.
-    #[inline]
-    fn composite_rigid_body(
-        &self,
-        placements: &[Placement; LINKS],
-        payload: Option<&PayloadModel>,
-    ) -> Matrix9 {
-        // Composite inertias from the tip down, each built in place (no array of copies).
-        let total = |i: usize| &self.body_inertia(i, payload).total;
-        let third = total(3);
-        let second = total(2) + placements[2].inertia_to_parent(third);
-        let first = total(1) + placements[1].inertia_to_parent(&second);
-        let hull = total(0) + placements[0].inertia_to_parent(&first);
-        let mut m = Matrix9::zeros();
-        m.fixed_view_mut::<6, 6>(0, 0).copy_from(&hull);
-        let joint_columns: [Vector6<f64>; LINKS] = [
-            first.column(5).into_owned(),
-            second.column(5).into_owned(),
-            third.column(5).into_owned(),
-        ];
-        for (k, column) in joint_columns.iter().enumerate() {
-            let i = k + 1;
-            // Force needed to give joint i unit acceleration, carried down the chain.
-            let mut f = *column;
-            let col = 5 + i;
-            m[(col, col)] = f[5];
-            for j in (1..=i).rev() {
-                f = placements[j - 1].force_to_parent(&f);
-                if j > 1 {
-                    m[(5 + j - 1, col)] = f[5];
-                    m[(col, 5 + j - 1)] = f[5];
-                }
-            }
-            for r in 0..6 {
-                m[(r, col)] = f[r];
-                m[(col, r)] = f[r];
-            }
-        }
-        m
-    }
-
+    fn frames_of(&self, x: &StateVector) -> Frames;
     /// Bias forces `b` (everything but `M zeta'`) by recursive Newton-Euler with `zeta' = 0`,
     /// and the links' shedding-phase rates.
-    pub fn bias(
-        &self,
-        frames: &Frames,
-        x: &StateVector,
-        env: &Environment,
-    ) -> (Vector9, Vector3<f64>) {
-        self.newton_euler(&frames.body_to_ned, &frames.placements, x, env)
-    }
-
-    /// [`Self::bias`] from the hull's attitude and the placements. The water's velocity and
-    /// gravity are taken into each body's frame by rotating the parent's vectors, one 3x3
-    /// product per body instead of composing every body's frame to NED.
-    #[inline]
-    fn newton_euler(
-        &self,
-        body_to_ned: &Matrix3<f64>,
-        placements: &[Placement; LINKS],
-        x: &StateVector,
-        env: &Environment,
-    ) -> (Vector9, Vector3<f64>) {
-        let rho = self.water.density_kg_m3;
-        let mut water = body_to_ned.tr_mul(&env.current_ned_m_s);
-        // R^T [0, 0, g]: the third row of R.
-        let mut gravity = Vector3::new(
-            body_to_ned[(2, 0)],
-            body_to_ned[(2, 1)],
-            body_to_ned[(2, 2)],
-        ) * self.water.gravity_m_s2;
-
-        // The hull (body 0): bias acceleration zero.
-        let v0: Vector6<f64> = x.fixed_rows::<6>(index::NU).into_owned();
-        let mut force = [Vector6::zeros(); LINKS + 1];
-        {
-            let vehicle = &self.vehicle;
-            let v_r = Vector6::new(
-                v0[0] - water[0],
-                v0[1] - water[1],
-                v0[2] - water[2],
-                v0[3],
-                v0[4],
-                v0[5],
-            );
-            // eq. (4): weight at the CG (origin), buoyancy at the CB.
-            let weight = gravity * vehicle.mass_kg;
-            let buoyancy = -gravity * (rho * vehicle.displaced_volume_m3);
-            let external = join(
-                &(weight + buoyancy),
-                &vehicle.center_of_buoyancy_m.cross(&buoyancy),
-            ) + vehicle_damping(vehicle, &v_r);
-            force[0] =
-                inertial_force(self.body_inertia(0, env.payload), &v0, None, &water) - external;
-        }
-
-        let mut phase_rate = Vector3::zeros();
-        let (mut v, mut a) = (v0, Vector6::zeros());
-        for i in 1..=LINKS {
-            let p = &placements[i - 1];
-            let rate = x[index::JOINT_RATE + i - 1];
-            // v_i = X v_parent + S qd, a_i = X a_parent + v_i x S qd with S = [0; e_z].
-            v = p.motion_to_child(&v);
-            v[5] += rate;
-            a = if i == 1 {
-                Vector6::zeros()
-            } else {
-                p.motion_to_child(&a)
-            };
-            a[0] += v[1] * rate;
-            a[1] -= v[0] * rate;
-            a[3] += v[4] * rate;
-            a[4] -= v[3] * rate;
-            water = p.rotation.tr_mul(&water);
-            gravity = p.rotation.tr_mul(&gravity);
-
-            let link = &self.links[i - 1];
-            let net_weight = gravity * (link.mass_kg - rho * link.volume_m3);
-            let cylinder = StripCylinder {
-                flow: &self.flow,
-                axis: link.axis,
-                length_m: link.length_m,
-                radius_m: link.radius_m,
-                strips: self.strips_per_link,
-                density_kg_m3: rho,
-                kinematic_viscosity_m2_s: self.water.kinematic_viscosity_m2_s,
-            };
-            let (hydro, rate) = cylinder.load(&v, &water, x[index::PHASE + i - 1]);
-            phase_rate[i - 1] = rate;
-            let mut external = join(&net_weight, &link.centre_m().cross(&net_weight)) + hydro;
-            if i == LINKS {
-                if let Some(p) = env.payload {
-                    let net = gravity * (p.mass_kg - rho * p.volume_m3);
-                    let v_point = lin(&v) + ang(&v).cross(&p.position_m) - water;
-                    let drag = -p.drag_factor * v_point.norm() * v_point;
-                    let total = net + drag;
-                    external += join(&total, &p.position_m.cross(&total));
-                }
-            }
-            force[i] =
-                inertial_force(self.body_inertia(i, env.payload), &v, Some(&a), &water) - external;
-        }
-
-        let mut b = Vector9::zeros();
-        for i in (1..=LINKS).rev() {
-            b[5 + i] = force[i][5];
-            let down = placements[i - 1].force_to_parent(&force[i]);
-            force[i - 1] += down;
-        }
-        b.fixed_rows_mut::<6>(0).copy_from(&force[0]);
-        (b, phase_rate)
-    }
-
-    /// One pass of the dynamics at `x` for `u_q`: transforms, `M`, `b`, one factorisation
-    /// and the solve. `None` when `M` is not positive definite.
-    #[inline(always)]
-    fn stage(&self, x: &StateVector, u_q: &Vector9, env: &Environment) -> Option<Stage> {
-        let attitude = attitude_of(x);
-        let r = attitude.rotation();
-        let placements = self.placements(x);
-        let m = self.composite_rigid_body(&placements, env.payload);
-        let (b, phase_rate) = self.newton_euler(&r, &placements, x, env);
-        let t_theta = attitude.rate_transform();
-        let u_lin = Vector3::new(u_q[0], u_q[1], u_q[2]);
-        let u_ang = Vector3::new(u_q[3], u_q[4], u_q[5]);
-        let mut tau = *u_q;
-        tau.fixed_rows_mut::<3>(0).copy_from(&r.tr_mul(&u_lin));
-        tau.fixed_rows_mut::<3>(3)
-            .copy_from(&t_theta.tr_mul(&u_ang));
-        let mass = MassFactor::new(&m)?;
-        let zeta_dot = mass.solve(&(tau - b));
-
-        let v = Vector3::new(x[index::NU], x[index::NU + 1], x[index::NU + 2]);
-        let w = Vector3::new(x[index::NU + 3], x[index::NU + 4], x[index::NU + 5]);
-        let euler_rates = t_theta * w;
-
-        let mut xd = StateVector::zeros();
-        xd.fixed_rows_mut::<3>(index::ETA).copy_from(&(r * v));
-        xd.fixed_rows_mut::<3>(index::ETA + 3)
-            .copy_from(&euler_rates);
-        for j in 0..LINKS {
-            xd[index::JOINT + j] = x[index::JOINT_RATE + j];
-        }
-        xd.fixed_rows_mut::<9>(index::NU).copy_from(&zeta_dot);
-        xd.fixed_rows_mut::<3>(index::PHASE).copy_from(&phase_rate);
-        Some(Stage {
-            rate: xd,
-            zeta_dot,
-            mass,
-            attitude,
-            body_to_ned: r,
-            rate_transform: t_theta,
-            euler_rates,
-        })
-    }
-
-    /// `x'` for the generalized force `u_q` in q-coordinates, as [`Self::evaluate`] but
+    fn bias(&self, frames: &Frames, x: &StateVector, env: &Environment) -> (Vector9, Vector3<f64>);
+    /// `x'` for the generalized force `u_q` in q-coordinates, as [`Dynamics::evaluate`] but
     /// without `q''` and the input response: what an integration stage needs.
-    pub fn state_rate(
-        &self,
-        x: &StateVector,
-        u_q: &Vector9,
-        env: &Environment,
-    ) -> Option<StateVector> {
-        self.stage(x, u_q, env).map(|s| s.rate)
-    }
-
+    fn state_rate(&self, x: &StateVector, u_q: &Vector9, env: &Environment) -> Option<StateVector>;
     /// `x'` and `q''` for the generalized force `u_q` in q-coordinates (eq. 21: earth-frame
     /// forces, Euler-angle torques, joint torques), mapped to the quasi-velocities by
     /// `tau_zeta = T^T u_q`, `T = diag(R, T_Theta, 1)` (power equivalence). `None` when `M`
     /// is not positive definite (only possible with a non-finite state).
-    pub fn evaluate(
+    fn evaluate(&self, x: &StateVector, u_q: &Vector9, env: &Environment) -> Option<Evaluation>;
+    /// Generalized force of weight and buoyancy in q-coordinates (`-G(q)` of eq. 1): its z
+    /// entry is the net vertical force on the whole system (N, positive down).
+    fn generalized_gravity(&self, q: &[f64; DOF], payload: Option<&PayloadModel>) -> [f64; DOF];
+    /// Kinetic energy of the bodies and of the water they carry, `0.5 zeta^T M zeta`, J
+    /// (the water's share counted at the velocity relative to still water).
+    fn kinetic_energy(&self, x: &StateVector, payload: Option<&PayloadModel>) -> f64;
+    /// Total linear momentum and angular momentum about the NED origin, both in NED, of the
+    /// bodies plus the impulse of the water they carry (Kirchhoff): conserved when no
+    /// external force acts.
+    fn momentum_ned(
         &self,
         x: &StateVector,
-        u_q: &Vector9,
-        env: &Environment,
-    ) -> Option<Evaluation> {
+        payload: Option<&PayloadModel>,
+    ) -> (Vector3<f64>, Vector3<f64>);
+}
+
+/// The configuration `q = [eta; theta]` in `x`.
+#[inline]
+pub fn configuration(x: &StateVector) -> [f64; DOF] {
+    std::array::from_fn(|i| x[index::ETA + i])
+}
+
+impl Dynamics for AuvmsModel {
+    fn frames_of(&self, x: &StateVector) -> Frames {
+        self.frames(&configuration(x))
+    }
+
+    fn bias(&self, frames: &Frames, x: &StateVector, env: &Environment) -> (Vector9, Vector3<f64>) {
+        newton_euler(self, &frames.body_to_ned, &frames.placements, x, env)
+    }
+
+    fn state_rate(&self, x: &StateVector, u_q: &Vector9, env: &Environment) -> Option<StateVector> {
+        stage(self, x, u_q, env).map(|s| s.rate)
+    }
+
+    fn evaluate(&self, x: &StateVector, u_q: &Vector9, env: &Environment) -> Option<Evaluation> {
         let Stage {
             rate,
             zeta_dot,
@@ -506,7 +219,7 @@ impl AuvmsModel {
             body_to_ned: r,
             rate_transform: t_theta,
             euler_rates,
-        } = self.stage(x, u_q, env)?;
+        } = stage(self, x, u_q, env)?;
         let v = Vector3::new(x[index::NU], x[index::NU + 1], x[index::NU + 2]);
         let w = Vector3::new(x[index::NU + 3], x[index::NU + 4], x[index::NU + 5]);
         let v_dot = Vector3::new(zeta_dot[0], zeta_dot[1], zeta_dot[2]);
@@ -533,25 +246,9 @@ impl AuvmsModel {
         })
     }
 
-    /// `M(q)` in q-coordinates, `T^-T M_zeta T^-1`: the paper's `M(q)` of eq. (1), whose
-    /// inverse's diagonal gives `b0_i = (M^-1)_ii` (eq. 23; see `nominal_b0`).
-    pub fn mass_matrix(&self, q: &[f64; DOF], payload: Option<&PayloadModel>) -> Matrix9 {
+    fn generalized_gravity(&self, q: &[f64; DOF], payload: Option<&PayloadModel>) -> [f64; DOF] {
         let x = state_at_rest(q);
-        let frames = self.frames(&x);
-        let m = self.mass_matrix_quasi(&frames, payload);
-        let t_inv = q_to_quasi(&frames);
-        t_inv.transpose() * m * t_inv
-    }
-
-    /// Generalized force of weight and buoyancy in q-coordinates (`-G(q)` of eq. 1): its z
-    /// entry is the net vertical force on the whole system (N, positive down).
-    pub fn generalized_gravity(
-        &self,
-        q: &[f64; DOF],
-        payload: Option<&PayloadModel>,
-    ) -> [f64; DOF] {
-        let x = state_at_rest(q);
-        let frames = self.frames(&x);
+        let frames = self.frames(q);
         let env = Environment {
             current_ned_m_s: Vector3::zeros(),
             payload,
@@ -564,25 +261,20 @@ impl AuvmsModel {
         std::array::from_fn(|i| g[i])
     }
 
-    /// Kinetic energy of the bodies and of the water they carry, `0.5 zeta^T M zeta`, J
-    /// (the water's share counted at the velocity relative to still water).
-    pub fn kinetic_energy(&self, x: &StateVector, payload: Option<&PayloadModel>) -> f64 {
-        let frames = self.frames(x);
-        let m = self.mass_matrix_quasi(&frames, payload);
+    fn kinetic_energy(&self, x: &StateVector, payload: Option<&PayloadModel>) -> f64 {
+        let frames = self.frames_of(x);
+        let m = self.mass_matrix_quasi(&frames.placements, payload);
         let zeta: Vector9 = x.fixed_rows::<9>(index::NU).into_owned();
         0.5 * zeta.dot(&(m * zeta))
     }
 
-    /// Total linear momentum and angular momentum about the NED origin, both in NED, of the
-    /// bodies plus the impulse of the water they carry (Kirchhoff): conserved when no
-    /// external force acts.
-    pub fn momentum_ned(
+    fn momentum_ned(
         &self,
         x: &StateVector,
         payload: Option<&PayloadModel>,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let frames = self.frames(x);
-        let m = self.mass_matrix_quasi(&frames, payload);
+        let frames = self.frames_of(x);
+        let m = self.mass_matrix_quasi(&frames.placements, payload);
         let zeta: Vector9 = x.fixed_rows::<9>(index::NU).into_owned();
         let h = m * zeta;
         let r = frames.body_to_ned;
@@ -591,6 +283,149 @@ impl AuvmsModel {
         let position = Vector3::new(x[index::ETA], x[index::ETA + 1], x[index::ETA + 2]);
         (linear, angular_body + position.cross(&linear))
     }
+}
+
+/// [`Dynamics::bias`] from the hull's attitude and the placements. The water's velocity and
+/// gravity are taken into each body's frame by rotating the parent's vectors, one 3x3
+/// product per body instead of composing every body's frame to NED.
+#[inline]
+fn newton_euler(
+    model: &AuvmsModel,
+    body_to_ned: &Matrix3<f64>,
+    placements: &[Placement; LINKS],
+    x: &StateVector,
+    env: &Environment,
+) -> (Vector9, Vector3<f64>) {
+    let rho = model.water.density_kg_m3;
+    let mut water = body_to_ned.tr_mul(&env.current_ned_m_s);
+    // R^T [0, 0, g]: the third row of R.
+    let mut gravity = Vector3::new(
+        body_to_ned[(2, 0)],
+        body_to_ned[(2, 1)],
+        body_to_ned[(2, 2)],
+    ) * model.water.gravity_m_s2;
+
+    // The hull (body 0): bias acceleration zero.
+    let v0: Vector6<f64> = x.fixed_rows::<6>(index::NU).into_owned();
+    let mut force = [Vector6::zeros(); LINKS + 1];
+    {
+        let vehicle = &model.vehicle;
+        let v_r = Vector6::new(
+            v0[0] - water[0],
+            v0[1] - water[1],
+            v0[2] - water[2],
+            v0[3],
+            v0[4],
+            v0[5],
+        );
+        // eq. (4): weight at the CG (origin), buoyancy at the CB.
+        let weight = gravity * vehicle.mass_kg;
+        let buoyancy = -gravity * (rho * vehicle.displaced_volume_m3);
+        let external = join(
+            &(weight + buoyancy),
+            &vehicle.center_of_buoyancy_m.cross(&buoyancy),
+        ) + vehicle_damping(vehicle, &v_r);
+        force[0] = inertial_force(model.body_inertia(0, env.payload), &v0, None, &water) - external;
+    }
+
+    let mut phase_rate = Vector3::zeros();
+    let (mut v, mut a) = (v0, Vector6::zeros());
+    for i in 1..=LINKS {
+        let p = &placements[i - 1];
+        let rate = x[index::JOINT_RATE + i - 1];
+        // v_i = X v_parent + S qd, a_i = X a_parent + v_i x S qd with S = [0; e_z].
+        v = p.motion_to_child(&v);
+        v[5] += rate;
+        a = if i == 1 {
+            Vector6::zeros()
+        } else {
+            p.motion_to_child(&a)
+        };
+        a[0] += v[1] * rate;
+        a[1] -= v[0] * rate;
+        a[3] += v[4] * rate;
+        a[4] -= v[3] * rate;
+        water = p.rotation.tr_mul(&water);
+        gravity = p.rotation.tr_mul(&gravity);
+
+        let link = &model.links[i - 1];
+        let net_weight = gravity * (link.mass_kg - rho * link.volume_m3);
+        let cylinder = StripCylinder {
+            flow: &model.flow,
+            axis: link.axis,
+            length_m: link.length_m,
+            radius_m: link.radius_m,
+            strips: model.strips_per_link,
+            density_kg_m3: rho,
+            kinematic_viscosity_m2_s: model.water.kinematic_viscosity_m2_s,
+        };
+        let (hydro, rate) = cylinder.load(&v, &water, x[index::PHASE + i - 1]);
+        phase_rate[i - 1] = rate;
+        let mut external = join(&net_weight, &link.centre_m().cross(&net_weight)) + hydro;
+        if i == LINKS {
+            if let Some(p) = env.payload {
+                let net = gravity * (p.mass_kg - rho * p.volume_m3);
+                let v_point = lin(&v) + ang(&v).cross(&p.position_m) - water;
+                let drag = -p.drag_factor * v_point.norm() * v_point;
+                let total = net + drag;
+                external += join(&total, &p.position_m.cross(&total));
+            }
+        }
+        force[i] =
+            inertial_force(model.body_inertia(i, env.payload), &v, Some(&a), &water) - external;
+    }
+
+    let mut b = Vector9::zeros();
+    for i in (1..=LINKS).rev() {
+        b[5 + i] = force[i][5];
+        let down = placements[i - 1].force_to_parent(&force[i]);
+        force[i - 1] += down;
+    }
+    b.fixed_rows_mut::<6>(0).copy_from(&force[0]);
+    (b, phase_rate)
+}
+
+/// One pass of the dynamics at `x` for `u_q`: transforms, `M`, `b`, one factorisation
+/// and the solve. `None` when `M` is not positive definite.
+#[inline(always)]
+fn stage(model: &AuvmsModel, x: &StateVector, u_q: &Vector9, env: &Environment) -> Option<Stage> {
+    let attitude = attitude_of(x);
+    let r = attitude.rotation();
+    let placements = model.placements(&[x[index::JOINT], x[index::JOINT + 1], x[index::JOINT + 2]]);
+    let m = model.mass_matrix_quasi(&placements, env.payload);
+    let (b, phase_rate) = newton_euler(model, &r, &placements, x, env);
+    let t_theta = attitude.rate_transform();
+    let u_lin = Vector3::new(u_q[0], u_q[1], u_q[2]);
+    let u_ang = Vector3::new(u_q[3], u_q[4], u_q[5]);
+    let mut tau = *u_q;
+    tau.fixed_rows_mut::<3>(0).copy_from(&r.tr_mul(&u_lin));
+    tau.fixed_rows_mut::<3>(3)
+        .copy_from(&t_theta.tr_mul(&u_ang));
+    let mass = MassFactor::new(&m)?;
+    let zeta_dot = mass.solve(&(tau - b));
+
+    let v = Vector3::new(x[index::NU], x[index::NU + 1], x[index::NU + 2]);
+    let w = Vector3::new(x[index::NU + 3], x[index::NU + 4], x[index::NU + 5]);
+    let euler_rates = t_theta * w;
+
+    let mut xd = StateVector::zeros();
+    xd.fixed_rows_mut::<3>(index::ETA).copy_from(&(r * v));
+    xd.fixed_rows_mut::<3>(index::ETA + 3)
+        .copy_from(&euler_rates);
+    for j in 0..LINKS {
+        xd[index::JOINT + j] = x[index::JOINT_RATE + j];
+    }
+    xd.fixed_rows_mut::<9>(index::NU).copy_from(&zeta_dot);
+    xd.fixed_rows_mut::<3>(index::PHASE).copy_from(&phase_rate);
+    Some(Stage {
+        rate: xd,
+        zeta_dot,
+        mass,
+        attitude,
+        body_to_ned: r,
+        rate_transform: t_theta,
+        euler_rates,
+    })
 }
 
 /// The hull's attitude in `x`.
@@ -606,26 +441,4 @@ pub fn state_at_rest(q: &[f64; DOF]) -> StateVector {
         x[index::ETA + i] = q[i];
     }
     x
-}
-
-/// `T^-1`: q-coordinate rates to quasi-velocities, `diag(R^T, T_Theta^-1, 1)`.
-pub fn q_to_quasi(frames: &Frames) -> Matrix9 {
-    let mut t_inv = Matrix9::identity();
-    t_inv
-        .fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&frames.body_to_ned.transpose());
-    t_inv
-        .fixed_view_mut::<3, 3>(3, 3)
-        .copy_from(&frames.attitude.rate_transform_inverse());
-    t_inv
-}
-
-/// `T`: quasi-velocities to q-coordinate rates, `diag(R, T_Theta, 1)`.
-pub fn quasi_to_q(frames: &Frames) -> Matrix9 {
-    let mut t = Matrix9::identity();
-    t.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&frames.body_to_ned);
-    t.fixed_view_mut::<3, 3>(3, 3)
-        .copy_from(&frames.attitude.rate_transform());
-    t
 }

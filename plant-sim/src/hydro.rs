@@ -1,59 +1,11 @@
 //! Hydrodynamic loads that are not added mass: the hull's linear plus quadratic damping and
 //! the links' strip-integrated drag and vortex-shedding lift (paper eqs. 6-8, Table 1).
 
-use crate::params::CylinderFlowParams;
 use nalgebra::{Vector3, Vector6};
 
-use crate::model::vehicle::VehicleModel;
-use crate::spatial::{ang, join, lin};
-
-/// Paper Table 1 as a function of the Reynolds number.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CylinderFlow {
-    p: CylinderFlowParams,
-}
-
-/// Cylinder coefficients at one Reynolds number.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FlowCoefficients {
-    pub drag: f64,
-    pub lift: f64,
-    pub strouhal: f64,
-}
-
-impl CylinderFlow {
-    pub fn new(p: &CylinderFlowParams) -> Self {
-        Self { p: p.clone() }
-    }
-
-    /// Subcritical, critical (C_D falling linearly from the subcritical to the
-    /// transcritical value: the drag crisis) or transcritical flow.
-    pub fn coefficients(&self, reynolds: f64) -> FlowCoefficients {
-        let p = &self.p;
-        if reynolds < p.subcritical_reynolds_max {
-            FlowCoefficients {
-                drag: p.drag_coefficient_subcritical,
-                lift: p.lift_coefficient_subcritical,
-                strouhal: p.strouhal_number_subcritical,
-            }
-        } else if reynolds < p.critical_reynolds_max {
-            let s = (reynolds - p.subcritical_reynolds_max)
-                / (p.critical_reynolds_max - p.subcritical_reynolds_max);
-            FlowCoefficients {
-                drag: p.drag_coefficient_subcritical
-                    + s * (p.drag_coefficient_transcritical - p.drag_coefficient_subcritical),
-                lift: p.lift_coefficient_supercritical,
-                strouhal: p.strouhal_number_subcritical,
-            }
-        } else {
-            FlowCoefficients {
-                drag: p.drag_coefficient_transcritical,
-                lift: p.lift_coefficient_supercritical,
-                strouhal: p.strouhal_number_transcritical,
-            }
-        }
-    }
-}
+use auvms_model::bodies::vehicle::VehicleModel;
+pub use auvms_model::flow::{CylinderFlow, FlowCoefficients};
+use auvms_model::spatial::{ang, join, lin};
 
 /// Hull damping on the velocity relative to the water, body frame:
 /// `-(D_L + D_Q |nu_r|) nu_r` (paper eq. 6, linear skin friction plus quadratic drag).

@@ -5,6 +5,7 @@
 //! then report `q`, `q'`, the true `q''` at the end of the period (with the input that was
 //! held) and the true total disturbance `xi_i = q_i'' - b0_i u_i` (eq. 23).
 
+use crate::dynamics::Dynamics;
 use crate::params::ModelParams;
 use auvms_config::ConfigError;
 use auvms_scenario::Scenario;
@@ -94,7 +95,7 @@ impl Simulator {
             .collect();
 
         let mut x = crate::dynamics::state_at_rest(&scenario.initial.q);
-        let frames = derived.frames(&x);
+        let frames = derived.frames_of(&x);
         let zeta = q_to_quasi(&frames) * Vector9::from(scenario.initial.qd);
         x.fixed_rows_mut::<9>(index::NU).copy_from(&zeta);
 
@@ -252,11 +253,13 @@ impl Simulator {
             return;
         }
         if let Some(new) = due {
-            let frames = self.model.frames(&self.x);
-            let old_m = self.model.mass_matrix_quasi(&frames, self.payload());
+            let frames = self.model.frames_of(&self.x);
+            let old_m = self
+                .model
+                .mass_matrix_quasi(&frames.placements, self.payload());
             let new_m = self
                 .model
-                .mass_matrix_quasi(&frames, Some(&self.payloads[new].model));
+                .mass_matrix_quasi(&frames.placements, Some(&self.payloads[new].model));
             let zeta: Vector9 = self.x.fixed_rows::<9>(index::NU).into_owned();
             if let Some(chol) = new_m.cholesky() {
                 let after = chol.solve(&(old_m * zeta));
@@ -287,7 +290,7 @@ impl Simulator {
         // The evaluation already holds this configuration's transforms.
         let qd = match &evaluation {
             Some(e) => e.input_response.quasi_to_q(&zeta),
-            None => quasi_to_q(&self.model.frames(&self.x)) * zeta,
+            None => quasi_to_q(&self.model.frames_of(&self.x)) * zeta,
         };
         let qdd = evaluation.as_ref().map_or(Vector9::zeros(), |e| e.qdd);
         self.first_stage = evaluation.map(|e| (e.state_rate, *applied, e.input_response));
@@ -314,13 +317,9 @@ impl Simulator {
 /// twice its assumed `b0` goes unstable (docs/model.md, docs/results.md).
 fn b0_of(model: &AuvmsModel, q: &[f64; DOF]) -> [f64; DOF] {
     let m = model.mass_matrix(q, None);
-    match m.cholesky() {
-        Some(c) => {
-            let inverse = c.inverse();
-            std::array::from_fn(|i| inverse[(i, i)])
-        }
-        None => std::array::from_fn(|i| 1.0 / m[(i, i)]),
-    }
+    model
+        .input_gains(q, None)
+        .unwrap_or_else(|| std::array::from_fn(|i| 1.0 / m[(i, i)]))
 }
 
 /// The nominal input gains `b0_i = (M(q)^-1)_ii` for the model at configuration `q` (no

@@ -7,6 +7,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use nalgebra::{Matrix6, SMatrix, SVector, Vector3, Vector6};
+use plant_sim::dynamics::Dynamics;
 use plant_sim::dynamics::{index, Environment, StateVector};
 use plant_sim::kinematics::Attitude;
 use plant_sim::model::payload::PayloadModel;
@@ -294,8 +295,8 @@ fn mass_matrix_bias_and_accelerations_match_the_plain_reference_on_random_states
             payload: held,
         };
 
-        let frames = model.frames(&x);
-        let m = model.mass_matrix_quasi(&frames, held);
+        let frames = model.frames_of(&x);
+        let m = model.mass_matrix_quasi(&frames.placements, held);
         let m_ref = reference.mass_matrix(&x);
         worst_m = worst_m.max(max_abs(&(m - m_ref)) / max_abs(&m_ref));
 

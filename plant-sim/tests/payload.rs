@@ -7,6 +7,7 @@ mod common;
 
 use auvms_scenario::PayloadEvent;
 use common::{run_for, still_scenario, ZERO};
+use plant_sim::dynamics::Dynamics;
 use plant_sim::{AuvmsModel, Simulator};
 use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 

@@ -3,7 +3,6 @@
 
 use ipc_types::CHANNELS;
 use nalgebra::Vector3;
-use plant_sim::dynamics::state_at_rest;
 use plant_sim::AuvmsModel;
 use plant_sim::ModelParams;
 
@@ -24,7 +23,7 @@ impl EndEffector {
     /// Chains the placements: hull origin, arm mount in the hull, each link's origin in its
     /// parent, then link 3's far end.
     pub fn position_ned_m(&self, q: &[f64; CHANNELS]) -> [f64; 3] {
-        let frames = self.model.frames(&state_at_rest(q));
+        let frames = self.model.frames(q);
         let mut p = Vector3::new(q[0], q[1], q[2]);
         for (to_ned, placement) in frames.to_ned.iter().zip(&frames.placements) {
             p += to_ned * placement.position;

@@ -5,9 +5,10 @@ use auvms_config::ConfigError;
 use auvms_scenario::Scenario;
 use ipc_types::{PlantState, CHANNELS};
 
-use auvms_control::config::{ControllerConfig, ControllerKind};
+use auvms_control::config::{ControllerConfig, ControllerKind, InputGainMode};
 use auvms_control::reference::{Reference, ReferenceSample};
 use auvms_control::{AnyController, ControlOutput, Controller, Measurement, NonFiniteInput};
+use auvms_control::{HeldPayload, InputGainModel};
 
 /// The control laws and the scenario's reference: all five laws are built from the config at
 /// start-up (each with the config's gains, `b0` and limits), and the one that runs is chosen by
@@ -19,6 +20,11 @@ pub struct ControlLaw {
     /// The index of the law that runs.
     active: usize,
     reference: Reference,
+    /// `b0` from the nominal model each tick (`b0_mode = "model"`), or `None` for the
+    /// config's fixed `b0`.
+    input_gain: Option<InputGainModel>,
+    /// Whether the inputs are decoupled through the nominal inertia (`b0_mode = "decoupled"`).
+    decoupled: bool,
     /// Sequence number of the state the controller last stepped on (or was reset from).
     last_seq: Option<u64>,
 }
@@ -66,8 +72,26 @@ impl ControlLaw {
             laws: [build(a)?, build(b)?, build(c)?, build(d)?, build(e)?],
             active: index_of(config.kind),
             reference: Reference::new(scenario.reference.clone()),
+            input_gain: input_gain_model(config, scenario)?,
+            decoupled: config.b0_mode == InputGainMode::Decoupled,
             last_seq: None,
         })
+    }
+
+    /// The input gains the active law gets before it reads `state` (`b0_mode = "model"`).
+    fn update_input_gains(&mut self, state: &PlantState) {
+        let Some(model) = &mut self.input_gain else {
+            return;
+        };
+        let time_s = reference_time_s(state);
+        let law = &mut self.laws[self.active];
+        if self.decoupled {
+            if let Some(coupling) = model.coupling(&state.q, time_s) {
+                law.set_input_coupling(&coupling);
+            }
+        } else {
+            law.set_input_gains(&model.gains(&state.q, time_s));
+        }
     }
 
     /// The law that runs.
@@ -94,6 +118,7 @@ impl ControlLaw {
         u_last: &[f64; CHANNELS],
     ) {
         self.active = index_of(kind);
+        self.update_input_gains(state);
         let reference = self.reference.sample(reference_time_s(state));
         self.laws[self.active].take_over(
             &measurement(state, 1),
@@ -107,6 +132,7 @@ impl ControlLaw {
     /// Re-initialises the controller from `state` (bumpless: from the measured state and the
     /// force the plant applied last).
     pub fn reset(&mut self, state: &PlantState) {
+        self.update_input_gains(state);
         self.laws[self.active].reset(&measurement(state, 1), &state.u_applied);
         self.last_seq = Some(state.header.seq);
     }
@@ -114,6 +140,7 @@ impl ControlLaw {
     /// Picks up again after an outage within the run, from `state` (see
     /// [`Controller::resume`]).
     pub fn resume(&mut self, state: &PlantState) {
+        self.update_input_gains(state);
         self.laws[self.active].resume(&measurement(state, 1), &state.u_applied);
         self.last_seq = Some(state.header.seq);
     }
@@ -127,6 +154,7 @@ impl ControlLaw {
             .last_seq
             .filter(|&last| seq > last)
             .map_or(1, |last| u32::try_from(seq - last).unwrap_or(u32::MAX));
+        self.update_input_gains(state);
         let output = self.laws[self.active].step(
             &measurement(state, periods),
             &reference,
@@ -135,6 +163,36 @@ impl ControlLaw {
         self.last_seq = Some(seq);
         Ok(LawOutput { reference, output })
     }
+}
+
+/// The nominal model and payload schedule for `b0_mode = "model"`: the config's nominal model
+/// file (or the embedded default) and the scenario's payload events.
+fn input_gain_model(
+    config: &ControllerConfig,
+    scenario: &Scenario,
+) -> Result<Option<InputGainModel>, ConfigError> {
+    if config.b0_mode == InputGainMode::Fixed {
+        return Ok(None);
+    }
+    let params = match &config.nominal_model {
+        Some(path) => auvms_model::load_model(path)?,
+        None => auvms_model::default_model(),
+    };
+    let payloads: Vec<HeldPayload> = scenario
+        .payload
+        .iter()
+        .map(|event| HeldPayload {
+            mass_kg: event.mass_kg,
+            density_kg_m3: event.density_kg_m3,
+            attach_s: event.attach_s,
+            detach_s: event.detach_s.unwrap_or(f64::INFINITY),
+        })
+        .collect();
+    Ok(Some(InputGainModel::new(
+        &params,
+        &payloads,
+        &scenario.initial.q,
+    )))
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! The plant's physical parameters: the model file.
 //!
 //! Every key is SI (m, kg, s, rad) unless its name says otherwise. The defaults are the file
-//! `plant-sim/models/default.toml`, embedded in the plant; `docs/model.md` gives the source of
+//! `model/models/default.toml`, embedded in the plant; `docs/model.md` gives the source of
 //! every value and the quantities derived from them (added mass, damping). [`ModelParams::validate`]
 //! refuses a physically meaningless model (negative mass or length, an inertia that is not
 //! positive definite or not realisable by any mass distribution, NaN) and names the key.

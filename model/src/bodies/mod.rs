@@ -1,6 +1,6 @@
 //! The AUVMS as a set of bodies: the vehicle hull (body 0) and three links (bodies 1-3),
-//! with every coefficient derived once from [`ModelParams`]. The equations of motion that use
-//! them are in [`crate::dynamics`].
+//! with every coefficient derived once from [`ModelParams`]. The mass matrix is in
+//! [`crate::mass`]; the simulator's equations of motion build on both.
 
 pub mod arm;
 pub mod payload;
@@ -9,7 +9,7 @@ pub mod vehicle;
 use crate::params::{ModelParams, WaterParams};
 use nalgebra::{Matrix6, Vector3};
 
-use crate::hydro::CylinderFlow;
+use crate::flow::CylinderFlow;
 use arm::LinkModel;
 use payload::PayloadModel;
 use vehicle::VehicleModel;
@@ -78,7 +78,7 @@ impl AuvmsModel {
     }
 
     /// Inertias of body `i` (0 the hull), the payload counted with the last link.
-    pub(crate) fn body_inertia<'a>(
+    pub fn body_inertia<'a>(
         &'a self,
         i: usize,
         payload: Option<&'a PayloadModel>,
