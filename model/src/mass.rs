@@ -281,6 +281,19 @@ mod tests {
     }
 
     #[test]
+    fn without_water_the_mass_matrix_is_the_rigid_bodies_alone() {
+        let mut params = crate::default_model();
+        params.water.density_kg_m3 = 0.0;
+        let model = AuvmsModel::new(&params);
+        let payload = model.payload(3.25, 2700.0);
+        for i in 0..=LINKS {
+            let body = model.body_inertia(i, Some(&payload));
+            assert_eq!(body.added.abs().max(), 0.0, "body {i} has added mass at density 0");
+            assert_eq!(body.total, body.rigid, "body {i}");
+        }
+    }
+
+    #[test]
     fn a_non_finite_configuration_has_no_input_gains() {
         let model = AuvmsModel::new(&crate::default_model());
         let mut q = [0.0; DOF];

@@ -57,8 +57,10 @@ pub struct VehicleParams {
     /// Centre of buoyancy relative to the centre of gravity, body frame, m. Default
     /// [0, 0, -0.02] (0.02 m above). Allowed: each in [-10, 10].
     pub center_of_buoyancy_m: [f64; 3],
-    /// Added roll inertia as a fraction of the roll inertia, `A_44 = r44 I_xx` (a spheroid has
-    /// none in potential flow). Default 0.3. Allowed: [0, 10].
+    /// Added roll inertia as a fraction of the roll inertia of the displaced water (the hull's
+    /// mass distribution filled with water): `A_44 = r44 I_xx rho V / m`, which is
+    /// remus100.py's `r44 I_xx` for a neutrally buoyant hull and zero without water (a spheroid
+    /// has none in potential flow). Default 0.3. Allowed: [0, 10].
     pub roll_added_inertia_ratio: f64,
     /// Quadratic drag coefficient of the box, used on all faces. Default 1.1. Allowed: [0, 10].
     pub drag_coefficient: f64,
@@ -108,7 +110,9 @@ pub struct LinkParams {
     /// Cylinder radius, m: buoyancy `rho g pi r^2 L`, added mass and drag. Defaults
     /// 0.08759..., 0.03272..., 0.03272... (neutrally buoyant). Allowed: (0, 1].
     pub radius_m: f64,
-    /// Added mass along the link's axis as a fraction of its mass. Default 0.1.
+    /// Added mass along the link's axis as a fraction of the displaced water's mass `rho V`
+    /// (for the neutrally buoyant default links the same as a fraction of the link's mass;
+    /// zero without water). Default 0.1.
     /// Allowed: [0, 10].
     pub axial_added_mass_ratio: f64,
 }

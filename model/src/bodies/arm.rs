@@ -63,7 +63,7 @@ impl LinkModel {
         let volume = std::f64::consts::PI * r * r * length;
         let displaced = rho * volume;
         let added_local = Matrix6::from_diagonal(&Vector6::new(
-            p.axial_added_mass_ratio * m,
+            p.axial_added_mass_ratio * displaced,
             displaced,
             displaced,
             0.0,

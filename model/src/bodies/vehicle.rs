@@ -60,7 +60,9 @@ impl VehicleModel {
             fluid_mass * k1,
             fluid_mass * k2,
             fluid_mass * k2,
-            p.roll_added_inertia_ratio * inertia[(0, 0)],
+            // Scaled by the displaced water's mass over the hull's, so that it is zero without
+            // water and unchanged for a neutrally buoyant hull.
+            p.roll_added_inertia_ratio * inertia[(0, 0)] * fluid_mass / p.mass_kg,
             k_prime * fluid_iy,
             k_prime * fluid_iy,
         ));
