@@ -288,7 +288,11 @@ mod tests {
         let payload = model.payload(3.25, 2700.0);
         for i in 0..=LINKS {
             let body = model.body_inertia(i, Some(&payload));
-            assert_eq!(body.added.abs().max(), 0.0, "body {i} has added mass at density 0");
+            assert_eq!(
+                body.added.abs().max(),
+                0.0,
+                "body {i} has added mass at density 0"
+            );
             assert_eq!(body.total, body.rigid, "body {i}");
         }
     }

@@ -3,6 +3,10 @@
 //! discretisation `x <- m + exp(-mu h)(x - m) + sigma sqrt(1 - exp(-2 mu h)) N(0, 1)`, then
 //! clamped to `[m - bound, m + bound]` (speed also to >= 0).
 //!
+//! The simulator holds the velocity over each period for the drag, and the water's
+//! acceleration across it, `(v[k+1] - v[k]) / h`, for the force accelerating water puts on
+//! the bodies (`crate::dynamics`): the process is drawn one period ahead.
+//!
 //! Conventions (`auvms_scenario::CurrentSpec`): the NED velocity is
 //! `V [cos(el) cos(hd), cos(el) sin(hd), sin(el)]`, heading the direction the water flows
 //! towards, clockwise from north, elevation positive down.
@@ -46,12 +50,16 @@ impl GaussMarkovState {
 /// The current over a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OceanCurrent {
-    speed_m_s: f64,
-    heading_deg: f64,
-    elevation_deg: f64,
-    /// The NED velocity of the three above, formed once per period: the simulator asks for
-    /// it twice a period and it costs two `sin_cos`.
+    /// `[speed m/s, heading deg, elevation deg]` over this period.
+    polar: [f64; 3],
+    /// Its NED velocity, formed once per period: the simulator asks for it twice a period
+    /// and it costs two `sin_cos`.
     velocity_ned_m_s: Vector3<f64>,
+    /// The same over the next period (the random states hold it).
+    next_polar: [f64; 3],
+    next_velocity_ned_m_s: Vector3<f64>,
+    /// The control period, s.
+    step_s: f64,
     random: Option<[GaussMarkovState; 3]>,
     rng: Rng,
 }
@@ -66,38 +74,54 @@ impl OceanCurrent {
                 GaussMarkovState::new(spec.elevation_deg, &gm.elevation, step_s, f64::NEG_INFINITY),
             ]
         });
-        Self {
-            speed_m_s: spec.speed_m_s,
-            heading_deg: spec.heading_deg,
-            elevation_deg: spec.elevation_deg,
-            velocity_ned_m_s: polar_to_ned(spec.speed_m_s, spec.heading_deg, spec.elevation_deg),
+        let polar = [spec.speed_m_s, spec.heading_deg, spec.elevation_deg];
+        let velocity = polar_to_ned(polar[0], polar[1], polar[2]);
+        let mut current = Self {
+            polar,
+            velocity_ned_m_s: velocity,
+            next_polar: polar,
+            next_velocity_ned_m_s: velocity,
+            step_s,
             random,
             rng: Rng::new(seed),
-        }
+        };
+        current.draw_next();
+        current
     }
 
-    /// Moves the random states one period on (nothing when the current is constant).
-    pub fn advance(&mut self) {
+    /// Moves the random states one period on, into the next period's values (nothing when
+    /// the current is constant).
+    fn draw_next(&mut self) {
         if let Some(states) = &mut self.random {
             for s in states.iter_mut() {
                 s.advance(&mut self.rng);
             }
-            self.speed_m_s = states[0].value;
-            self.heading_deg = states[1].value;
-            self.elevation_deg = states[2].value;
-            self.velocity_ned_m_s =
-                polar_to_ned(self.speed_m_s, self.heading_deg, self.elevation_deg);
+            self.next_polar = [states[0].value, states[1].value, states[2].value];
+            self.next_velocity_ned_m_s =
+                polar_to_ned(self.next_polar[0], self.next_polar[1], self.next_polar[2]);
         }
+    }
+
+    /// Moves one period on.
+    pub fn advance(&mut self) {
+        self.polar = self.next_polar;
+        self.velocity_ned_m_s = self.next_velocity_ned_m_s;
+        self.draw_next();
     }
 
     /// `[speed m/s, heading deg, elevation deg]` now.
     pub fn polar(&self) -> [f64; 3] {
-        [self.speed_m_s, self.heading_deg, self.elevation_deg]
+        self.polar
     }
 
-    /// The water's velocity in NED, m/s.
+    /// The water's velocity in NED over this period, m/s.
     pub fn velocity_ned_m_s(&self) -> Vector3<f64> {
         self.velocity_ned_m_s
+    }
+
+    /// The water's acceleration in NED across this period, `(v[k+1] - v[k]) / h`, m/s^2.
+    pub fn acceleration_ned_m_s2(&self) -> Vector3<f64> {
+        (self.next_velocity_ned_m_s - self.velocity_ned_m_s) / self.step_s
     }
 }
 

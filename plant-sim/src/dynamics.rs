@@ -9,11 +9,14 @@
 //!
 //! `f_i = I_i a_i + v_i x* I_i v_i + A_i (a_i - a_c,i) + v_r,i x* A_i v_r,i - f_ext,i`
 //!
-//! with `f_ext` the damping, drag, lift (eqs. 6-8), weight and buoyancy (eq. 4). The rigid
-//! terms use the absolute velocity; for a current that is uniform and constant over the step
-//! this equals Fossen's `C_RB(nu_r) nu_r` form (his Property 8.1) and is exact for any other.
-//! The current is held constant over each control period, so the water's acceleration seen
-//! in a body frame is only `a_c = [-w x v_c; 0]`.
+//! with `f_ext` the damping, drag, lift (eqs. 6-8), weight and buoyancy (eq. 4) and the
+//! Froude-Krylov force of accelerating water, `rho V_i a_w` at the body's centre of buoyancy.
+//! The rigid terms use the absolute velocity; for a current that is uniform and constant this
+//! equals Fossen's `C_RB(nu_r) nu_r` form (his Property 8.1) and is exact for any other. The
+//! current's velocity is held over each control period for the drag, and its acceleration
+//! `a_w` (NED, `crate::current`) across the period enters in the body frames: the water's
+//! acceleration seen in a body frame is `a_c = [R^T a_w - w x v_c; 0]`, so a changing current
+//! pushes each body with `(rho V_i + A_i) a_w`.
 //!
 //! `M` is the composite-rigid-body mass matrix with the added mass inside (never a lagged
 //! force; `auvms_model::mass`), `b` the recursive Newton-Euler pass with `zeta' = 0` (McMillan, Orin and McGhee
@@ -59,12 +62,15 @@ pub mod index {
 pub struct Environment<'a> {
     /// Water velocity in NED, m/s.
     pub current_ned_m_s: Vector3<f64>,
+    /// Water acceleration in NED (the current's time derivative), m/s^2.
+    pub current_accel_ned_m_s2: Vector3<f64>,
     pub payload: Option<&'a PayloadModel>,
 }
 
 impl Environment<'_> {
     pub const STILL: Environment<'static> = Environment {
         current_ned_m_s: Vector3::new(0.0, 0.0, 0.0),
+        current_accel_ned_m_s2: Vector3::new(0.0, 0.0, 0.0),
         payload: None,
     };
 }
@@ -131,8 +137,8 @@ struct Stage {
 }
 
 /// Kirchhoff's inertial force of one body (Fossen's `M_RB a + C_RB(v) v + M_A (a - a_c) +
-/// C_A(v_r) v_r`, eq. 1 per body), with `a_c = [-w x v_c; 0]` the water's acceleration seen
-/// in the body frame: `(I_RB + M_A) a + M_A[:, lin] (w x v_c) + v x* I_RB v + v_r x* M_A v_r`.
+/// C_A(v_r) v_r`, eq. 1 per body), with `a_c = [water_accel - w x v_c; 0]` the water's
+/// acceleration seen in the body frame (`water_accel` its NED acceleration in this frame): `(I_RB + M_A) a + M_A[:, lin] (w x v_c) + v x* I_RB v + v_r x* M_A v_r`.
 /// `accel` is `None` for the hull, whose bias acceleration is zero.
 #[inline(always)]
 fn inertial_force(
@@ -140,6 +146,7 @@ fn inertial_force(
     v: &Vector6<f64>,
     accel: Option<&Vector6<f64>>,
     water: &Vector3<f64>,
+    water_accel: &Vector3<f64>,
 ) -> Vector6<f64> {
     let v_r = Vector6::new(
         v[0] - water[0],
@@ -149,7 +156,7 @@ fn inertial_force(
         v[4],
         v[5],
     );
-    let minus_a_c = ang(v).cross(water);
+    let minus_a_c = ang(v).cross(water) - water_accel;
     let mut f = cross_force(v, &(body.rigid * v))
         + cross_force(&v_r, &(body.added * v_r))
         + body.added.fixed_columns::<3>(0) * minus_a_c;
@@ -251,6 +258,7 @@ impl Dynamics for AuvmsModel {
         let frames = self.frames(q);
         let env = Environment {
             current_ned_m_s: Vector3::zeros(),
+            current_accel_ned_m_s2: Vector3::zeros(),
             payload,
         };
         let (b, _) = self.bias(&frames, &x, &env);
@@ -298,6 +306,7 @@ fn newton_euler(
 ) -> (Vector9, Vector3<f64>) {
     let rho = model.water.density_kg_m3;
     let mut water = body_to_ned.tr_mul(&env.current_ned_m_s);
+    let mut water_accel = body_to_ned.tr_mul(&env.current_accel_ned_m_s2);
     // R^T [0, 0, g]: the third row of R.
     let mut gravity = Vector3::new(
         body_to_ned[(2, 0)],
@@ -321,11 +330,19 @@ fn newton_euler(
         // eq. (4): weight at the CG (origin), buoyancy at the CB.
         let weight = gravity * vehicle.mass_kg;
         let buoyancy = -gravity * (rho * vehicle.displaced_volume_m3);
+        // Buoyancy and the Froude-Krylov force both act at the CB.
+        let at_cb = buoyancy + water_accel * (rho * vehicle.displaced_volume_m3);
         let external = join(
-            &(weight + buoyancy),
-            &vehicle.center_of_buoyancy_m.cross(&buoyancy),
+            &(weight + at_cb),
+            &vehicle.center_of_buoyancy_m.cross(&at_cb),
         ) + vehicle_damping(vehicle, &v_r);
-        force[0] = inertial_force(model.body_inertia(0, env.payload), &v0, None, &water) - external;
+        force[0] = inertial_force(
+            model.body_inertia(0, env.payload),
+            &v0,
+            None,
+            &water,
+            &water_accel,
+        ) - external;
     }
 
     let mut phase_rate = Vector3::zeros();
@@ -346,10 +363,13 @@ fn newton_euler(
         a[3] += v[4] * rate;
         a[4] -= v[3] * rate;
         water = p.rotation.tr_mul(&water);
+        water_accel = p.rotation.tr_mul(&water_accel);
         gravity = p.rotation.tr_mul(&gravity);
 
         let link = &model.links[i - 1];
-        let net_weight = gravity * (link.mass_kg - rho * link.volume_m3);
+        // Weight, buoyancy and the Froude-Krylov force at the link's centre.
+        let net_weight =
+            gravity * (link.mass_kg - rho * link.volume_m3) + water_accel * (rho * link.volume_m3);
         let cylinder = StripCylinder {
             flow: &model.flow,
             axis: link.axis,
@@ -364,15 +384,21 @@ fn newton_euler(
         let mut external = join(&net_weight, &link.centre_m().cross(&net_weight)) + hydro;
         if i == LINKS {
             if let Some(p) = env.payload {
-                let net = gravity * (p.mass_kg - rho * p.volume_m3);
+                let net =
+                    gravity * (p.mass_kg - rho * p.volume_m3) + water_accel * (rho * p.volume_m3);
                 let v_point = lin(&v) + ang(&v).cross(&p.position_m) - water;
                 let drag = -p.drag_factor * v_point.norm() * v_point;
                 let total = net + drag;
                 external += join(&total, &p.position_m.cross(&total));
             }
         }
-        force[i] =
-            inertial_force(model.body_inertia(i, env.payload), &v, Some(&a), &water) - external;
+        force[i] = inertial_force(
+            model.body_inertia(i, env.payload),
+            &v,
+            Some(&a),
+            &water,
+            &water_accel,
+        ) - external;
     }
 
     let mut b = Vector9::zeros();

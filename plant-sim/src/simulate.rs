@@ -121,6 +121,7 @@ impl OpenLoopRun {
                 gauss_markov: None,
             },
             disturbance: DisturbanceSpec::default(),
+            density_changes: Vec::new(),
             actuator_limits: [OPEN_LOOP_LIMIT; DOF],
         }
     }

@@ -8,7 +8,7 @@
 use crate::dynamics::Dynamics;
 use crate::params::ModelParams;
 use auvms_config::ConfigError;
-use auvms_scenario::Scenario;
+use auvms_scenario::{density_at, DensityChange, Scenario};
 
 use crate::current::OceanCurrent;
 use crate::disturbance::OtherDisturbance;
@@ -49,6 +49,8 @@ pub struct PlantSnapshot {
 #[derive(Debug, Clone, PartialEq)]
 struct ScheduledPayload {
     model: PayloadModel,
+    mass_kg: f64,
+    density_kg_m3: f64,
     attach_step: u64,
     detach_step: Option<u64>,
 }
@@ -57,6 +59,13 @@ struct ScheduledPayload {
 #[derive(Debug, Clone)]
 pub struct Simulator {
     model: AuvmsModel,
+    /// The model file at the density the model was derived at: re-derived when the water's
+    /// density changes (in place, no allocation).
+    params: ModelParams,
+    /// The model file's own density, kg/m^3.
+    initial_density_kg_m3: f64,
+    /// The scenario's density changes (`auvms_scenario::density_at`).
+    density_changes: Vec<DensityChange>,
     period_s: f64,
     substeps: usize,
     x: StateVector,
@@ -89,6 +98,8 @@ impl Simulator {
             .iter()
             .map(|p| ScheduledPayload {
                 model: derived.payload(p.mass_kg, p.density_kg_m3),
+                mass_kg: p.mass_kg,
+                density_kg_m3: p.density_kg_m3,
                 attach_step: to_step(p.attach_s),
                 detach_step: p.detach_s.map(to_step),
             })
@@ -102,6 +113,9 @@ impl Simulator {
         let b0 = b0_of(&derived, &scenario.initial.q);
         let mut sim = Self {
             model: derived,
+            params: model.clone(),
+            initial_density_kg_m3: model.water.density_kg_m3,
+            density_changes: scenario.density_changes.clone(),
             period_s,
             substeps: model.integrator.substeps,
             x,
@@ -144,9 +158,11 @@ impl Simulator {
             applied[i] = ui.clamp(-self.limits[i], self.limits[i]);
         }
         let t0 = self.time_s();
+        self.follow_density(t0);
         let h = self.period_s / self.substeps as f64;
         let env = Environment {
             current_ned_m_s: self.current.velocity_ned_m_s(),
+            current_accel_ned_m_s2: self.current.acceleration_ned_m_s2(),
             payload: self.attached.map(|i| &self.payloads[i].model),
         };
         let (model, disturbance) = (&self.model, &self.disturbance);
@@ -244,6 +260,28 @@ impl Simulator {
         self.diverged
     }
 
+    /// Re-derives the model (added mass, buoyancy, damping, drag: everything the density
+    /// enters) when the scenario's density at `time_s` differs from the one it has. Only while
+    /// a change runs; the density is held over each period.
+    fn follow_density(&mut self, time_s: f64) {
+        let density = density_at(&self.density_changes, self.initial_density_kg_m3, time_s);
+        if density == self.params.water.density_kg_m3 {
+            return;
+        }
+        self.params.water.density_kg_m3 = density;
+        self.model = AuvmsModel::new(&self.params);
+        for p in &mut self.payloads {
+            p.model = self.model.payload(p.mass_kg, p.density_kg_m3);
+        }
+        // The first stage was evaluated with the old coefficients.
+        self.first_stage = None;
+    }
+
+    /// The water's density now, kg/m^3.
+    pub fn water_density_kg_m3(&self) -> f64 {
+        self.params.water.density_kg_m3
+    }
+
     /// Picks up or drops off the scheduled payloads due at the current time. A pick-up is an
     /// inelastic grab of a payload at rest: the generalized momentum `M zeta` is conserved,
     /// so `zeta+ = M_new^-1 M_old zeta-`; a drop-off lets the payload go with its velocity.
@@ -283,6 +321,7 @@ impl Simulator {
         let t = self.time_s();
         let env = Environment {
             current_ned_m_s: self.current.velocity_ned_m_s(),
+            current_accel_ned_m_s2: self.current.acceleration_ned_m_s2(),
             payload: self.payload(),
         };
         let u_total = applied + self.disturbance.at(t);

@@ -112,3 +112,30 @@ fn the_gauss_markov_current_stays_within_its_bounds() {
         );
     }
 }
+
+/// A neutrally buoyant system whose every body has its centre of buoyancy at its centre of
+/// mass, at rest in water that accelerates uniformly, is carried with the water: the
+/// Froude-Krylov force `rho V a_w` and the added-mass force `A a_w` together accelerate each
+/// body by exactly `a_w` (`(rho V + A) / (m + A) = 1` for `rho V = m`), and nothing turns.
+/// Without either term the bodies would lag or lead the water.
+#[test]
+fn accelerating_water_carries_a_neutrally_buoyant_system_with_it() {
+    use plant_sim::dynamics::{state_at_rest, Dynamics, Environment, Vector9};
+    let mut params = common::conservative_model();
+    params.vehicle.center_of_buoyancy_m = [0.0; 3];
+    let model = plant_sim::AuvmsModel::new(&params);
+    let x = state_at_rest(&[0.0, 0.0, 0.0, 0.1, -0.2, 0.3, 1.0, 0.5, 0.35]);
+    let a_w = nalgebra::Vector3::new(0.4, -0.3, 0.2);
+    let env = Environment {
+        current_ned_m_s: nalgebra::Vector3::zeros(),
+        current_accel_ned_m_s2: a_w,
+        payload: None,
+    };
+    let qdd = model.evaluate(&x, &Vector9::zeros(), &env).unwrap().qdd;
+    for i in 0..3 {
+        assert!((qdd[i] - a_w[i]).abs() < 1e-9, "q''[{i}] = {}", qdd[i]);
+    }
+    for i in 3..9 {
+        assert!(qdd[i].abs() < 1e-9, "q''[{i}] = {}", qdd[i]);
+    }
+}

@@ -288,6 +288,7 @@ fn mass_matrix_bias_and_accelerations_match_the_plain_reference_on_random_states
         let held = (n % 2 == 1).then_some(&payload);
         let env = Environment {
             current_ned_m_s: current,
+            current_accel_ned_m_s2: nalgebra::Vector3::zeros(),
             payload: held,
         };
         let reference = Reference {

@@ -56,3 +56,35 @@ fn a_ten_degree_roll_offset_decays_back_towards_zero() {
     let last = sim.snapshot().q[3];
     assert!(last.abs() < 0.05 * roll0, "roll after 30 s: {last}");
 }
+
+/// Saltier water lifts the neutrally buoyant vehicle: after a density step from 1025 to
+/// 1030 kg/m^3 its buoyancy exceeds its weight by `5 g V`, so it rises (z falls, NED), and it
+/// stays put without the change.
+#[test]
+fn a_density_increase_makes_the_vehicle_rise() {
+    let still = plant_sim::simulate::OpenLoopRun::default().scenario();
+    let mut salty = still.clone();
+    salty.density_changes = vec![auvms_scenario::DensityChange {
+        start_s: 0.5,
+        duration_s: 0.0,
+        density_kg_m3: 1030.0,
+    }];
+    let depth_after = |scenario: &auvms_scenario::Scenario| {
+        let mut sim = plant_sim::Simulator::new(&plant_sim::default_model(), scenario).unwrap();
+        common::run_for(&mut sim, 3.0, &common::ZERO, |_| {});
+        assert_eq!(
+            sim.water_density_kg_m3(),
+            scenario
+                .density_changes
+                .last()
+                .map_or(1025.0, |c| c.density_kg_m3)
+        );
+        sim.snapshot().q[2] - scenario.initial.q[2]
+    };
+    let (still_dz, salty_dz) = (depth_after(&still), depth_after(&salty));
+    assert!(
+        still_dz.abs() < 1e-4,
+        "still water moved the vehicle {still_dz} m"
+    );
+    assert!(salty_dz < -0.01, "saltier water moved it {salty_dz} m");
+}

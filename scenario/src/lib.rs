@@ -38,6 +38,11 @@ pub struct Scenario {
     pub current: CurrentSpec,
     #[serde(default)]
     pub disturbance: DisturbanceSpec,
+    /// Changes of the sea water's density during the run (a halocline or thermocline crossed,
+    /// the paper's "density change" disturbance): each ramps linearly from the density before
+    /// it to its own over its duration. Empty: the model file's density throughout.
+    #[serde(default)]
+    pub density_changes: Vec<DensityChange>,
     /// Actuator limit per channel in q-coordinates, |u_i| <= limit_i (N for x, y, z; N m for
     /// the angles and joints). Allowed: each in (0, 1e6].
     pub actuator_limits: [f64; CHANNELS],
@@ -67,6 +72,37 @@ pub struct PayloadEvent {
     /// Run time of drop-off, s; kept to the end of the run when omitted.
     #[serde(default)]
     pub detach_s: Option<f64>,
+}
+
+/// One change of the water's density: from `start_s` on, linearly over `duration_s`, to
+/// `density_kg_m3`. Changes must not overlap.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DensityChange {
+    /// Allowed: [0, duration_s].
+    pub start_s: f64,
+    /// Allowed: [0, 3600]; 0 is a step.
+    pub duration_s: f64,
+    /// The density after the change, kg/m^3. Allowed: [900, 1100] (fresh to very salty water).
+    pub density_kg_m3: f64,
+}
+
+/// The water's density at `time_s` when it starts at `initial_kg_m3`: piecewise linear
+/// through `changes` (a scenario's `density_changes`).
+pub fn density_at(changes: &[DensityChange], initial_kg_m3: f64, time_s: f64) -> f64 {
+    let mut density = initial_kg_m3;
+    for change in changes {
+        if time_s <= change.start_s {
+            break;
+        }
+        let progress = if change.duration_s > 0.0 {
+            ((time_s - change.start_s) / change.duration_s).min(1.0)
+        } else {
+            1.0
+        };
+        density += progress * (change.density_kg_m3 - density);
+    }
+    density
 }
 
 /// The ocean current: speed and direction, each a bounded first-order Gauss-Markov process
@@ -186,6 +222,14 @@ impl Scenario {
                 check_range(&key("detach_s"), detach, p.attach_s, f64::MAX)?;
             }
         }
+        let mut previous_end_s = 0.0;
+        for (i, d) in self.density_changes.iter().enumerate() {
+            let key = |k: &str| format!("density_changes[{i}].{k}");
+            check_range(&key("start_s"), d.start_s, previous_end_s, self.duration_s)?;
+            check_range(&key("duration_s"), d.duration_s, 0.0, 3600.0)?;
+            check_range(&key("density_kg_m3"), d.density_kg_m3, 900.0, 1100.0)?;
+            previous_end_s = d.start_s + d.duration_s;
+        }
         let c = &self.current;
         check_range("current.speed_m_s", c.speed_m_s, 0.0, 5.0)?;
         check_range("current.heading_deg", c.heading_deg, -360.0, 360.0)?;
@@ -252,4 +296,30 @@ pub fn load_scenario(name_or_path: &str) -> Result<Scenario, ConfigError> {
     };
     scenario.validate().map_err(|e| e.in_file(path))?;
     Ok(scenario)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_density_ramps_from_one_change_to_the_next_and_holds_between() {
+        let changes = [
+            DensityChange {
+                start_s: 2.0,
+                duration_s: 2.0,
+                density_kg_m3: 1029.0,
+            },
+            DensityChange {
+                start_s: 6.0,
+                duration_s: 0.0,
+                density_kg_m3: 1021.0,
+            },
+        ];
+        let at = |t| density_at(&changes, 1025.0, t);
+        assert_eq!(at(1.0), 1025.0);
+        assert_eq!(at(3.0), 1027.0);
+        assert_eq!(at(5.0), 1029.0);
+        assert_eq!(at(6.5), 1021.0);
+    }
 }
