@@ -2,7 +2,13 @@
 //!
 //! With the observer's estimates in place of the unmeasured rate and disturbance, the law
 //! makes `s' = -k s` on the surface `s = c e + e'`, so the tracking error decays with the two
-//! poles `-c` and `-k`; the paper's Theorem 1 needs `k > 1/2` for its bound.
+//! poles `-c` and `-k`; the paper's Theorem 1 needs `k > 1/2` for its bound, which the config
+//! enforces.
+//!
+//! The paper's law has no switching term: its reaching law is the proportional `s' = -k s`, with
+//! no `-eta sign(s)`, so nothing chatters by design and the "sliding mode" reaches the surface
+//! only asymptotically. Robustness comes from the observer cancelling `z3`, not from a
+//! discontinuity; this implementation adds none either.
 
 use crate::reference::ChannelSample;
 
