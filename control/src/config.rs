@@ -53,6 +53,12 @@ impl ControllerKind {
         Self::Cflc,
     ];
 
+    /// Whether the law uses the input gains `b0` (the ADRC family), so that evaluating the
+    /// nominal model for it is worth its time.
+    pub fn uses_input_gains(self) -> bool {
+        matches!(self, Self::Fsmadrc | Self::Smadrc | Self::Ladrc)
+    }
+
     /// The name used in config files and telemetry.
     pub fn name(self) -> &'static str {
         match self {

@@ -83,6 +83,9 @@ impl ControlLaw {
         let Some(model) = &mut self.input_gain else {
             return;
         };
+        if !ControllerKind::ALL[self.active].uses_input_gains() {
+            return;
+        }
         let time_s = reference_time_s(state);
         let law = &mut self.laws[self.active];
         if self.decoupled {
