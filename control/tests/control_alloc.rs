@@ -103,3 +103,33 @@ fn ten_thousand_steps_of_every_controller_allocate_nothing() {
         assert_eq!(refused, STEPS / 1000, "{kind}");
     }
 }
+
+#[test]
+fn the_nominal_models_input_gains_and_coupling_allocate_nothing() {
+    use auvms_control::{HeldPayload, InputGainModel};
+    let held = HeldPayload {
+        mass_kg: 3.25,
+        density_kg_m3: 2700.0,
+        attach_s: 0.5,
+        detach_s: 1.0,
+    };
+    let q0 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.5, 0.35];
+    let mut model = InputGainModel::new(&auvms_model::default_model(), &[held], &q0);
+    let mut sum = 0.0;
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    for k in 0..2_000 {
+        let t = k as f64 * H;
+        let mut q = q0;
+        q[7] += 0.3 * t.sin();
+        if k % 500 == 499 {
+            q[8] = f64::NAN;
+        }
+        sum += model.gains(&q, t)[8];
+        sum += model.coupling(&q, t).map_or(0.0, |c| c.m_inv[8][8]);
+    }
+    COUNTING.with(|c| c.set(false));
+    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    assert!(sum.is_finite() && sum > 0.0);
+    assert_eq!(allocations, 0, "{allocations} allocations in 2,000 ticks");
+}
