@@ -22,6 +22,7 @@ pub struct Attitude {
 }
 
 impl Attitude {
+    #[inline]
     pub fn new(roll: f64, pitch: f64, yaw: f64) -> Self {
         let (sphi, cphi) = roll.sin_cos();
         let (sth, cth) = pitch.sin_cos();
@@ -42,6 +43,7 @@ impl Attitude {
     }
 
     /// `R(Theta) = Rz(psi) Ry(theta) Rx(phi)`: body to NED (Fossen eq. 2.18).
+    #[inline]
     pub fn rotation(&self) -> Matrix3<f64> {
         let Self {
             sphi,
@@ -65,6 +67,7 @@ impl Attitude {
     }
 
     /// `T(Theta)`: body angular velocity to Euler-angle rates (Fossen eq. 2.41).
+    #[inline]
     pub fn rate_transform(&self) -> Matrix3<f64> {
         let (sphi, cphi, tth, cth) = (self.sphi, self.cphi, self.sth / self.cth, self.cth);
         Matrix3::new(
@@ -81,6 +84,7 @@ impl Attitude {
     }
 
     /// `T(Theta)^-1`: Euler-angle rates to body angular velocity.
+    #[inline]
     pub fn rate_transform_inverse(&self) -> Matrix3<f64> {
         let (sphi, cphi, sth, cth) = (self.sphi, self.cphi, self.sth, self.cth);
         Matrix3::new(
@@ -98,6 +102,7 @@ impl Attitude {
 
     /// `d/dt T(Theta)` for Euler-angle rates `euler_rates`: what turns `T w' ` into the
     /// Euler-angle acceleration, `Theta'' = T w' + T' w`.
+    #[inline]
     pub fn rate_transform_derivative(&self, euler_rates: &Vector3<f64>) -> Matrix3<f64> {
         let (sphi, cphi, sth, cth) = (self.sphi, self.cphi, self.sth, self.cth);
         let (dphi, dth) = (euler_rates[0], euler_rates[1]);

@@ -6,27 +6,32 @@
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 /// Linear part of a spatial vector.
+#[inline]
 pub fn lin(m: &Vector6<f64>) -> Vector3<f64> {
     Vector3::new(m[0], m[1], m[2])
 }
 
 /// Angular part of a spatial vector.
+#[inline]
 pub fn ang(m: &Vector6<f64>) -> Vector3<f64> {
     Vector3::new(m[3], m[4], m[5])
 }
 
 /// `[l; a]`.
+#[inline]
 pub fn join(l: &Vector3<f64>, a: &Vector3<f64>) -> Vector6<f64> {
     Vector6::new(l[0], l[1], l[2], a[0], a[1], a[2])
 }
 
 /// The cross-product matrix, `skew(a) b = a x b`.
+#[inline]
 pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -a[2], a[1], a[2], 0.0, -a[0], -a[1], a[0], 0.0)
 }
 
 /// Motion cross product `m1 x m2 = [w1 x v2 + v1 x w2; w1 x w2]`: the rate of change of
 /// motion vector `m2` carried by a frame moving with `m1`.
+#[inline]
 pub fn cross_motion(m1: &Vector6<f64>, m2: &Vector6<f64>) -> Vector6<f64> {
     let (v1, w1, v2, w2) = (lin(m1), ang(m1), lin(m2), ang(m2));
     join(&(w1.cross(&v2) + v1.cross(&w2)), &w1.cross(&w2))
@@ -34,6 +39,7 @@ pub fn cross_motion(m1: &Vector6<f64>, m2: &Vector6<f64>) -> Vector6<f64> {
 
 /// Force cross product `m x* f = [w x F; w x N + v x F]`; `v x* (I v)` is the Coriolis and
 /// centripetal force `C(v) v` of Fossen's `M v' + C(v) v = tau`.
+#[inline]
 pub fn cross_force(m: &Vector6<f64>, f: &Vector6<f64>) -> Vector6<f64> {
     let (v, w, force, moment) = (lin(m), ang(m), lin(f), ang(f));
     join(&w.cross(&force), &(w.cross(&moment) + v.cross(&force)))
@@ -42,6 +48,7 @@ pub fn cross_force(m: &Vector6<f64>, f: &Vector6<f64>) -> Vector6<f64> {
 /// Spatial inertia about a frame's origin of a body with mass `mass`, centre of mass `com`
 /// and rotational inertia `inertia_com` about the centre of mass (Fossen eq. 3.44):
 /// `[[m 1, -m S(c)], [m S(c), I_c - m S(c)^2]]`.
+#[inline]
 pub fn rigid_inertia(mass: f64, com: &Vector3<f64>, inertia_com: &Matrix3<f64>) -> Matrix6<f64> {
     let s = skew(com);
     let mut m = Matrix6::zeros();
@@ -63,6 +70,7 @@ pub struct Placement {
 }
 
 impl Placement {
+    #[inline]
     pub fn identity() -> Self {
         Self {
             rotation: Matrix3::identity(),
@@ -71,6 +79,7 @@ impl Placement {
     }
 
     /// A parent's motion vector in child coordinates (at the child's origin).
+    #[inline]
     pub fn motion_to_child(&self, m: &Vector6<f64>) -> Vector6<f64> {
         let rt = self.rotation.transpose();
         let w = ang(m);
@@ -78,6 +87,7 @@ impl Placement {
     }
 
     /// A child's force vector in parent coordinates (moment about the parent's origin).
+    #[inline]
     pub fn force_to_parent(&self, f: &Vector6<f64>) -> Vector6<f64> {
         let force = self.rotation * lin(f);
         join(
@@ -87,6 +97,7 @@ impl Placement {
     }
 
     /// The matrix of [`Self::motion_to_child`].
+    #[inline]
     pub fn motion_matrix(&self) -> Matrix6<f64> {
         let rt = self.rotation.transpose();
         let mut x = Matrix6::zeros();
@@ -139,6 +150,7 @@ impl Placement {
 
     /// The child's placement composed onto this one: `self` places frame B in A, `child`
     /// places C in B; the result places C in A.
+    #[inline]
     pub fn then(&self, child: &Placement) -> Placement {
         Placement {
             rotation: self.rotation * child.rotation,
@@ -187,12 +199,14 @@ fn symmetric_from_upper(m: &Matrix3<f64>) -> Matrix3<f64> {
 }
 
 /// Rotation about x by `angle`.
+#[inline]
 pub fn rot_x(angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
     Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
 }
 
 /// Rotation about z by `angle`.
+#[inline]
 pub fn rot_z(angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
     Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)

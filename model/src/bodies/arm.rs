@@ -36,6 +36,7 @@ pub struct LinkModel {
 }
 
 impl LinkModel {
+    #[inline]
     pub fn new(p: &LinkParams, water: &WaterParams) -> Self {
         let rho = water.density_kg_m3;
         let end = Vector3::new(p.dh_a_m, 0.0, p.dh_d_m);
@@ -91,6 +92,7 @@ impl LinkModel {
     }
 
     /// Where the next link's frame sits in this one at the next joint's angle and offset.
+    #[inline]
     pub fn child_placement(&self, next_joint_rad: f64, next_offset_rad: f64) -> Placement {
         Placement {
             rotation: self.twist * rot_z(next_joint_rad + next_offset_rad),
@@ -99,11 +101,13 @@ impl LinkModel {
     }
 
     /// Joint angle offset of this link's own joint, rad.
+    #[inline]
     pub fn theta_offset_rad(&self) -> f64 {
         self.theta_offset_rad
     }
 
     /// Centre of the cylinder (centre of mass and of buoyancy), m.
+    #[inline]
     pub fn centre_m(&self) -> Vector3<f64> {
         0.5 * self.end_m
     }

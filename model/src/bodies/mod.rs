@@ -40,6 +40,7 @@ pub struct BodyInertia {
 }
 
 impl BodyInertia {
+    #[inline]
     pub fn new(rigid: Matrix6<f64>, added: Matrix6<f64>) -> Self {
         Self {
             rigid,
@@ -51,6 +52,7 @@ impl BodyInertia {
 
 impl AuvmsModel {
     /// Derives the coefficients; `params` should have passed [`ModelParams::validate`].
+    #[inline]
     pub fn new(params: &ModelParams) -> Self {
         let water = params.water.clone();
         let links = [0, 1, 2].map(|i| LinkModel::new(&params.arm.links[i], &water));
@@ -73,11 +75,13 @@ impl AuvmsModel {
     }
 
     /// A payload of `mass_kg` and `density_kg_m3` held at this model's end effector.
+    #[inline]
     pub fn payload(&self, mass_kg: f64, density_kg_m3: f64) -> PayloadModel {
         PayloadModel::new(mass_kg, density_kg_m3, &self.water, &self.links[LINKS - 1])
     }
 
     /// Inertias of body `i` (0 the hull), the payload counted with the last link.
+    #[inline]
     pub fn body_inertia<'a>(
         &'a self,
         i: usize,
