@@ -295,7 +295,9 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
                 let metrics = inprocess::run(&model, &scenario, &config)
                     .ok()
                     .filter(|trace| !trace.went_safe())
-                    .map(|trace| metrics::compute(&trace, &scenario.actuator_limits, &fk));
+                    .map(|trace| {
+                        metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload)
+                    });
                 (j, metrics)
             })
             .collect();

@@ -82,7 +82,12 @@ pub fn build_report(
     let controllers = traces
         .iter()
         .map(|trace| {
-            let metrics = metrics::compute(trace, &scenario.actuator_limits, end_effector);
+            let metrics = metrics::compute(
+                trace,
+                &scenario.actuator_limits,
+                end_effector,
+                &scenario.payload,
+            );
             let timing = TimingHistograms::from_trace(trace).report(mode, missed_deadlines(trace));
             let simulated_s = trace
                 .ticks
