@@ -135,7 +135,7 @@ pub struct ControllerConfig {
     /// cautious first run. Allowed: each in (0, 1e9].
     #[serde(default)]
     pub output_limits: Option<[f64; CHANNELS]>,
-    #[serde(default)]
+    #[serde(default = "shipped_fsmadrc", deserialize_with = "fsmadrc_over_shipped")]
     pub fsmadrc: FsmadrcGains,
     #[serde(default = "shipped_smadrc", deserialize_with = "smadrc_over_shipped")]
     pub smadrc: SmadrcGains,
@@ -169,6 +169,7 @@ pub struct TunedSections {
     /// The kind `auvms tune --write` last wrote; informative only.
     #[serde(default)]
     pub kind: Option<ControllerKind>,
+    pub fsmadrc: Option<FsmadrcGains>,
     pub smadrc: Option<SmadrcGains>,
     pub ladrc: Option<LadrcGains>,
     pub pid: Option<PidGains>,
@@ -182,6 +183,10 @@ impl TunedSections {
         static TUNED: OnceLock<TunedSections> = OnceLock::new();
         TUNED.get_or_init(|| toml::from_str(TUNED_TOML).unwrap_or_default())
     }
+}
+
+fn shipped_fsmadrc() -> FsmadrcGains {
+    TunedSections::shipped().fsmadrc.clone().unwrap_or_default()
 }
 
 fn shipped_smadrc() -> SmadrcGains {
@@ -214,6 +219,10 @@ where
     toml::Value::Table(merged)
         .try_into()
         .map_err(D::Error::custom)
+}
+
+fn fsmadrc_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<FsmadrcGains, D::Error> {
+    over_shipped(d, shipped_fsmadrc())
 }
 
 fn smadrc_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<SmadrcGains, D::Error> {
@@ -269,6 +278,13 @@ impl Default for FsmadrcGains {
 }
 
 impl FsmadrcGains {
+    /// The paper's settings (section 5): `c = 10`, `e` in [-0.3, 0.3], `e_dot` in [-3, 3],
+    /// `k` in [1, 15], `w_o` in [400, 1200] rad/s on every channel, untuned. The shipped
+    /// gains are `tuned.toml`'s section when it has one, these otherwise.
+    pub fn paper() -> Self {
+        Self::default()
+    }
+
     /// Channel `i`'s tuner ranges.
     pub fn ranges(&self, i: usize) -> TunerRanges {
         TunerRanges {
@@ -295,6 +311,13 @@ pub struct SmadrcGains {
     pub w_o: [f64; CHANNELS],
 }
 
+impl SmadrcGains {
+    /// The ablation's untuned gains: the paper's `c` and the tuner's output at zero error.
+    pub fn paper() -> Self {
+        Self::default()
+    }
+}
+
 impl Default for SmadrcGains {
     fn default() -> Self {
         Self {
@@ -315,6 +338,13 @@ pub struct LadrcGains {
     pub w_c: [f64; CHANNELS],
     /// Observer bandwidth, rad/s. Allowed: (0, 1e5]. Default [`TUNER_W_O_AT_ZERO_ERROR`].
     pub w_o: [f64; CHANNELS],
+}
+
+impl LadrcGains {
+    /// The ablation's untuned gains: `w_c = 10` rad/s and the tuner's `w_o` at zero error.
+    pub fn paper() -> Self {
+        Self::default()
+    }
 }
 
 impl Default for LadrcGains {
@@ -410,12 +440,21 @@ impl ControllerConfig {
             sample_period_s: DEFAULT_SAMPLE_PERIOD_S,
             b0: DEFAULT_B0,
             output_limits: None,
-            fsmadrc: FsmadrcGains::default(),
+            fsmadrc: shipped_fsmadrc(),
             smadrc: shipped_smadrc(),
             ladrc: shipped_ladrc(),
             pid: shipped_pid(),
             cflc: shipped_cflc(),
         }
+    }
+
+    /// This config with the untuned (paper) gains of FSMADRC, SMADRC and LADRC in place of the
+    /// shipped ones, for comparing the two sets (`auvms run --gains paper`).
+    pub fn with_paper_gains(mut self) -> Self {
+        self.fsmadrc = FsmadrcGains::paper();
+        self.smadrc = SmadrcGains::paper();
+        self.ladrc = LadrcGains::paper();
+        self
     }
 
     /// The limits the controller clamps to: per channel the tighter of `output_limits` and

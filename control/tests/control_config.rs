@@ -304,19 +304,56 @@ fn output_limits_built_directly_must_be_finite_and_positive() {
 }
 
 #[test]
-fn the_tuned_gains_file_parses_and_supplies_the_shipped_baselines() {
+fn the_tuned_gains_file_parses_and_supplies_the_shipped_gains() {
     use auvms_control::config::{
-        CflcGains, LadrcGains, PidGains, SmadrcGains, TunedSections, TUNED_TOML,
+        CflcGains, FsmadrcGains, LadrcGains, PidGains, SmadrcGains, TunedSections, TUNED_TOML,
     };
     let parsed: TunedSections = toml::from_str(TUNED_TOML).expect("tuned.toml parses");
     let shipped = ControllerConfig::default_for(ControllerKind::Pid);
     assert_eq!(Some(&shipped.pid), parsed.pid.as_ref());
     assert_eq!(Some(&shipped.cflc), parsed.cflc.as_ref());
-    // The ablations keep the paper's fixed gains (the tuner's output at zero error).
-    assert!(parsed.smadrc.is_none() && parsed.ladrc.is_none());
-    assert_eq!(shipped.smadrc, SmadrcGains::default());
-    assert_eq!(shipped.ladrc, LadrcGains::default());
-    // They are not the optimiser's starting points.
+    // A section the file has is the shipped one; a section it lacks leaves the paper's gains.
+    assert_eq!(
+        shipped.fsmadrc,
+        parsed.fsmadrc.clone().unwrap_or_else(FsmadrcGains::paper)
+    );
+    assert_eq!(
+        shipped.smadrc,
+        parsed.smadrc.clone().unwrap_or_else(SmadrcGains::paper)
+    );
+    assert_eq!(
+        shipped.ladrc,
+        parsed.ladrc.clone().unwrap_or_else(LadrcGains::paper)
+    );
+    // The baselines' are not the optimiser's starting points.
     assert_ne!(shipped.pid, PidGains::default());
     assert_ne!(shipped.cflc, CflcGains::default());
+}
+
+#[test]
+fn the_paper_gains_are_the_papers_settings_whatever_is_shipped() {
+    use auvms_control::config::FsmadrcGains;
+    let paper = ControllerConfig::default_for(ControllerKind::Fsmadrc).with_paper_gains();
+    let f: &FsmadrcGains = &paper.fsmadrc;
+    for i in 0..9 {
+        assert_eq!(
+            (f.c[i], f.e_max[i], f.e_dot_max[i]),
+            (10.0, 0.3, 3.0),
+            "channel {i}"
+        );
+        assert_eq!((f.k_min[i], f.k_max[i]), (1.0, 15.0));
+        assert_eq!((f.w_o_min[i], f.w_o_max[i]), (400.0, 1200.0));
+    }
+    // The baselines keep their tuned gains.
+    assert_eq!(paper.pid, ControllerConfig::default_for(ControllerKind::Pid).pid);
+}
+
+#[test]
+fn an_fsmadrc_section_naming_one_key_keeps_the_shipped_others() {
+    let text = "kind = \"fsmadrc\"\n[fsmadrc]\nc = [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0]\n";
+    let config = ControllerConfig::from_toml_str(text, std::path::Path::new("f.toml")).unwrap();
+    let shipped = ControllerConfig::default_for(ControllerKind::Fsmadrc);
+    assert_eq!(config.fsmadrc.c, [5.0; 9]);
+    assert_eq!(config.fsmadrc.w_o_max, shipped.fsmadrc.w_o_max);
+    assert_eq!(config.fsmadrc.k_min, shipped.fsmadrc.k_min);
 }

@@ -118,9 +118,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         print_out(&report.to_json())
     } else {
         print_out(&format!(
-            "{}\n{}\noutputs in {}",
+            "{}\n{}\n{}\noutputs in {}",
             report.markdown_title(),
             report.table(),
+            report.phase_table(),
             plan.out.display()
         ))
     }
@@ -128,63 +129,87 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
-    /// The controller whose gains are tuned (fsmadrc has the paper's gains: with it, or with
-    /// `--budget 0`, the shipped config's cost is only measured).
-    #[arg(long, value_parser = ["pid", "cflc", "smadrc", "ladrc", "fsmadrc"])]
-    pub controller: String,
-    /// Scenario the cost is measured on.
-    #[arg(long, default_value = "task1")]
-    pub task: String,
-    /// Cost evaluations (in-process runs) allowed.
+    /// The law whose gains are tuned, or `all` for the five in turn (`paper` is fsmadrc, pid
+    /// and cflc). With `--budget 0` the shipped gains' cost is only measured.
+    #[arg(long, value_enum)]
+    pub controller: ControllerChoice,
+    /// Training scenarios (repeatable); the cost is the mean of their costs, each on its own
+    /// seed. Task I and Task II unless given.
+    #[arg(long = "task", default_values = ["task1", "task2"])]
+    pub tasks: Vec<String>,
+    /// Cost evaluations allowed per law (each evaluation runs every training scenario once).
     #[arg(long, default_value_t = 150)]
     pub budget: usize,
-    /// Write the tuned section into this tuned-gains file (normally control/src/tuned.toml).
+    /// Write every tuned section into this tuned-gains file (normally control/src/tuned.toml).
     #[arg(long)]
     pub write: Option<PathBuf>,
     #[arg(long)]
     pub model: Option<PathBuf>,
 }
 
+/// The training set of `auvms tune`: each scenario with the b0 `auvms run` gives it.
+struct Training {
+    model: ModelParams,
+    tasks: Vec<(Scenario, [f64; ipc_types::CHANNELS])>,
+}
+
+impl Training {
+    /// The mean over the training scenarios of the tuning cost of `gains` (its gains; b0 and
+    /// the sample period are each scenario's). The scenarios run in parallel; the mean is
+    /// summed in scenario order, so the cost is the same on any number of threads.
+    fn cost(&self, gains: &auvms_control::config::ControllerConfig) -> f64 {
+        let costs: Vec<f64> = self
+            .tasks
+            .par_iter()
+            .map(|(scenario, b0)| {
+                let mut config = gains.clone();
+                config.b0 = *b0;
+                config.sample_period_s = self.model.integrator.period_s;
+                match inprocess::run(&self.model, scenario, &config) {
+                    Ok(trace) => {
+                        tuning_cost(&trace, &scenario.actuator_limits, scenario.duration_s)
+                    }
+                    Err(_) => crate::cost::DIVERGED,
+                }
+            })
+            .collect();
+        costs.iter().sum::<f64>() / costs.len().max(1) as f64
+    }
+}
+
 /// `auvms tune`.
 pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
-    let scenario = scenario(&args.task)?;
     let model = model(&args.model)?;
-    let base = configs::for_run(kind(&args.controller)?, &model, &scenario)?;
-    let started = Instant::now();
-    let score = |config: &_| match inprocess::run(&model, &scenario, config) {
-        Ok(trace) => tuning_cost(&trace, &scenario.actuator_limits, scenario.duration_s),
-        Err(_) => crate::cost::DIVERGED,
-    };
-    let start_cost = score(&base);
-    if args.budget == 0 || base.kind == ControllerKind::Fsmadrc {
-        println!(
-            "# {} on {}: cost {start_cost:.5} with the shipped gains (not tuned)",
-            args.controller, args.task
-        );
-        return Ok(());
+    let mut tasks = Vec::new();
+    for name in &args.tasks {
+        let scenario = scenario(name)?;
+        let b0 = configs::b0_for_task(&model, &scenario);
+        tasks.push((scenario, b0));
     }
-    let (tuned, minimum) = crate::tune::tune(&base, args.budget, score);
-    let section = crate::tune::gains_toml(&tuned);
-    println!(
-        "# auvms tune --controller {} --task {} --budget {}\n# cost {:.5} -> {:.5} after {} runs ({:.1} s)\n{section}",
-        args.controller,
-        args.task,
-        args.budget,
-        start_cost,
-        minimum.cost,
-        minimum.evaluations,
-        started.elapsed().as_secs_f64()
-    );
-    if let Some(path) = &args.write {
-        crate::tune::write_section(
-            path,
-            &tuned,
-            &format!(
-            "auvms tune --controller {} --task {} --budget {}: cost {:.5} -> {:.5} after {} runs",
-            args.controller, args.task, args.budget, start_cost, minimum.cost, minimum.evaluations
-        ),
-        )
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let training = Training { model, tasks };
+    let task_list = args.tasks.join(" + ");
+    for name in args.controller.names() {
+        let base = auvms_control::config::ControllerConfig::default_for(kind(name)?);
+        let started = Instant::now();
+        let start_cost = training.cost(&base);
+        if args.budget == 0 {
+            println!("# {name} on {task_list}: cost {start_cost:.5} with the shipped gains (not tuned)");
+            continue;
+        }
+        let (tuned, minimum) = crate::tune::tune(&base, args.budget, |c| training.cost(c));
+        let note = format!(
+            "auvms tune --controller {name} --budget {} on {task_list}: cost {start_cost:.5} -> {:.5} after {} runs",
+            args.budget, minimum.cost, minimum.evaluations
+        );
+        println!(
+            "# {note} ({:.1} s)\n{}",
+            started.elapsed().as_secs_f64(),
+            crate::tune::gains_toml(&tuned)
+        );
+        if let Some(path) = &args.write {
+            crate::tune::write_section(path, &tuned, &note)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
     }
     Ok(())
 }

@@ -57,23 +57,29 @@ impl Report {
         let mut out = String::new();
         out.push_str(
             "| controller | rms pos (m) | max pos (m) | rms att (rad) | rms joint (rad) \
-             | max joint (rad) | rms ee (m) | energy (J) | effort (N^2 s) | saturated (%) \
+             | max joint (rad) | rms ee (m) | tracking cost | energy (J) | electrical (J) \
+             | effort (N^2 s) | command variation | saturated (%) \
              | compute p99 (us) | round trip p99 (us) | wake p99 (us) | sim wall (s) |\n",
         );
-        out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        out.push_str(
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        );
         for (name, r) in &self.controllers {
             let m = &r.metrics;
             let _ = writeln!(
                 out,
-                "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.3e} | {:.1} | {} | {} | {} | {:.3} ({:.0}x) |",
+                "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.1} | {:.3e} | {:.1} | {:.1} | {} | {} | {} | {:.3} ({:.0}x) |",
                 m.rms_pos_error_m,
                 m.max_pos_error_m,
                 m.rms_att_error_rad,
                 m.rms_joint_error_rad,
                 m.max_joint_error_rad,
                 m.rms_ee_error_m,
+                m.tracking_cost,
                 m.energy_j,
+                m.electrical_energy_j,
                 m.effort_n2s,
+                m.command_variation,
                 100.0 * m.saturated_fraction,
                 us(r.timing.compute_ns, |p| p.p99),
                 us(r.timing.round_trip_ns, |p| p.p99),
@@ -81,6 +87,29 @@ impl Report {
                 r.sim_wall_s,
                 r.real_time_factor,
             );
+        }
+        out
+    }
+
+    /// The rms errors per payload phase: one row per controller and phase.
+    pub fn phase_table(&self) -> String {
+        let mut out = String::from(
+            "| controller | phase | from (s) | to (s) | rms pos (m) | rms joint (rad) | rms ee (m) |\n\
+             |---|---|---:|---:|---:|---:|---:|\n",
+        );
+        for (name, r) in &self.controllers {
+            for p in &r.metrics.phases {
+                let _ = writeln!(
+                    out,
+                    "| {name} | {} | {:.3} | {:.3} | {:.4} | {:.4} | {:.4} |",
+                    p.phase.name(),
+                    p.start_s,
+                    p.end_s,
+                    p.rms_pos_error_m,
+                    p.rms_joint_error_rad,
+                    p.rms_ee_error_m
+                );
+            }
         }
         out
     }
@@ -98,11 +127,20 @@ impl Report {
     /// `report.md`: the table, then the figures found in the output folder (`figures` are file
     /// names relative to it, PNG).
     pub fn markdown(&self, figures: &[(String, String)]) -> String {
-        let mut out = format!("{}\n\n{}\n", self.markdown_title(), self.table());
+        let mut out = format!(
+            "{}\n\n{}\n{}\n",
+            self.markdown_title(),
+            self.table(),
+            self.phase_table()
+        );
         out.push_str(
             "Errors are rms / max over ticks of the Euclidean norm of the position, attitude, \
-             joint and end-effector error vectors; energy is the integral of sum |u_i q_i'|, \
-             effort the integral of |u|^2.\n\n",
+             joint and end-effector error vectors; the tracking cost is the tuning cost's \
+             tracking part, (1/9) sum_i rms(e_i) / s_i; energy is the integral of sum |u_i q_i'|, \
+             electrical the integral of sum_i 4 kW (|u_i| / limit_i)^1.5 (thruster-like, \
+             momentum theory), effort the integral of |u|^2; command variation is sum over ticks \
+             and channels of |u_i[k] - u_i[k-1]| / limit_i. Phases split the run at the payload's \
+             pick-up and drop-off (docs/results.md).\n\n",
         );
         for (title, file) in figures {
             let _ = writeln!(out, "## {title}\n\n![{title}]({file})\n");

@@ -6,6 +6,13 @@
 //! instead of 9 x. The optimiser works on the logarithm of each gain (gains are positive and
 //! span decades) as one scale factor per gain and group, starting from the controller's shipped
 //! defaults, with Nelder-Mead.
+//!
+//! Every law is tuned alike: the same cost ([`crate::cost::tuning_cost`]), the same budget, the
+//! same training scenarios (Task I and Task II, the mean of their costs, each on its own seed),
+//! so that no law's gains fit one task while another's fit the family. For FSMADRC that is the
+//! surface slope `c`, the tuner's input ranges `e_max` and `e_dot_max` (in the channel's own
+//! unit) and its output ranges `[k_min, k_max]`, `[w_o_min, w_o_max]`; points that would break
+//! their constraints are repaired ([`repair`]) before they run.
 
 use auvms_control::config::{ControllerConfig, ControllerKind};
 use ipc_types::CHANNELS;
@@ -28,7 +35,14 @@ type GainArray = (
     fn(&mut ControllerConfig) -> &mut [f64; CHANNELS],
 );
 
-/// The gains `auvms tune` adjusts for `kind`; FSMADRC's are the paper's and are not tuned.
+/// The smallest sliding gain the tuner may choose, 1/s: Theorem 1 asks for `k > 1/2`, and the
+/// margin keeps the reaching law clearly convergent.
+pub const K_FLOOR: f64 = 0.6;
+/// The narrowest output range the tuner may choose: `max >= RANGE_RATIO * min`, so a range
+/// never collapses to a point (the config's rule is only `max > min`).
+pub const RANGE_RATIO: f64 = 1.05;
+
+/// The gains `auvms tune` adjusts for `kind`.
 pub fn tuned_gains(kind: ControllerKind) -> &'static [GainArray] {
     match kind {
         ControllerKind::Pid => &[
@@ -50,7 +64,29 @@ pub fn tuned_gains(kind: ControllerKind) -> &'static [GainArray] {
             ("w_c", |c| c.ladrc.w_c, |c| &mut c.ladrc.w_c),
             ("w_o", |c| c.ladrc.w_o, |c| &mut c.ladrc.w_o),
         ],
-        ControllerKind::Fsmadrc => &[],
+        ControllerKind::Fsmadrc => &[
+            ("c", |c| c.fsmadrc.c, |c| &mut c.fsmadrc.c),
+            ("e_max", |c| c.fsmadrc.e_max, |c| &mut c.fsmadrc.e_max),
+            ("e_dot_max", |c| c.fsmadrc.e_dot_max, |c| &mut c.fsmadrc.e_dot_max),
+            ("k_min", |c| c.fsmadrc.k_min, |c| &mut c.fsmadrc.k_min),
+            ("k_max", |c| c.fsmadrc.k_max, |c| &mut c.fsmadrc.k_max),
+            ("w_o_min", |c| c.fsmadrc.w_o_min, |c| &mut c.fsmadrc.w_o_min),
+            ("w_o_max", |c| c.fsmadrc.w_o_max, |c| &mut c.fsmadrc.w_o_max),
+        ],
+    }
+}
+
+/// Makes a point's gains valid, so that every point the optimiser tries runs: sliding gains
+/// at least [`K_FLOOR`], each upper range end at least [`RANGE_RATIO`] times its lower end.
+pub fn repair(config: &mut ControllerConfig) {
+    let f = &mut config.fsmadrc;
+    for i in 0..CHANNELS {
+        f.k_min[i] = f.k_min[i].max(K_FLOOR);
+        f.k_max[i] = f.k_max[i].max(RANGE_RATIO * f.k_min[i]);
+        f.w_o_max[i] = f.w_o_max[i].max(RANGE_RATIO * f.w_o_min[i]);
+    }
+    for k in &mut config.smadrc.k {
+        *k = k.max(K_FLOOR);
     }
 }
 
@@ -74,6 +110,7 @@ pub fn from_point(kind: ControllerKind, base: &ControllerConfig, x: &[f64]) -> C
             }
         }
     }
+    repair(&mut config);
     config
 }
 
@@ -168,5 +205,53 @@ mod tests {
         let parsed =
             ControllerConfig::from_toml_str(&text, std::path::Path::new("t.toml")).unwrap();
         assert!((parsed.cflc.k_c[0] / config.cflc.k_c[0] - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn every_point_of_the_fsmadrc_space_is_a_valid_config() {
+        let base = ControllerConfig::default_for(ControllerKind::Fsmadrc).with_paper_gains();
+        assert_eq!(dimension(ControllerKind::Fsmadrc), 21);
+        // k_min scaled far down and past k_max, w_o_min past w_o_max.
+        let mut x = [0.0; 21];
+        for g in 0..3 {
+            x[9 + g] = 5.0; // k_min x 148: above k_max = 15
+            x[15 + g] = 2.0; // w_o_min x 7.4: above w_o_max = 1200
+        }
+        x[9] = -5.0; // translation k_min x 0.0067: below 1/2
+        let config = from_point(ControllerKind::Fsmadrc, &base, &x);
+        config.validate().expect("repaired point is valid");
+        let f = &config.fsmadrc;
+        for i in 0..CHANNELS {
+            assert!(f.k_min[i] >= K_FLOOR, "channel {i}: k_min {}", f.k_min[i]);
+            assert!(f.k_max[i] >= RANGE_RATIO * f.k_min[i] * (1.0 - 1e-12));
+            assert!(f.w_o_max[i] >= RANGE_RATIO * f.w_o_min[i] * (1.0 - 1e-12));
+        }
+        // A point inside the constraints is left as it is.
+        let mut inside = [0.0; 21];
+        inside[0] = 0.5;
+        let config = from_point(ControllerKind::Fsmadrc, &base, &inside);
+        assert!((config.fsmadrc.c[0] / base.fsmadrc.c[0] - 0.5f64.exp()).abs() < 1e-12);
+        assert_eq!(config.fsmadrc.k_min, base.fsmadrc.k_min);
+    }
+
+    #[test]
+    fn a_written_fsmadrc_section_is_read_back_as_the_shipped_sections_read_it() {
+        let base = ControllerConfig::default_for(ControllerKind::Fsmadrc).with_paper_gains();
+        let mut x = [0.0; 21];
+        x[3] = 0.3;
+        let tuned = from_point(ControllerKind::Fsmadrc, &base, &x);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("tuned.toml");
+        std::fs::write(&path, auvms_control::config::TUNED_TOML).unwrap();
+        write_section(&path, &tuned, "auvms tune test").unwrap();
+        write_section(&path, &tuned, "auvms tune test, again").unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text.matches("[fsmadrc]").count(), 1, "{text}");
+        let sections: auvms_control::config::TunedSections = toml::from_str(&text).unwrap();
+        let read = sections.fsmadrc.expect("fsmadrc section");
+        for i in 0..CHANNELS {
+            assert!((read.e_max[i] / tuned.fsmadrc.e_max[i] - 1.0).abs() < 1e-6);
+        }
+        assert!(sections.pid.is_some() && sections.cflc.is_some(), "others kept");
     }
 }
