@@ -345,7 +345,10 @@ fn the_paper_gains_are_the_papers_settings_whatever_is_shipped() {
         assert_eq!((f.w_o_min[i], f.w_o_max[i]), (400.0, 1200.0));
     }
     // The baselines keep their tuned gains.
-    assert_eq!(paper.pid, ControllerConfig::default_for(ControllerKind::Pid).pid);
+    assert_eq!(
+        paper.pid,
+        ControllerConfig::default_for(ControllerKind::Pid).pid
+    );
 }
 
 #[test]

@@ -16,7 +16,7 @@ use crate::cost::tuning_cost;
 use crate::kinematics::EndEffector;
 use crate::metrics;
 use crate::run::{self, inprocess, RunPlan};
-use crate::selection::ControllerChoice;
+use crate::selection::{ControllerChoice, GainSet};
 use crate::sweep;
 use crate::timing::Mode;
 
@@ -59,6 +59,11 @@ pub struct RunArgs {
     /// Controllers to compare; `paper` is fsmadrc, pid and cflc.
     #[arg(long, value_enum, default_value = "paper")]
     pub controller: ControllerChoice,
+    /// Gains of FSMADRC, SMADRC and LADRC: the shipped tuned set or the paper's untuned one
+    /// (PID and CFLC have only tuned gains). `--controller all` reports both sets of the three
+    /// laws whatever this says (rows `fsmadrc (paper)` and `fsmadrc`).
+    #[arg(long, value_enum, default_value = "tuned")]
+    pub gains: GainSet,
     #[arg(long, value_enum, default_value = "realtime")]
     pub mode: Mode,
     /// Seed of the current and the disturbance; the scenario's own when omitted.
@@ -98,7 +103,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let plan = RunPlan {
         scenario,
         mode: args.mode,
-        controllers: args.controller.names(),
+        controllers: args.controller.entries(args.gains),
         out,
         show_progress: !args.json && std::io::stderr().is_terminal(),
     };
@@ -193,7 +198,9 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
         let started = Instant::now();
         let start_cost = training.cost(&base);
         if args.budget == 0 {
-            println!("# {name} on {task_list}: cost {start_cost:.5} with the shipped gains (not tuned)");
+            println!(
+                "# {name} on {task_list}: cost {start_cost:.5} with the shipped gains (not tuned)"
+            );
             continue;
         }
         let (tuned, minimum) = crate::tune::tune(&base, args.budget, |c| training.cost(c));

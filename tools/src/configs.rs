@@ -47,6 +47,26 @@ pub fn for_run(
     Ok(config)
 }
 
+/// The config of one run of a comparison: [`for_run`] with the entry's gain set.
+pub fn for_entry(
+    entry: &crate::selection::RunEntry,
+    model: &ModelParams,
+    scenario: &Scenario,
+) -> Result<ControllerConfig, ConfigError> {
+    let kind = kind_of(entry.law).ok_or_else(|| {
+        ConfigError::invalid(
+            "controller",
+            entry.law,
+            "allowed: fsmadrc, smadrc, ladrc, pid, cflc",
+        )
+    })?;
+    let config = for_run(kind, model, scenario)?;
+    Ok(match entry.gains {
+        crate::selection::GainSet::Paper => config.with_paper_gains(),
+        crate::selection::GainSet::Tuned => config,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -129,9 +129,10 @@ pub fn write_all(
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let report = build_report(scenario, mode, seed, traces, end_effector);
     for trace in traces {
-        let path = dir.join(format!("telemetry_{}.csv", trace.controller));
+        let stem = crate::selection::file_stem(&trace.controller);
+        let path = dir.join(format!("telemetry_{stem}.csv"));
         crate::csv::write_file(trace, &path).map_err(io(&path))?;
-        let path = dir.join(format!("telemetry_{}.mcap", trace.controller));
+        let path = dir.join(format!("telemetry_{stem}.mcap"));
         write_mcap(trace, &path)?;
     }
     let set = FigureSet {

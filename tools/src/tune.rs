@@ -67,7 +67,11 @@ pub fn tuned_gains(kind: ControllerKind) -> &'static [GainArray] {
         ControllerKind::Fsmadrc => &[
             ("c", |c| c.fsmadrc.c, |c| &mut c.fsmadrc.c),
             ("e_max", |c| c.fsmadrc.e_max, |c| &mut c.fsmadrc.e_max),
-            ("e_dot_max", |c| c.fsmadrc.e_dot_max, |c| &mut c.fsmadrc.e_dot_max),
+            (
+                "e_dot_max",
+                |c| c.fsmadrc.e_dot_max,
+                |c| &mut c.fsmadrc.e_dot_max,
+            ),
             ("k_min", |c| c.fsmadrc.k_min, |c| &mut c.fsmadrc.k_min),
             ("k_max", |c| c.fsmadrc.k_max, |c| &mut c.fsmadrc.k_max),
             ("w_o_min", |c| c.fsmadrc.w_o_min, |c| &mut c.fsmadrc.w_o_min),
@@ -252,6 +256,9 @@ mod tests {
         for i in 0..CHANNELS {
             assert!((read.e_max[i] / tuned.fsmadrc.e_max[i] - 1.0).abs() < 1e-6);
         }
-        assert!(sections.pid.is_some() && sections.cflc.is_some(), "others kept");
+        assert!(
+            sections.pid.is_some() && sections.cflc.is_some(),
+            "others kept"
+        );
     }
 }

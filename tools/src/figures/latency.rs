@@ -72,7 +72,7 @@ pub fn latency_figure(
         &h.compute_ns,
     ));
     Figure {
-        file_stem: format!("latency_{controller}"),
+        file_stem: format!("latency_{}", crate::selection::file_stem(controller)),
         title: format!("{controller} - timing percentiles ({mode} mode)"),
         x_label: "percentile".into(),
         rows: 1,

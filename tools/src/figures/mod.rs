@@ -101,9 +101,21 @@ pub struct Figure {
     pub x_tick_label: Option<fn(f64) -> String>,
 }
 
-/// Line colour of a controller, the same in every figure.
+/// Line colour of a controller, the same in every figure; a law's paper-gains row
+/// (`fsmadrc (paper)`) is its colour halfway to white.
 pub fn controller_color(name: &str) -> RGBColor {
-    match name {
+    let law = crate::selection::law_of(name);
+    let color = law_color(law);
+    if law == name {
+        color
+    } else {
+        let lighter = |c: u8| c + (255 - c) / 2;
+        RGBColor(lighter(color.0), lighter(color.1), lighter(color.2))
+    }
+}
+
+fn law_color(law: &str) -> RGBColor {
+    match law {
         "fsmadrc" => RGBColor(214, 39, 40),
         "smadrc" => RGBColor(255, 127, 14),
         "ladrc" => RGBColor(148, 103, 189),

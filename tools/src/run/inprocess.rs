@@ -34,13 +34,13 @@ pub struct Source<'a> {
 impl super::TraceSource for Source<'_> {
     fn run(
         &mut self,
-        controller: &str,
+        entry: &crate::selection::RunEntry,
         scenario: &Scenario,
         progress: &dyn Fn(f64),
     ) -> Result<Trace, RunError> {
-        let kind = super::controller_kind(controller)?;
-        let config = crate::configs::for_run(kind, self.model, scenario)?;
-        let trace = run(self.model, scenario, &config)?;
+        let config = crate::configs::for_entry(entry, self.model, scenario)?;
+        let mut trace = run(self.model, scenario, &config)?;
+        trace.controller = entry.label();
         progress(scenario.duration_s);
         Ok(trace)
     }

@@ -106,11 +106,14 @@ fn subscribe(names: &ServiceNames) -> Result<ObserverPorts, RunError> {
 impl TraceSource for Source<'_> {
     fn run(
         &mut self,
-        controller: &str,
+        entry: &crate::selection::RunEntry,
         scenario: &Scenario,
         progress: &dyn Fn(f64),
     ) -> Result<Trace, RunError> {
-        let kind = super::controller_kind(controller)?;
+        let label = entry.label();
+        // Service prefix, file names and the timing folder name the run without spaces.
+        let controller = crate::selection::file_stem(&label);
+        let controller = controller.as_str();
         let names =
             ServiceNames::new(&format!("{}-{controller}", self.prefix)).map_err(ipc_error)?;
 
@@ -126,7 +129,7 @@ impl TraceSource for Source<'_> {
         daemon.service_prefix = names.prefix().to_owned();
         daemon.scenario = scenario_arg.clone();
         daemon.output_dir = self.out.join("timing").join(controller);
-        daemon.controller = crate::configs::for_run(kind, self.model, scenario)?;
+        daemon.controller = crate::configs::for_entry(entry, self.model, scenario)?;
         let daemon_config = self.out.join(format!("controller_{controller}.toml"));
         self.write(&daemon_config, &daemon.to_toml())?;
 
@@ -274,7 +277,7 @@ impl TraceSource for Source<'_> {
                 .saturating_sub(first.header.publish_time_ns),
             _ => 0,
         };
-        let mut trace = Trace::new(controller, ticks);
+        let mut trace = Trace::new(label, ticks);
         trace.sim_wall_s = sim_wall_ns as f64 * 1e-9;
         trace.states = states;
         trace.commands = commands;

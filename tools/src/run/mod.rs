@@ -17,6 +17,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crate::metrics::EndEffectorFn;
 use crate::outputs::{self, OutputError};
 use crate::report::Report;
+use crate::selection::RunEntry;
 use crate::timing::Mode;
 use crate::trace::Trace;
 
@@ -50,20 +51,13 @@ pub enum RunError {
     Output(#[from] OutputError),
 }
 
-/// The controller kind a run names, or the run's error.
-fn controller_kind(controller: &str) -> Result<auvms_control::ControllerKind, RunError> {
-    crate::configs::kind_of(controller).ok_or_else(|| RunError::Failed {
-        controller: controller.into(),
-        reason: "unknown controller".into(),
-    })
-}
-
 /// Produces one controller's trace on the plan's scenario.
 pub trait TraceSource {
-    /// Runs `controller`; `progress` receives the simulated time reached, s.
+    /// Runs `entry` (a law and its gain set); the trace is named by the entry's label;
+    /// `progress` receives the simulated time reached, s.
     fn run(
         &mut self,
-        controller: &str,
+        entry: &RunEntry,
         scenario: &Scenario,
         progress: &dyn Fn(f64),
     ) -> Result<Trace, RunError>;
@@ -74,7 +68,7 @@ pub struct RunPlan {
     /// The scenario, with `seed` already set to the run's seed.
     pub scenario: Scenario,
     pub mode: Mode,
-    pub controllers: Vec<&'static str>,
+    pub controllers: Vec<RunEntry>,
     pub out: PathBuf,
     /// Draw progress bars (off for `--json` and when stderr is not a terminal).
     pub show_progress: bool,
@@ -106,10 +100,10 @@ pub fn execute(
         source,
     })?;
     let mut traces = Vec::with_capacity(plan.controllers.len());
-    for &controller in &plan.controllers {
-        let bar = progress_bar(plan, controller);
+    for entry in &plan.controllers {
+        let bar = progress_bar(plan, &entry.label());
         let duration = plan.scenario.duration_s;
-        let trace = source.run(controller, &plan.scenario, &|t_s| {
+        let trace = source.run(entry, &plan.scenario, &|t_s| {
             bar.set_position((t_s * 1000.0).round() as u64);
             bar.set_message(format!("{t_s:.1} / {duration:.1} s"));
         })?;
