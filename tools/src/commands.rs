@@ -233,6 +233,9 @@ pub struct SweepArgs {
     pub seeds: usize,
     #[arg(long, value_enum, default_value = "paper")]
     pub controller: ControllerChoice,
+    /// Gains of FSMADRC, SMADRC and LADRC, as for `auvms run` (`all` sweeps both sets).
+    #[arg(long, value_enum, default_value = "tuned")]
+    pub gains: GainSet,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -259,7 +262,8 @@ pub enum SweepCommand {
     },
 }
 
-/// One sweep sample's scenario and config.
+/// One sweep sample's scenario and config (the plant's model is `sample.model` applied to the
+/// nominal one).
 fn perturbed(
     scenario: &Scenario,
     config: &auvms_control::config::ControllerConfig,
@@ -281,17 +285,12 @@ fn perturbed(
 pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
     if let Some(SweepCommand::Merge { dirs, json }) = &args.merge {
         let merged = crate::shard::merge(dirs)?;
-        let summaries: Vec<_> = merged
-            .controllers
-            .iter()
-            .map(|(name, results)| sweep::summarise(name, results))
-            .collect();
         let threads = None;
         return print_sweep(
             &merged.task,
             merged.seeds,
             merged.base_seed,
-            &summaries,
+            &merged.controllers,
             (merged.wall_time_s, threads),
             *json,
         );
@@ -316,15 +315,17 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
         serde_json::to_string(&samples)?,
     ];
     let mut per_controller = Vec::new();
-    for name in args.controller.names() {
-        let config = configs::for_run(kind(name)?, &model, &scenario)?;
+    for entry in args.controller.entries(args.gains) {
+        // The controller's config, b0 included, comes from the nominal model.
+        let config = configs::for_entry(&entry, &model, &scenario)?;
         digest_parts.push(toml::to_string(&config)?);
         let results: Vec<(usize, Option<metrics::Metrics>)> = owned
             .par_iter()
             .map(|&(j, sample)| {
                 let (scenario, config) = perturbed(&scenario, &config, sample);
+                let plant_model = sample.model.apply(&model);
                 // A run the controller had to put in SAFE diverged (its states were refused).
-                let metrics = inprocess::run(&model, &scenario, &config)
+                let metrics = inprocess::run(&plant_model, &scenario, &config)
                     .ok()
                     .filter(|trace| !trace.went_safe())
                     .map(|trace| {
@@ -333,7 +334,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
                 (j, metrics)
             })
             .collect();
-        per_controller.push((name, results));
+        per_controller.push((entry.label(), results));
     }
     let wall_s = started.elapsed().as_secs_f64();
     if let (Some(shard), Some(out)) = (args.shard, &args.out) {
@@ -347,7 +348,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
             controllers: per_controller
                 .into_iter()
                 .map(|(name, draws)| crate::shard::ControllerDraws {
-                    controller: name.to_owned(),
+                    controller: name,
                     draws,
                 })
                 .collect(),
@@ -362,51 +363,59 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let summaries: Vec<_> = per_controller
-        .iter()
-        .map(|(name, results)| {
-            let results: Vec<Option<metrics::Metrics>> =
-                results.iter().map(|(_, m)| m.clone()).collect();
-            sweep::summarise(name, &results)
-        })
+    let results: Vec<(String, Vec<Option<metrics::Metrics>>)> = per_controller
+        .into_iter()
+        .map(|(name, draws)| (name, draws.into_iter().map(|(_, m)| m).collect()))
         .collect();
     print_sweep(
         &scenario.name,
         args.seeds,
         scenario.seed,
-        &summaries,
+        &results,
         (wall_s, Some(rayon::current_num_threads())),
         args.json,
     )
 }
 
-/// Prints a sweep's summary: the table, or JSON whose `controllers` and header depend only on
-/// the draws' results (the same for a sharded and an unsharded sweep) and whose `timing` says
-/// how long it took.
+/// Prints a sweep's summary from every controller's runs in draw order: the table and the
+/// wins matrices, or JSON whose `controllers`, `wins` and header depend only on the draws'
+/// results (the same for a sharded and an unsharded sweep) and whose `timing` says how long
+/// it took.
 fn print_sweep(
     task: &str,
     seeds: usize,
     base_seed: u64,
-    summaries: &[sweep::ControllerSweep],
+    results: &[(String, Vec<Option<metrics::Metrics>>)],
     (wall_s, threads): (f64, Option<usize>),
     json: bool,
 ) -> anyhow::Result<()> {
+    let summaries: Vec<_> = results
+        .iter()
+        .map(|(name, runs)| sweep::summarise(name, runs))
+        .collect();
+    let wins = sweep::wins(results);
     if json {
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "task": task, "seeds": seeds, "base_seed": base_seed,
                 "controllers": summaries,
+                "wins": wins,
                 "timing": { "wall_time_s": wall_s, "threads": threads },
             }))?
         );
     } else {
         println!(
-            "# sweep: {task} ({seeds} samples per controller: current seeds {base_seed}.., payload mass +-{:.0}%, b0 +-{:.0}%)\n",
+            "# sweep: {task} ({seeds} samples per controller: current seeds {base_seed}.., payload mass +-{:.0}%, b0 +-{:.0}%, plant model: vehicle mass +-{:.0}%, link masses and hull coefficients +-{:.0}%)\n",
             100.0 * sweep::PAYLOAD_MASS_SPREAD,
-            100.0 * sweep::B0_SPREAD
+            100.0 * sweep::B0_SPREAD,
+            100.0 * sweep::VEHICLE_MASS_SPREAD,
+            100.0 * sweep::MODEL_COEFFICIENT_SPREAD
         );
-        println!("{}", sweep::table(summaries));
+        println!("{}", sweep::table(&summaries));
+        for w in &wins {
+            println!("{}", sweep::wins_table(w));
+        }
         match threads {
             Some(threads) => println!("wall time {wall_s:.1} s on {threads} threads"),
             None => println!("wall time {wall_s:.1} s, summed over the shards"),

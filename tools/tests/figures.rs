@@ -66,7 +66,18 @@ fn every_task_figure_and_the_latency_plot_are_written_and_not_empty() {
     };
     let mut written = task1_figures(&set, dir.path()).unwrap();
     written.extend(task2_figures(&set, dir.path()).unwrap());
-    assert_eq!(written.len(), 10, "Figs. 5-14");
+    assert_eq!(
+        written.len(),
+        12,
+        "Figs. 5-14, and the tuner activity after each set"
+    );
+    assert_eq!(
+        written
+            .iter()
+            .filter(|(_, png)| png == "fig15_tuner_activity.png")
+            .count(),
+        2
+    );
     for (_, png) in &written {
         assert_written(dir.path(), png.trim_end_matches(".png"));
     }

@@ -1,4 +1,5 @@
-//! The paper's figures: Task I (Figs. 5-10) and Task II (Figs. 11-14), one line per controller.
+//! The paper's figures: Task I (Figs. 5-10) and Task II (Figs. 11-14), one line per controller;
+//! after each set, FSMADRC's tuner activity (`fig15_tuner_activity`, k(t) and w_o(t) per channel).
 
 use std::path::Path;
 
@@ -134,6 +135,50 @@ impl FigureSet<'_> {
         ]
     }
 
+    /// The fuzzy tuner's outputs over time (`k` and `w_o` per channel, one row per channel),
+    /// for every FSMADRC run of the set; nothing when the set has none.
+    fn tuner_activity(&self, dir: &Path, out: &mut Vec<Written>) -> Result<(), FigureError> {
+        let tuned: Vec<&Trace> = self
+            .traces
+            .iter()
+            .filter(|t| crate::selection::law_of(&t.controller) == "fsmadrc")
+            .collect();
+        if tuned.is_empty() {
+            return Ok(());
+        }
+        let panels = (0..CHANNELS)
+            .flat_map(|i| {
+                [
+                    Panel {
+                        y_label: format!("k, {} (1/s)", CHANNEL_NAMES[i]),
+                        series: tuned
+                            .iter()
+                            .map(|t| series_of(t, |k| t.ticks[k].k[i]))
+                            .collect(),
+                    },
+                    Panel {
+                        y_label: format!("w_o, {} (rad/s)", CHANNEL_NAMES[i]),
+                        series: tuned
+                            .iter()
+                            .map(|t| series_of(t, |k| t.ticks[k].w_o[i]))
+                            .collect(),
+                    },
+                ]
+            })
+            .collect();
+        self.write(
+            self.time_figure(
+                "fig15_tuner_activity",
+                "FSMADRC tuner activity: sliding gain k and observer bandwidth w_o per channel",
+                CHANNELS,
+                2,
+                panels,
+            ),
+            dir,
+            out,
+        )
+    }
+
     fn write(&self, figure: Figure, dir: &Path, out: &mut Vec<Written>) -> Result<(), FigureError> {
         render(&figure, dir)?;
         out.push((figure.title, format!("{}.png", figure.file_stem)));
@@ -249,6 +294,7 @@ pub fn task1_figures(set: &FigureSet, dir: &Path) -> Result<Vec<Written>, Figure
         dir,
         &mut out,
     )?;
+    set.tuner_activity(dir, &mut out)?;
     Ok(out)
 }
 
@@ -312,5 +358,6 @@ pub fn task2_figures(set: &FigureSet, dir: &Path) -> Result<Vec<Written>, Figure
         dir,
         &mut out,
     )?;
+    set.tuner_activity(dir, &mut out)?;
     Ok(out)
 }
