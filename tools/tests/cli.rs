@@ -83,6 +83,9 @@ fn assert_report_schema(report: &Value, mode: &str, controllers: &[&str]) {
             "energy_j",
             "effort_n2s",
             "saturated_fraction",
+            "electrical_energy_j",
+            "command_variation",
+            "tracking_cost",
         ] {
             let v = c[key]
                 .as_f64()
@@ -95,6 +98,11 @@ fn assert_report_schema(report: &Value, mode: &str, controllers: &[&str]) {
                 .unwrap_or_else(|| panic!("{name}.{key} missing: {c}"));
             assert!(v.is_finite() && v > 0.0, "{name}.{key} = {v}");
         }
+        // Task II has no payload: one phase, the whole run, with the run's errors.
+        let phases = c["phases"].as_array().expect("phases");
+        assert_eq!(phases.len(), 1, "{name}: {phases:?}");
+        assert_eq!(phases[0]["phase"], "no_payload");
+        assert_eq!(phases[0]["rms_ee_error_m"], c["rms_ee_error_m"]);
         let d = c["rms_disturbance_error"]
             .as_array()
             .expect("rms_disturbance_error");
@@ -152,11 +160,27 @@ fn run_json(mode: &str, controllers: &str, dir: &Path) -> Value {
 fn an_inprocess_run_reports_every_field_finite_for_all_five_controllers() {
     let dir = tempfile::tempdir().unwrap();
     let report = run_json("inprocess", "all", dir.path());
-    assert_report_schema(
-        &report,
-        "inprocess",
-        &["fsmadrc", "smadrc", "ladrc", "pid", "cflc"],
-    );
+    let rows = [
+        "fsmadrc (paper)",
+        "fsmadrc",
+        "smadrc (paper)",
+        "smadrc",
+        "ladrc (paper)",
+        "ladrc",
+        "pid",
+        "cflc",
+    ];
+    assert_report_schema(&report, "inprocess", &rows);
+    let names: Vec<&String> = report["controllers"].as_object().unwrap().keys().collect();
+    assert_eq!(names.len(), rows.len(), "{names:?}");
+    let out = dir.path().join("out");
+    for file in [
+        "telemetry_fsmadrc_paper.csv",
+        "telemetry_fsmadrc.csv",
+        "fig15_tuner_activity.png",
+    ] {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
 }
 
 #[test]
