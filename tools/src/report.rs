@@ -8,6 +8,7 @@ use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
 use crate::metrics::Metrics;
+use crate::sweep::short;
 use crate::timing::{Mode, Percentiles, TimingReport};
 
 /// One controller's block of the report.
@@ -101,13 +102,13 @@ impl Report {
             for p in &r.metrics.phases {
                 let _ = writeln!(
                     out,
-                    "| {name} | {} | {:.3} | {:.3} | {:.4} | {:.4} | {:.4} |",
+                    "| {name} | {} | {:.3} | {:.3} | {} | {} | {} |",
                     p.phase.name(),
                     p.start_s,
                     p.end_s,
-                    p.rms_pos_error_m,
-                    p.rms_joint_error_rad,
-                    p.rms_ee_error_m
+                    short(p.rms_pos_error_m),
+                    short(p.rms_joint_error_rad),
+                    short(p.rms_ee_error_m)
                 );
             }
         }
@@ -152,5 +153,74 @@ impl Report {
     pub fn write(&self, dir: &Path, figures: &[(String, String)]) -> std::io::Result<()> {
         std::fs::write(dir.join("report.json"), self.to_json() + "\n")?;
         std::fs::write(dir.join("report.md"), self.markdown(figures))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{compute, PhaseName};
+    use crate::trace::{blank_telemetry, Trace};
+    use auvms_scenario::PayloadEvent;
+
+    #[test]
+    fn the_phase_table_has_a_row_per_phase_and_the_json_every_new_metric() {
+        let ticks = (0..3000u64)
+            .map(|k| {
+                let mut t = blank_telemetry();
+                t.sim_time_ns = k * 1_000_000;
+                t.q[6] = 1e-5 * (k / 1000 + 1) as f64;
+                t
+            })
+            .collect();
+        let payload = [PayloadEvent {
+            mass_kg: 1.0,
+            density_kg_m3: 2000.0,
+            attach_s: 1.0,
+            detach_s: Some(2.0),
+        }];
+        let metrics = compute(
+            &Trace::new("t", ticks),
+            &[1.0; ipc_types::CHANNELS],
+            &|_| [0.0; 3],
+            &payload,
+        );
+        let report = Report {
+            task: "t".into(),
+            mode: Mode::Inprocess,
+            seed: 1,
+            controllers: vec![(
+                "fsmadrc (paper)".into(),
+                ControllerReport {
+                    metrics,
+                    sim_wall_s: 1.0,
+                    real_time_factor: 3.0,
+                    timing: TimingReport {
+                        wake_latency_ns: None,
+                        round_trip_ns: None,
+                        compute_ns: None,
+                        missed_deadlines: 0,
+                    },
+                },
+            )],
+        };
+        let table = report.phase_table();
+        for (phase, error) in [
+            (PhaseName::BeforePickup, "1.000e-5"),
+            (PhaseName::Held, "2.000e-5"),
+            (PhaseName::AfterDropoff, "3.000e-5"),
+        ] {
+            assert!(
+                table.contains(&format!("| fsmadrc (paper) | {} |", phase.name())),
+                "{table}"
+            );
+            assert!(table.contains(error), "{error} in {table}");
+        }
+        let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
+        let row = &json["controllers"]["fsmadrc (paper)"];
+        for key in ["tracking_cost", "command_variation", "electrical_energy_j"] {
+            assert!(row[key].is_f64(), "{key}: {row}");
+        }
+        assert_eq!(row["phases"][1]["phase"], "held");
     }
 }

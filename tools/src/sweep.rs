@@ -378,7 +378,9 @@ pub fn table(sweeps: &[ControllerSweep]) -> String {
     out
 }
 
-fn short(v: f64) -> String {
+/// A value in a table with four significant-looking figures whatever its magnitude: plain
+/// with four decimals between 1e-3 and 1e4, scientific outside.
+pub fn short(v: f64) -> String {
     if v != 0.0 && (v.abs() >= 1e4 || v.abs() < 1e-3) {
         format!("{v:.3e}")
     } else {
