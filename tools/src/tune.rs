@@ -23,6 +23,12 @@ use crate::nelder_mead::{minimise, Minimum};
 pub const GROUPS: [[usize; 3]; 3] = [[0, 1, 2], [3, 4, 5], [6, 7, 8]];
 pub const GROUP_NAMES: [&str; 3] = ["translation", "rotation", "joints"];
 
+/// The largest log scale factor either way: the tuner stays within a factor of 10 of the
+/// starting gains. Without the box the optimiser drove gains to extremes that fitted the
+/// training runs (sliding gains near 1000, observer bandwidths beyond 5000 rad/s, observer
+/// ranges from 3 to 3500 rad/s), which a scenario outside the training set need not forgive.
+pub const MAX_LOG_FACTOR: f64 = std::f64::consts::LN_10;
+
 /// Initial simplex step in log space: a factor of e^0.7 = 2 either way.
 const LOG_STEP: f64 = 0.7;
 /// Stop when the simplex's costs agree to this relative tolerance.
@@ -99,12 +105,15 @@ pub fn dimension(kind: ControllerKind) -> usize {
     tuned_gains(kind).len() * GROUPS.len()
 }
 
-/// `base` with each gain array's channels scaled, group by group, by `exp(x)`: the point 0 is
-/// `base` itself, and the shape of `base`'s gains across the channels of a group (b0-based
-/// defaults differ from channel to channel) is kept.
+/// `base` with each gain array's channels scaled, group by group, by `exp(x)` (each `x`
+/// clamped to `+-MAX_LOG_FACTOR`), then [`repair`]ed: the point 0 is `base` itself, and the
+/// shape of `base`'s gains across the channels of a group (b0-based defaults differ from
+/// channel to channel) is kept.
 pub fn from_point(kind: ControllerKind, base: &ControllerConfig, x: &[f64]) -> ControllerConfig {
     let mut config = base.clone();
-    let mut factors = x.iter().map(|l| l.exp());
+    let mut factors = x
+        .iter()
+        .map(|l| l.clamp(-MAX_LOG_FACTOR, MAX_LOG_FACTOR).exp());
     for (_, get, set) in tuned_gains(kind) {
         let values = get(base);
         for group in GROUPS {
@@ -134,6 +143,10 @@ pub fn tune(
         budget,
         TOLERANCE,
     );
+    let mut minimum = minimum;
+    for v in &mut minimum.x {
+        *v = v.clamp(-MAX_LOG_FACTOR, MAX_LOG_FACTOR);
+    }
     (from_point(kind, base, &minimum.x), minimum)
 }
 
@@ -230,6 +243,11 @@ mod tests {
             assert!(f.k_max[i] >= RANGE_RATIO * f.k_min[i] * (1.0 - 1e-12));
             assert!(f.w_o_max[i] >= RANGE_RATIO * f.w_o_min[i] * (1.0 - 1e-12));
         }
+        // No factor beyond ten either way.
+        let mut far = [0.0; 21];
+        far[0] = 9.0;
+        let config = from_point(ControllerKind::Fsmadrc, &base, &far);
+        assert!((config.fsmadrc.c[0] / base.fsmadrc.c[0] - 10.0).abs() < 1e-9);
         // A point inside the constraints is left as it is.
         let mut inside = [0.0; 21];
         inside[0] = 0.5;
