@@ -152,10 +152,11 @@ pub struct TuneArgs {
     pub model: Option<PathBuf>,
 }
 
-/// The training set of `auvms tune`: each scenario with the b0 `auvms run` gives it.
+/// The training set of `auvms tune`: each scenario with the config `auvms run` gives it
+/// (whose b0 and sample period each evaluation keeps).
 struct Training {
     model: ModelParams,
-    tasks: Vec<(Scenario, [f64; ipc_types::CHANNELS])>,
+    tasks: Vec<(Scenario, auvms_control::config::ControllerConfig)>,
 }
 
 impl Training {
@@ -166,10 +167,10 @@ impl Training {
         let costs: Vec<f64> = self
             .tasks
             .par_iter()
-            .map(|(scenario, b0)| {
+            .map(|(scenario, run_config)| {
                 let mut config = gains.clone();
-                config.b0 = *b0;
-                config.sample_period_s = self.model.integrator.period_s;
+                config.b0 = run_config.b0;
+                config.sample_period_s = run_config.sample_period_s;
                 match inprocess::run(&self.model, scenario, &config) {
                     Ok(trace) => {
                         tuning_cost(&trace, &scenario.actuator_limits, scenario.duration_s)
@@ -188,8 +189,8 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
     let mut tasks = Vec::new();
     for name in &args.tasks {
         let scenario = scenario(name)?;
-        let b0 = configs::b0_for_task(&model, &scenario);
-        tasks.push((scenario, b0));
+        let run_config = configs::for_run(ControllerKind::default(), &model, &scenario)?;
+        tasks.push((scenario, run_config));
     }
     let training = Training { model, tasks };
     let task_list = args.tasks.join(" + ");
