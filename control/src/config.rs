@@ -155,10 +155,10 @@ fn default_b0() -> [f64; CHANNELS] {
     DEFAULT_B0
 }
 
-/// The gains `auvms tune` found for the baselines and ablations (`tuned.toml` beside this
-/// file; docs/results.md records the commands, budgets and costs). They are the shipped
-/// defaults of those sections; the `Default` impls of the gain types are the untuned starting
-/// points the optimiser begins from.
+/// The gains `auvms tune` found (`tuned.toml` beside this file; docs/results.md records the
+/// commands, budgets and costs). They are the shipped defaults of the sections the file has;
+/// a section it lacks takes its gain type's `Default`: the untuned starting point the optimiser
+/// begins from, the paper's settings for FSMADRC, SMADRC and LADRC (their `paper()`).
 pub const TUNED_TOML: &str = include_str!("tuned.toml");
 
 /// The sections of [`TUNED_TOML`]. A separate type (not a `ControllerConfig`) so that reading

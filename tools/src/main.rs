@@ -21,9 +21,9 @@ struct Cli {
 enum Command {
     /// Run a task with one or more controllers over the real processes and report.
     Run(commands::RunArgs),
-    /// Tune a baseline's gains on in-process runs with the common cost.
+    /// Tune the laws' gains on in-process runs of Task I and Task II with the common cost.
     Tune(commands::TuneArgs),
-    /// Monte Carlo over current seeds, payload mass and b0 error, in parallel.
+    /// Monte Carlo over current seeds, payload mass, b0 error and the plant's model, in parallel.
     Sweep(commands::SweepArgs),
     /// Inspect the plant model.
     #[command(subcommand)]
