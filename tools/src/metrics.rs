@@ -258,7 +258,7 @@ pub fn end_effector_error(tick: &Telemetry, fk: EndEffectorFn) -> [f64; 3] {
 }
 
 /// Euclidean norm of the end-effector error of one tick, m.
-fn end_effector_error_norm(tick: &Telemetry, fk: EndEffectorFn) -> f64 {
+pub fn end_effector_error_norm(tick: &Telemetry, fk: EndEffectorFn) -> f64 {
     let e = end_effector_error(tick, fk);
     (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()
 }

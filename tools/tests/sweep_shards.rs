@@ -79,6 +79,23 @@ fn three_merged_shards_equal_one_unsharded_sweep_bit_for_bit() {
     ]));
     let merged_table = ok(auvms(&["sweep", "merge", shards.to_str().unwrap()]));
     assert_eq!(without_timing(&merged_json), without_timing(&whole_json));
+    // The wins matrices survive the merge too: one per compared metric, one row per run entry
+    // (both gain sets of the ADRC laws), each row's wins at most the draws.
+    let whole = without_timing(&whole_json);
+    let wins = whole["wins"].as_array().expect("wins");
+    assert_eq!(wins[0]["metric"], "tracking_cost");
+    assert!(wins.len() >= 5);
+    let names = wins[0]["controllers"].as_array().unwrap();
+    assert_eq!(names.len(), 8, "{names:?}");
+    assert!(names.iter().any(|n| n == "fsmadrc (paper)"));
+    let draws: u64 = DRAWS.parse().unwrap();
+    for row in wins[0]["counts"].as_array().unwrap() {
+        assert!(row
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|n| n.as_u64().unwrap() <= draws));
+    }
     assert_eq!(
         without_wall_time(&merged_table),
         without_wall_time(&whole_table)

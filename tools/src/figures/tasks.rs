@@ -10,7 +10,7 @@ use super::{
     REFERENCE_COLOR,
 };
 use crate::metrics::{
-    applied_input, cumulative_energy_j, end_effector_error, mechanical_power_w, EndEffectorFn,
+    applied_input, cumulative_energy_j, end_effector_error_norm, mechanical_power_w, EndEffectorFn,
 };
 use crate::trace::{tracking_error, Trace, CHANNEL_NAMES, CHANNEL_UNITS};
 
@@ -330,8 +330,7 @@ pub fn task2_figures(set: &FigureSet, dir: &Path) -> Result<Vec<Written>, Figure
             .iter()
             .map(|t| {
                 series_of(t, |k| {
-                    let e = end_effector_error(&t.ticks[k], set.end_effector);
-                    (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()
+                    end_effector_error_norm(&t.ticks[k], set.end_effector)
                 })
             })
             .collect(),
