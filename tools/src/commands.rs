@@ -16,7 +16,7 @@ use crate::cost::tuning_cost;
 use crate::kinematics::EndEffector;
 use crate::metrics;
 use crate::run::{self, inprocess, RunPlan};
-use crate::selection::ControllerChoice;
+use crate::selection::{ControllerChoice, GainSet};
 use crate::sweep;
 use crate::timing::Mode;
 
@@ -59,6 +59,11 @@ pub struct RunArgs {
     /// Controllers to compare; `paper` is fsmadrc, pid and cflc.
     #[arg(long, value_enum, default_value = "paper")]
     pub controller: ControllerChoice,
+    /// Gains of FSMADRC, SMADRC and LADRC: the shipped tuned set or the paper's untuned one
+    /// (PID and CFLC have only tuned gains). `--controller all` reports both sets of the three
+    /// laws whatever this says (rows `fsmadrc (paper)` and `fsmadrc`).
+    #[arg(long, value_enum, default_value = "tuned")]
+    pub gains: GainSet,
     #[arg(long, value_enum, default_value = "realtime")]
     pub mode: Mode,
     /// Seed of the current and the disturbance; the scenario's own when omitted.
@@ -98,7 +103,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let plan = RunPlan {
         scenario,
         mode: args.mode,
-        controllers: args.controller.names(),
+        controllers: args.controller.entries(args.gains),
         out,
         show_progress: !args.json && std::io::stderr().is_terminal(),
     };
@@ -118,9 +123,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         print_out(&report.to_json())
     } else {
         print_out(&format!(
-            "{}\n{}\noutputs in {}",
+            "{}\n{}\n{}\noutputs in {}",
             report.markdown_title(),
             report.table(),
+            report.phase_table(),
             plan.out.display()
         ))
     }
@@ -128,63 +134,90 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
-    /// The controller whose gains are tuned (fsmadrc has the paper's gains: with it, or with
-    /// `--budget 0`, the shipped config's cost is only measured).
-    #[arg(long, value_parser = ["pid", "cflc", "smadrc", "ladrc", "fsmadrc"])]
-    pub controller: String,
-    /// Scenario the cost is measured on.
-    #[arg(long, default_value = "task1")]
-    pub task: String,
-    /// Cost evaluations (in-process runs) allowed.
+    /// The law whose gains are tuned, or `all` for the five in turn (`paper` is fsmadrc, pid
+    /// and cflc). With `--budget 0` the shipped gains' cost is only measured.
+    #[arg(long, value_enum)]
+    pub controller: ControllerChoice,
+    /// Training scenarios (repeatable); the cost is the mean of their costs, each on its own
+    /// seed. Task I and Task II unless given.
+    #[arg(long = "task", default_values = ["task1", "task2"])]
+    pub tasks: Vec<String>,
+    /// Cost evaluations allowed per law (each evaluation runs every training scenario once).
     #[arg(long, default_value_t = 150)]
     pub budget: usize,
-    /// Write the tuned section into this tuned-gains file (normally control/src/tuned.toml).
+    /// Write every tuned section into this tuned-gains file (normally control/src/tuned.toml).
     #[arg(long)]
     pub write: Option<PathBuf>,
     #[arg(long)]
     pub model: Option<PathBuf>,
 }
 
+/// The training set of `auvms tune`: each scenario with the config `auvms run` gives it
+/// (whose b0 and sample period each evaluation keeps).
+struct Training {
+    model: ModelParams,
+    tasks: Vec<(Scenario, auvms_control::config::ControllerConfig)>,
+}
+
+impl Training {
+    /// The mean over the training scenarios of the tuning cost of `gains` (its gains; b0 and
+    /// the sample period are each scenario's). The scenarios run in parallel; the mean is
+    /// summed in scenario order, so the cost is the same on any number of threads.
+    fn cost(&self, gains: &auvms_control::config::ControllerConfig) -> f64 {
+        let costs: Vec<f64> = self
+            .tasks
+            .par_iter()
+            .map(|(scenario, run_config)| {
+                let mut config = gains.clone();
+                config.b0 = run_config.b0;
+                config.sample_period_s = run_config.sample_period_s;
+                match inprocess::run(&self.model, scenario, &config) {
+                    Ok(trace) => {
+                        tuning_cost(&trace, &scenario.actuator_limits, scenario.duration_s)
+                    }
+                    Err(_) => crate::cost::DIVERGED,
+                }
+            })
+            .collect();
+        costs.iter().sum::<f64>() / costs.len().max(1) as f64
+    }
+}
+
 /// `auvms tune`.
 pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
-    let scenario = scenario(&args.task)?;
     let model = model(&args.model)?;
-    let base = configs::for_run(kind(&args.controller)?, &model, &scenario)?;
-    let started = Instant::now();
-    let score = |config: &_| match inprocess::run(&model, &scenario, config) {
-        Ok(trace) => tuning_cost(&trace, &scenario.actuator_limits, scenario.duration_s),
-        Err(_) => crate::cost::DIVERGED,
-    };
-    let start_cost = score(&base);
-    if args.budget == 0 || base.kind == ControllerKind::Fsmadrc {
-        println!(
-            "# {} on {}: cost {start_cost:.5} with the shipped gains (not tuned)",
-            args.controller, args.task
-        );
-        return Ok(());
+    let mut tasks = Vec::new();
+    for name in &args.tasks {
+        let scenario = scenario(name)?;
+        let run_config = configs::for_run(ControllerKind::default(), &model, &scenario)?;
+        tasks.push((scenario, run_config));
     }
-    let (tuned, minimum) = crate::tune::tune(&base, args.budget, score);
-    let section = crate::tune::gains_toml(&tuned);
-    println!(
-        "# auvms tune --controller {} --task {} --budget {}\n# cost {:.5} -> {:.5} after {} runs ({:.1} s)\n{section}",
-        args.controller,
-        args.task,
-        args.budget,
-        start_cost,
-        minimum.cost,
-        minimum.evaluations,
-        started.elapsed().as_secs_f64()
-    );
-    if let Some(path) = &args.write {
-        crate::tune::write_section(
-            path,
-            &tuned,
-            &format!(
-            "auvms tune --controller {} --task {} --budget {}: cost {:.5} -> {:.5} after {} runs",
-            args.controller, args.task, args.budget, start_cost, minimum.cost, minimum.evaluations
-        ),
-        )
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let training = Training { model, tasks };
+    let task_list = args.tasks.join(" + ");
+    for name in args.controller.names() {
+        let base = auvms_control::config::ControllerConfig::default_for(kind(name)?);
+        let started = Instant::now();
+        let start_cost = training.cost(&base);
+        if args.budget == 0 {
+            println!(
+                "# {name} on {task_list}: cost {start_cost:.5} with the shipped gains (not tuned)"
+            );
+            continue;
+        }
+        let (tuned, minimum) = crate::tune::tune(&base, args.budget, |c| training.cost(c));
+        let note = format!(
+            "auvms tune --controller {name} --budget {} on {task_list}: cost {start_cost:.5} -> {:.5} after {} runs",
+            args.budget, minimum.cost, minimum.evaluations
+        );
+        println!(
+            "# {note} ({:.1} s)\n{}",
+            started.elapsed().as_secs_f64(),
+            crate::tune::gains_toml(&tuned)
+        );
+        if let Some(path) = &args.write {
+            crate::tune::write_section(path, &tuned, &note)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
     }
     Ok(())
 }
@@ -201,6 +234,9 @@ pub struct SweepArgs {
     pub seeds: usize,
     #[arg(long, value_enum, default_value = "paper")]
     pub controller: ControllerChoice,
+    /// Gains of FSMADRC, SMADRC and LADRC, as for `auvms run` (`all` sweeps both sets).
+    #[arg(long, value_enum, default_value = "tuned")]
+    pub gains: GainSet,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -227,7 +263,8 @@ pub enum SweepCommand {
     },
 }
 
-/// One sweep sample's scenario and config.
+/// One sweep sample's scenario and config (the plant's model is `sample.model` applied to the
+/// nominal one).
 fn perturbed(
     scenario: &Scenario,
     config: &auvms_control::config::ControllerConfig,
@@ -249,17 +286,12 @@ fn perturbed(
 pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
     if let Some(SweepCommand::Merge { dirs, json }) = &args.merge {
         let merged = crate::shard::merge(dirs)?;
-        let summaries: Vec<_> = merged
-            .controllers
-            .iter()
-            .map(|(name, results)| sweep::summarise(name, results))
-            .collect();
         let threads = None;
         return print_sweep(
             &merged.task,
             merged.seeds,
             merged.base_seed,
-            &summaries,
+            &merged.controllers,
             (merged.wall_time_s, threads),
             *json,
         );
@@ -284,22 +316,26 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
         serde_json::to_string(&samples)?,
     ];
     let mut per_controller = Vec::new();
-    for name in args.controller.names() {
-        let config = configs::for_run(kind(name)?, &model, &scenario)?;
+    for entry in args.controller.entries(args.gains) {
+        // The controller's config, b0 included, comes from the nominal model.
+        let config = configs::for_entry(&entry, &model, &scenario)?;
         digest_parts.push(toml::to_string(&config)?);
         let results: Vec<(usize, Option<metrics::Metrics>)> = owned
             .par_iter()
             .map(|&(j, sample)| {
                 let (scenario, config) = perturbed(&scenario, &config, sample);
+                let plant_model = sample.model.apply(&model);
                 // A run the controller had to put in SAFE diverged (its states were refused).
-                let metrics = inprocess::run(&model, &scenario, &config)
+                let metrics = inprocess::run(&plant_model, &scenario, &config)
                     .ok()
                     .filter(|trace| !trace.went_safe())
-                    .map(|trace| metrics::compute(&trace, &scenario.actuator_limits, &fk));
+                    .map(|trace| {
+                        metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload)
+                    });
                 (j, metrics)
             })
             .collect();
-        per_controller.push((name, results));
+        per_controller.push((entry.label(), results));
     }
     let wall_s = started.elapsed().as_secs_f64();
     if let (Some(shard), Some(out)) = (args.shard, &args.out) {
@@ -313,7 +349,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
             controllers: per_controller
                 .into_iter()
                 .map(|(name, draws)| crate::shard::ControllerDraws {
-                    controller: name.to_owned(),
+                    controller: name,
                     draws,
                 })
                 .collect(),
@@ -328,51 +364,59 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let summaries: Vec<_> = per_controller
-        .iter()
-        .map(|(name, results)| {
-            let results: Vec<Option<metrics::Metrics>> =
-                results.iter().map(|(_, m)| m.clone()).collect();
-            sweep::summarise(name, &results)
-        })
+    let results: Vec<(String, Vec<Option<metrics::Metrics>>)> = per_controller
+        .into_iter()
+        .map(|(name, draws)| (name, draws.into_iter().map(|(_, m)| m).collect()))
         .collect();
     print_sweep(
         &scenario.name,
         args.seeds,
         scenario.seed,
-        &summaries,
+        &results,
         (wall_s, Some(rayon::current_num_threads())),
         args.json,
     )
 }
 
-/// Prints a sweep's summary: the table, or JSON whose `controllers` and header depend only on
-/// the draws' results (the same for a sharded and an unsharded sweep) and whose `timing` says
-/// how long it took.
+/// Prints a sweep's summary from every controller's runs in draw order: the table and the
+/// wins matrices, or JSON whose `controllers`, `wins` and header depend only on the draws'
+/// results (the same for a sharded and an unsharded sweep) and whose `timing` says how long
+/// it took.
 fn print_sweep(
     task: &str,
     seeds: usize,
     base_seed: u64,
-    summaries: &[sweep::ControllerSweep],
+    results: &[(String, Vec<Option<metrics::Metrics>>)],
     (wall_s, threads): (f64, Option<usize>),
     json: bool,
 ) -> anyhow::Result<()> {
+    let summaries: Vec<_> = results
+        .iter()
+        .map(|(name, runs)| sweep::summarise(name, runs))
+        .collect();
+    let wins = sweep::wins(results);
     if json {
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "task": task, "seeds": seeds, "base_seed": base_seed,
                 "controllers": summaries,
+                "wins": wins,
                 "timing": { "wall_time_s": wall_s, "threads": threads },
             }))?
         );
     } else {
         println!(
-            "# sweep: {task} ({seeds} samples per controller: current seeds {base_seed}.., payload mass +-{:.0}%, b0 +-{:.0}%)\n",
+            "# sweep: {task} ({seeds} samples per controller: current seeds {base_seed}.., payload mass +-{:.0}%, b0 +-{:.0}%, plant model: vehicle mass +-{:.0}%, link masses and hull coefficients +-{:.0}%)\n",
             100.0 * sweep::PAYLOAD_MASS_SPREAD,
-            100.0 * sweep::B0_SPREAD
+            100.0 * sweep::B0_SPREAD,
+            100.0 * sweep::VEHICLE_MASS_SPREAD,
+            100.0 * sweep::MODEL_COEFFICIENT_SPREAD
         );
-        println!("{}", sweep::table(summaries));
+        println!("{}", sweep::table(&summaries));
+        for w in &wins {
+            println!("{}", sweep::wins_table(w));
+        }
         match threads {
             Some(threads) => println!("wall time {wall_s:.1} s on {threads} threads"),
             None => println!("wall time {wall_s:.1} s, summed over the shards"),

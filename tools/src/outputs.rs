@@ -82,7 +82,12 @@ pub fn build_report(
     let controllers = traces
         .iter()
         .map(|trace| {
-            let metrics = metrics::compute(trace, &scenario.actuator_limits, end_effector);
+            let metrics = metrics::compute(
+                trace,
+                &scenario.actuator_limits,
+                end_effector,
+                &scenario.payload,
+            );
             let timing = TimingHistograms::from_trace(trace).report(mode, missed_deadlines(trace));
             let simulated_s = trace
                 .ticks
@@ -124,9 +129,10 @@ pub fn write_all(
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let report = build_report(scenario, mode, seed, traces, end_effector);
     for trace in traces {
-        let path = dir.join(format!("telemetry_{}.csv", trace.controller));
+        let stem = crate::selection::file_stem(&trace.controller);
+        let path = dir.join(format!("telemetry_{stem}.csv"));
         crate::csv::write_file(trace, &path).map_err(io(&path))?;
-        let path = dir.join(format!("telemetry_{}.mcap", trace.controller));
+        let path = dir.join(format!("telemetry_{stem}.mcap"));
         write_mcap(trace, &path)?;
     }
     let set = FigureSet {

@@ -8,6 +8,7 @@ use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
 use crate::metrics::Metrics;
+use crate::sweep::short;
 use crate::timing::{Mode, Percentiles, TimingReport};
 
 /// One controller's block of the report.
@@ -57,23 +58,29 @@ impl Report {
         let mut out = String::new();
         out.push_str(
             "| controller | rms pos (m) | max pos (m) | rms att (rad) | rms joint (rad) \
-             | max joint (rad) | rms ee (m) | energy (J) | effort (N^2 s) | saturated (%) \
+             | max joint (rad) | rms ee (m) | tracking cost | energy (J) | electrical (J) \
+             | effort (N^2 s) | command variation | saturated (%) \
              | compute p99 (us) | round trip p99 (us) | wake p99 (us) | sim wall (s) |\n",
         );
-        out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        out.push_str(
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        );
         for (name, r) in &self.controllers {
             let m = &r.metrics;
             let _ = writeln!(
                 out,
-                "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.3e} | {:.1} | {} | {} | {} | {:.3} ({:.0}x) |",
+                "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.1} | {:.3e} | {:.1} | {:.1} | {} | {} | {} | {:.3} ({:.0}x) |",
                 m.rms_pos_error_m,
                 m.max_pos_error_m,
                 m.rms_att_error_rad,
                 m.rms_joint_error_rad,
                 m.max_joint_error_rad,
                 m.rms_ee_error_m,
+                m.tracking_cost,
                 m.energy_j,
+                m.electrical_energy_j,
                 m.effort_n2s,
+                m.command_variation,
                 100.0 * m.saturated_fraction,
                 us(r.timing.compute_ns, |p| p.p99),
                 us(r.timing.round_trip_ns, |p| p.p99),
@@ -81,6 +88,29 @@ impl Report {
                 r.sim_wall_s,
                 r.real_time_factor,
             );
+        }
+        out
+    }
+
+    /// The rms errors per payload phase: one row per controller and phase.
+    pub fn phase_table(&self) -> String {
+        let mut out = String::from(
+            "| controller | phase | from (s) | to (s) | rms pos (m) | rms joint (rad) | rms ee (m) |\n\
+             |---|---|---:|---:|---:|---:|---:|\n",
+        );
+        for (name, r) in &self.controllers {
+            for p in &r.metrics.phases {
+                let _ = writeln!(
+                    out,
+                    "| {name} | {} | {:.3} | {:.3} | {} | {} | {} |",
+                    p.phase.name(),
+                    p.start_s,
+                    p.end_s,
+                    short(p.rms_pos_error_m),
+                    short(p.rms_joint_error_rad),
+                    short(p.rms_ee_error_m)
+                );
+            }
         }
         out
     }
@@ -98,11 +128,20 @@ impl Report {
     /// `report.md`: the table, then the figures found in the output folder (`figures` are file
     /// names relative to it, PNG).
     pub fn markdown(&self, figures: &[(String, String)]) -> String {
-        let mut out = format!("{}\n\n{}\n", self.markdown_title(), self.table());
+        let mut out = format!(
+            "{}\n\n{}\n{}\n",
+            self.markdown_title(),
+            self.table(),
+            self.phase_table()
+        );
         out.push_str(
             "Errors are rms / max over ticks of the Euclidean norm of the position, attitude, \
-             joint and end-effector error vectors; energy is the integral of sum |u_i q_i'|, \
-             effort the integral of |u|^2.\n\n",
+             joint and end-effector error vectors; the tracking cost is the tuning cost's \
+             tracking part, (1/9) sum_i rms(e_i) / s_i; energy is the integral of sum |u_i q_i'|, \
+             electrical the integral of sum_i 4 kW (|u_i| / limit_i)^1.5 (thruster-like, \
+             momentum theory), effort the integral of |u|^2; command variation is sum over ticks \
+             and channels of |u_i[k] - u_i[k-1]| / limit_i. Phases split the run at the payload's \
+             pick-up and drop-off (docs/results.md).\n\n",
         );
         for (title, file) in figures {
             let _ = writeln!(out, "## {title}\n\n![{title}]({file})\n");
@@ -114,5 +153,74 @@ impl Report {
     pub fn write(&self, dir: &Path, figures: &[(String, String)]) -> std::io::Result<()> {
         std::fs::write(dir.join("report.json"), self.to_json() + "\n")?;
         std::fs::write(dir.join("report.md"), self.markdown(figures))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{compute, PhaseName};
+    use crate::trace::{blank_telemetry, Trace};
+    use auvms_scenario::PayloadEvent;
+
+    #[test]
+    fn the_phase_table_has_a_row_per_phase_and_the_json_every_new_metric() {
+        let ticks = (0..3000u64)
+            .map(|k| {
+                let mut t = blank_telemetry();
+                t.sim_time_ns = k * 1_000_000;
+                t.q[6] = 1e-5 * (k / 1000 + 1) as f64;
+                t
+            })
+            .collect();
+        let payload = [PayloadEvent {
+            mass_kg: 1.0,
+            density_kg_m3: 2000.0,
+            attach_s: 1.0,
+            detach_s: Some(2.0),
+        }];
+        let metrics = compute(
+            &Trace::new("t", ticks),
+            &[1.0; ipc_types::CHANNELS],
+            &|_| [0.0; 3],
+            &payload,
+        );
+        let report = Report {
+            task: "t".into(),
+            mode: Mode::Inprocess,
+            seed: 1,
+            controllers: vec![(
+                "fsmadrc (paper)".into(),
+                ControllerReport {
+                    metrics,
+                    sim_wall_s: 1.0,
+                    real_time_factor: 3.0,
+                    timing: TimingReport {
+                        wake_latency_ns: None,
+                        round_trip_ns: None,
+                        compute_ns: None,
+                        missed_deadlines: 0,
+                    },
+                },
+            )],
+        };
+        let table = report.phase_table();
+        for (phase, error) in [
+            (PhaseName::BeforePickup, "1.000e-5"),
+            (PhaseName::Held, "2.000e-5"),
+            (PhaseName::AfterDropoff, "3.000e-5"),
+        ] {
+            assert!(
+                table.contains(&format!("| fsmadrc (paper) | {} |", phase.name())),
+                "{table}"
+            );
+            assert!(table.contains(error), "{error} in {table}");
+        }
+        let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
+        let row = &json["controllers"]["fsmadrc (paper)"];
+        for key in ["tracking_cost", "command_variation", "electrical_energy_j"] {
+            assert!(row[key].is_f64(), "{key}: {row}");
+        }
+        assert_eq!(row["phases"][1]["phase"], "held");
     }
 }

@@ -6,6 +6,13 @@
 //! instead of 9 x. The optimiser works on the logarithm of each gain (gains are positive and
 //! span decades) as one scale factor per gain and group, starting from the controller's shipped
 //! defaults, with Nelder-Mead.
+//!
+//! Every law is tuned alike: the same cost ([`crate::cost::tuning_cost`]), the same budget, the
+//! same training scenarios (Task I and Task II, the mean of their costs, each on its own seed),
+//! so that no law's gains fit one task while another's fit the family. For FSMADRC that is the
+//! surface slope `c`, the tuner's input ranges `e_max` and `e_dot_max` (in the channel's own
+//! unit) and its output ranges `[k_min, k_max]`, `[w_o_min, w_o_max]`; points that would break
+//! their constraints are repaired ([`repair`]) before they run.
 
 use auvms_control::config::{ControllerConfig, ControllerKind};
 use ipc_types::CHANNELS;
@@ -15,6 +22,12 @@ use crate::nelder_mead::{minimise, Minimum};
 /// The channel groups: translation, rotation, joints.
 pub const GROUPS: [[usize; 3]; 3] = [[0, 1, 2], [3, 4, 5], [6, 7, 8]];
 pub const GROUP_NAMES: [&str; 3] = ["translation", "rotation", "joints"];
+
+/// The largest log scale factor either way: the tuner stays within a factor of 10 of the
+/// starting gains. Without the box the optimiser drove gains to extremes that fitted the
+/// training runs (sliding gains near 1000, observer bandwidths beyond 5000 rad/s, observer
+/// ranges from 3 to 3500 rad/s), which a scenario outside the training set need not forgive.
+pub const MAX_LOG_FACTOR: f64 = std::f64::consts::LN_10;
 
 /// Initial simplex step in log space: a factor of e^0.7 = 2 either way.
 const LOG_STEP: f64 = 0.7;
@@ -28,7 +41,14 @@ type GainArray = (
     fn(&mut ControllerConfig) -> &mut [f64; CHANNELS],
 );
 
-/// The gains `auvms tune` adjusts for `kind`; FSMADRC's are the paper's and are not tuned.
+/// The smallest sliding gain the tuner may choose, 1/s: Theorem 1 asks for `k > 1/2`, and the
+/// margin keeps the reaching law clearly convergent.
+pub const K_FLOOR: f64 = 0.6;
+/// The narrowest output range the tuner may choose: `max >= RANGE_RATIO * min`, so a range
+/// never collapses to a point (the config's rule is only `max > min`).
+pub const RANGE_RATIO: f64 = 1.05;
+
+/// The gains `auvms tune` adjusts for `kind`.
 pub fn tuned_gains(kind: ControllerKind) -> &'static [GainArray] {
     match kind {
         ControllerKind::Pid => &[
@@ -50,7 +70,33 @@ pub fn tuned_gains(kind: ControllerKind) -> &'static [GainArray] {
             ("w_c", |c| c.ladrc.w_c, |c| &mut c.ladrc.w_c),
             ("w_o", |c| c.ladrc.w_o, |c| &mut c.ladrc.w_o),
         ],
-        ControllerKind::Fsmadrc => &[],
+        ControllerKind::Fsmadrc => &[
+            ("c", |c| c.fsmadrc.c, |c| &mut c.fsmadrc.c),
+            ("e_max", |c| c.fsmadrc.e_max, |c| &mut c.fsmadrc.e_max),
+            (
+                "e_dot_max",
+                |c| c.fsmadrc.e_dot_max,
+                |c| &mut c.fsmadrc.e_dot_max,
+            ),
+            ("k_min", |c| c.fsmadrc.k_min, |c| &mut c.fsmadrc.k_min),
+            ("k_max", |c| c.fsmadrc.k_max, |c| &mut c.fsmadrc.k_max),
+            ("w_o_min", |c| c.fsmadrc.w_o_min, |c| &mut c.fsmadrc.w_o_min),
+            ("w_o_max", |c| c.fsmadrc.w_o_max, |c| &mut c.fsmadrc.w_o_max),
+        ],
+    }
+}
+
+/// Makes a point's gains valid, so that every point the optimiser tries runs: sliding gains
+/// at least [`K_FLOOR`], each upper range end at least [`RANGE_RATIO`] times its lower end.
+pub fn repair(config: &mut ControllerConfig) {
+    let f = &mut config.fsmadrc;
+    for i in 0..CHANNELS {
+        f.k_min[i] = f.k_min[i].max(K_FLOOR);
+        f.k_max[i] = f.k_max[i].max(RANGE_RATIO * f.k_min[i]);
+        f.w_o_max[i] = f.w_o_max[i].max(RANGE_RATIO * f.w_o_min[i]);
+    }
+    for k in &mut config.smadrc.k {
+        *k = k.max(K_FLOOR);
     }
 }
 
@@ -59,12 +105,15 @@ pub fn dimension(kind: ControllerKind) -> usize {
     tuned_gains(kind).len() * GROUPS.len()
 }
 
-/// `base` with each gain array's channels scaled, group by group, by `exp(x)`: the point 0 is
-/// `base` itself, and the shape of `base`'s gains across the channels of a group (b0-based
-/// defaults differ from channel to channel) is kept.
+/// `base` with each gain array's channels scaled, group by group, by `exp(x)` (each `x`
+/// clamped to `+-MAX_LOG_FACTOR`), then [`repair`]ed: the point 0 is `base` itself, and the
+/// shape of `base`'s gains across the channels of a group (b0-based defaults differ from
+/// channel to channel) is kept.
 pub fn from_point(kind: ControllerKind, base: &ControllerConfig, x: &[f64]) -> ControllerConfig {
     let mut config = base.clone();
-    let mut factors = x.iter().map(|l| l.exp());
+    let mut factors = x
+        .iter()
+        .map(|l| l.clamp(-MAX_LOG_FACTOR, MAX_LOG_FACTOR).exp());
     for (_, get, set) in tuned_gains(kind) {
         let values = get(base);
         for group in GROUPS {
@@ -74,6 +123,7 @@ pub fn from_point(kind: ControllerKind, base: &ControllerConfig, x: &[f64]) -> C
             }
         }
     }
+    repair(&mut config);
     config
 }
 
@@ -93,6 +143,10 @@ pub fn tune(
         budget,
         TOLERANCE,
     );
+    let mut minimum = minimum;
+    for v in &mut minimum.x {
+        *v = v.clamp(-MAX_LOG_FACTOR, MAX_LOG_FACTOR);
+    }
     (from_point(kind, base, &minimum.x), minimum)
 }
 
@@ -168,5 +222,61 @@ mod tests {
         let parsed =
             ControllerConfig::from_toml_str(&text, std::path::Path::new("t.toml")).unwrap();
         assert!((parsed.cflc.k_c[0] / config.cflc.k_c[0] - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn every_point_of_the_fsmadrc_space_is_a_valid_config() {
+        let base = ControllerConfig::default_for(ControllerKind::Fsmadrc).with_paper_gains();
+        assert_eq!(dimension(ControllerKind::Fsmadrc), 21);
+        // k_min scaled far down and past k_max, w_o_min past w_o_max.
+        let mut x = [0.0; 21];
+        for g in 0..3 {
+            x[9 + g] = 5.0; // k_min x 148: above k_max = 15
+            x[15 + g] = 2.0; // w_o_min x 7.4: above w_o_max = 1200
+        }
+        x[9] = -5.0; // translation k_min x 0.0067: below 1/2
+        let config = from_point(ControllerKind::Fsmadrc, &base, &x);
+        config.validate().expect("repaired point is valid");
+        let f = &config.fsmadrc;
+        for i in 0..CHANNELS {
+            assert!(f.k_min[i] >= K_FLOOR, "channel {i}: k_min {}", f.k_min[i]);
+            assert!(f.k_max[i] >= RANGE_RATIO * f.k_min[i] * (1.0 - 1e-12));
+            assert!(f.w_o_max[i] >= RANGE_RATIO * f.w_o_min[i] * (1.0 - 1e-12));
+        }
+        // No factor beyond ten either way.
+        let mut far = [0.0; 21];
+        far[0] = 9.0;
+        let config = from_point(ControllerKind::Fsmadrc, &base, &far);
+        assert!((config.fsmadrc.c[0] / base.fsmadrc.c[0] - 10.0).abs() < 1e-9);
+        // A point inside the constraints is left as it is.
+        let mut inside = [0.0; 21];
+        inside[0] = 0.5;
+        let config = from_point(ControllerKind::Fsmadrc, &base, &inside);
+        assert!((config.fsmadrc.c[0] / base.fsmadrc.c[0] - 0.5f64.exp()).abs() < 1e-12);
+        assert_eq!(config.fsmadrc.k_min, base.fsmadrc.k_min);
+    }
+
+    #[test]
+    fn a_written_fsmadrc_section_is_read_back_as_the_shipped_sections_read_it() {
+        let base = ControllerConfig::default_for(ControllerKind::Fsmadrc).with_paper_gains();
+        let mut x = [0.0; 21];
+        x[3] = 0.3;
+        let tuned = from_point(ControllerKind::Fsmadrc, &base, &x);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("tuned.toml");
+        std::fs::write(&path, auvms_control::config::TUNED_TOML).unwrap();
+        write_section(&path, &tuned, "auvms tune test").unwrap();
+        write_section(&path, &tuned, "auvms tune test, again").unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text.matches("[fsmadrc]").count(), 1, "{text}");
+        let sections: auvms_control::config::TunedSections = toml::from_str(&text).unwrap();
+        let read = sections.fsmadrc.expect("fsmadrc section");
+        for i in 0..CHANNELS {
+            assert!((read.e_max[i] / tuned.fsmadrc.e_max[i] - 1.0).abs() < 1e-6);
+        }
+        assert!(
+            sections.pid.is_some() && sections.cflc.is_some(),
+            "others kept"
+        );
     }
 }
