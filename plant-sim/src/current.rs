@@ -3,7 +3,9 @@
 //! discretisation `x <- m + exp(-mu h)(x - m) + sigma sqrt(1 - exp(-2 mu h)) N(0, 1)`, then
 //! clamped to `[m - bound, m + bound]` (speed also to >= 0).
 //!
-//! The simulator holds the velocity over each period for the drag, and the water's
+//! The bodies see the process through a first-order lag of `smoothing_s`
+//! (`auvms_scenario::CurrentGaussMarkov`): without it the water's acceleration would be white
+//! noise whose size grows as `1 / sqrt(h)`. The simulator holds the velocity over each period for the drag, and the water's
 //! acceleration across it, `(v[k+1] - v[k]) / h`, for the force accelerating water puts on
 //! the bodies (`crate::dynamics`): the process is drawn one period ahead.
 //!
@@ -60,6 +62,11 @@ pub struct OceanCurrent {
     next_velocity_ned_m_s: Vector3<f64>,
     /// The control period, s.
     step_s: f64,
+    /// The share of the gap to the Gauss-Markov velocity the lag closes per period,
+    /// `1 - exp(-h / smoothing_s)` (1 without a lag).
+    smoothing_gain: f64,
+    /// The Gauss-Markov velocity before the lag, NED, m/s.
+    raw_velocity_ned_m_s: Vector3<f64>,
     random: Option<[GaussMarkovState; 3]>,
     rng: Rng,
 }
@@ -76,12 +83,18 @@ impl OceanCurrent {
         });
         let polar = [spec.speed_m_s, spec.heading_deg, spec.elevation_deg];
         let velocity = polar_to_ned(polar[0], polar[1], polar[2]);
+        let smoothing_gain = match &spec.gauss_markov {
+            Some(gm) if gm.smoothing_s > 0.0 => -(-step_s / gm.smoothing_s).exp_m1(),
+            _ => 1.0,
+        };
         let mut current = Self {
             polar,
             velocity_ned_m_s: velocity,
             next_polar: polar,
             next_velocity_ned_m_s: velocity,
             step_s,
+            smoothing_gain,
+            raw_velocity_ned_m_s: velocity,
             random,
             rng: Rng::new(seed),
         };
@@ -97,8 +110,10 @@ impl OceanCurrent {
                 s.advance(&mut self.rng);
             }
             self.next_polar = [states[0].value, states[1].value, states[2].value];
-            self.next_velocity_ned_m_s =
+            self.raw_velocity_ned_m_s =
                 polar_to_ned(self.next_polar[0], self.next_polar[1], self.next_polar[2]);
+            self.next_velocity_ned_m_s +=
+                self.smoothing_gain * (self.raw_velocity_ned_m_s - self.next_velocity_ned_m_s);
         }
     }
 
@@ -109,7 +124,8 @@ impl OceanCurrent {
         self.draw_next();
     }
 
-    /// `[speed m/s, heading deg, elevation deg]` now.
+    /// `[speed m/s, heading deg, elevation deg]` of the Gauss-Markov process now (before the
+    /// lag).
     pub fn polar(&self) -> [f64; 3] {
         self.polar
     }

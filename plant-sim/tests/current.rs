@@ -63,6 +63,7 @@ fn gusty_scenario(seed: u64) -> auvms_scenario::Scenario {
             sigma: 5.0,
             bound: 3.0,
         },
+        smoothing_s: 0.0,
     });
     s
 }

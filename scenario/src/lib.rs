@@ -146,6 +146,19 @@ pub struct CurrentGaussMarkov {
     pub speed: GaussMarkov,
     pub heading: GaussMarkov,
     pub elevation: GaussMarkov,
+    /// Time constant of the first-order lag through which the random current reaches the
+    /// bodies, s. Eq. (5)'s Gauss-Markov process has no derivative: its increments over one
+    /// period `h` would give the water an acceleration of white noise with standard deviation
+    /// `sigma sqrt(2 mu / h)` (0.7 m/s^2 for Task I's speed at 1 ms, a force of about 75 N
+    /// rms on the hull every tick), an artefact of the discretisation, not of the sea. The lag
+    /// leaves variations slower than it (the process's own correlation time is `1 / mu`)
+    /// alone. 0: none (eq. 5 as printed). Allowed: [0, 100]. Default 0.5.
+    #[serde(default = "default_current_smoothing_s")]
+    pub smoothing_s: f64,
+}
+
+fn default_current_smoothing_s() -> f64 {
+    0.5
 }
 
 /// `x' = -mu (x - m) + w`, discretised exactly:
@@ -235,6 +248,12 @@ impl Scenario {
         check_range("current.heading_deg", c.heading_deg, -360.0, 360.0)?;
         check_range("current.elevation_deg", c.elevation_deg, -90.0, 90.0)?;
         if let Some(gm) = &c.gauss_markov {
+            check_range(
+                "current.gauss_markov.smoothing_s",
+                gm.smoothing_s,
+                0.0,
+                100.0,
+            )?;
             for (name, g) in [
                 ("speed", &gm.speed),
                 ("heading", &gm.heading),
