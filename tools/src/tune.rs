@@ -182,7 +182,12 @@ pub fn write_section(
             skipping = true;
             continue;
         }
-        if skipping && trimmed.starts_with('[') {
+        // The skipped section ends at the next header, or at the comment line right above it.
+        let next_starts_section = lines.get(i + 1).is_some_and(|l| l.trim().starts_with('['));
+        if skipping
+            && (trimmed.starts_with('[')
+                || (trimmed.starts_with("# auvms tune") && next_starts_section))
+        {
             skipping = false;
         }
         if !skipping {
@@ -278,5 +283,19 @@ mod tests {
             sections.pid.is_some() && sections.cflc.is_some(),
             "others kept"
         );
+    }
+
+    #[test]
+    fn rewriting_a_section_keeps_the_note_of_the_section_after_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("tuned.toml");
+        let text = "# header\n\n# auvms tune pid note\n[pid]\nkp = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n\n# auvms tune cflc note\n[cflc]\nk_c = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n";
+        std::fs::write(&path, text).unwrap();
+        let pid = ControllerConfig::default_for(ControllerKind::Pid);
+        write_section(&path, &pid, "auvms tune pid, again").unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("# auvms tune cflc note\n[cflc]"), "{text}");
+        assert!(!text.contains("auvms tune pid note"), "{text}");
+        assert_eq!(text.matches("[pid]").count(), 1, "{text}");
     }
 }
