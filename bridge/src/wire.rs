@@ -2,8 +2,8 @@
 //!
 //! **A message on the wire is its `ipc-types` struct as laid out in memory on a little-endian
 //! host**: the fields in declaration order, each integer and `f64` little-endian, no padding
-//! (none of the structs has any), nothing before or after. `PlantState` is 424 bytes,
-//! `ControlCommand` 128, `Telemetry` 976. Any client can decode it with a fixed format string;
+//! (none of the structs has any), nothing before or after. `PlantState` is 568 bytes,
+//! `ControlCommand` 128, `Telemetry` 1128. Any client can decode it with a fixed format string;
 //! Python's `struct` module reads the [`Header`] with `"<IIQQQ"` and a state's `q` with `"<9d"`
 //! at byte 40 (after the header and `sim_time_ns`).
 //!
@@ -211,7 +211,9 @@ wire_layout!(PlantState {
     last_round_trip_ns,
     last_command_age_ns,
     flags,
-    reserved,
+    fresh_mask,
+    q_true,
+    qd_true,
 });
 
 wire_layout!(ControlCommand {
@@ -244,6 +246,10 @@ wire_layout!(Telemetry {
     state_flags,
     law,
     law_switches,
+    fresh_mask,
+    reserved,
+    q_true,
+    qd_true,
 });
 
 #[cfg(test)]
@@ -297,7 +303,9 @@ mod tests {
             last_round_trip_ns: 123_456,
             last_command_age_ns: u64::MAX,
             flags: 0b1010,
-            reserved: 7,
+            fresh_mask: 0b1_0110_0101,
+            q_true: numbered(7.0),
+            qd_true: numbered(-8.0),
             ..PlantState::at_rest(RUN_ID, 42, PERIOD_NS, 987_654_321)
         }
     }
@@ -342,6 +350,10 @@ mod tests {
             state_flags: 3,
             law: 4,
             law_switches: 5,
+            fresh_mask: 0b1_0000_0001,
+            reserved: 0,
+            q_true: numbered(13.0),
+            qd_true: numbered(14.0),
         }
     }
 
@@ -366,9 +378,9 @@ mod tests {
 
     #[test]
     fn the_sizes_are_the_documented_ones_and_tell_the_messages_apart() {
-        assert_eq!(size_of::<PlantState>(), 424);
+        assert_eq!(size_of::<PlantState>(), 568);
         assert_eq!(size_of::<ControlCommand>(), 128);
-        assert_eq!(size_of::<Telemetry>(), 976);
+        assert_eq!(size_of::<Telemetry>(), 1128);
     }
 
     #[test]
@@ -391,14 +403,18 @@ mod tests {
     #[test]
     fn a_state_reads_as_documented_header_then_sim_time_then_q_little_endian() {
         let bytes = encoded(&state());
-        assert_eq!(bytes.len(), 424);
+        assert_eq!(bytes.len(), 568);
         assert_eq!(&bytes[0..4], &PROTOCOL_VERSION.to_le_bytes());
-        assert_eq!(&bytes[4..8], &424_u32.to_le_bytes());
+        assert_eq!(&bytes[4..8], &568_u32.to_le_bytes());
         assert_eq!(&bytes[8..16], &RUN_ID.to_le_bytes());
         assert_eq!(&bytes[16..24], &42_u64.to_le_bytes());
         assert_eq!(&bytes[32..40], &(42 * PERIOD_NS).to_le_bytes());
         assert_eq!(f64_at(&bytes, 40), 1.0);
         assert_eq!(f64_at(&bytes, 40 + 8 * 8), 2.0);
+        // The fresh mask after the flags, then the true state.
+        assert_eq!(&bytes[420..424], &0b1_0110_0101_u32.to_le_bytes());
+        assert_eq!(f64_at(&bytes, 424), 7.0);
+        assert_eq!(f64_at(&bytes, 496), -8.0);
     }
 
     #[test]
@@ -407,7 +423,7 @@ mod tests {
         encode(&telemetry(), &mut out);
         let capacity = out.capacity();
         encode(&state(), &mut out);
-        assert_eq!(out.len(), 424);
+        assert_eq!(out.len(), 568);
         assert_eq!(out.capacity(), capacity);
     }
 
@@ -419,7 +435,7 @@ mod tests {
             error,
             WireError::Length {
                 kind: "state",
-                expected: 424,
+                expected: 568,
                 received: 100
             }
         );
@@ -447,7 +463,7 @@ mod tests {
     #[test]
     fn a_header_naming_another_message_size_is_refused() {
         let mut bytes = encoded(&command());
-        bytes[4..8].copy_from_slice(&424_u32.to_le_bytes());
+        bytes[4..8].copy_from_slice(&568_u32.to_le_bytes());
         assert!(matches!(
             decode::<ControlCommand>(&bytes),
             Err(WireError::Header {

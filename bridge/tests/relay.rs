@@ -209,6 +209,10 @@ fn a_state_and_its_command_cross_with_the_plants_stamp_put_back() {
         state_flags: 0,
         law: 0,
         law_switches: 0,
+        fresh_mask: sent.fresh_mask,
+        reserved: 0,
+        q_true: sent.q_true,
+        qd_true: sent.qd_true,
     };
     let mut seen = Vec::new();
     eventually("telemetry crosses", || {

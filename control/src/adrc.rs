@@ -21,12 +21,42 @@ pub(crate) struct LawOutput {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct ObserverBank {
     leso: [Leso; CHANNELS],
+    /// Correct the rate estimates with measured rates too (under a sensor suite that measures
+    /// them, [`crate::sensing`]).
+    rate_aided: bool,
 }
 
 impl ObserverBank {
     pub fn new(w_o: &[f64; CHANNELS], b0: &[f64; CHANNELS], h: f64) -> Self {
         Self {
             leso: std::array::from_fn(|i| Leso::new(w_o[i], b0[i], h)),
+            rate_aided: false,
+        }
+    }
+
+    /// Adapts the observers to a sensor suite: bandwidths bounded by the sensors' noise and
+    /// rate (when the policy says so; `limits` are the output limits, N and N m), rate aiding
+    /// where rates are measured.
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, limits: &OutputLimits) {
+        let policy = &sensing.policy;
+        self.rate_aided = policy.rate_aided && sensing.info.rates_measured;
+        if policy.bound_bandwidth {
+            let b0 = self.leso.map(|l| l.b0());
+            let limits = std::array::from_fn(|i| limits.get(i));
+            let bounds = crate::sensing::bandwidth_bounds(&sensing.info, policy, &b0, &limits);
+            for (leso, w_max) in self.leso.iter_mut().zip(bounds) {
+                leso.set_bandwidth_limit(w_max);
+            }
+        }
+    }
+
+    /// The rate to re-seat channel `i` on: the measured one, or the estimate when rates are
+    /// not measured.
+    fn seat_rate(&self, measurement: &Measurement, i: usize) -> f64 {
+        if measurement.rates_measured {
+            measurement.qd[i]
+        } else {
+            self.leso[i].state()[1]
         }
     }
 
@@ -40,8 +70,9 @@ impl ObserverBank {
     /// Re-seats every observer on the measurement, keeping its disturbance estimate (see
     /// [`Leso::resume`]).
     pub fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
-        for (i, leso) in self.leso.iter_mut().enumerate() {
-            leso.resume(measurement.q[i], measurement.qd[i], u_applied[i]);
+        for i in 0..CHANNELS {
+            let y_dot = self.seat_rate(measurement, i);
+            self.leso[i].resume(measurement.q[i], y_dot, u_applied[i]);
         }
     }
 
@@ -59,8 +90,9 @@ impl ObserverBank {
         u_target: &[f64; CHANNELS],
         mut law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
     ) {
-        for (i, leso) in self.leso.iter_mut().enumerate() {
-            let (y, y_dot) = (measurement.q[i], measurement.qd[i]);
+        for i in 0..CHANNELS {
+            let (y, y_dot) = (measurement.q[i], self.seat_rate(measurement, i));
+            let leso = &mut self.leso[i];
             let probe = law(
                 i,
                 leso,
@@ -81,7 +113,8 @@ impl ObserverBank {
     }
 
     /// One tick. Corrects each observer with `q_i` and `u_applied_i` (held over the
-    /// measurement's `periods`), then asks `law` for the
+    /// measurement's `periods`) when `q_i` is a fresh sample, and only predicts when the sensor
+    /// held it; then asks `law` for the
     /// channel's force given the fresh estimates; `law` may retune the observer for the next
     /// tick. The new state is committed only if every input, estimate and output is finite.
     pub fn step(
@@ -97,7 +130,17 @@ impl ObserverBank {
         let mut out = ControlOutput::default();
         for (i, leso) in next.iter_mut().enumerate() {
             let y = measurement.q[i];
-            let z = leso.update(y, u_applied[i], measurement.periods);
+            let periods = measurement.periods;
+            let z = if measurement.is_fresh(i) {
+                let interval = leso.uncorrected_periods().saturating_add(periods.max(1));
+                leso.update(y, u_applied[i], periods);
+                if self.rate_aided && measurement.rates_measured {
+                    leso.correct_rate(measurement.qd[i], interval);
+                }
+                leso.state()
+            } else {
+                leso.predict(u_applied[i], periods)
+            };
             let law_output = law(i, leso, &z, &channel_reference(reference, i), y);
             out.u[i] = limits.clamp(i, law_output.u);
             let d = &mut out.diagnostics;

@@ -67,6 +67,14 @@ macro_rules! dispatch {
     };
 }
 
+impl AnyController {
+    /// Adapts the law to a sensor suite ([`crate::sensing`]); without one (perfect sensing)
+    /// it is never called and the law runs as designed.
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
+        dispatch!(self, c => c.apply_sensing(sensing))
+    }
+}
+
 impl Controller for AnyController {
     fn name(&self) -> &'static str {
         dispatch!(self, c => c.name())

@@ -68,6 +68,9 @@ pub struct Cflc {
     limits: OutputLimits,
     bias: [f64; CHANNELS],
     rate: [FilteredDerivative; CHANNELS],
+    /// Take the error rate from the rate sensor instead of the derivative filter (under a
+    /// sensor suite that measures rates, [`crate::sensing`]).
+    measured_rates: bool,
 }
 
 impl Cflc {
@@ -78,6 +81,29 @@ impl Cflc {
             limits,
             bias: [0.0; CHANNELS],
             rate: gains.derivative_filter_s.map(FilteredDerivative::new),
+            measured_rates: false,
+        }
+    }
+
+    /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate.
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
+        self.measured_rates = sensing.info.rates_measured;
+    }
+
+    /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and
+    /// holds through held ones); the rate sensor's value replaces it where it is used.
+    fn rate_of(
+        &self,
+        filter: &mut FilteredDerivative,
+        measurement: &Measurement,
+        i: usize,
+        elapsed_s: f64,
+    ) -> f64 {
+        let filtered = filter.step(measurement.q[i], elapsed_s, measurement.is_fresh(i));
+        if self.measured_rates && measurement.rates_measured {
+            measurement.qd[i]
+        } else {
+            filtered
         }
     }
 }
@@ -140,7 +166,7 @@ impl Controller for Cflc {
         let mut u = [0.0; CHANNELS];
         for i in 0..CHANNELS {
             let e = reference.pos[i] - measurement.q[i];
-            rates[i] = rate[i].update(measurement.q[i], elapsed_s);
+            rates[i] = self.rate_of(&mut rate[i], measurement, i, elapsed_s);
             let e_dot = reference.vel[i] - rates[i];
             // eq. (55): tau = K_c U.
             let surface = fuzzy_surface(e / g.e_max[i], e_dot / g.e_dot_max[i]);

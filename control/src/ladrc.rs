@@ -28,6 +28,11 @@ impl Ladrc {
             limits,
         }
     }
+
+    /// Adapts the observers to a sensor suite ([`crate::sensing`]).
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
+        self.observers.apply_sensing(sensing, &self.limits);
+    }
 }
 
 impl Controller for Ladrc {

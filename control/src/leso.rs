@@ -34,6 +34,12 @@ pub struct Leso {
     l: [f64; 3],
     /// `[z1, z2, z3]`: position (m, rad), rate (m/s, rad/s), total disturbance (m/s^2, rad/s^2).
     z: [f64; 3],
+    /// Largest bandwidth [`Leso::set_bandwidth`] grants, rad/s (infinite unless the sensors
+    /// bound it, [`crate::sensing`]).
+    w_max: f64,
+    /// Sample periods predicted without a correction since the last one (a sensor that held its
+    /// value): the next correction spans them too.
+    uncorrected: u32,
 }
 
 impl Leso {
@@ -47,7 +53,15 @@ impl Leso {
             w_o,
             l: current_observer_gains(w_o, h),
             z: [0.0; 3],
+            w_max: f64::INFINITY,
+            uncorrected: 0,
         }
+    }
+
+    /// Bounds the bandwidth to `w_max` (rad/s) from now on, lowering it at once if above.
+    pub fn set_bandwidth_limit(&mut self, w_max: f64) {
+        self.w_max = w_max;
+        self.set_bandwidth(self.w_o);
     }
 
     /// Bumpless start from a measured position and the input applied last: `z = [y, 0, -b0 u]`.
@@ -62,6 +76,7 @@ impl Leso {
     /// from the design, which names only this one).
     pub fn reset(&mut self, y: f64, u_prev: f64) {
         self.z = [y, 0.0, -self.b0 * u_prev];
+        self.uncorrected = 0;
     }
 
     /// Re-seats the estimate on a measurement `y`, `y_dot` after an outage, keeping `z3`.
@@ -75,6 +90,7 @@ impl Leso {
         let z3 = self.z[2];
         let acc = z3 + self.b0 * u_applied;
         self.z = [y - h * y_dot + 0.5 * h * h * acc, y_dot - h * acc, z3];
+        self.uncorrected = 0;
     }
 
     /// Takes over from another control law mid-run: the disturbance estimate becomes `z3`
@@ -85,9 +101,10 @@ impl Leso {
         self.resume(y, y_dot, u_applied);
     }
 
-    /// Changes the bandwidth; the gains are recomputed only when it actually changes
-    /// (one `exp`, no allocation).
+    /// Changes the bandwidth (at most the limit, [`Leso::set_bandwidth_limit`]); the gains are
+    /// recomputed only when it actually changes (one `exp`, no allocation).
     pub fn set_bandwidth(&mut self, w_o: f64) {
+        let w_o = w_o.min(self.w_max);
         if w_o != self.w_o {
             self.w_o = w_o;
             self.l = gains_from_pole(w_o * self.h, self.inv_h);
@@ -102,21 +119,63 @@ impl Leso {
     /// Predicting a single period across a gap would read the motion of the missed periods as
     /// an innovation, and the correction would turn it into a spike of `z3` of about
     /// `l3 y' h`: at `w_o = 1000 rad/s` and 0.5 m/s, 125 m/s^2 in one tick.
+    ///
+    /// After predictions without a correction ([`Leso::predict`], a sensor that held its value)
+    /// the correction spans the whole interval `T` since the last one: its gains are those of a
+    /// sample period `T`, so that the error still contracts by the pole `exp(-w_o T)` per
+    /// correction, the image of the same continuous pole. Gains for one period applied once per
+    /// `T` would instead turn a position fix every 0.25 s into a kick of `z3` of `l3 e`, about
+    /// `7e4 e` m/s^2 at `w_o = 533 rad/s`.
     pub fn update(&mut self, y: f64, u_applied: f64, periods: u32) -> [f64; 3] {
-        let h = self.h * f64::from(periods.max(1));
-        let [z1, z2, z3] = self.z;
-        // Phi z + Gamma u: the double integrator driven by z3 + b0 u, held over `h`.
-        let acc = z3 + self.b0 * u_applied;
-        let p1 = z1 + h * z2 + 0.5 * h * h * acc;
-        let p2 = z2 + h * acc;
-        let p3 = z3;
+        let [p1, p2, p3] = self.predicted(u_applied, periods);
+        let l = if self.uncorrected == 0 {
+            self.l
+        } else {
+            let interval_s = self.h * f64::from(self.uncorrected.saturating_add(periods.max(1)));
+            gains_from_pole(self.w_o * interval_s, 1.0 / interval_s)
+        };
         let innovation = y - p1;
         self.z = [
-            p1 + self.l[0] * innovation,
-            p2 + self.l[1] * innovation,
-            p3 + self.l[2] * innovation,
+            p1 + l[0] * innovation,
+            p2 + l[1] * innovation,
+            p3 + l[2] * innovation,
         ];
+        self.uncorrected = 0;
         self.z
+    }
+
+    /// One sample period (or `periods`) without a measurement: the model's prediction only,
+    /// with the input applied. Returns the new `[z1, z2, z3]`.
+    pub fn predict(&mut self, u_applied: f64, periods: u32) -> [f64; 3] {
+        self.z = self.predicted(u_applied, periods);
+        self.uncorrected = self.uncorrected.saturating_add(periods.max(1));
+        self.z
+    }
+
+    /// A second correction, from a measured rate `y_dot` taken with the position just
+    /// corrected on: `[z2, z3]` move towards it with the gains of a two-state current observer
+    /// (`y'' = z3 + b0 u`, output `y'`) whose double pole is `exp(-w_o T)`,
+    /// `[1 - beta^2, (1 - beta)^2 / T]`, `T` the interval the last correction spanned.
+    pub fn correct_rate(&mut self, y_dot: f64, interval_periods: u32) {
+        let interval_s = self.h * f64::from(interval_periods.max(1));
+        let one_minus_beta = -(-self.w_o * interval_s).exp_m1();
+        let beta = 1.0 - one_minus_beta;
+        let innovation = y_dot - self.z[1];
+        self.z[1] += (1.0 - beta * beta) * innovation;
+        self.z[2] += one_minus_beta * one_minus_beta / interval_s * innovation;
+    }
+
+    /// Sample periods predicted since the last correction.
+    pub fn uncorrected_periods(&self) -> u32 {
+        self.uncorrected
+    }
+
+    /// `Phi z + Gamma u`: the double integrator driven by `z3 + b0 u`, held over `periods`.
+    fn predicted(&self, u_applied: f64, periods: u32) -> [f64; 3] {
+        let h = self.h * f64::from(periods.max(1));
+        let [z1, z2, z3] = self.z;
+        let acc = z3 + self.b0 * u_applied;
+        [z1 + h * z2 + 0.5 * h * h * acc, z2 + h * acc, z3]
     }
 
     /// `[z1, z2, z3]`.

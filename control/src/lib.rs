@@ -42,6 +42,7 @@ pub mod ladrc;
 pub mod leso;
 pub mod pid;
 pub mod reference;
+pub mod sensing;
 pub mod sliding;
 pub mod smadrc;
 pub mod tuner;
@@ -59,25 +60,45 @@ pub use tuner::{FuzzyTuner, TunedGains, TunerRanges};
 /// The nine channels, in the order `q = [x, y, z, phi, theta, psi, th1, th2, th3]`.
 pub const CHANNELS: usize = 9;
 
+/// [`Measurement::fresh`] with every channel a new sample.
+pub const ALL_FRESH: u32 = (1 << CHANNELS) - 1;
+
 /// What the controller measures each tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
     /// `q` (m, rad).
     pub q: [f64; CHANNELS],
-    /// `q'` (m/s, rad/s). The ADRC family uses only `q`; PID and CFLC may use it for the
-    /// error derivative.
+    /// `q'` (m/s, rad/s). The ADRC family uses only `q` (and, under a sensor suite, the rate
+    /// sensor, [`sensing`]); PID and CFLC may use it for the error derivative. Meaningless
+    /// when `rates_measured` is false.
     pub qd: [f64; CHANNELS],
     /// Sample periods since the measurement of the previous step, at least 1: more when the
     /// real-time loop missed states (the plant held the last command meanwhile), so that
     /// observers predict, and integrals and derivatives scale, over the time that actually
     /// passed.
     pub periods: u32,
+    /// Bit `i` set when channel `i` is a new sensor sample; a clear bit means the sensor held
+    /// its last value, which observers and derivative filters must not read as news.
+    pub fresh: u32,
+    /// Whether `qd` is measured at all.
+    pub rates_measured: bool,
 }
 
 impl Measurement {
-    /// A measurement one period after the previous one.
+    /// A measurement one period after the previous one, every channel fresh, rates measured.
     pub fn next(q: [f64; CHANNELS], qd: [f64; CHANNELS]) -> Self {
-        Self { q, qd, periods: 1 }
+        Self {
+            q,
+            qd,
+            periods: 1,
+            fresh: ALL_FRESH,
+            rates_measured: true,
+        }
+    }
+
+    /// Whether channel `i` is a new sample.
+    pub fn is_fresh(&self, i: usize) -> bool {
+        self.fresh & (1 << i) != 0
     }
 
     /// The time since the previous measurement for sample period `h_s`, s.
@@ -239,12 +260,18 @@ impl OutputLimits {
 /// A derivative of a sampled signal through a first-order low-pass `s / (T s + 1)`,
 /// discretised by backward differences (stable for every `T >= 0`; `T = 0` is the plain
 /// difference quotient).
+///
+/// A sample the sensor merely held is no news: [`FilteredDerivative::hold`] keeps the rate and
+/// lets the time run on, so that the next new sample is differenced over the whole interval
+/// instead of reading a 0.25 s step as a jump within 1 ms.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FilteredDerivative {
     /// Filter time constant `T`, s.
     pub time_constant_s: f64,
     previous: f64,
     rate: f64,
+    /// Time since the last new sample beyond the current step, s.
+    pending_s: f64,
 }
 
 impl FilteredDerivative {
@@ -269,14 +296,37 @@ impl FilteredDerivative {
     pub fn reset(&mut self, value: f64, rate: f64) {
         self.previous = value;
         self.rate = rate;
+        self.pending_s = 0.0;
     }
 
-    /// The filtered rate after the sample `value`, `h` s after the previous one.
+    /// The filtered rate after the sample `value`, `h` s after the previous step (and any held
+    /// ones before it).
     pub fn update(&mut self, value: f64, h: f64) -> f64 {
         let t = self.time_constant_s;
+        let h = if self.pending_s > 0.0 {
+            self.pending_s + h
+        } else {
+            h
+        };
         self.rate = (t * self.rate + (value - self.previous)) / (t + h);
         self.previous = value;
+        self.pending_s = 0.0;
         self.rate
+    }
+
+    /// A step whose sample was held, `h` s after the previous one: the rate is kept.
+    pub fn hold(&mut self, h: f64) -> f64 {
+        self.pending_s += h;
+        self.rate
+    }
+
+    /// [`FilteredDerivative::update`] on a new sample, [`FilteredDerivative::hold`] otherwise.
+    pub fn step(&mut self, value: f64, h: f64, fresh: bool) -> f64 {
+        if fresh {
+            self.update(value, h)
+        } else {
+            self.hold(h)
+        }
     }
 
     pub fn rate(&self) -> f64 {

@@ -25,6 +25,9 @@ pub struct Pid {
     limits: OutputLimits,
     integral: [f64; CHANNELS],
     rate: [FilteredDerivative; CHANNELS],
+    /// Take the error rate from the rate sensor instead of the derivative filter (under a
+    /// sensor suite that measures rates, [`crate::sensing`]).
+    measured_rates: bool,
 }
 
 impl Pid {
@@ -35,6 +38,29 @@ impl Pid {
             limits,
             integral: [0.0; CHANNELS],
             rate: gains.derivative_filter_s.map(FilteredDerivative::new),
+            measured_rates: false,
+        }
+    }
+
+    /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate.
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
+        self.measured_rates = sensing.info.rates_measured;
+    }
+
+    /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and
+    /// holds through held ones); the rate sensor's value replaces it where it is used.
+    fn rate_of(
+        &self,
+        filter: &mut FilteredDerivative,
+        measurement: &Measurement,
+        i: usize,
+        elapsed_s: f64,
+    ) -> f64 {
+        let filtered = filter.step(measurement.q[i], elapsed_s, measurement.is_fresh(i));
+        if self.measured_rates && measurement.rates_measured {
+            measurement.qd[i]
+        } else {
+            filtered
         }
     }
 }
@@ -114,7 +140,7 @@ impl Controller for Pid {
         let mut rates = [0.0; CHANNELS];
         for i in 0..CHANNELS {
             let e = reference.pos[i] - measurement.q[i];
-            let y_dot = rate[i].update(measurement.q[i], elapsed_s);
+            let y_dot = self.rate_of(&mut rate[i], measurement, i, elapsed_s);
             rates[i] = y_dot;
             let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
             // eq. (55), with clamping anti-windup on the integral.

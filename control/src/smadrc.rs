@@ -38,6 +38,11 @@ impl Fsmadrc {
         }
     }
 
+    /// Adapts the observers to a sensor suite ([`crate::sensing`]).
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
+        self.observers.apply_sensing(sensing, &self.limits);
+    }
+
     /// Until the tuner has seen an error, the observers run at the bandwidth it gives on the
     /// reference (`e = e_dot = 0`).
     fn resting_bandwidths(tuners: &[FuzzyTuner; CHANNELS]) -> [f64; CHANNELS] {
@@ -101,6 +106,11 @@ impl Smadrc {
             k: gains.k,
             limits,
         }
+    }
+
+    /// Adapts the observers to a sensor suite ([`crate::sensing`]).
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
+        self.observers.apply_sensing(sensing, &self.limits);
     }
 }
 

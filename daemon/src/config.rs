@@ -25,7 +25,7 @@ pub const DEFAULT_CONFIG_TOML: &str = include_str!("../auvms-controller.toml");
 pub struct DaemonConfig {
     pub mode: LoopMode,
     pub service_prefix: String,
-    /// `task1`, `task2` or a scenario file.
+    /// `task1`, `task2`, `task1_sensors`, `task2_sensors` or a scenario file.
     pub scenario: String,
     pub rate_hz: f64,
     pub output_dir: PathBuf,
@@ -243,7 +243,7 @@ impl ConfigFile for DaemonConfig {
             return Err(ConfigError::invalid(
                 "scenario",
                 "\"\"",
-                "allowed: task1, task2 or a scenario file path",
+                "allowed: task1, task2, task1_sensors, task2_sensors or a scenario file path",
             ));
         }
         Ok(())

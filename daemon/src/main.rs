@@ -42,7 +42,7 @@ struct Cli {
     /// Overrides `service_prefix`.
     #[arg(long)]
     prefix: Option<String>,
-    /// Overrides `scenario` (task1, task2 or a file).
+    /// Overrides `scenario` (task1, task2, task1_sensors, task2_sensors or a file).
     #[arg(long)]
     scenario: Option<String>,
     /// Overrides `output_dir`.

@@ -17,15 +17,18 @@
 use auvms_config::ConfigError;
 use auvms_daemon::config::DaemonConfig;
 use auvms_daemon::rt::boundary::StateChecks;
+use auvms_daemon::rt::law::ControlLaw;
 use auvms_daemon::rt::tick::{self, ControllerTick};
 use auvms_plant::state::{state_message, StateStamp};
 use auvms_runtime::clock::{Clock, MonotonicClock};
 use auvms_scenario::Scenario;
+use auvms_sensors::SensorModel;
 use ipc_types::{Telemetry, TickTiming, CHANNELS};
 use plant_sim::params::ModelParams;
 use plant_sim::{SimError, Simulator};
 
 use auvms_control::config::ControllerConfig;
+use auvms_control::sensing::SensingPolicy;
 
 /// The run id the in-process plant stamps on its states.
 pub const IN_PROCESS_RUN_ID: u64 = 1;
@@ -53,13 +56,26 @@ pub fn run(
     scenario: &Scenario,
     controller: &ControllerConfig,
 ) -> Result<Vec<Telemetry>, InProcessError> {
+    run_with_sensing_policy(model, scenario, controller, &SensingPolicy::default())
+}
+
+/// [`run`] with the laws adapted to the scenario's sensors by `policy` instead of the default
+/// (for comparing policies; without `[sensors]` the policy has no effect).
+pub fn run_with_sensing_policy(
+    model: &ModelParams,
+    scenario: &Scenario,
+    controller: &ControllerConfig,
+    policy: &SensingPolicy,
+) -> Result<Vec<Telemetry>, InProcessError> {
     let mut sim = Simulator::new(model, scenario)?;
     let daemon = DaemonConfig::embedded()?;
+    let period_ns = (sim.period_s() * 1e9).round() as u64;
     let checks = StateChecks {
         bounds: daemon.state_bounds,
-        period_ns: (sim.period_s() * 1e9).round() as u64,
+        period_ns,
     };
-    let mut tick = ControllerTick::new(
+    let mut tick = ControllerTick::with_law(
+        ControlLaw::with_sensing_policy(controller, scenario, policy)?,
         controller,
         scenario,
         checks,
@@ -70,6 +86,8 @@ pub fn run(
     let last_seq = (scenario.duration_s / sim.period_s()).round() as u64;
     let mut records = Vec::with_capacity(last_seq as usize + 1);
 
+    // The plant process builds the same sensors from the same scenario (`auvms_plant::process`).
+    let mut sensors = SensorModel::new(scenario.sensors.as_ref(), scenario.seed, period_ns);
     let mut u = [0.0; CHANNELS];
     let mut stale_ticks = 0;
     for seq in 0..=last_seq {
@@ -84,7 +102,7 @@ pub fn run(
             last_command_age_ns: u64::MAX,
             flags: 0,
         };
-        let state = state_message(&sim.snapshot().into(), &stamp);
+        let state = state_message(&sim.snapshot().into(), &stamp, &mut sensors);
         let started = clock.now_ns();
         let command = match tick.on_state(&state) {
             Ok(out) => Some(out.law.output.u),

@@ -16,6 +16,6 @@ pub mod service;
 pub use control::{ControlOp, ControlRequest, ControlResponse, ControlStatus, LawId};
 pub use messages::{
     CommandMode, ControlCommand, Header, HeaderError, PlantState, StateFlags, Telemetry,
-    TickTiming, CHANNELS, PROTOCOL_VERSION,
+    TickTiming, ALL_FRESH, CHANNELS, PROTOCOL_VERSION,
 };
 pub use service::{ServiceNameError, ServiceNames};

@@ -16,11 +16,11 @@ use iceoryx2::prelude::ZeroCopySend;
 pub const CHANNELS: usize = 9;
 
 /// Bumped whenever a message's fields change meaning or layout.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// What starts every message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
-#[type_name("auvms::Header.v2")]
+#[type_name("auvms::Header.v3")]
 #[repr(C)]
 pub struct Header {
     /// [`PROTOCOL_VERSION`] of the sender.
@@ -95,23 +95,37 @@ impl StateFlags {
     pub const LOCKSTEP: u32 = 1 << 3;
     /// A fault was injected into this state (tests and demos only).
     pub const FAULT_INJECTED: u32 = 1 << 4;
+    /// The plant's sensors measure no rates: `qd` is zero and means nothing, and the
+    /// controller estimates the rates from `q` (scenario `[sensors] rates_measured = false`).
+    /// Clear in every state of a plant that measures its rates, so a producer that predates
+    /// sensing is read right.
+    pub const RATES_NOT_MEASURED: u32 = 1 << 5;
 
     pub fn contains(self, bit: u32) -> bool {
         self.0 & bit != 0
     }
 }
 
+/// [`PlantState::fresh_mask`] with every channel fresh: bit `i` for channel `i`.
+pub const ALL_FRESH: u32 = (1 << CHANNELS) - 1;
+
 /// The plant's state after a 1 ms period, published every tick on `{prefix}/plant/state`.
+///
+/// `q` and `qd` are what the plant's sensors measured (the scenario's `[sensors]`; with none,
+/// perfect sensing: they equal `q_true` and `qd_true` bit for bit). The controller reads only
+/// the measured values and `fresh_mask`; the true ones are for telemetry and scoring.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::PlantState.v2")]
+#[type_name("auvms::PlantState.v3")]
 #[repr(C)]
 pub struct PlantState {
     pub header: Header,
     /// Simulated time since the start of the run, ns.
     pub sim_time_ns: u64,
-    /// Generalized coordinates `q` (m, rad).
+    /// Measured generalized coordinates `q` (m, rad): noise, bias, quantization, sample-and-hold
+    /// and latency of the plant's sensors applied.
     pub q: [f64; CHANNELS],
-    /// Their rates `q'` in q-coordinates (m/s, rad/s; Euler-angle rates, not body rates).
+    /// Measured rates `q'` in q-coordinates (m/s, rad/s; Euler-angle rates, not body rates).
+    /// Zero when the flag [`StateFlags::RATES_NOT_MEASURED`] is set.
     pub qd: [f64; CHANNELS],
     /// True `q''` over the last step (simulation only), m/s^2, rad/s^2.
     pub qdd_true: [f64; CHANNELS],
@@ -129,7 +143,15 @@ pub struct PlantState {
     pub last_command_age_ns: u64,
     /// [`StateFlags`] bits.
     pub flags: u32,
-    pub reserved: u32,
+    /// Bit `i` set when channel `i`'s `q` (and `qd`) is a new sensor sample in this state;
+    /// clear when the sensor held its last value (below its rate, or in a dropout).
+    /// [`ALL_FRESH`] under perfect sensing.
+    pub fresh_mask: u32,
+    /// True generalized coordinates (m, rad), simulation only: for telemetry and metrics,
+    /// never for the controller.
+    pub q_true: [f64; CHANNELS],
+    /// True rates `q'` (m/s, rad/s), simulation only, as `q_true`.
+    pub qd_true: [f64; CHANNELS],
 }
 
 impl PlantState {
@@ -149,8 +171,20 @@ impl PlantState {
             last_round_trip_ns: 0,
             last_command_age_ns: u64::MAX,
             flags: 0,
-            reserved: 0,
+            fresh_mask: ALL_FRESH,
+            q_true: zero,
+            qd_true: zero,
         }
+    }
+
+    /// Whether channel `i`'s measurement is a new sample.
+    pub fn is_fresh(&self, i: usize) -> bool {
+        self.fresh_mask & (1 << i) != 0
+    }
+
+    /// Whether `qd` carries measured rates.
+    pub fn rates_measured(&self) -> bool {
+        !StateFlags(self.flags).contains(StateFlags::RATES_NOT_MEASURED)
     }
 }
 
@@ -176,7 +210,7 @@ impl CommandMode {
 
 /// The controller's answer to a state, published on `{prefix}/controller/command`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::ControlCommand.v2")]
+#[type_name("auvms::ControlCommand.v3")]
 #[repr(C)]
 pub struct ControlCommand {
     /// `run_id` is the run of the state answered; `seq` counts the controller's ticks.
@@ -195,7 +229,7 @@ pub struct ControlCommand {
 
 /// Timing of one controller tick, ns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
-#[type_name("auvms::TickTiming.v2")]
+#[type_name("auvms::TickTiming.v3")]
 #[repr(C)]
 pub struct TickTiming {
     /// Actual wake-up minus deadline (negative only if the clock misbehaves).
@@ -215,7 +249,7 @@ pub struct TickTiming {
 
 /// Everything about one controller tick, published on `{prefix}/controller/telemetry`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::Telemetry.v2")]
+#[type_name("auvms::Telemetry.v3")]
 #[repr(C)]
 pub struct Telemetry {
     /// `run_id` of the run; `seq` is the controller's tick.
@@ -228,7 +262,7 @@ pub struct Telemetry {
     pub reference_pos: [f64; CHANNELS],
     pub reference_vel: [f64; CHANNELS],
     pub reference_acc: [f64; CHANNELS],
-    /// Measurement used (q, q').
+    /// Measurement used (q, q'), as the sensors gave it to the controller.
     pub q: [f64; CHANNELS],
     pub qd: [f64; CHANNELS],
     /// Command published.
@@ -253,4 +287,10 @@ pub struct Telemetry {
     pub law: u32,
     /// Law switches that took effect so far in this run.
     pub law_switches: u32,
+    /// The state's [`PlantState::fresh_mask`].
+    pub fresh_mask: u32,
+    pub reserved: u32,
+    /// The plant's true `q` and `q'` in the state used (simulation only): what metrics score.
+    pub q_true: [f64; CHANNELS],
+    pub qd_true: [f64; CHANNELS],
 }

@@ -15,11 +15,14 @@ fn header_layout_is_pinned() {
 
 #[test]
 fn plant_state_layout_is_pinned() {
-    assert_eq!(size_of::<PlantState>(), 424);
+    assert_eq!(size_of::<PlantState>(), 568);
     assert_eq!(align_of::<PlantState>(), 8);
     assert_eq!(std::mem::offset_of!(PlantState, q), 40);
     assert_eq!(std::mem::offset_of!(PlantState, u_applied), 328);
     assert_eq!(std::mem::offset_of!(PlantState, flags), 416);
+    assert_eq!(std::mem::offset_of!(PlantState, fresh_mask), 420);
+    assert_eq!(std::mem::offset_of!(PlantState, q_true), 424);
+    assert_eq!(std::mem::offset_of!(PlantState, qd_true), 496);
 }
 
 #[test]
@@ -33,8 +36,11 @@ fn control_command_layout_is_pinned() {
 #[test]
 fn telemetry_layout_is_pinned() {
     assert_eq!(size_of::<TickTiming>(), 48);
-    assert_eq!(size_of::<Telemetry>(), 976);
+    assert_eq!(size_of::<Telemetry>(), 1128);
     assert_eq!(std::mem::offset_of!(Telemetry, law), 968);
+    assert_eq!(std::mem::offset_of!(Telemetry, fresh_mask), 976);
+    assert_eq!(std::mem::offset_of!(Telemetry, q_true), 984);
+    assert_eq!(std::mem::offset_of!(Telemetry, qd_true), 1056);
     assert_eq!(align_of::<Telemetry>(), 8);
     assert_eq!(std::mem::offset_of!(Telemetry, timing), 912);
 }

@@ -122,6 +122,7 @@ impl OpenLoopRun {
             },
             disturbance: DisturbanceSpec::default(),
             actuator_limits: [OPEN_LOOP_LIMIT; DOF],
+            sensors: None,
         }
     }
 

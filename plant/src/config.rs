@@ -66,7 +66,7 @@ pub struct PlantConfig {
     pub service_prefix: String,
     /// Model file (the simulator's); the embedded default model when absent.
     pub model: Option<PathBuf>,
-    /// `task1`, `task2` or a scenario file.
+    /// `task1`, `task2`, `task1_sensors`, `task2_sensors` or a scenario file.
     pub scenario: String,
     /// Overrides the scenario's seed.
     pub seed: Option<u64>,

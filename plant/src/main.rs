@@ -56,7 +56,7 @@ struct ServeArgs {
     /// Overrides `service_prefix`.
     #[arg(long)]
     prefix: Option<String>,
-    /// Overrides `scenario` (task1, task2 or a file).
+    /// Overrides `scenario` (task1, task2, task1_sensors, task2_sensors or a file).
     #[arg(long)]
     scenario: Option<String>,
     /// Overrides `duration_s`.

@@ -41,6 +41,7 @@ use auvms_runtime::events::EventLog;
 use auvms_runtime::notify;
 use auvms_runtime::rt_setup::{self, RtSetupError};
 use auvms_runtime::LoopMode;
+use auvms_sensors::SensorModel;
 
 /// Why the plant could not run.
 #[derive(Debug, thiserror::Error)]
@@ -140,21 +141,48 @@ pub fn serve(
             let model = config.model()?;
             let scenario = config.scenario()?;
             let plant = crate::simulated::SimulatedPlant::new(&model, &scenario)?;
-            serve_plant(plant, &scenario.name, config, require_rt, faults, stop)
+            let sensors = sensors_of(&scenario, plant.period_ns());
+            serve_plant(
+                plant,
+                sensors,
+                &scenario.name,
+                config,
+                require_rt,
+                faults,
+                stop,
+            )
         }
         #[cfg(not(feature = "simulator"))]
         PlantKind::Simulator => Err(ServeError::NoSimulator),
         PlantKind::Loopback => {
             let scenario = config.scenario()?;
             let plant = LoopbackPlant::new(&scenario);
-            serve_plant(plant, &scenario.name, config, require_rt, faults, stop)
+            let sensors = sensors_of(&scenario, plant.period_ns());
+            serve_plant(
+                plant,
+                sensors,
+                &scenario.name,
+                config,
+                require_rt,
+                faults,
+                stop,
+            )
         }
     }
 }
 
+/// The sensors of `scenario` on a plant of period `period_ns` (perfect without `[sensors]`),
+/// seeded from the scenario's seed (the config's override applied), as the in-process runner
+/// builds them.
+fn sensors_of(scenario: &auvms_scenario::Scenario, period_ns: u64) -> SensorModel {
+    SensorModel::new(scenario.sensors.as_ref(), scenario.seed, period_ns)
+}
+
 /// The set-up around [`serve_loop`]: everything that allocates or can fail happens here.
+#[allow(clippy::too_many_arguments)]
 fn serve_plant<P: Plant>(
     plant: P,
+    mut sensors: SensorModel,
     scenario_name: &str,
     config: &PlantConfig,
     require_rt: bool,
@@ -193,7 +221,14 @@ fn serve_plant<P: Plant>(
     );
     let events = EventLog::start("plant-events", log_event).map_err(ServeError::Thread)?;
     let summary = serve_loop(
-        &mut plant, &ports, &clock, &settings, stop, &progress, &events,
+        &mut plant,
+        &mut sensors,
+        &ports,
+        &clock,
+        &settings,
+        stop,
+        &progress,
+        &events,
     );
     drop(rt);
     Ok(summary)
@@ -202,8 +237,10 @@ fn serve_plant<P: Plant>(
 /// One run of `plant` over `ports`: the loop of the module docs. Returns when the run ends
 /// (after state `N`) or `stop` is set; `progress` counts the ticks served (the systemd
 /// watchdog follows it). Never allocates, logs or panics.
+#[allow(clippy::too_many_arguments)]
 pub fn serve_loop<P: Plant, C: Clock>(
     plant: &mut P,
+    sensors: &mut SensorModel,
     ports: &PlantPorts,
     clock: &C,
     settings: &ServeSettings,
@@ -219,6 +256,7 @@ pub fn serve_loop<P: Plant, C: Clock>(
     let period_ns = plant.period_ns();
     let mut server = Server {
         plant,
+        sensors,
         ports,
         clock,
         settings,
@@ -275,6 +313,8 @@ pub fn serve_loop<P: Plant, C: Clock>(
 /// The loop's state between ticks, and its steps.
 struct Server<'a, P, C> {
     plant: &'a mut P,
+    /// What the plant's sensors make of each reading (perfect without `[sensors]`).
+    sensors: &'a mut SensorModel,
     ports: &'a PlantPorts,
     clock: &'a C,
     settings: &'a ServeSettings,
@@ -462,7 +502,10 @@ impl<P: Plant, C: Clock> Server<'_, P, C> {
             last_command_age_ns: self.last_command_age_ns,
             flags,
         };
-        match self.ports.publish_state(&state_message(&reading, &stamp)) {
+        match self
+            .ports
+            .publish_state(&state_message(&reading, &stamp, self.sensors))
+        {
             Ok(()) => self.summary.states_published += 1,
             Err(_) => self.summary.publish_failures += 1,
         }

@@ -9,10 +9,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use auvms_config::{check_positive, check_range, ConfigError};
-use auvms_control::CHANNELS;
+use auvms_config::{check_count, check_positive, check_range, ConfigError};
 
 pub use auvms_control::reference::ChannelTrajectory;
+pub use auvms_control::CHANNELS;
 
 /// One run: where it starts, what to follow, what happens to the vehicle on the way.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,6 +41,125 @@ pub struct Scenario {
     /// Actuator limit per channel in q-coordinates, |u_i| <= limit_i (N for x, y, z; N m for
     /// the angles and joints). Allowed: each in (0, 1e6].
     pub actuator_limits: [f64; CHANNELS],
+    /// What the plant's sensors make of the true state; perfect sensing (the controller sees
+    /// the true `q`, `q'` every tick) when omitted, as in the paper's tasks.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorSpec>,
+}
+
+/// Largest `latency_ticks`: the plant's delay line is sized from it at start-up.
+pub const MAX_LATENCY_TICKS: u32 = 1000;
+/// Largest `rate_hz`; a rate at or above the loop's measures every tick.
+pub const MAX_SENSOR_RATE_HZ: f64 = 1e4;
+
+/// The sensor suite (`[sensors]`): per channel, nine entries in channel order
+/// `q = [x, y, z, phi, theta, psi, th1, th2, th3]`. Each array defaults to zeros (ideal), so a
+/// file lists only what its sensors do. The plant applies it where it builds the state message
+/// (`auvms-sensors`), seeded from the scenario's `seed`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// White noise on each measured `q_i`, standard deviation (m, rad). Allowed: [0, 10].
+    #[serde(default)]
+    pub noise_std: [f64; CHANNELS],
+    /// Bias random walk on each `q_i`: the bias's standard deviation grows by this per
+    /// sqrt(s) (m/sqrt(s), rad/sqrt(s)). Allowed: [0, 1].
+    #[serde(default)]
+    pub bias_walk_std: [f64; CHANNELS],
+    /// Quantization step of each `q_i` (an encoder's resolution, m or rad); 0 = none.
+    /// Allowed: [0, 1].
+    #[serde(default)]
+    pub quantization: [f64; CHANNELS],
+    /// How often each `q_i` is measured, Hz; between samples the last value is held. 0 or at
+    /// least the loop rate = every tick; otherwise every `round(loop rate / rate_hz)` ticks.
+    /// Allowed: [0, 1e4].
+    #[serde(default)]
+    pub rate_hz: [f64; CHANNELS],
+    /// How old each measurement is when published, in loop ticks. Allowed: 0..=1000.
+    #[serde(default)]
+    pub latency_ticks: [u32; CHANNELS],
+    /// White noise on each measured rate `q'_i`, standard deviation (m/s, rad/s).
+    /// Allowed: [0, 100].
+    #[serde(default)]
+    pub rate_noise_std: [f64; CHANNELS],
+    /// Whether the state carries measured rates; when false `qd` is zero, the state says so
+    /// (`StateFlags::RATES_NOT_MEASURED`), and the controllers estimate the rates.
+    #[serde(default = "default_true")]
+    pub rates_measured: bool,
+    /// Intervals during which a channel is not updated (its last value is held).
+    #[serde(default)]
+    pub dropouts: Vec<Dropout>,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+impl Default for SensorSpec {
+    /// Ideal sensors: no noise, no bias, no quantization, every tick, no latency, rates
+    /// measured.
+    fn default() -> Self {
+        Self {
+            noise_std: [0.0; CHANNELS],
+            bias_walk_std: [0.0; CHANNELS],
+            quantization: [0.0; CHANNELS],
+            rate_hz: [0.0; CHANNELS],
+            latency_ticks: [0; CHANNELS],
+            rate_noise_std: [0.0; CHANNELS],
+            rates_measured: true,
+            dropouts: Vec::new(),
+        }
+    }
+}
+
+/// Channel `channel` is not updated from `start_s` for `duration_s` (run time, s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dropout {
+    /// Allowed: 0..=8.
+    pub channel: usize,
+    /// Allowed: [0, 86400].
+    pub start_s: f64,
+    /// Allowed: [0, 86400].
+    pub duration_s: f64,
+}
+
+impl SensorSpec {
+    /// Checks every value against its allowed range; keys are named `sensors.noise_std[3]`.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for i in 0..CHANNELS {
+            let key = |k: &str| format!("sensors.{k}[{i}]");
+            check_range(&key("noise_std"), self.noise_std[i], 0.0, 10.0)?;
+            check_range(&key("bias_walk_std"), self.bias_walk_std[i], 0.0, 1.0)?;
+            check_range(&key("quantization"), self.quantization[i], 0.0, 1.0)?;
+            check_range(&key("rate_hz"), self.rate_hz[i], 0.0, MAX_SENSOR_RATE_HZ)?;
+            check_count(
+                &key("latency_ticks"),
+                self.latency_ticks[i] as usize,
+                0,
+                MAX_LATENCY_TICKS as usize,
+            )?;
+            check_range(&key("rate_noise_std"), self.rate_noise_std[i], 0.0, 100.0)?;
+        }
+        for (i, d) in self.dropouts.iter().enumerate() {
+            let key = |k: &str| format!("sensors.dropouts[{i}].{k}");
+            if d.channel >= CHANNELS {
+                return Err(ConfigError::invalid(
+                    key("channel"),
+                    d.channel,
+                    "allowed: a channel index 0..=8",
+                ));
+            }
+            check_range(&key("start_s"), d.start_s, 0.0, 86_400.0)?;
+            check_range(&key("duration_s"), d.duration_s, 0.0, 86_400.0)?;
+        }
+        Ok(())
+    }
+
+    /// The longest latency over the channels, ticks.
+    pub fn max_latency_ticks(&self) -> u32 {
+        self.latency_ticks.iter().copied().max().unwrap_or(0)
+    }
 }
 
 /// Initial generalized coordinates and rates.
@@ -221,6 +340,9 @@ impl Scenario {
             }
             check_positive("disturbance.noise.bandwidth_hz", n.bandwidth_hz, 500.0)?;
         }
+        if let Some(sensors) = &self.sensors {
+            sensors.validate()?;
+        }
         Ok(())
     }
 }
@@ -232,18 +354,28 @@ pub mod builtin {
     pub const TASK1_TOML: &str = include_str!("../../scenarios/task1.toml");
     /// Paper Task II (`scenarios/task2.toml`).
     pub const TASK2_TOML: &str = include_str!("../../scenarios/task2.toml");
+    /// Task I with the sensor suite of a small AUVMS (`scenarios/task1_sensors.toml`).
+    pub const TASK1_SENSORS_TOML: &str = include_str!("../../scenarios/task1_sensors.toml");
+    /// Task II with the same sensor suite (`scenarios/task2_sensors.toml`).
+    pub const TASK2_SENSORS_TOML: &str = include_str!("../../scenarios/task2_sensors.toml");
+
+    /// The names of the embedded scenarios.
+    pub const NAMES: [&str; 4] = ["task1", "task2", "task1_sensors", "task2_sensors"];
 
     /// The embedded scenario called `name`, as TOML text.
     pub fn toml(name: &str) -> Option<&'static str> {
         match name {
             "task1" => Some(TASK1_TOML),
             "task2" => Some(TASK2_TOML),
+            "task1_sensors" => Some(TASK1_SENSORS_TOML),
+            "task2_sensors" => Some(TASK2_SENSORS_TOML),
             _ => None,
         }
     }
 }
 
-/// Reads a scenario: `task1` / `task2` name an embedded one, anything else is a file path.
+/// Reads a scenario: `task1`, `task2`, `task1_sensors`, `task2_sensors` name an embedded one,
+/// anything else is a file path.
 pub fn load_scenario(name_or_path: &str) -> Result<Scenario, ConfigError> {
     let path = std::path::Path::new(name_or_path);
     let scenario: Scenario = match builtin::toml(name_or_path) {

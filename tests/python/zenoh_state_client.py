@@ -16,8 +16,11 @@ import zenoh
 
 HEADER = struct.Struct("<IIQQQ")  # protocol_version, message_size, run_id, seq, publish_time_ns
 SIM_TIME = struct.Struct("<Q")  # sim_time_ns
-Q = struct.Struct("<9d")  # q, m and rad
-STATE_SIZE = 424
+Q = struct.Struct("<9d")  # q (measured), m and rad
+FLAGS = struct.Struct("<II")  # flags, fresh_mask
+FLAGS_OFFSET = 416
+Q_TRUE_OFFSET = 424  # q_true, m and rad, then qd_true
+STATE_SIZE = 568
 
 
 def main():
@@ -42,6 +45,8 @@ def main():
             version, size, run_id, seq, publish_time_ns = HEADER.unpack_from(payload, 0)
             (sim_time_ns,) = SIM_TIME.unpack_from(payload, HEADER.size)
             q = Q.unpack_from(payload, HEADER.size + SIM_TIME.size)
+            flags, fresh_mask = FLAGS.unpack_from(payload, FLAGS_OFFSET)
+            q_true = Q.unpack_from(payload, Q_TRUE_OFFSET)
             print(
                 json.dumps(
                     {
@@ -56,6 +61,11 @@ def main():
                         # The bits of each decoded double, so that the check is exact
                         # whatever the JSON reader's float parsing.
                         "q_bits": [struct.unpack("<Q", struct.pack("<d", v))[0] for v in q],
+                        "flags": flags,
+                        "fresh_mask": fresh_mask,
+                        "q_true_bits": [
+                            struct.unpack("<Q", struct.pack("<d", v))[0] for v in q_true
+                        ],
                     }
                 )
             )

@@ -422,6 +422,8 @@ fn a_python_zenoh_client_decodes_the_state_layout_on_the_link() {
     let mut bridge = hosts.plant_bridge("bridge-a.log");
     bridge.wait_for_log("bridging", STARTUP);
     let q: [f64; CHANNELS] = std::array::from_fn(|i| (i as f64 + 1.0) * -0.375 + 1e-9);
+    let q_true: [f64; CHANNELS] = std::array::from_fn(|i| (i as f64 - 4.0) * 0.625 - 1e-7);
+    const FRESH_MASK: u32 = 0b1_1100_0001;
 
     let mut client = Command::new("python3")
         .arg(python_client())
@@ -447,6 +449,8 @@ fn a_python_zenoh_client_decodes_the_state_layout_on_the_link() {
             auvms_runtime::clock::monotonic_now_ns(),
         );
         state.q = q;
+        state.q_true = q_true;
+        state.fresh_mask = FRESH_MASK;
         plant.publish_state(&state).unwrap();
         seq += 1;
         std::thread::sleep(Duration::from_millis(2));
@@ -483,5 +487,17 @@ fn a_python_zenoh_client_decodes_the_state_layout_on_the_link() {
         .map(|v| v.as_u64().unwrap())
         .collect();
     assert_eq!(got_bits, q.map(f64::to_bits), "q decoded bit for bit");
+    assert_eq!(decoded["fresh_mask"], FRESH_MASK);
+    let got_true_bits: Vec<u64> = decoded["q_true_bits"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        got_true_bits,
+        q_true.map(f64::to_bits),
+        "q_true decoded bit for bit"
+    );
     stop_bridge(&mut bridge);
 }

@@ -34,7 +34,10 @@ fn print_out(text: &str) -> anyhow::Result<()> {
 /// A scenario by built-in name or path, with an error that says which names exist.
 fn scenario(name: &str) -> anyhow::Result<Scenario> {
     if auvms_scenario::builtin::toml(name).is_none() && !std::path::Path::new(name).exists() {
-        bail!("scenario {name:?}: neither a built-in scenario (task1, task2) nor an existing file");
+        bail!(
+            "scenario {name:?}: neither a built-in scenario ({}) nor an existing file",
+            auvms_scenario::builtin::NAMES.join(", ")
+        );
     }
     Ok(load_scenario(name)?)
 }
@@ -53,7 +56,7 @@ fn kind(name: &str) -> anyhow::Result<ControllerKind> {
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// `task1`, `task2` or a scenario file.
+    /// `task1`, `task2`, `task1_sensors`, `task2_sensors` or a scenario file.
     #[arg(default_value = "task1")]
     pub scenario: String,
     /// Controllers to compare; `paper` is fsmadrc, pid and cflc.

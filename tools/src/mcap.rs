@@ -203,6 +203,9 @@ pub fn state_json(s: &PlantState) -> Value {
         "last_round_trip_ns": s.last_round_trip_ns,
         "last_command_age_ns": s.last_command_age_ns,
         "flags": s.flags,
+        "fresh_mask": s.fresh_mask,
+        "q_true": s.q_true,
+        "qd_true": s.qd_true,
     })
 }
 
@@ -251,6 +254,9 @@ pub fn telemetry_json(t: &Telemetry) -> Value {
         "state_flags": t.state_flags,
         "law": t.law,
         "law_switches": t.law_switches,
+        "fresh_mask": t.fresh_mask,
+        "q_true": t.q_true,
+        "qd_true": t.qd_true,
     })
 }
 
@@ -307,6 +313,9 @@ mod tests {
         );
         let required = schema["required"].as_array().unwrap();
         assert!(required.contains(&json!("u_applied")));
+        assert!(required.contains(&json!("fresh_mask")));
+        assert_eq!(schema["properties"]["q_true"]["maxItems"], 9);
+        assert_eq!(schema["properties"]["fresh_mask"]["type"], "integer");
     }
 
     #[test]

@@ -7,6 +7,8 @@
 //! - The input is the command clamped to the scenario's actuator limits (what the plant applies).
 //!   It is held over each tick (zero-order hold), so integrals over time are sums of
 //!   `value(t_k) * (t_{k+1} - t_k)`.
+//! - Every figure is computed on the plant's true state (`q_true`, `qd_true` of the telemetry),
+//!   not on what the sensors measured; under perfect sensing the two are equal.
 //! - `energy_j` is the integral of the mechanical power `sum_i |u_i q_i'|` (paper Figs. 9 and 14);
 //!   `effort_n2s` is the integral of `|u|^2` (mixed units N^2 s and (N m)^2 s, as a plain sum).
 
@@ -87,7 +89,7 @@ pub fn cumulative_energy_j(trace: &Trace, limits: &[f64; CHANNELS]) -> Vec<f64> 
         .iter()
         .zip(hold_times_s(&trace.ticks))
         .map(|(tick, h)| {
-            energy += mechanical_power_w(&applied_input(tick, limits), &tick.qd) * h;
+            energy += mechanical_power_w(&applied_input(tick, limits), &tick.qd_true) * h;
             energy
         })
         .collect()
@@ -101,10 +103,10 @@ fn norm<const N: usize>(tick: &Telemetry, channels: [usize; N]) -> f64 {
         .sqrt()
 }
 
-/// End-effector position error of one tick, m: forward kinematics of `q` minus that of the
-/// reference.
+/// End-effector position error of one tick, m: forward kinematics of the true `q` minus that of
+/// the reference.
 pub fn end_effector_error(tick: &Telemetry, fk: EndEffectorFn) -> [f64; 3] {
-    let actual = fk(&tick.q);
+    let actual = fk(&tick.q_true);
     let wanted = fk(&tick.reference_pos);
     std::array::from_fn(|i| actual[i] - wanted[i])
 }
@@ -131,7 +133,7 @@ pub fn compute(trace: &Trace, limits: &[f64; CHANNELS], fk: EndEffectorFn) -> Me
         ee.add((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt());
 
         let u = applied_input(tick, limits);
-        energy_j += mechanical_power_w(&u, &tick.qd) * h;
+        energy_j += mechanical_power_w(&u, &tick.qd_true) * h;
         effort_n2s += u.iter().map(|v| v * v).sum::<f64>() * h;
         if (0..CHANNELS).any(|i| tick.u[i].abs() >= limits[i]) {
             saturated += 1;
@@ -200,7 +202,7 @@ mod tests {
         let n = 2000;
         let trace = trace_of(n, |k, t| {
             t.u[0] = FORCE_N;
-            t.qd[0] = SPEED_M_S * (OMEGA * k as f64 * 1e-3).sin();
+            t.qd_true[0] = SPEED_M_S * (OMEGA * k as f64 * 1e-3).sin();
         });
         let expected = 4.0 * FORCE_N * SPEED_M_S / OMEGA;
         let metrics = compute(&trace, &LIMITS, &origin);
@@ -224,7 +226,7 @@ mod tests {
         let limits = [10.0; CHANNELS];
         let trace = trace_of(1000, |_, t| {
             t.u[0] = 40.0;
-            t.qd[0] = 1.0;
+            t.qd_true[0] = 1.0;
         });
         let metrics = compute(&trace, &limits, &origin);
         assert!((metrics.energy_j - 10.0).abs() < 1e-9);
@@ -234,8 +236,8 @@ mod tests {
     #[test]
     fn position_error_is_the_norm_over_the_three_axes() {
         let trace = trace_of(10, |_, t| {
-            t.q[0] = 3.0;
-            t.q[1] = 4.0;
+            t.q_true[0] = 3.0;
+            t.q_true[1] = 4.0;
         });
         let metrics = compute(&trace, &LIMITS, &origin);
         assert!((metrics.rms_pos_error_m - 5.0).abs() < 1e-12);

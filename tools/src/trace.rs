@@ -90,13 +90,18 @@ pub fn blank_telemetry() -> Telemetry {
         state_flags: 0,
         law: 0,
         law_switches: 0,
+        fresh_mask: ipc_types::ALL_FRESH,
+        reserved: 0,
+        q_true: zero,
+        qd_true: zero,
     }
 }
 
-/// Tracking error of channel `i` of one tick, `q - q_ref`; angles wrapped to (-pi, pi] so a yaw
-/// that passes +-pi is not a 2 pi error.
+/// Tracking error of channel `i` of one tick, `q_true - q_ref`: the plant's true state, not what
+/// its sensors measured (the two are equal under perfect sensing); angles wrapped to (-pi, pi]
+/// so a yaw that passes +-pi is not a 2 pi error.
 pub fn tracking_error(tick: &Telemetry, i: usize) -> f64 {
-    let e = tick.q[i] - tick.reference_pos[i];
+    let e = tick.q_true[i] - tick.reference_pos[i];
     if (3..6).contains(&i) {
         wrap_angle(e)
     } else {

@@ -7,7 +7,9 @@ use ipc_types::{PlantState, CHANNELS};
 
 use auvms_control::config::{ControllerConfig, ControllerKind};
 use auvms_control::reference::{Reference, ReferenceSample};
+use auvms_control::sensing::{Sensing, SensingPolicy, SensorInfo};
 use auvms_control::{AnyController, ControlOutput, Controller, Measurement, NonFiniteInput};
+use auvms_scenario::SensorSpec;
 
 /// The control laws and the scenario's reference: all five laws are built from the config at
 /// start-up (each with the config's gains, `b0` and limits), and the one that runs is chosen by
@@ -38,12 +40,34 @@ fn index_of(kind: ControllerKind) -> usize {
         .unwrap_or_default()
 }
 
-/// The measurement in `state`, `periods` after the previous one.
+/// The measurement in `state`, `periods` after the previous one: the measured `q`, `q'`, which
+/// channels are fresh samples and whether rates are measured. Never the true state.
 fn measurement(state: &PlantState, periods: u32) -> Measurement {
     Measurement {
         q: state.q,
         qd: state.qd,
         periods,
+        fresh: state.fresh_mask,
+        rates_measured: state.rates_measured(),
+    }
+}
+
+/// What the controller knows of `spec`'s sensors on a loop of period `h_s`: the sample
+/// interval is the plant's, `round(1 / (rate_hz h))` periods (`auvms-sensors`).
+pub fn sensor_info(spec: &SensorSpec, h_s: f64) -> SensorInfo {
+    let loop_rate_hz = 1.0 / h_s;
+    SensorInfo {
+        noise_std: spec.noise_std,
+        quantization: spec.quantization,
+        sample_interval_s: spec.rate_hz.map(|rate| {
+            if rate <= 0.0 || rate >= loop_rate_hz {
+                h_s
+            } else {
+                h_s * (loop_rate_hz / rate).round().max(1.0)
+            }
+        }),
+        rate_noise_std: spec.rate_noise_std,
+        rates_measured: spec.rates_measured,
     }
 }
 
@@ -53,13 +77,32 @@ pub fn reference_time_s(state: &PlantState) -> f64 {
 }
 
 impl ControlLaw {
+    /// The laws of `config` on `scenario`, adapted to its `[sensors]` (if any) with the
+    /// default [`SensingPolicy`].
     pub fn new(config: &ControllerConfig, scenario: &Scenario) -> Result<Self, ConfigError> {
+        Self::with_sensing_policy(config, scenario, &SensingPolicy::default())
+    }
+
+    /// [`ControlLaw::new`] with another way of adapting to the sensors (for comparing them).
+    pub fn with_sensing_policy(
+        config: &ControllerConfig,
+        scenario: &Scenario,
+        policy: &SensingPolicy,
+    ) -> Result<Self, ConfigError> {
+        let sensing = scenario.sensors.as_ref().map(|spec| Sensing {
+            info: sensor_info(spec, config.sample_period_s),
+            policy: *policy,
+        });
         let build = |kind| {
             let config = ControllerConfig {
                 kind,
                 ..config.clone()
             };
-            AnyController::from_config(&config, &scenario.actuator_limits)
+            let mut law = AnyController::from_config(&config, &scenario.actuator_limits)?;
+            if let Some(sensing) = &sensing {
+                law.apply_sensing(sensing);
+            }
+            Ok::<_, ConfigError>(law)
         };
         let [a, b, c, d, e] = ControllerKind::ALL;
         Ok(Self {

@@ -81,6 +81,10 @@ pub struct TickOutput {
     pub qd: [f64; CHANNELS],
     /// The plant's true total disturbance (simulation only; units of `q''`).
     pub disturbance_true: [f64; CHANNELS],
+    /// The state's fresh-sample mask, and its true `q`, `q'` (simulation only), for telemetry.
+    pub fresh_mask: u32,
+    pub q_true: [f64; CHANNELS],
+    pub qd_true: [f64; CHANNELS],
     /// The reference and the law's output; `law.output.u` is the command as guarded.
     pub law: LawOutput,
     pub mode: CommandMode,
@@ -102,6 +106,9 @@ impl Default for TickOutput {
             q: [0.0; CHANNELS],
             qd: [0.0; CHANNELS],
             disturbance_true: [0.0; CHANNELS],
+            fresh_mask: 0,
+            q_true: [0.0; CHANNELS],
+            qd_true: [0.0; CHANNELS],
             law: LawOutput::default(),
             mode: CommandMode::Normal,
             check: CommandCheck::Passed,
@@ -144,8 +151,25 @@ impl ControllerTick {
         checks: StateChecks,
         stale_after_ticks: u32,
     ) -> Result<Self, ConfigError> {
+        Self::with_law(
+            ControlLaw::new(controller, scenario)?,
+            controller,
+            scenario,
+            checks,
+            stale_after_ticks,
+        )
+    }
+
+    /// [`ControllerTick::new`] around a law built by the caller (another sensing policy).
+    pub fn with_law(
+        law: ControlLaw,
+        controller: &ControllerConfig,
+        scenario: &Scenario,
+        checks: StateChecks,
+        stale_after_ticks: u32,
+    ) -> Result<Self, ConfigError> {
         Ok(Self {
-            law: ControlLaw::new(controller, scenario)?,
+            law,
             limits: controller.effective_limits(&scenario.actuator_limits)?,
             checks,
             stale_after: u64::from(stale_after_ticks),
@@ -260,6 +284,9 @@ impl ControllerTick {
             q: state.q,
             qd: state.qd,
             disturbance_true: state.disturbance_true,
+            fresh_mask: state.fresh_mask,
+            q_true: state.q_true,
+            qd_true: state.qd_true,
             law,
             mode,
             check,
@@ -333,6 +360,10 @@ pub fn telemetry(
         state_flags: out.state_flags,
         law: law_id(out.kind) as u32,
         law_switches: out.law_switches,
+        fresh_mask: out.fresh_mask,
+        reserved: 0,
+        q_true: out.q_true,
+        qd_true: out.qd_true,
     }
 }
 

@@ -82,7 +82,7 @@ impl FigureSet<'_> {
         series.extend(
             self.traces
                 .iter()
-                .map(|t| series_of(t, |k| scale * t.ticks[k].q[i])),
+                .map(|t| series_of(t, |k| scale * t.ticks[k].q_true[i])),
         );
         Panel {
             y_label: format!("{} ({unit})", CHANNEL_NAMES[i]),
@@ -110,7 +110,7 @@ impl FigureSet<'_> {
             .map(|t| {
                 series_of(t, |k| {
                     let tick = &t.ticks[k];
-                    mechanical_power_w(&applied_input(tick, self.limits), &tick.qd)
+                    mechanical_power_w(&applied_input(tick, self.limits), &tick.qd_true)
                 })
             })
             .collect();
@@ -166,7 +166,7 @@ impl FigureSet<'_> {
                 label: t.controller.clone(),
                 color: controller_color(&t.controller),
                 dashed: false,
-                points: path(t, |tick| tick.q),
+                points: path(t, |tick| tick.q_true),
             });
         }
         let stem = "fig05_trajectory_3d";

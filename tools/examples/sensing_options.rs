@@ -1,0 +1,87 @@
+//! Compares the ways the laws can adapt to a sensor suite (docs/results.md, "Sensing"): every
+//! law on the given scenarios in process, under each sensing policy, with the rms errors on the
+//! true state, the saturated fraction and the command chatter
+//! `sum_k sum_i |u_i[k] - u_i[k-1]| / limit_i` per second.
+//!
+//!     cargo run --release -p auvms-tools --example sensing_options -- task1_sensors task2_sensors
+
+use auvms_control::config::ControllerKind;
+use auvms_control::sensing::SensingPolicy;
+use auvms_tools::kinematics::EndEffector;
+use auvms_tools::{configs, metrics, trace::Trace};
+use ipc_types::CHANNELS;
+
+fn main() -> anyhow::Result<()> {
+    let scenarios: Vec<String> = std::env::args().skip(1).collect();
+    let scenarios = if scenarios.is_empty() {
+        vec!["task1_sensors".to_owned(), "task2_sensors".to_owned()]
+    } else {
+        scenarios
+    };
+    let model = plant_sim::default_model();
+    let ee = EndEffector::new(&model);
+    let fk = |q: &[f64; CHANNELS]| ee.position_ned_m(q);
+    let policies = [
+        ("fresh-only", SensingPolicy::fresh_only()),
+        (
+            "bound",
+            SensingPolicy {
+                rate_aided: false,
+                ..SensingPolicy::default()
+            },
+        ),
+        (
+            "rate-aided",
+            SensingPolicy {
+                bound_bandwidth: false,
+                ..SensingPolicy::default()
+            },
+        ),
+        ("bound+rate-aided", SensingPolicy::default()),
+    ];
+    for name in &scenarios {
+        let scenario = auvms_scenario::load_scenario(name)?;
+        println!("# {name}");
+        println!("| law | policy | rms pos (m) | rms att (rad) | rms joint (rad) | saturated (%) | chatter (1/s) | safe |");
+        println!("|---|---|---:|---:|---:|---:|---:|---|");
+        for kind in ControllerKind::ALL {
+            for (label, policy) in &policies {
+                let config = configs::for_run(kind, &model, &scenario)?;
+                let ticks =
+                    auvms_inprocess::run_with_sensing_policy(&model, &scenario, &config, policy)?;
+                let trace = Trace::new(kind.name(), ticks);
+                let m = metrics::compute(&trace, &scenario.actuator_limits, &fk);
+                let chatter = chatter_per_s(&trace, &scenario.actuator_limits);
+                println!(
+                    "| {} | {label} | {:.4} | {:.4} | {:.4} | {:.2} | {:.1} | {} |",
+                    kind.name(),
+                    m.rms_pos_error_m,
+                    m.rms_att_error_rad,
+                    m.rms_joint_error_rad,
+                    100.0 * m.saturated_fraction,
+                    chatter,
+                    if trace.went_safe() { "yes" } else { "no" },
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `sum_k sum_i |u_i[k] - u_i[k-1]| / limit_i` over the run, per second of run.
+fn chatter_per_s(trace: &Trace, limits: &[f64; CHANNELS]) -> f64 {
+    let total: f64 = trace
+        .ticks
+        .windows(2)
+        .map(|w| {
+            (0..CHANNELS)
+                .map(|i| (w[1].u[i] - w[0].u[i]).abs() / limits[i])
+                .sum::<f64>()
+        })
+        .sum();
+    let duration_s = trace
+        .ticks
+        .last()
+        .map_or(0.0, |t| t.sim_time_ns as f64 * 1e-9);
+    total / duration_s.max(1e-9)
+}
