@@ -24,6 +24,8 @@ pub(crate) struct ObserverBank {
     /// Correct the rate estimates with measured rates too (under a sensor suite that measures
     /// them, [`crate::sensing`]).
     rate_aided: bool,
+    /// The rate correction's bandwidth per channel, rad/s.
+    rate_bandwidth: [f64; CHANNELS],
 }
 
 impl ObserverBank {
@@ -31,6 +33,7 @@ impl ObserverBank {
         Self {
             leso: std::array::from_fn(|i| Leso::new(w_o[i], b0[i], h)),
             rate_aided: false,
+            rate_bandwidth: [0.0; CHANNELS],
         }
     }
 
@@ -40,9 +43,11 @@ impl ObserverBank {
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, limits: &OutputLimits) {
         let policy = &sensing.policy;
         self.rate_aided = policy.rate_aided && sensing.info.rates_measured;
+        let b0 = self.leso.map(|l| l.b0());
+        let limits = std::array::from_fn(|i| limits.get(i));
+        self.rate_bandwidth =
+            crate::sensing::rate_bandwidth_bounds(&sensing.info, policy, &b0, &limits);
         if policy.bound_bandwidth {
-            let b0 = self.leso.map(|l| l.b0());
-            let limits = std::array::from_fn(|i| limits.get(i));
             let bounds = crate::sensing::bandwidth_bounds(&sensing.info, policy, &b0, &limits);
             for (leso, w_max) in self.leso.iter_mut().zip(bounds) {
                 leso.set_bandwidth_limit(w_max);
@@ -106,6 +111,41 @@ impl ObserverBank {
         }
     }
 
+    /// The observers alone, as a measurement prefilter (PID and CFLC under a sensor suite):
+    /// corrects on fresh samples, predicts through held ones, and returns `[z1, z2]` per
+    /// channel. The caller commits the bank only if the estimates are finite.
+    pub fn observe(
+        &mut self,
+        measurement: &Measurement,
+        u_applied: &[f64; CHANNELS],
+    ) -> ([f64; CHANNELS], [f64; CHANNELS]) {
+        let mut z1 = [0.0; CHANNELS];
+        let mut z2 = [0.0; CHANNELS];
+        for i in 0..CHANNELS {
+            let z = self.channel_update(i, measurement, u_applied[i]);
+            z1[i] = z[0];
+            z2[i] = z[1];
+        }
+        (z1, z2)
+    }
+
+    /// Channel `i`'s observer on this tick: corrected when `q_i` is fresh (and with the rate
+    /// sensor when rate aided), predicted otherwise.
+    fn channel_update(&mut self, i: usize, measurement: &Measurement, u_applied: f64) -> [f64; 3] {
+        let periods = measurement.periods;
+        let leso = &mut self.leso[i];
+        if measurement.is_fresh(i) {
+            let interval = leso.uncorrected_periods().saturating_add(periods.max(1));
+            leso.update(measurement.q[i], u_applied, periods);
+            if self.rate_aided && measurement.rates_measured {
+                leso.correct_rate(measurement.qd[i], self.rate_bandwidth[i], interval);
+            }
+            leso.state()
+        } else {
+            leso.predict(u_applied, periods)
+        }
+    }
+
     pub fn set_bandwidths(&mut self, w_o: &[f64; CHANNELS]) {
         for (leso, &w) in self.leso.iter_mut().zip(w_o) {
             leso.set_bandwidth(w);
@@ -126,21 +166,12 @@ impl ObserverBank {
         mut law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
     ) -> Result<ControlOutput, NonFiniteInput> {
         check_inputs(measurement, reference, u_applied)?;
-        let mut next = self.leso;
+        let mut next = *self;
         let mut out = ControlOutput::default();
-        for (i, leso) in next.iter_mut().enumerate() {
+        for i in 0..CHANNELS {
             let y = measurement.q[i];
-            let periods = measurement.periods;
-            let z = if measurement.is_fresh(i) {
-                let interval = leso.uncorrected_periods().saturating_add(periods.max(1));
-                leso.update(y, u_applied[i], periods);
-                if self.rate_aided && measurement.rates_measured {
-                    leso.correct_rate(measurement.qd[i], interval);
-                }
-                leso.state()
-            } else {
-                leso.predict(u_applied[i], periods)
-            };
+            let z = next.channel_update(i, measurement, u_applied[i]);
+            let leso = &mut next.leso[i];
             let law_output = law(i, leso, &z, &channel_reference(reference, i), y);
             out.u[i] = limits.clamp(i, law_output.u);
             let d = &mut out.diagnostics;
@@ -153,7 +184,7 @@ impl ObserverBank {
         check_result("observer estimate z2", &d.z2)?;
         check_result("observer estimate z3", &d.z3)?;
         check_result("control output", &out.u)?;
-        self.leso = next;
+        *self = next;
         Ok(out)
     }
 }

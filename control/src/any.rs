@@ -70,8 +70,15 @@ macro_rules! dispatch {
 impl AnyController {
     /// Adapts the law to a sensor suite ([`crate::sensing`]); without one (perfect sensing)
     /// it is never called and the law runs as designed.
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        dispatch!(self, c => c.apply_sensing(sensing))
+    /// `b0` are the config's input gains, for the observer prefilter of PID and CFLC.
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
+        match self {
+            Self::Fsmadrc(c) => c.apply_sensing(sensing),
+            Self::Smadrc(c) => c.apply_sensing(sensing),
+            Self::Ladrc(c) => c.apply_sensing(sensing),
+            Self::Pid(c) => c.apply_sensing(sensing, b0),
+            Self::Cflc(c) => c.apply_sensing(sensing, b0),
+        }
     }
 }
 

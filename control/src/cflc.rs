@@ -3,6 +3,7 @@
 
 use crate::CHANNELS;
 
+use super::adrc::ObserverBank;
 use super::config::{CflcGains, ControllerKind};
 use super::fuzzy::{partition_centroid, sampled_centroid, MamdaniSpec, Partition};
 use super::{
@@ -10,6 +11,7 @@ use super::{
     NonFiniteInput, OutputLimits,
 };
 use crate::reference::ReferenceSample;
+use crate::sensing::PositionPrefilter;
 
 /// The standard PD rule base (MacVicar-Whelan): `RULES[e_dot][e]` is the output set, sets
 /// indexed 0 = NB .. 3 = Z .. 6 = PB; rows are `e_dot` (NB at the top), columns `e` (NB on the
@@ -71,6 +73,10 @@ pub struct Cflc {
     /// Take the error rate from the rate sensor instead of the derivative filter (under a
     /// sensor suite that measures rates, [`crate::sensing`]).
     measured_rates: bool,
+    /// The measurement prefilter (off without a sensor suite).
+    prefilter: PositionPrefilter,
+    /// The observer prefilter (under a sensor suite, [`crate::sensing::SensingPolicy`]).
+    observer: Option<ObserverBank>,
 }
 
 impl Cflc {
@@ -82,12 +88,28 @@ impl Cflc {
             bias: [0.0; CHANNELS],
             rate: gains.derivative_filter_s.map(FilteredDerivative::new),
             measured_rates: false,
+            prefilter: PositionPrefilter::off(),
+            observer: None,
         }
     }
 
     /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate.
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
         self.measured_rates = sensing.info.rates_measured;
+        if sensing.policy.observer_prefilter {
+            let mut bank = ObserverBank::new(
+                &[crate::sensing::PREFILTER_BANDWIDTH_RAD_S; CHANNELS],
+                b0,
+                self.h,
+            );
+            bank.apply_sensing(sensing, &self.limits);
+            self.observer = Some(bank);
+        }
+        let limits = std::array::from_fn(|i| self.limits.get(i));
+        // Near zero error the normalised surface has about unit slope: the position gain is
+        // `K_c / e_max`.
+        let kp = std::array::from_fn(|i| self.gains.k_c[i] / self.gains.e_max[i]);
+        self.prefilter = PositionPrefilter::new(&sensing.info, &sensing.policy, &kp, &limits);
     }
 
     /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and
@@ -96,10 +118,11 @@ impl Cflc {
         &self,
         filter: &mut FilteredDerivative,
         measurement: &Measurement,
+        value: f64,
         i: usize,
         elapsed_s: f64,
     ) -> f64 {
-        let filtered = filter.step(measurement.q[i], elapsed_s, measurement.is_fresh(i));
+        let filtered = filter.step(value, elapsed_s, measurement.is_fresh(i));
         if self.measured_rates && measurement.rates_measured {
             measurement.qd[i]
         } else {
@@ -118,11 +141,19 @@ impl Controller for Cflc {
             self.bias[i] = self.limits.clamp(i, u);
             self.rate[i].reset(measurement.q[i], measurement.qd[i]);
         }
+        self.prefilter.reset(&measurement.q);
+        if let Some(bank) = &mut self.observer {
+            bank.reset(measurement, u_prev);
+        }
     }
 
     /// The bias is kept.
-    fn resume(&mut self, measurement: &Measurement, _u_applied: &[f64; CHANNELS]) {
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
+        self.prefilter.reset(&measurement.q);
+        if let Some(bank) = &mut self.observer {
+            bank.resume(measurement, u_applied);
+        }
     }
 
     /// The derivative filters are re-seated on the measurement and the bias set to what the
@@ -131,10 +162,14 @@ impl Controller for Cflc {
         &mut self,
         measurement: &Measurement,
         reference: &ReferenceSample,
-        _u_applied: &[f64; CHANNELS],
+        u_applied: &[f64; CHANNELS],
         u_target: &[f64; CHANNELS],
     ) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
+        self.prefilter.reset(&measurement.q);
+        if let Some(bank) = &mut self.observer {
+            bank.resume(measurement, u_applied);
+        }
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         for (i, &target) in u_target.iter().enumerate() {
@@ -162,11 +197,26 @@ impl Controller for Cflc {
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         let mut rate = self.rate;
+        let mut prefilter = self.prefilter;
+        let mut observer = self.observer;
+        let observed = observer
+            .as_mut()
+            .map(|bank| bank.observe(measurement, u_applied));
+        let q = match observed {
+            Some((z1, _)) => z1,
+            None => prefilter.step(measurement, elapsed_s),
+        };
         let mut rates = [0.0; CHANNELS];
         let mut u = [0.0; CHANNELS];
         for i in 0..CHANNELS {
-            let e = reference.pos[i] - measurement.q[i];
-            rates[i] = self.rate_of(&mut rate[i], measurement, i, elapsed_s);
+            let e = reference.pos[i] - q[i];
+            rates[i] = match observed {
+                Some((_, z2)) => {
+                    rate[i].step(q[i], elapsed_s, measurement.is_fresh(i));
+                    z2[i]
+                }
+                None => self.rate_of(&mut rate[i], measurement, q[i], i, elapsed_s),
+            };
             let e_dot = reference.vel[i] - rates[i];
             // eq. (55): tau = K_c U.
             let surface = fuzzy_surface(e / g.e_max[i], e_dot / g.e_dot_max[i]);
@@ -174,7 +224,10 @@ impl Controller for Cflc {
         }
         check_result("control output", &u)?;
         check_result("CFLC rate estimate", &rates)?;
+        check_result("CFLC prefiltered position", &q)?;
         self.rate = rate;
+        self.prefilter = prefilter;
+        self.observer = observer;
         Ok(ControlOutput {
             u,
             diagnostics: Default::default(),

@@ -154,11 +154,12 @@ impl Leso {
 
     /// A second correction, from a measured rate `y_dot` taken with the position just
     /// corrected on: `[z2, z3]` move towards it with the gains of a two-state current observer
-    /// (`y'' = z3 + b0 u`, output `y'`) whose double pole is `exp(-w_o T)`,
-    /// `[1 - beta^2, (1 - beta)^2 / T]`, `T` the interval the last correction spanned.
-    pub fn correct_rate(&mut self, y_dot: f64, interval_periods: u32) {
+    /// (`y'' = z3 + b0 u`, output `y'`) whose double pole is `exp(-w_rate T)`,
+    /// `[1 - beta^2, (1 - beta)^2 / T]`, `T` the interval the last correction spanned and
+    /// `w_rate` (rad/s) the rate loop's own bandwidth.
+    pub fn correct_rate(&mut self, y_dot: f64, w_rate: f64, interval_periods: u32) {
         let interval_s = self.h * f64::from(interval_periods.max(1));
-        let one_minus_beta = -(-self.w_o * interval_s).exp_m1();
+        let one_minus_beta = -(-w_rate * interval_s).exp_m1();
         let beta = 1.0 - one_minus_beta;
         let innovation = y_dot - self.z[1];
         self.z[1] += (1.0 - beta * beta) * innovation;

@@ -2,12 +2,14 @@
 
 use crate::CHANNELS;
 
+use super::adrc::ObserverBank;
 use super::config::{ControllerKind, PidGains};
 use super::{
     check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
     NonFiniteInput, OutputLimits,
 };
 use crate::reference::ReferenceSample;
+use crate::sensing::PositionPrefilter;
 
 /// `u = kp e + I + kd (y_d' - y'_f)` with `e = y_d - y`.
 ///
@@ -28,6 +30,10 @@ pub struct Pid {
     /// Take the error rate from the rate sensor instead of the derivative filter (under a
     /// sensor suite that measures rates, [`crate::sensing`]).
     measured_rates: bool,
+    /// The measurement prefilter (off without a sensor suite).
+    prefilter: PositionPrefilter,
+    /// The observer prefilter (under a sensor suite, [`crate::sensing::SensingPolicy`]).
+    observer: Option<ObserverBank>,
 }
 
 impl Pid {
@@ -39,12 +45,26 @@ impl Pid {
             integral: [0.0; CHANNELS],
             rate: gains.derivative_filter_s.map(FilteredDerivative::new),
             measured_rates: false,
+            prefilter: PositionPrefilter::off(),
+            observer: None,
         }
     }
 
     /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate.
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
+    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
         self.measured_rates = sensing.info.rates_measured;
+        if sensing.policy.observer_prefilter {
+            let mut bank = ObserverBank::new(
+                &[crate::sensing::PREFILTER_BANDWIDTH_RAD_S; CHANNELS],
+                b0,
+                self.h,
+            );
+            bank.apply_sensing(sensing, &self.limits);
+            self.observer = Some(bank);
+        }
+        let limits = std::array::from_fn(|i| self.limits.get(i));
+        self.prefilter =
+            PositionPrefilter::new(&sensing.info, &sensing.policy, &self.gains.kp, &limits);
     }
 
     /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and
@@ -53,10 +73,11 @@ impl Pid {
         &self,
         filter: &mut FilteredDerivative,
         measurement: &Measurement,
+        value: f64,
         i: usize,
         elapsed_s: f64,
     ) -> f64 {
-        let filtered = filter.step(measurement.q[i], elapsed_s, measurement.is_fresh(i));
+        let filtered = filter.step(value, elapsed_s, measurement.is_fresh(i));
         if self.measured_rates && measurement.rates_measured {
             measurement.qd[i]
         } else {
@@ -92,11 +113,19 @@ impl Controller for Pid {
             self.integral[i] = self.limits.clamp(i, u);
             self.rate[i].reset(measurement.q[i], measurement.qd[i]);
         }
+        self.prefilter.reset(&measurement.q);
+        if let Some(bank) = &mut self.observer {
+            bank.reset(measurement, u_prev);
+        }
     }
 
     /// The integral (the force that balanced the disturbance) is kept.
-    fn resume(&mut self, measurement: &Measurement, _u_applied: &[f64; CHANNELS]) {
+    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
+        self.prefilter.reset(&measurement.q);
+        if let Some(bank) = &mut self.observer {
+            bank.resume(measurement, u_applied);
+        }
     }
 
     /// The derivative filters are re-seated on the measurement and the integral set to what
@@ -105,10 +134,14 @@ impl Controller for Pid {
         &mut self,
         measurement: &Measurement,
         reference: &ReferenceSample,
-        _u_applied: &[f64; CHANNELS],
+        u_applied: &[f64; CHANNELS],
         u_target: &[f64; CHANNELS],
     ) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
+        self.prefilter.reset(&measurement.q);
+        if let Some(bank) = &mut self.observer {
+            bank.resume(measurement, u_applied);
+        }
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         for (i, &target) in u_target.iter().enumerate() {
@@ -136,11 +169,26 @@ impl Controller for Pid {
         let g = &self.gains;
         let mut integral = self.integral;
         let mut rate = self.rate;
+        let mut prefilter = self.prefilter;
+        let mut observer = self.observer;
+        let observed = observer
+            .as_mut()
+            .map(|bank| bank.observe(measurement, u_applied));
+        let q = match observed {
+            Some((z1, _)) => z1,
+            None => prefilter.step(measurement, elapsed_s),
+        };
         let mut u = [0.0; CHANNELS];
         let mut rates = [0.0; CHANNELS];
         for i in 0..CHANNELS {
-            let e = reference.pos[i] - measurement.q[i];
-            let y_dot = self.rate_of(&mut rate[i], measurement, i, elapsed_s);
+            let e = reference.pos[i] - q[i];
+            let y_dot = match observed {
+                Some((_, z2)) => {
+                    rate[i].step(q[i], elapsed_s, measurement.is_fresh(i));
+                    z2[i]
+                }
+                None => self.rate_of(&mut rate[i], measurement, q[i], i, elapsed_s),
+            };
             rates[i] = y_dot;
             let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
             // eq. (55), with clamping anti-windup on the integral.
@@ -151,8 +199,11 @@ impl Controller for Pid {
         check_result("control output", &u)?;
         check_result("PID integral", &integral)?;
         check_result("PID rate estimate", &rates)?;
+        check_result("PID prefiltered position", &q)?;
         self.integral = integral;
         self.rate = rate;
+        self.prefilter = prefilter;
+        self.observer = observer;
         Ok(ControlOutput {
             u,
             diagnostics: Default::default(),

@@ -45,6 +45,16 @@ pub struct SensingPolicy {
     /// The bound's rate criterion: the largest `w_o T`, `T` the sample interval (1: the error
     /// shrinks by `exp(-1)` per sample, well inside the sampling theorem's reach).
     pub max_pole_per_sample: f64,
+    /// Where rates are measured and the observers are rate aided, the position correction is
+    /// bounded too, so that the noise of `z1` through a law of this closed-loop bandwidth
+    /// (rad/s; position gain `w_c^2 / b0`) stays within `force_noise_fraction` of the limit:
+    /// the rate sensor then carries the motion and the disturbance, the position fixes only
+    /// the drift. 0 turns this off.
+    pub control_bandwidth_rad_s: f64,
+    /// PID and CFLC read position and rate from an observer bank like the ADRC laws' (bounded
+    /// and rate aided as they are; its `z3` unused) instead of the complementary
+    /// [`PositionPrefilter`] and the rate sensor.
+    pub observer_prefilter: bool,
 }
 
 impl Default for SensingPolicy {
@@ -54,6 +64,8 @@ impl Default for SensingPolicy {
             rate_aided: true,
             force_noise_fraction: 0.05,
             max_pole_per_sample: 1.0,
+            control_bandwidth_rad_s: 10.0,
+            observer_prefilter: true,
         }
     }
 }
@@ -65,6 +77,7 @@ impl SensingPolicy {
         Self {
             bound_bandwidth: false,
             rate_aided: false,
+            observer_prefilter: false,
             ..Self::default()
         }
     }
@@ -76,6 +89,10 @@ pub struct Sensing {
     pub info: SensorInfo,
     pub policy: SensingPolicy,
 }
+
+/// The bandwidth PID's and CFLC's observer prefilter asks for, rad/s, before the sensors'
+/// bounds: the top of the ADRC range, so that only the sensors limit it.
+pub const PREFILTER_BANDWIDTH_RAD_S: f64 = 1000.0;
 
 /// The largest observer bandwidth per channel (rad/s) that the sensor supports, for input gains
 /// `b0` and output limits `limits` (N, N m): the smaller of
@@ -104,8 +121,134 @@ pub fn bandwidth_bounds(
         }
         let allowed_z3 = policy.force_noise_fraction * limits[i] * b0[i].abs();
         let noise_bound = (allowed_z3 / (sigma * (3.0 * t / 16.0).sqrt())).powf(0.4);
-        rate_bound.min(noise_bound)
+        let w_c = policy.control_bandwidth_rad_s;
+        let position_bound = if policy.rate_aided && info.rates_measured && w_c > 0.0 {
+            // z1's noise: sigma sqrt(l1 / (2 - l1)) per correction, l1 = 1 - beta^3; held to
+            // fraction * limit / (w_c^2 / b0), i.e. l1 <= 2 r^2 / (1 + r^2).
+            let r = allowed_z3 / (w_c * w_c * sigma);
+            let l1 = (2.0 * r * r / (1.0 + r * r)).min(1.0);
+            if l1 >= 1.0 {
+                f64::INFINITY
+            } else {
+                // beta^3 = 1 - l1  =>  w T = -ln(1 - l1) / 3.
+                -(-l1).ln_1p() / (3.0 * t)
+            }
+        } else {
+            f64::INFINITY
+        };
+        rate_bound.min(noise_bound).min(position_bound)
     })
+}
+
+/// The bandwidth of the rate sensor's correction per channel (rad/s, [`SensingPolicy::rate_aided`]):
+/// the rate bound `max_pole_per_sample / T`, and the noise bound of the rate noise `sigma_v`
+/// into `z3` through `w^2 s / (s + w)^2`, `std(z3) = sigma_v sqrt(T) w^(3/2) / 2`, held to the
+/// same fraction of the limit: `w <= (2 fraction limit b0 / (sigma_v sqrt(T)))^(2/3)`.
+pub fn rate_bandwidth_bounds(
+    info: &SensorInfo,
+    policy: &SensingPolicy,
+    b0: &[f64; CHANNELS],
+    limits: &[f64; CHANNELS],
+) -> [f64; CHANNELS] {
+    std::array::from_fn(|i| {
+        let t = info.sample_interval_s[i].max(f64::MIN_POSITIVE);
+        let rate_bound = policy.max_pole_per_sample / t;
+        let sigma_v = info.rate_noise_std[i];
+        if sigma_v <= 0.0 {
+            return rate_bound;
+        }
+        let allowed_z3 = policy.force_noise_fraction * limits[i] * b0[i].abs();
+        rate_bound.min((2.0 * allowed_z3 / (sigma_v * t.sqrt())).powf(2.0 / 3.0))
+    })
+}
+
+/// The measurement prefilter of PID and CFLC under a sensor suite: per channel a
+/// complementary filter that carries the position on the rate sensor between fixes (where rates
+/// are measured) and moves towards each fresh fix by `kappa`:
+///
+/// ```text
+/// every tick:   p += h y'_measured          (rates measured)
+/// fresh fix:    p += kappa (y - p)
+/// ```
+///
+/// A fix's noise reaches `p` with the standard deviation `sigma sqrt(kappa / (2 - kappa))`;
+/// `kappa` is the largest that keeps it, times the law's position gain `kp` (N/m, N m/rad),
+/// within `force_noise_fraction` of the limit: `kappa = min(1, 2 r^2 / (1 + r^2))`,
+/// `r = fraction limit / (kp sigma)`. A noiseless sensor gets `kappa = 1` (the fix itself).
+/// Without a suite the prefilter is off and the laws read `q` as it comes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionPrefilter {
+    kappa: [f64; CHANNELS],
+    estimate: [f64; CHANNELS],
+    active: bool,
+}
+
+impl Default for PositionPrefilter {
+    fn default() -> Self {
+        Self::off()
+    }
+}
+
+impl PositionPrefilter {
+    /// No filtering: [`PositionPrefilter::step`] returns the measured `q`.
+    pub fn off() -> Self {
+        Self {
+            kappa: [1.0; CHANNELS],
+            estimate: [0.0; CHANNELS],
+            active: false,
+        }
+    }
+
+    /// The prefilter for `info`'s sensors ahead of a law of position gains `kp` (N/m, N m/rad)
+    /// and output limits `limits`.
+    pub fn new(
+        info: &SensorInfo,
+        policy: &SensingPolicy,
+        kp: &[f64; CHANNELS],
+        limits: &[f64; CHANNELS],
+    ) -> Self {
+        let kappa = std::array::from_fn(|i| {
+            let q = info.quantization[i];
+            let sigma = (info.noise_std[i].powi(2) + q * q / 12.0).sqrt();
+            let gain = kp[i].abs();
+            if sigma <= 0.0 || gain <= 0.0 {
+                return 1.0;
+            }
+            let r = policy.force_noise_fraction * limits[i] / (gain * sigma);
+            (2.0 * r * r / (1.0 + r * r)).min(1.0)
+        });
+        Self {
+            kappa,
+            estimate: [0.0; CHANNELS],
+            active: true,
+        }
+    }
+
+    /// The gain applied to each fresh fix.
+    pub fn kappa(&self) -> [f64; CHANNELS] {
+        self.kappa
+    }
+
+    /// Starts on the measured `q`.
+    pub fn reset(&mut self, q: &[f64; CHANNELS]) {
+        self.estimate = *q;
+    }
+
+    /// The filtered `q` after `measurement`, `elapsed_s` after the previous step.
+    pub fn step(&mut self, measurement: &crate::Measurement, elapsed_s: f64) -> [f64; CHANNELS] {
+        if !self.active {
+            return measurement.q;
+        }
+        for i in 0..CHANNELS {
+            if measurement.rates_measured {
+                self.estimate[i] += elapsed_s * measurement.qd[i];
+            }
+            if measurement.is_fresh(i) {
+                self.estimate[i] += self.kappa[i] * (measurement.q[i] - self.estimate[i]);
+            }
+        }
+        self.estimate
+    }
 }
 
 #[cfg(test)]

@@ -37,8 +37,29 @@ fn main() -> anyhow::Result<()> {
                 ..SensingPolicy::default()
             },
         ),
+        (
+            "bound+rate-aided, complementary prefilter",
+            SensingPolicy {
+                observer_prefilter: false,
+                ..SensingPolicy::default()
+            },
+        ),
         ("bound+rate-aided", SensingPolicy::default()),
     ];
+    // Variations of the bound's two criteria, `ALPHA=0.02 KAPPA=0.5`.
+    let env = |name: &str| std::env::var(name).ok().and_then(|v| v.parse::<f64>().ok());
+    let policies = policies.map(|(label, mut p)| {
+        if let Some(alpha) = env("ALPHA") {
+            p.force_noise_fraction = alpha;
+        }
+        if let Some(w_c) = env("WC") {
+            p.control_bandwidth_rad_s = w_c;
+        }
+        if let Some(kappa) = env("KAPPA") {
+            p.max_pole_per_sample = kappa;
+        }
+        (label, p)
+    });
     for name in &scenarios {
         let scenario = auvms_scenario::load_scenario(name)?;
         println!("# {name}");
@@ -52,6 +73,23 @@ fn main() -> anyhow::Result<()> {
                 let trace = Trace::new(kind.name(), ticks);
                 let m = metrics::compute(&trace, &scenario.actuator_limits, &fk);
                 let chatter = chatter_per_s(&trace, &scenario.actuator_limits);
+                if std::env::var_os("PER_CHANNEL").is_some() {
+                    let per: Vec<String> = (0..CHANNELS)
+                        .map(|i| {
+                            let n = trace
+                                .ticks
+                                .iter()
+                                .filter(|t| t.u[i].abs() >= scenario.actuator_limits[i])
+                                .count();
+                            format!("{:.1}", 100.0 * n as f64 / trace.ticks.len() as f64)
+                        })
+                        .collect();
+                    eprintln!(
+                        "{} {label}: saturated % per channel {}",
+                        kind.name(),
+                        per.join(" ")
+                    );
+                }
                 println!(
                     "| {} | {label} | {:.4} | {:.4} | {:.4} | {:.2} | {:.1} | {} |",
                     kind.name(),

@@ -100,7 +100,7 @@ impl ControlLaw {
             };
             let mut law = AnyController::from_config(&config, &scenario.actuator_limits)?;
             if let Some(sensing) = &sensing {
-                law.apply_sensing(sensing);
+                law.apply_sensing(sensing, &config.b0);
             }
             Ok::<_, ConfigError>(law)
         };
