@@ -39,8 +39,14 @@ impl ObserverBank {
 
     /// Adapts the observers to a sensor suite: bandwidths bounded by the sensors' noise and
     /// rate (when the policy says so; `limits` are the output limits, N and N m), rate aiding
-    /// where rates are measured.
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, limits: &OutputLimits) {
+    /// where rates are measured. `position_gain` is the law's gain on the position estimate
+    /// (N/m, N m/rad) for the position bound; `w_c^2 / b0` when `None`.
+    pub fn apply_sensing(
+        &mut self,
+        sensing: &crate::sensing::Sensing,
+        limits: &OutputLimits,
+        position_gain: Option<&[f64; CHANNELS]>,
+    ) {
         let policy = &sensing.policy;
         self.rate_aided = policy.rate_aided && sensing.info.rates_measured;
         let b0 = self.leso.map(|l| l.b0());
@@ -48,9 +54,16 @@ impl ObserverBank {
         self.rate_bandwidth =
             crate::sensing::rate_bandwidth_bounds(&sensing.info, policy, &b0, &limits);
         if policy.bound_bandwidth {
-            let bounds = crate::sensing::bandwidth_bounds(&sensing.info, policy, &b0, &limits);
+            let bounds = crate::sensing::bandwidth_bounds(
+                &sensing.info,
+                policy,
+                &b0,
+                &limits,
+                position_gain,
+            );
             for (leso, w_max) in self.leso.iter_mut().zip(bounds) {
                 leso.set_bandwidth_limit(w_max);
+                leso.set_max_pole_per_correction(policy.max_pole_per_sample);
             }
         }
     }

@@ -102,7 +102,8 @@ impl Cflc {
                 b0,
                 self.h,
             );
-            bank.apply_sensing(sensing, &self.limits);
+            let kp = std::array::from_fn(|i| self.gains.k_c[i] / self.gains.e_max[i]);
+            bank.apply_sensing(sensing, &self.limits, Some(&kp));
             self.observer = Some(bank);
         }
         let limits = std::array::from_fn(|i| self.limits.get(i));

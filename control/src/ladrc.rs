@@ -31,7 +31,7 @@ impl Ladrc {
 
     /// Adapts the observers to a sensor suite ([`crate::sensing`]).
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        self.observers.apply_sensing(sensing, &self.limits);
+        self.observers.apply_sensing(sensing, &self.limits, None);
     }
 }
 

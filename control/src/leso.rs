@@ -40,6 +40,9 @@ pub struct Leso {
     /// Sample periods predicted without a correction since the last one (a sensor that held its
     /// value): the next correction spans them too.
     uncorrected: u32,
+    /// Largest `w_o T` of one correction spanning `T` (infinite unless the sensors bound it):
+    /// after a dropout the correction is then no closer to deadbeat than a regular one.
+    max_pole_per_correction: f64,
 }
 
 impl Leso {
@@ -55,7 +58,14 @@ impl Leso {
             z: [0.0; 3],
             w_max: f64::INFINITY,
             uncorrected: 0,
+            max_pole_per_correction: f64::INFINITY,
         }
+    }
+
+    /// Bounds `w_o T` of every correction spanning more than one period (see
+    /// [`Leso::update`]).
+    pub fn set_max_pole_per_correction(&mut self, max_w_t: f64) {
+        self.max_pole_per_correction = max_w_t;
     }
 
     /// Bounds the bandwidth to `w_max` (rad/s) from now on, lowering it at once if above.
@@ -132,7 +142,8 @@ impl Leso {
             self.l
         } else {
             let interval_s = self.h * f64::from(self.uncorrected.saturating_add(periods.max(1)));
-            gains_from_pole(self.w_o * interval_s, 1.0 / interval_s)
+            let w_t = (self.w_o * interval_s).min(self.max_pole_per_correction);
+            gains_from_pole(w_t, 1.0 / interval_s)
         };
         let innovation = y - p1;
         self.z = [
@@ -159,7 +170,8 @@ impl Leso {
     /// `w_rate` (rad/s) the rate loop's own bandwidth.
     pub fn correct_rate(&mut self, y_dot: f64, w_rate: f64, interval_periods: u32) {
         let interval_s = self.h * f64::from(interval_periods.max(1));
-        let one_minus_beta = -(-w_rate * interval_s).exp_m1();
+        let w_t = (w_rate * interval_s).min(self.max_pole_per_correction);
+        let one_minus_beta = -(-w_t).exp_m1();
         let beta = 1.0 - one_minus_beta;
         let innovation = y_dot - self.z[1];
         self.z[1] += (1.0 - beta * beta) * innovation;

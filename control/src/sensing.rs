@@ -105,11 +105,16 @@ pub const PREFILTER_BANDWIDTH_RAD_S: f64 = 1000.0;
 ///   `w <= (fraction limit b0 / (sigma sqrt(3 T / 16)))^(2/5)`.
 ///
 /// A channel without noise or quantization has the rate bound only.
+///
+/// and, for rate-aided observers, the position bound of
+/// [`SensingPolicy::control_bandwidth_rad_s`], with the law's position gain `position_gain`
+/// (N/m, N m/rad; `w_c^2 / b0` when `None`).
 pub fn bandwidth_bounds(
     info: &SensorInfo,
     policy: &SensingPolicy,
     b0: &[f64; CHANNELS],
     limits: &[f64; CHANNELS],
+    position_gain: Option<&[f64; CHANNELS]>,
 ) -> [f64; CHANNELS] {
     std::array::from_fn(|i| {
         let t = info.sample_interval_s[i].max(f64::MIN_POSITIVE);
@@ -122,10 +127,12 @@ pub fn bandwidth_bounds(
         let allowed_z3 = policy.force_noise_fraction * limits[i] * b0[i].abs();
         let noise_bound = (allowed_z3 / (sigma * (3.0 * t / 16.0).sqrt())).powf(0.4);
         let w_c = policy.control_bandwidth_rad_s;
-        let position_bound = if policy.rate_aided && info.rates_measured && w_c > 0.0 {
+        let gain = position_gain.map_or(w_c * w_c / b0[i].abs(), |g| g[i].abs());
+        let position_bound = if policy.rate_aided && info.rates_measured && w_c > 0.0 && gain > 0.0
+        {
             // z1's noise: sigma sqrt(l1 / (2 - l1)) per correction, l1 = 1 - beta^3; held to
-            // fraction * limit / (w_c^2 / b0), i.e. l1 <= 2 r^2 / (1 + r^2).
-            let r = allowed_z3 / (w_c * w_c * sigma);
+            // fraction * limit / gain, i.e. l1 <= 2 r^2 / (1 + r^2).
+            let r = policy.force_noise_fraction * limits[i] / (gain * sigma);
             let l1 = (2.0 * r * r / (1.0 + r * r)).min(1.0);
             if l1 >= 1.0 {
                 f64::INFINITY
@@ -269,7 +276,13 @@ mod tests {
     fn a_noiseless_sensor_is_bounded_by_its_rate_only() {
         let mut i = info();
         i.sample_interval_s[0] = 0.25;
-        let w = bandwidth_bounds(&i, &SensingPolicy::default(), &[0.01; CHANNELS], &[1e3; 9]);
+        let w = bandwidth_bounds(
+            &i,
+            &SensingPolicy::default(),
+            &[0.01; CHANNELS],
+            &[1e3; 9],
+            None,
+        );
         assert_eq!(w[0], 4.0);
         assert_eq!(w[1], 1000.0);
     }
@@ -279,7 +292,13 @@ mod tests {
         let mut i = info();
         i.noise_std[3] = 0.001;
         i.noise_std[4] = 0.032;
-        let w = bandwidth_bounds(&i, &SensingPolicy::default(), &[0.2; CHANNELS], &[300.0; 9]);
+        let w = bandwidth_bounds(
+            &i,
+            &SensingPolicy::default(),
+            &[0.2; CHANNELS],
+            &[300.0; 9],
+            None,
+        );
         // 32 times the noise: 32^(2/5) = 4 times less bandwidth.
         assert!((w[3] / w[4] - 4.0).abs() < 1e-9, "{} {}", w[3], w[4]);
         // At the bound, the force noise is the allowed fraction of the limit.

@@ -40,7 +40,7 @@ impl Fsmadrc {
 
     /// Adapts the observers to a sensor suite ([`crate::sensing`]).
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        self.observers.apply_sensing(sensing, &self.limits);
+        self.observers.apply_sensing(sensing, &self.limits, None);
     }
 
     /// Until the tuner has seen an error, the observers run at the bandwidth it gives on the
@@ -110,7 +110,7 @@ impl Smadrc {
 
     /// Adapts the observers to a sensor suite ([`crate::sensing`]).
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        self.observers.apply_sensing(sensing, &self.limits);
+        self.observers.apply_sensing(sensing, &self.limits, None);
     }
 }
 

@@ -156,3 +156,62 @@ fn a_missing_config_file_is_named_with_exit_code_2() {
         );
     }
 }
+
+/// A scenario whose `[sensors]` holds `line` instead of the shipped one.
+fn scenario_with(dir: &ScratchDir, name: &str, key: &str, line: &str) -> String {
+    let text = auvms_scenario::builtin::TASK2_SENSORS_TOML;
+    let good = text
+        .lines()
+        .find(|l| l.starts_with(&format!("{key} = ")))
+        .unwrap();
+    let path = dir.path().join(name);
+    std::fs::write(&path, text.replace(good, line)).unwrap();
+    path.to_str().unwrap().to_owned()
+}
+
+#[test]
+fn a_bad_sensor_value_in_the_scenario_exits_2_naming_file_key_value_and_range() {
+    let dir = ScratchDir::new("bad-sensors");
+    let cases = [
+        (
+            "noise_std",
+            "noise_std = [0.05, 0.05, 0.005, 0.003, 0.003, 0.005, 0.0, 0.0, 20.0]",
+            "sensors.noise_std[8]",
+            "20",
+        ),
+        (
+            "quantization",
+            "quantization = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.835e-4, -1.0, 3.835e-4]",
+            "sensors.quantization[7]",
+            "-1",
+        ),
+        ("channel", "channel = 9", "sensors.dropouts[0].channel", "9"),
+    ];
+    let mut failures = Vec::new();
+    for (case, (key, line, named, value)) in cases.iter().enumerate() {
+        let file = format!("sensors-{case}.toml");
+        let scenario = scenario_with(&dir, &file, key, line);
+        for program in [CONTROLLER, PLANT] {
+            let prefix = unique_prefix(&format!("bad-sensors-{case}"));
+            let mut args = vec!["--scenario", &scenario, "--prefix", &prefix];
+            if program == PLANT {
+                args.insert(0, "serve");
+            }
+            let log = dir.path().join(format!("{program}-{case}.log"));
+            let mut child = ChildGuard::spawn(&binary(program), &args, &log);
+            let code = child.wait_exit(Duration::from_secs(20)).code();
+            let stderr = child.stderr();
+            let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+            let ok = code == Some(2)
+                && lines.len() == 1
+                && lines[0].contains(&file)
+                && lines[0].contains(named)
+                && lines[0].contains(&format!("= {value}"))
+                && lines[0].contains("allowed");
+            if !ok {
+                failures.push(format!("{program} {line:?} (code {code:?}):\n{stderr}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -1,5 +1,6 @@
 //! A lockstep Task I run over iceoryx2 gives the same trajectory, bit for bit, as the same run
-//! in one process.
+//! in one process; so does a run under a sensor suite (the noise, holds, latency and dropouts
+//! are drawn in the plant process there and in the runner here).
 
 use std::time::Duration;
 
@@ -7,11 +8,32 @@ use auvms_control::config::ControllerConfig;
 use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir, TelemetryRecorder};
 
 const TASK1_TICKS: usize = 15_001;
+const TASK2_TICKS: usize = 5_001;
 
 #[test]
 fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
-    let prefix = unique_prefix("lockstep-bits");
-    let dir = ScratchDir::new("lockstep-bits");
+    lockstep_matches_inprocess("task1", TASK1_TICKS, "lockstep-bits");
+}
+
+#[test]
+fn lockstep_under_sensors_over_ipc_is_bit_identical_to_the_in_process_run() {
+    let over_ipc = lockstep_matches_inprocess("task2_sensors", TASK2_TICKS, "lockstep-sensors");
+    // The sensors were at work: measured and true differ, and some states held a channel.
+    assert!(over_ipc.iter().any(|t| t.q != t.q_true));
+    assert!(over_ipc
+        .iter()
+        .any(|t| t.fresh_mask != ipc_types::ALL_FRESH));
+}
+
+/// Runs `scenario` in lockstep over iceoryx2 and in process, asserts that every tick's
+/// telemetry is the same to the bit, and returns the IPC run's.
+fn lockstep_matches_inprocess(
+    scenario: &str,
+    ticks: usize,
+    label: &str,
+) -> Vec<ipc_types::Telemetry> {
+    let prefix = unique_prefix(label);
+    let dir = ScratchDir::new(label);
     let out = dir.path().join("timing");
     let mut recorder = TelemetryRecorder::new(&prefix);
 
@@ -23,7 +45,7 @@ fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
             "--prefix",
             &prefix,
             "--scenario",
-            "task1",
+            scenario,
             "--runs",
             "1",
             "--output-dir",
@@ -41,11 +63,11 @@ fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
             "--prefix",
             &prefix,
             "--scenario",
-            "task1",
+            scenario,
         ],
         &dir.path().join("plant.log"),
     );
-    recorder.record_until(Duration::from_secs(60), |s| s.len() >= TASK1_TICKS);
+    recorder.record_until(Duration::from_secs(60), |s| s.len() >= ticks);
     assert!(
         plant.wait_exit(Duration::from_secs(30)).success(),
         "{}",
@@ -57,7 +79,7 @@ fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
         controller.stderr()
     );
 
-    let scenario = auvms_scenario::load_scenario("task1").unwrap();
+    let scenario = auvms_scenario::load_scenario(scenario).unwrap();
     let expected = auvms_inprocess::run(
         &plant_sim::default_model(),
         &scenario,
@@ -66,8 +88,8 @@ fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
     .unwrap();
 
     let over_ipc = &recorder.samples;
-    assert_eq!(over_ipc.len(), TASK1_TICKS, "telemetry of every tick");
-    assert_eq!(expected.len(), TASK1_TICKS);
+    assert_eq!(over_ipc.len(), ticks, "telemetry of every tick");
+    assert_eq!(expected.len(), ticks);
     let bits = |v: &[f64; 9]| v.map(f64::to_bits);
     for (k, (ipc, local)) in over_ipc.iter().zip(&expected).enumerate() {
         assert_eq!(
@@ -79,6 +101,13 @@ fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
         assert_eq!(bits(&ipc.qd), bits(&local.qd), "q' differs at tick {k}");
         assert_eq!(bits(&ipc.u), bits(&local.u), "u differs at tick {k}");
         assert_eq!(bits(&ipc.z3), bits(&local.z3), "z3 differs at tick {k}");
+        assert_eq!(
+            bits(&ipc.q_true),
+            bits(&local.q_true),
+            "true q differs at tick {k}"
+        );
+        assert_eq!(ipc.fresh_mask, local.fresh_mask, "fresh mask at tick {k}");
         assert_eq!(ipc.mode, local.mode, "mode differs at tick {k}");
     }
+    over_ipc.clone()
 }

@@ -4,6 +4,10 @@
 //! `sum_k sum_i |u_i[k] - u_i[k-1]| / limit_i` per second.
 //!
 //!     cargo run --release -p auvms-tools --example sensing_options -- task1_sensors task2_sensors
+//!
+//! `PER_CHANNEL=1` adds each run's saturated fraction per channel on stderr; `ALPHA`, `KAPPA`
+//! and `WC` override the policies' `force_noise_fraction`, `max_pole_per_sample` and
+//! `control_bandwidth_rad_s`.
 
 use auvms_control::config::ControllerKind;
 use auvms_control::sensing::SensingPolicy;

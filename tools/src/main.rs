@@ -69,7 +69,15 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("auvms: error: {}", one_line(&error));
-            ExitCode::FAILURE
+            // A refused config, model or scenario file exits 2, as the daemon and the plant do.
+            if error
+                .chain()
+                .any(|e| e.downcast_ref::<auvms_config::ConfigError>().is_some())
+            {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

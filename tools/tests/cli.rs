@@ -181,3 +181,47 @@ fn a_lockstep_run_over_ipc_reports_every_field_finite_and_writes_its_files() {
         "the daemon's timing files are in the output folder"
     );
 }
+
+/// Bad `[sensors]` values, each with the key and value the error line must name.
+const BAD_SENSORS: &[(&str, &str, &str)] = &[
+    (
+        "noise_std = [0.05, 0.05, 0.005, -0.003, 0.003, 0.005, 0.0, 0.0, 0.0]",
+        "sensors.noise_std[3]",
+        "-0.003",
+    ),
+    (
+        "latency_ticks = [5000, 5, 1, 2, 2, 2, 0, 0, 0]",
+        "sensors.latency_ticks[0]",
+        "5000",
+    ),
+    (
+        "rate_hz = [4.0, 4.0, 20.0, 100.0, 100.0, 100.0, 0.0, 0.0, -1.0]",
+        "sensors.rate_hz[8]",
+        "-1",
+    ),
+];
+
+#[test]
+fn a_bad_sensor_value_exits_2_naming_file_key_value_and_range() {
+    let dir = tempfile::tempdir().unwrap();
+    for (case, &(line, key, value)) in BAD_SENSORS.iter().enumerate() {
+        let prefix = line.split(" = ").next().unwrap();
+        let good = builtin::TASK2_SENSORS_TOML
+            .lines()
+            .find(|l| l.starts_with(&format!("{prefix} = ")))
+            .unwrap();
+        let path = dir.path().join(format!("bad-sensors-{case}.toml"));
+        std::fs::write(&path, builtin::TASK2_SENSORS_TOML.replace(good, line)).unwrap();
+        let output = auvms(&["run", path.to_str().unwrap(), "--mode", "inprocess"]);
+        assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+        let err = stderr(&output);
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(
+            err.contains(&format!("bad-sensors-{case}.toml"))
+                && err.contains(key)
+                && err.contains(value)
+                && err.contains("allowed"),
+            "{err}"
+        );
+    }
+}
