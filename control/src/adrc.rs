@@ -88,9 +88,9 @@ impl ObserverBank {
     /// Re-seats every observer on the measurement, keeping its disturbance estimate (see
     /// [`Leso::resume`]).
     pub fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
-        for i in 0..CHANNELS {
+        for (i, &u) in u_applied.iter().enumerate() {
             let y_dot = self.seat_rate(measurement, i);
-            self.leso[i].resume(measurement.q[i], y_dot, u_applied[i]);
+            self.leso[i].resume(measurement.q[i], y_dot, u);
         }
     }
 
@@ -181,9 +181,9 @@ impl ObserverBank {
         check_inputs(measurement, reference, u_applied)?;
         let mut next = *self;
         let mut out = ControlOutput::default();
-        for i in 0..CHANNELS {
+        for (i, &u) in u_applied.iter().enumerate() {
             let y = measurement.q[i];
-            let z = next.channel_update(i, measurement, u_applied[i]);
+            let z = next.channel_update(i, measurement, u);
             let leso = &mut next.leso[i];
             let law_output = law(i, leso, &z, &channel_reference(reference, i), y);
             out.u[i] = limits.clamp(i, law_output.u);

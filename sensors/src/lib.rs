@@ -276,7 +276,7 @@ impl SensorModel {
         };
         for (i, sensor) in suite.channels.iter_mut().enumerate() {
             sensor.bias += sensor.bias_step_std * sensor.rng.normal();
-            let on_grid = seq % sensor.interval_ticks == 0;
+            let on_grid = seq.is_multiple_of(sensor.interval_ticks);
             let dropped = suite
                 .dropouts
                 .iter()
@@ -446,8 +446,10 @@ mod tests {
     #[test]
     fn noise_has_the_configured_spread_and_the_seed_fixes_it() {
         const STD: f64 = 0.05;
-        let mut spec = SensorSpec::default();
-        spec.noise_std = [STD; CHANNELS];
+        let mut spec = SensorSpec {
+            noise_std: [STD; CHANNELS],
+            ..SensorSpec::default()
+        };
         spec.rate_noise_std[1] = 0.2;
         const N: u64 = 20_000;
         let a = run(&spec, 11, N);
@@ -486,8 +488,10 @@ mod tests {
         // the bias after T matches.
         const WALK: f64 = 0.01;
         const TICKS: u64 = 4000; // T = 4 s
-        let mut spec = SensorSpec::default();
-        spec.bias_walk_std = [WALK; CHANNELS];
+        let spec = SensorSpec {
+            bias_walk_std: [WALK; CHANNELS],
+            ..SensorSpec::default()
+        };
         let mut finals = Vec::new();
         for seed in 0..60 {
             let out = run(&spec, seed, TICKS);
