@@ -64,6 +64,10 @@ impl ObserverBank {
             for (leso, w_max) in self.leso.iter_mut().zip(bounds) {
                 leso.set_bandwidth_limit(w_max);
                 leso.set_max_pole_per_correction(policy.max_pole_per_sample);
+                // The averaging start only for the ADRC laws' own position gain (`None`): PID's
+                // and CFLC's are 3 to 15 times larger, and the early large gains then kick
+                // their force to the limits (docs/results.md, "Sensing").
+                leso.set_averaging_start(self.rate_aided && position_gain.is_none());
             }
         }
     }

@@ -43,6 +43,13 @@ pub struct Leso {
     /// Largest `w_o T` of one correction spanning `T` (infinite unless the sensors bound it):
     /// after a dropout the correction is then no closer to deadbeat than a regular one.
     max_pole_per_correction: f64,
+    /// Start by averaging the fixes (under a sensor suite): the `n`-th correction after a reset
+    /// has at least the position gain `l1 = 1 / n`, what a Kalman filter with no prior
+    /// gives, until the bandwidth's own gain is larger. Otherwise a position bound of tens of
+    /// seconds would keep the first fix's noise in `z1` for as long.
+    averaging_start: bool,
+    /// Corrections since the last reset.
+    corrections: u32,
 }
 
 impl Leso {
@@ -59,7 +66,14 @@ impl Leso {
             w_max: f64::INFINITY,
             uncorrected: 0,
             max_pole_per_correction: f64::INFINITY,
+            averaging_start: false,
+            corrections: 0,
         }
+    }
+
+    /// Turns the averaging start on (see the field's documentation).
+    pub fn set_averaging_start(&mut self, on: bool) {
+        self.averaging_start = on;
     }
 
     /// Bounds `w_o T` of every correction spanning more than one period (see
@@ -87,6 +101,8 @@ impl Leso {
     pub fn reset(&mut self, y: f64, u_prev: f64) {
         self.z = [y, 0.0, -self.b0 * u_prev];
         self.uncorrected = 0;
+        // The reset's own measurement is the first fix.
+        self.corrections = 1;
     }
 
     /// Re-seats the estimate on a measurement `y`, `y_dot` after an outage, keeping `z3`.
@@ -138,11 +154,22 @@ impl Leso {
     /// `7e4 e` m/s^2 at `w_o = 533 rad/s`.
     pub fn update(&mut self, y: f64, u_applied: f64, periods: u32) -> [f64; 3] {
         let [p1, p2, p3] = self.predicted(u_applied, periods);
-        let l = if self.uncorrected == 0 {
+        let interval_s = self.h * f64::from(self.uncorrected.saturating_add(periods.max(1)));
+        let mut w_t = (self.w_o * interval_s).min(self.max_pole_per_correction);
+        let mut floored = false;
+        if self.averaging_start {
+            self.corrections = self.corrections.saturating_add(1);
+            // l1 = 1 - beta^3 >= 1 / n  <=>  w T >= ln(n / (n - 1)) / 3.
+            let n = f64::from(self.corrections);
+            let floor = (1.0 / (n - 1.0)).ln_1p() / 3.0;
+            if floor > w_t {
+                w_t = floor;
+                floored = true;
+            }
+        }
+        let l = if self.uncorrected == 0 && !floored {
             self.l
         } else {
-            let interval_s = self.h * f64::from(self.uncorrected.saturating_add(periods.max(1)));
-            let w_t = (self.w_o * interval_s).min(self.max_pole_per_correction);
             gains_from_pole(w_t, 1.0 / interval_s)
         };
         let innovation = y - p1;
@@ -254,4 +281,49 @@ fn gains_from_pole(w_o_h: f64, inv_h: f64) -> [f64; 3] {
         1.5 * one_minus_beta * one_minus_beta * (1.0 + beta) * inv_h,
         cube * inv_h * inv_h,
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const H: f64 = 1e-3;
+
+    #[test]
+    fn predicting_through_held_samples_then_correcting_spans_the_interval() {
+        // A plant gliding at 0.3 m/s with no force: after 249 predictions and one correction
+        // with interval gains, the estimate's error shrinks as a regular correction at a
+        // 0.25 s period would (pole exp(-w T) per correction), with no kick of z3.
+        let (w, b0) = (4.0, 0.01);
+        let mut leso = Leso::new(w, b0, H);
+        leso.reset(0.1, 0.0);
+        let y = |k: u64| 0.3 * k as f64 * H;
+        for fix in 1..=40u64 {
+            for k in (fix - 1) * 250 + 1..fix * 250 {
+                leso.predict(0.0, 1);
+                assert_eq!(leso.uncorrected_periods() as u64, k - (fix - 1) * 250);
+            }
+            leso.update(y(fix * 250), 0.0, 1);
+            assert_eq!(leso.uncorrected_periods(), 0);
+            assert!(
+                leso.state()[2].abs() < 5.0,
+                "z3 kicked to {}",
+                leso.state()[2]
+            );
+        }
+        let [z1, z2, _] = leso.state();
+        assert!((z1 - y(10_000)).abs() < 1e-3, "z1 {z1}");
+        assert!((z2 - 0.3).abs() < 1e-3, "z2 {z2}");
+    }
+
+    #[test]
+    fn the_bandwidth_limit_caps_what_the_tuner_asks_for() {
+        let mut leso = Leso::new(800.0, 1.0, H);
+        leso.set_bandwidth_limit(50.0);
+        assert_eq!(leso.bandwidth(), 50.0);
+        leso.set_bandwidth(1200.0);
+        assert_eq!(leso.bandwidth(), 50.0);
+        leso.set_bandwidth(20.0);
+        assert_eq!(leso.bandwidth(), 20.0);
+    }
 }

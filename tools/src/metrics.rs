@@ -234,6 +234,19 @@ mod tests {
     }
 
     #[test]
+    fn errors_and_energy_are_those_of_the_true_state_not_of_the_measurement() {
+        let trace = trace_of(100, |_, t| {
+            // The sensors saw an error and a motion that the plant did not have.
+            t.q[0] = 0.5;
+            t.qd[0] = 2.0;
+            t.u[0] = 10.0;
+        });
+        let metrics = compute(&trace, &LIMITS, &origin);
+        assert_eq!(metrics.rms_pos_error_m, 0.0);
+        assert_eq!(metrics.energy_j, 0.0);
+    }
+
+    #[test]
     fn position_error_is_the_norm_over_the_three_axes() {
         let trace = trace_of(10, |_, t| {
             t.q_true[0] = 3.0;
