@@ -66,6 +66,7 @@ mod tests {
                 let mut t = blank_telemetry();
                 t.sim_time_ns = k * 1_000_000;
                 t.q = offset;
+                t.q_true = offset;
                 t
             })
             .collect();
