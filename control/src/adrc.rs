@@ -56,6 +56,11 @@ impl InputCoupling {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct ObserverBank {
     leso: [Leso; CHANNELS],
+    /// Correct the rate estimates with measured rates too (under a sensor suite that measures
+    /// them, [`crate::sensing`]).
+    rate_aided: bool,
+    /// The rate correction's bandwidth per channel, rad/s.
+    rate_bandwidth: [f64; CHANNELS],
     /// The coupling the last step's command was formed with (`decoupled` only): the applied
     /// input is read back through it.
     coupling: Option<InputCoupling>,
@@ -71,9 +76,11 @@ impl ObserverBank {
     pub fn new(w_o: &[f64; CHANNELS], b0: &[f64; CHANNELS], h: f64) -> Self {
         Self {
             leso: std::array::from_fn(|i| Leso::new(w_o[i], b0[i], h)),
-            next_b0: None,
+            rate_aided: false,
+            rate_bandwidth: [0.0; CHANNELS],
             coupling: None,
             next_coupling: None,
+            next_b0: None,
         }
     }
 
@@ -111,6 +118,51 @@ impl ObserverBank {
         }
     }
 
+    /// Adapts the observers to a sensor suite: bandwidths bounded by the sensors' noise and
+    /// rate (when the policy says so; `limits` are the output limits, N and N m), rate aiding
+    /// where rates are measured. `position_gain` is the law's gain on the position estimate
+    /// (N/m, N m/rad) for the position bound; `w_c^2 / b0` when `None`.
+    pub fn apply_sensing(
+        &mut self,
+        sensing: &crate::sensing::Sensing,
+        limits: &OutputLimits,
+        position_gain: Option<&[f64; CHANNELS]>,
+    ) {
+        let policy = &sensing.policy;
+        self.rate_aided = policy.rate_aided && sensing.info.rates_measured;
+        let b0 = self.leso.map(|l| l.b0());
+        let limits = std::array::from_fn(|i| limits.get(i));
+        self.rate_bandwidth =
+            crate::sensing::rate_bandwidth_bounds(&sensing.info, policy, &b0, &limits);
+        if policy.bound_bandwidth {
+            let bounds = crate::sensing::bandwidth_bounds(
+                &sensing.info,
+                policy,
+                &b0,
+                &limits,
+                position_gain,
+            );
+            for (leso, w_max) in self.leso.iter_mut().zip(bounds) {
+                leso.set_bandwidth_limit(w_max);
+                leso.set_max_pole_per_correction(policy.max_pole_per_sample);
+                // The averaging start only for the ADRC laws' own position gain (`None`): PID's
+                // and CFLC's are 3 to 15 times larger, and the early large gains then kick
+                // their force to the limits (docs/results.md, "Sensing").
+                leso.set_averaging_start(self.rate_aided && position_gain.is_none());
+            }
+        }
+    }
+
+    /// The rate to re-seat channel `i` on: the measured one, or the estimate when rates are
+    /// not measured.
+    fn seat_rate(&self, measurement: &Measurement, i: usize) -> f64 {
+        if measurement.rates_measured {
+            measurement.qd[i]
+        } else {
+            self.leso[i].state()[1]
+        }
+    }
+
     /// Bumpless start of every observer (see [`Leso::reset`]).
     pub fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
         self.apply_input_gains();
@@ -125,8 +177,9 @@ impl ObserverBank {
     pub fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
         self.apply_input_gains();
         let u_applied = self.observed_input(u_applied);
-        for (i, leso) in self.leso.iter_mut().enumerate() {
-            leso.resume(measurement.q[i], measurement.qd[i], u_applied[i]);
+        for (i, &u) in u_applied.iter().enumerate() {
+            let y_dot = self.seat_rate(measurement, i);
+            self.leso[i].resume(measurement.q[i], y_dot, u);
         }
     }
 
@@ -147,8 +200,9 @@ impl ObserverBank {
         self.apply_input_gains();
         let u_applied = self.observed_input(u_applied);
         let u_target = self.observed_input(u_target);
-        for (i, leso) in self.leso.iter_mut().enumerate() {
-            let (y, y_dot) = (measurement.q[i], measurement.qd[i]);
+        for i in 0..CHANNELS {
+            let (y, y_dot) = (measurement.q[i], self.seat_rate(measurement, i));
+            let leso = &mut self.leso[i];
             let probe = law(
                 i,
                 leso,
@@ -162,6 +216,41 @@ impl ObserverBank {
         }
     }
 
+    /// The observers alone, as a measurement prefilter (PID and CFLC under a sensor suite):
+    /// corrects on fresh samples, predicts through held ones, and returns `[z1, z2]` per
+    /// channel. The caller commits the bank only if the estimates are finite.
+    pub fn observe(
+        &mut self,
+        measurement: &Measurement,
+        u_applied: &[f64; CHANNELS],
+    ) -> ([f64; CHANNELS], [f64; CHANNELS]) {
+        let mut z1 = [0.0; CHANNELS];
+        let mut z2 = [0.0; CHANNELS];
+        for i in 0..CHANNELS {
+            let z = self.channel_update(i, measurement, u_applied[i]);
+            z1[i] = z[0];
+            z2[i] = z[1];
+        }
+        (z1, z2)
+    }
+
+    /// Channel `i`'s observer on this tick: corrected when `q_i` is fresh (and with the rate
+    /// sensor when rate aided), predicted otherwise.
+    fn channel_update(&mut self, i: usize, measurement: &Measurement, u_applied: f64) -> [f64; 3] {
+        let periods = measurement.periods;
+        let leso = &mut self.leso[i];
+        if measurement.is_fresh(i) {
+            let interval = leso.uncorrected_periods().saturating_add(periods.max(1));
+            leso.update(measurement.q[i], u_applied, periods);
+            if self.rate_aided && measurement.rates_measured {
+                leso.correct_rate(measurement.qd[i], self.rate_bandwidth[i], interval);
+            }
+            leso.state()
+        } else {
+            leso.predict(u_applied, periods)
+        }
+    }
+
     pub fn set_bandwidths(&mut self, w_o: &[f64; CHANNELS]) {
         for (leso, &w) in self.leso.iter_mut().zip(w_o) {
             leso.set_bandwidth(w);
@@ -169,7 +258,8 @@ impl ObserverBank {
     }
 
     /// One tick. Corrects each observer with `q_i` and `u_applied_i` (held over the
-    /// measurement's `periods`), then asks `law` for the
+    /// measurement's `periods`) when `q_i` is a fresh sample, and only predicts when the sensor
+    /// held it; then asks `law` for the
     /// channel's force given the fresh estimates; `law` may retune the observer for the next
     /// tick. The new state is committed only if every input, estimate and output is finite.
     pub fn step(
@@ -185,13 +275,15 @@ impl ObserverBank {
         // commanded under; the law then works with the coupling at this configuration.
         let observed = self.observed_input(u_applied);
         let coupling = self.next_coupling.or(self.coupling);
-        let mut next = self.leso;
+        let next_b0 = self.next_b0;
+        let mut next = *self;
         let mut out = ControlOutput::default();
         let mut law_u = [0.0; CHANNELS];
-        for (i, leso) in next.iter_mut().enumerate() {
+        for (i, &u) in observed.iter().enumerate() {
             let y = measurement.q[i];
-            let z = leso.update(y, observed[i], measurement.periods);
-            if let Some(b0) = &self.next_b0 {
+            let z = next.channel_update(i, measurement, u);
+            let leso = &mut next.leso[i];
+            if let Some(b0) = &next_b0 {
                 leso.set_b0(b0[i]);
             }
             let law_output = law(i, leso, &z, &channel_reference(reference, i), y);
@@ -214,10 +306,10 @@ impl ObserverBank {
         check_result("observer estimate z2", &d.z2)?;
         check_result("observer estimate z3", &d.z3)?;
         check_result("control output", &out.u)?;
-        self.leso = next;
-        self.next_b0 = None;
-        self.coupling = coupling;
-        self.next_coupling = None;
+        next.coupling = coupling;
+        next.next_coupling = None;
+        next.next_b0 = None;
+        *self = next;
         Ok(out)
     }
 }

@@ -34,6 +34,22 @@ pub struct Leso {
     l: [f64; 3],
     /// `[z1, z2, z3]`: position (m, rad), rate (m/s, rad/s), total disturbance (m/s^2, rad/s^2).
     z: [f64; 3],
+    /// Largest bandwidth [`Leso::set_bandwidth`] grants, rad/s (infinite unless the sensors
+    /// bound it, [`crate::sensing`]).
+    w_max: f64,
+    /// Sample periods predicted without a correction since the last one (a sensor that held its
+    /// value): the next correction spans them too.
+    uncorrected: u32,
+    /// Largest `w_o T` of one correction spanning `T` (infinite unless the sensors bound it):
+    /// after a dropout the correction is then no closer to deadbeat than a regular one.
+    max_pole_per_correction: f64,
+    /// Start by averaging the fixes (under a sensor suite): the `n`-th correction after a reset
+    /// has at least the position gain `l1 = 1 / n`, what a Kalman filter with no prior
+    /// gives, until the bandwidth's own gain is larger. Otherwise a position bound of tens of
+    /// seconds would keep the first fix's noise in `z1` for as long.
+    averaging_start: bool,
+    /// Corrections since the last reset.
+    corrections: u32,
 }
 
 impl Leso {
@@ -47,7 +63,29 @@ impl Leso {
             w_o,
             l: current_observer_gains(w_o, h),
             z: [0.0; 3],
+            w_max: f64::INFINITY,
+            uncorrected: 0,
+            max_pole_per_correction: f64::INFINITY,
+            averaging_start: false,
+            corrections: 0,
         }
+    }
+
+    /// Turns the averaging start on (see the field's documentation).
+    pub fn set_averaging_start(&mut self, on: bool) {
+        self.averaging_start = on;
+    }
+
+    /// Bounds `w_o T` of every correction spanning more than one period (see
+    /// [`Leso::update`]).
+    pub fn set_max_pole_per_correction(&mut self, max_w_t: f64) {
+        self.max_pole_per_correction = max_w_t;
+    }
+
+    /// Bounds the bandwidth to `w_max` (rad/s) from now on, lowering it at once if above.
+    pub fn set_bandwidth_limit(&mut self, w_max: f64) {
+        self.w_max = w_max;
+        self.set_bandwidth(self.w_o);
     }
 
     /// Bumpless start from a measured position and the input applied last: `z = [y, 0, -b0 u]`.
@@ -62,6 +100,9 @@ impl Leso {
     /// from the design, which names only this one).
     pub fn reset(&mut self, y: f64, u_prev: f64) {
         self.z = [y, 0.0, -self.b0 * u_prev];
+        self.uncorrected = 0;
+        // The reset's own measurement is the first fix.
+        self.corrections = 1;
     }
 
     /// Re-seats the estimate on a measurement `y`, `y_dot` after an outage, keeping `z3`.
@@ -75,6 +116,7 @@ impl Leso {
         let z3 = self.z[2];
         let acc = z3 + self.b0 * u_applied;
         self.z = [y - h * y_dot + 0.5 * h * h * acc, y_dot - h * acc, z3];
+        self.uncorrected = 0;
     }
 
     /// Takes over from another control law mid-run: the disturbance estimate becomes `z3`
@@ -85,9 +127,10 @@ impl Leso {
         self.resume(y, y_dot, u_applied);
     }
 
-    /// Changes the bandwidth; the gains are recomputed only when it actually changes
-    /// (one `exp`, no allocation).
+    /// Changes the bandwidth (at most the limit, [`Leso::set_bandwidth_limit`]); the gains are
+    /// recomputed only when it actually changes (one `exp`, no allocation).
     pub fn set_bandwidth(&mut self, w_o: f64) {
+        let w_o = w_o.min(self.w_max);
         if w_o != self.w_o {
             self.w_o = w_o;
             self.l = gains_from_pole(w_o * self.h, self.inv_h);
@@ -102,21 +145,77 @@ impl Leso {
     /// Predicting a single period across a gap would read the motion of the missed periods as
     /// an innovation, and the correction would turn it into a spike of `z3` of about
     /// `l3 y' h`: at `w_o = 1000 rad/s` and 0.5 m/s, 125 m/s^2 in one tick.
+    ///
+    /// After predictions without a correction ([`Leso::predict`], a sensor that held its value)
+    /// the correction spans the whole interval `T` since the last one: its gains are those of a
+    /// sample period `T`, so that the error still contracts by the pole `exp(-w_o T)` per
+    /// correction, the image of the same continuous pole. Gains for one period applied once per
+    /// `T` would instead turn a position fix every 0.25 s into a kick of `z3` of `l3 e`, about
+    /// `7e4 e` m/s^2 at `w_o = 533 rad/s`.
     pub fn update(&mut self, y: f64, u_applied: f64, periods: u32) -> [f64; 3] {
-        let h = self.h * f64::from(periods.max(1));
-        let [z1, z2, z3] = self.z;
-        // Phi z + Gamma u: the double integrator driven by z3 + b0 u, held over `h`.
-        let acc = z3 + self.b0 * u_applied;
-        let p1 = z1 + h * z2 + 0.5 * h * h * acc;
-        let p2 = z2 + h * acc;
-        let p3 = z3;
+        let [p1, p2, p3] = self.predicted(u_applied, periods);
+        let interval_s = self.h * f64::from(self.uncorrected.saturating_add(periods.max(1)));
+        let mut w_t = (self.w_o * interval_s).min(self.max_pole_per_correction);
+        let mut floored = false;
+        if self.averaging_start {
+            self.corrections = self.corrections.saturating_add(1);
+            // l1 = 1 - beta^3 >= 1 / n  <=>  w T >= ln(n / (n - 1)) / 3.
+            let n = f64::from(self.corrections);
+            let floor = (1.0 / (n - 1.0)).ln_1p() / 3.0;
+            if floor > w_t {
+                w_t = floor;
+                floored = true;
+            }
+        }
+        let l = if self.uncorrected == 0 && !floored {
+            self.l
+        } else {
+            gains_from_pole(w_t, 1.0 / interval_s)
+        };
         let innovation = y - p1;
         self.z = [
-            p1 + self.l[0] * innovation,
-            p2 + self.l[1] * innovation,
-            p3 + self.l[2] * innovation,
+            p1 + l[0] * innovation,
+            p2 + l[1] * innovation,
+            p3 + l[2] * innovation,
         ];
+        self.uncorrected = 0;
         self.z
+    }
+
+    /// One sample period (or `periods`) without a measurement: the model's prediction only,
+    /// with the input applied. Returns the new `[z1, z2, z3]`.
+    pub fn predict(&mut self, u_applied: f64, periods: u32) -> [f64; 3] {
+        self.z = self.predicted(u_applied, periods);
+        self.uncorrected = self.uncorrected.saturating_add(periods.max(1));
+        self.z
+    }
+
+    /// A second correction, from a measured rate `y_dot` taken with the position just
+    /// corrected on: `[z2, z3]` move towards it with the gains of a two-state current observer
+    /// (`y'' = z3 + b0 u`, output `y'`) whose double pole is `exp(-w_rate T)`,
+    /// `[1 - beta^2, (1 - beta)^2 / T]`, `T` the interval the last correction spanned and
+    /// `w_rate` (rad/s) the rate loop's own bandwidth.
+    pub fn correct_rate(&mut self, y_dot: f64, w_rate: f64, interval_periods: u32) {
+        let interval_s = self.h * f64::from(interval_periods.max(1));
+        let w_t = (w_rate * interval_s).min(self.max_pole_per_correction);
+        let one_minus_beta = -(-w_t).exp_m1();
+        let beta = 1.0 - one_minus_beta;
+        let innovation = y_dot - self.z[1];
+        self.z[1] += (1.0 - beta * beta) * innovation;
+        self.z[2] += one_minus_beta * one_minus_beta / interval_s * innovation;
+    }
+
+    /// Sample periods predicted since the last correction.
+    pub fn uncorrected_periods(&self) -> u32 {
+        self.uncorrected
+    }
+
+    /// `Phi z + Gamma u`: the double integrator driven by `z3 + b0 u`, held over `periods`.
+    fn predicted(&self, u_applied: f64, periods: u32) -> [f64; 3] {
+        let h = self.h * f64::from(periods.max(1));
+        let [z1, z2, z3] = self.z;
+        let acc = z3 + self.b0 * u_applied;
+        [z1 + h * z2 + 0.5 * h * h * acc, z2 + h * acc, z3]
     }
 
     /// `[z1, z2, z3]`.
@@ -189,4 +288,49 @@ fn gains_from_pole(w_o_h: f64, inv_h: f64) -> [f64; 3] {
         1.5 * one_minus_beta * one_minus_beta * (1.0 + beta) * inv_h,
         cube * inv_h * inv_h,
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const H: f64 = 1e-3;
+
+    #[test]
+    fn predicting_through_held_samples_then_correcting_spans_the_interval() {
+        // A plant gliding at 0.3 m/s with no force: after 249 predictions and one correction
+        // with interval gains, the estimate's error shrinks as a regular correction at a
+        // 0.25 s period would (pole exp(-w T) per correction), with no kick of z3.
+        let (w, b0) = (4.0, 0.01);
+        let mut leso = Leso::new(w, b0, H);
+        leso.reset(0.1, 0.0);
+        let y = |k: u64| 0.3 * k as f64 * H;
+        for fix in 1..=40u64 {
+            for k in (fix - 1) * 250 + 1..fix * 250 {
+                leso.predict(0.0, 1);
+                assert_eq!(leso.uncorrected_periods() as u64, k - (fix - 1) * 250);
+            }
+            leso.update(y(fix * 250), 0.0, 1);
+            assert_eq!(leso.uncorrected_periods(), 0);
+            assert!(
+                leso.state()[2].abs() < 5.0,
+                "z3 kicked to {}",
+                leso.state()[2]
+            );
+        }
+        let [z1, z2, _] = leso.state();
+        assert!((z1 - y(10_000)).abs() < 1e-3, "z1 {z1}");
+        assert!((z2 - 0.3).abs() < 1e-3, "z2 {z2}");
+    }
+
+    #[test]
+    fn the_bandwidth_limit_caps_what_the_tuner_asks_for() {
+        let mut leso = Leso::new(800.0, 1.0, H);
+        leso.set_bandwidth_limit(50.0);
+        assert_eq!(leso.bandwidth(), 50.0);
+        leso.set_bandwidth(1200.0);
+        assert_eq!(leso.bandwidth(), 50.0);
+        leso.set_bandwidth(20.0);
+        assert_eq!(leso.bandwidth(), 20.0);
+    }
 }

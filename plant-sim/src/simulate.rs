@@ -123,6 +123,7 @@ impl OpenLoopRun {
             disturbance: DisturbanceSpec::default(),
             density_changes: Vec::new(),
             actuator_limits: [OPEN_LOOP_LIMIT; DOF],
+            sensors: None,
         }
     }
 

@@ -81,6 +81,7 @@ mod tests {
                 let mut t = blank_telemetry();
                 t.sim_time_ns = k * 1_000_000;
                 t.q = offset;
+                t.q_true = offset;
                 t
             })
             .collect();
