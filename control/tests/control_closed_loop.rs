@@ -273,7 +273,7 @@ fn fsmadrc_rejects_a_step_disturbance_faster_than_pid_with_the_shipped_gains() {
 #[test]
 fn fsmadrc_estimates_the_total_disturbance_and_reports_its_gains() {
     let mut plant = DoubleIntegrator::at_rest(DEFAULT_B0, START, LIMITS);
-    let mut c = controller(ControllerKind::Fsmadrc);
+    let mut c = designed_for_the_double_integrator(ControllerKind::Fsmadrc);
     let mut applied = [0.0; CHANNELS];
     c.reset(&plant.measure(), &applied);
     let mut last = None;
@@ -536,7 +536,7 @@ fn after_an_outage(
     };
     let mut plant = DoubleIntegrator::at_rest(true_gain(), START, LIMITS);
     plant.qd = GLIDE;
-    let mut c = controller(kind);
+    let mut c = designed_for_the_double_integrator(kind);
     let mut applied = [0.0; CHANNELS];
     c.reset(&plant.measure(), &applied);
     let mut k = 0;
