@@ -499,7 +499,10 @@ mod tests {
     #[test]
     fn phases_split_at_the_pick_up_and_the_drop_off() {
         // 3 s: error 1 m before the pick-up at 1 s, 2 m while held, 3 m after the drop-off at 2 s.
-        let trace = trace_of(3000, |k, t| t.q[0] = 1.0 + (k / 1000) as f64);
+        let trace = trace_of(3000, |k, t| {
+            t.q[0] = 1.0 + (k / 1000) as f64;
+            t.q_true[0] = t.q[0];
+        });
         let metrics = compute(&trace, &LIMITS, &origin, &[payload(1.0, Some(2.0))]);
         let names: Vec<PhaseName> = metrics.phases.iter().map(|p| p.phase).collect();
         assert_eq!(

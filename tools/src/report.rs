@@ -170,6 +170,7 @@ mod tests {
                 let mut t = blank_telemetry();
                 t.sim_time_ns = k * 1_000_000;
                 t.q[6] = 1e-5 * (k / 1000 + 1) as f64;
+                t.q_true[6] = t.q[6];
                 t
             })
             .collect();
