@@ -12,6 +12,10 @@
 //! continuous argument leaves out (the 1 ms hold, the reference's jerk) is two orders below.
 //! And since the stub is exactly the observer's model, the observer's disturbance estimate
 //! `z3` ends at the load itself.
+//!
+//! The controller runs the paper's FSMADRC settings with `b0_mode = "fixed"`: the stub is a
+//! decoupled double integrator with the controller's `b0`, not the vehicle-arm system the
+//! nominal model of `"decoupled"` describes.
 
 use std::time::Duration;
 
@@ -30,16 +34,35 @@ const SETTLED_TICKS: usize = 1_000;
 /// `|z3 - d| / |d|` allowed there: the estimate is exact up to rounding.
 const LOAD_ESTIMATE_TOLERANCE: f64 = 1e-3;
 
+/// The paper's FSMADRC settings (DESIGN.md section 5) on the stub's own fixed gains.
+const STUB_CONTROLLER: &str = "[controller]
+kind = \"fsmadrc\"
+b0_mode = \"fixed\"
+
+[controller.fsmadrc]
+c = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
+e_max = [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]
+e_dot_max = [3.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0, 3.0]
+k_min = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+k_max = [15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0, 15.0]
+w_o_min = [400.0, 400.0, 400.0, 400.0, 400.0, 400.0, 400.0, 400.0, 400.0]
+w_o_max = [1200.0, 1200.0, 1200.0, 1200.0, 1200.0, 1200.0, 1200.0, 1200.0, 1200.0]
+";
+
 #[test]
 fn the_controller_tracks_task1_on_the_loopback_plant_within_the_load_bound() {
     let prefix = unique_prefix("loopback-lockstep");
     let dir = ScratchDir::new("loopback-lockstep");
     let out = dir.path().join("timing");
     let mut recorder = TelemetryRecorder::new(&prefix);
+    let config = dir.path().join("controller.toml");
+    std::fs::write(&config, STUB_CONTROLLER).unwrap();
 
     let mut controller = ChildGuard::spawn(
         &binary("auvms-controller"),
         &[
+            "--config",
+            config.to_str().unwrap(),
             "--mode",
             "lockstep",
             "--prefix",
