@@ -121,12 +121,14 @@ impl ObserverBank {
     /// Adapts the observers to a sensor suite: bandwidths bounded by the sensors' noise and
     /// rate (when the policy says so; `limits` are the output limits, N and N m), rate aiding
     /// where rates are measured. `position_gain` is the law's gain on the position estimate
-    /// (N/m, N m/rad) for the position bound; `w_c^2 / b0` when `None`.
+    /// (N/m, N m/rad) for the position bound; `averaging_start` starts rate-aided observers by
+    /// averaging the first fixes (the ADRC laws; see below).
     pub fn apply_sensing(
         &mut self,
         sensing: &crate::sensing::Sensing,
         limits: &OutputLimits,
-        position_gain: Option<&[f64; CHANNELS]>,
+        position_gain: &[f64; CHANNELS],
+        averaging_start: bool,
     ) {
         let policy = &sensing.policy;
         self.rate_aided = policy.rate_aided && sensing.info.rates_measured;
@@ -140,17 +142,22 @@ impl ObserverBank {
                 policy,
                 &b0,
                 &limits,
-                position_gain,
+                Some(position_gain),
             );
             for (leso, w_max) in self.leso.iter_mut().zip(bounds) {
                 leso.set_bandwidth_limit(w_max);
                 leso.set_max_pole_per_correction(policy.max_pole_per_sample);
-                // The averaging start only for the ADRC laws' own position gain (`None`): PID's
-                // and CFLC's are 3 to 15 times larger, and the early large gains then kick
-                // their force to the limits (docs/results.md, "Sensing").
-                leso.set_averaging_start(self.rate_aided && position_gain.is_none());
+                // The averaging start only for the ADRC laws: PID's and CFLC's position gains
+                // are 3 to 15 times larger, and the early large gains then kick their force to
+                // the limits (docs/results.md, "Sensing").
+                leso.set_averaging_start(self.rate_aided && averaging_start);
             }
         }
+    }
+
+    /// The observers' input gains `b0` now.
+    pub fn b0(&self) -> [f64; CHANNELS] {
+        self.leso.map(|l| l.b0())
     }
 
     /// The rate to re-seat channel `i` on: the measured one, or the estimate when rates are

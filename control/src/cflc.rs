@@ -103,7 +103,7 @@ impl Cflc {
                 self.h,
             );
             let kp = std::array::from_fn(|i| self.gains.k_c[i] / self.gains.e_max[i]);
-            bank.apply_sensing(sensing, &self.limits, Some(&kp));
+            bank.apply_sensing(sensing, &self.limits, &kp, false);
             self.observer = Some(bank);
         }
         let limits = std::array::from_fn(|i| self.limits.get(i));

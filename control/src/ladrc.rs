@@ -30,8 +30,13 @@ impl Ladrc {
     }
 
     /// Adapts the observers to a sensor suite ([`crate::sensing`]).
+    ///
+    /// The position bound uses the law's own gain on the position error, `kp / b0 = w_c^2 / b0`.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        self.observers.apply_sensing(sensing, &self.limits, None);
+        let b0 = self.observers.b0();
+        let gain = std::array::from_fn(|i| self.kp[i] / b0[i]);
+        self.observers
+            .apply_sensing(sensing, &self.limits, &gain, true);
     }
 }
 

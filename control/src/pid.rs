@@ -59,7 +59,7 @@ impl Pid {
                 b0,
                 self.h,
             );
-            bank.apply_sensing(sensing, &self.limits, Some(&self.gains.kp));
+            bank.apply_sensing(sensing, &self.limits, &self.gains.kp, false);
             self.observer = Some(bank);
         }
         let limits = std::array::from_fn(|i| self.limits.get(i));

@@ -39,8 +39,15 @@ impl Fsmadrc {
     }
 
     /// Adapts the observers to a sensor suite ([`crate::sensing`]).
+    ///
+    /// The position bound uses the law's own gain on the position error, `k c / b0` with the
+    /// tuner's `k` at rest (where it sits at the small errors the bound is about).
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        self.observers.apply_sensing(sensing, &self.limits, None);
+        let b0 = self.observers.b0();
+        let gain =
+            std::array::from_fn(|i| self.tuners[i].tune(0.0, 0.0).k * self.surfaces[i].c / b0[i]);
+        self.observers
+            .apply_sensing(sensing, &self.limits, &gain, true);
     }
 
     /// Until the tuner has seen an error, the observers run at the bandwidth it gives on the
@@ -117,8 +124,13 @@ impl Smadrc {
     }
 
     /// Adapts the observers to a sensor suite ([`crate::sensing`]).
+    ///
+    /// The position bound uses the law's own gain on the position error, `k c / b0`.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        self.observers.apply_sensing(sensing, &self.limits, None);
+        let b0 = self.observers.b0();
+        let gain = std::array::from_fn(|i| self.k[i] * self.surfaces[i].c / b0[i]);
+        self.observers
+            .apply_sensing(sensing, &self.limits, &gain, true);
     }
 }
 

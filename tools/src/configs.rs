@@ -20,14 +20,19 @@ pub fn kind_of(name: &str) -> Option<ControllerKind> {
 /// How often the reference is sampled when looking for the task's largest input gains, s.
 const B0_SCAN_STEP_S: f64 = 0.01;
 
-/// b0 for a task: per channel the largest `(M(q)^-1)_ii` over the configurations it asks for,
-/// the initial one and the reference every 10 ms.
+/// b0 for a task under `b0_mode = "fixed"`: per channel the largest `(M(q)^-1)_ii` over the
+/// configurations it asks for, the initial one and the reference every 10 ms (no payload).
+/// Under the default `"decoupled"` and under `"model"` the controller evaluates its nominal
+/// model every tick instead and this array is unused.
 ///
-/// An ADRC loop stays stable while the true input gain is below about twice b0, and only slows
-/// when it is smaller. The arm's pose moves joint 1's gain ninefold in Task II: 2.6 with the
-/// arm stretched at the start, 23.5 folded at t = 4.3 s. With b0 taken at the start that ratio
-/// reached 9 there and every ADRC law chattered at the torque limits (FSMADRC lost the joint);
-/// with the largest gain the ratio stays at most 1 on every channel.
+/// An ADRC loop goes unstable when the true input gain exceeds about twice b0; below b0 it is
+/// not merely slower but lightly damped. The arm's pose moves joint 1's gain ninefold in
+/// Task II (2.6 stretched at the start, 23.5 folded at t = 4.3 s): with b0 taken at the start
+/// every ADRC law chattered at the torque limits there. With the largest gain the ratio stays
+/// at most 1, but while Task I's payload is held the joints' true gains fall to a fraction of
+/// these, and with the paper's gains FSMADRC's joint 3 then rang at about 2 Hz (rms joint error
+/// 0.0187 rad, against 0.0089 rad with `"model"` and 0.0021 rad `"decoupled"`;
+/// docs/results.md).
 pub fn b0_for_task(model: &ModelParams, scenario: &Scenario) -> [f64; CHANNELS] {
     let reference = Reference::new(scenario.reference.clone());
     let samples = (scenario.duration_s / B0_SCAN_STEP_S).ceil() as usize;
