@@ -1,12 +1,11 @@
 //! The real-time path allocates nothing: 10,000 closed-loop steps of every controller under a
 //! counting global allocator that counts only the stepping thread (the harness's own threads
-//! allocate as they please).
+//! allocate as they please), each test in its own count.
 
 mod control_support;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use auvms_control::reference::ReferenceSample;
 use auvms_control::CHANNELS;
@@ -15,7 +14,15 @@ use control_support::{DoubleIntegrator, H};
 
 struct CountingAllocator;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+// Per thread, like the flag: the tests run in parallel, and one test's allocations must not
+// show in another's count.
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|a| a.get())
+}
 
 thread_local! {
     static COUNTING: Cell<bool> = const { Cell::new(false) };
@@ -23,7 +30,7 @@ thread_local! {
 
 fn count() {
     if COUNTING.with(|c| c.get()) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        ALLOCATIONS.with(|a| a.set(a.get() + 1));
     }
 }
 
@@ -57,11 +64,11 @@ const LIMITS: [f64; CHANNELS] = [
 #[test]
 fn ten_thousand_steps_of_every_controller_allocate_nothing() {
     // The counter does count.
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     COUNTING.with(|c| c.set(true));
     let probe = std::hint::black_box(vec![0u8; 16]);
     COUNTING.with(|c| c.set(false));
-    assert!(ALLOCATIONS.load(Ordering::Relaxed) > before);
+    assert!(allocations() > before);
     drop(probe);
 
     for kind in ControllerKind::ALL {
@@ -71,7 +78,7 @@ fn ten_thousand_steps_of_every_controller_allocate_nothing() {
         let mut applied = [0.0; CHANNELS];
         let mut refused = 0usize;
 
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = allocations();
         controller.reset(&plant.measure(), &applied);
         COUNTING.with(|c| c.set(true));
         for k in 0..STEPS {
@@ -94,7 +101,7 @@ fn ten_thousand_steps_of_every_controller_allocate_nothing() {
             }
         }
         COUNTING.with(|c| c.set(false));
-        let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        let allocations = allocations() - before;
 
         assert_eq!(
             allocations, 0,
@@ -116,7 +123,7 @@ fn the_nominal_models_input_gains_and_coupling_allocate_nothing() {
     let q0 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.5, 0.35];
     let mut model = InputGainModel::new(&auvms_model::default_model(), &[held], &q0);
     let mut sum = 0.0;
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     COUNTING.with(|c| c.set(true));
     for k in 0..2_000 {
         let t = k as f64 * H;
@@ -129,7 +136,7 @@ fn the_nominal_models_input_gains_and_coupling_allocate_nothing() {
         sum += model.coupling(&q, t).map_or(0.0, |c| c.m_inv[8][8]);
     }
     COUNTING.with(|c| c.set(false));
-    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let allocations = allocations() - before;
     assert!(sum.is_finite() && sum > 0.0);
     assert_eq!(allocations, 0, "{allocations} allocations in 2,000 ticks");
 }
