@@ -3,7 +3,6 @@
 
 use crate::CHANNELS;
 
-use super::adrc::ObserverBank;
 use super::config::{CflcGains, ControllerKind};
 use super::fuzzy::{partition_centroid, sampled_centroid, MamdaniSpec, Partition};
 use super::{
@@ -11,7 +10,7 @@ use super::{
     NonFiniteInput, OutputLimits,
 };
 use crate::reference::ReferenceSample;
-use crate::sensing::PositionPrefilter;
+use crate::sensing::MeasurementFilter;
 
 /// The standard PD rule base (MacVicar-Whelan): `RULES[e_dot][e]` is the output set, sets
 /// indexed 0 = NB .. 3 = Z .. 6 = PB; rows are `e_dot` (NB at the top), columns `e` (NB on the
@@ -73,10 +72,8 @@ pub struct Cflc {
     /// Take the error rate from the rate sensor instead of the derivative filter (under a
     /// sensor suite that measures rates, [`crate::sensing`]).
     measured_rates: bool,
-    /// The measurement prefilter (off without a sensor suite).
-    prefilter: PositionPrefilter,
-    /// The observer prefilter (under a sensor suite, [`crate::sensing::SensingPolicy`]).
-    observer: Option<ObserverBank>,
+    /// What the law reads the position through (off without a sensor suite).
+    filter: MeasurementFilter,
 }
 
 impl Cflc {
@@ -88,29 +85,17 @@ impl Cflc {
             bias: [0.0; CHANNELS],
             rate: gains.derivative_filter_s.map(FilteredDerivative::new),
             measured_rates: false,
-            prefilter: PositionPrefilter::off(),
-            observer: None,
+            filter: MeasurementFilter::off(),
         }
     }
 
     /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
         self.measured_rates = sensing.info.rates_measured;
-        if sensing.policy.observer_prefilter {
-            let mut bank = ObserverBank::new(
-                &[crate::sensing::PREFILTER_BANDWIDTH_RAD_S; CHANNELS],
-                b0,
-                self.h,
-            );
-            let kp = std::array::from_fn(|i| self.gains.k_c[i] / self.gains.e_max[i]);
-            bank.apply_sensing(sensing, &self.limits, &kp, false);
-            self.observer = Some(bank);
-        }
-        let limits = std::array::from_fn(|i| self.limits.get(i));
         // Near zero error the normalised surface has about unit slope: the position gain is
         // `K_c / e_max`.
         let kp = std::array::from_fn(|i| self.gains.k_c[i] / self.gains.e_max[i]);
-        self.prefilter = PositionPrefilter::new(&sensing.info, &sensing.policy, &kp, &limits);
+        self.filter = MeasurementFilter::new(sensing, b0, self.h, &self.limits, &kp);
     }
 
     /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and
@@ -142,19 +127,13 @@ impl Controller for Cflc {
             self.bias[i] = self.limits.clamp(i, u);
             self.rate[i].reset(measurement.q[i], measurement.qd[i]);
         }
-        self.prefilter.reset(&measurement.q);
-        if let Some(bank) = &mut self.observer {
-            bank.reset(measurement, u_prev);
-        }
+        self.filter.reset(measurement, u_prev);
     }
 
     /// The bias is kept.
     fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        self.prefilter.reset(&measurement.q);
-        if let Some(bank) = &mut self.observer {
-            bank.resume(measurement, u_applied);
-        }
+        self.filter.resume(measurement, u_applied);
     }
 
     /// The derivative filters are re-seated on the measurement and the bias set to what the
@@ -167,10 +146,7 @@ impl Controller for Cflc {
         u_target: &[f64; CHANNELS],
     ) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        self.prefilter.reset(&measurement.q);
-        if let Some(bank) = &mut self.observer {
-            bank.resume(measurement, u_applied);
-        }
+        self.filter.resume(measurement, u_applied);
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         for (i, &target) in u_target.iter().enumerate() {
@@ -198,21 +174,14 @@ impl Controller for Cflc {
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         let mut rate = self.rate;
-        let mut prefilter = self.prefilter;
-        let mut observer = self.observer;
-        let observed = observer
-            .as_mut()
-            .map(|bank| bank.observe(measurement, u_applied));
-        let q = match observed {
-            Some((z1, _)) => z1,
-            None => prefilter.step(measurement, elapsed_s),
-        };
+        let mut filter = self.filter;
+        let (q, observed_rate) = filter.step(measurement, u_applied, elapsed_s);
         let mut rates = [0.0; CHANNELS];
         let mut u = [0.0; CHANNELS];
         for i in 0..CHANNELS {
             let e = reference.pos[i] - q[i];
-            rates[i] = match observed {
-                Some((_, z2)) => {
+            rates[i] = match observed_rate {
+                Some(z2) => {
                     rate[i].step(q[i], elapsed_s, measurement.is_fresh(i));
                     z2[i]
                 }
@@ -227,8 +196,7 @@ impl Controller for Cflc {
         check_result("CFLC rate estimate", &rates)?;
         check_result("CFLC prefiltered position", &q)?;
         self.rate = rate;
-        self.prefilter = prefilter;
-        self.observer = observer;
+        self.filter = filter;
         Ok(ControlOutput {
             u,
             diagnostics: Default::default(),

@@ -2,14 +2,13 @@
 
 use crate::CHANNELS;
 
-use super::adrc::ObserverBank;
 use super::config::{ControllerKind, PidGains};
 use super::{
     check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
     NonFiniteInput, OutputLimits,
 };
 use crate::reference::ReferenceSample;
-use crate::sensing::PositionPrefilter;
+use crate::sensing::MeasurementFilter;
 
 /// `u = kp e + I + kd (y_d' - y'_f)` with `e = y_d - y`.
 ///
@@ -30,10 +29,8 @@ pub struct Pid {
     /// Take the error rate from the rate sensor instead of the derivative filter (under a
     /// sensor suite that measures rates, [`crate::sensing`]).
     measured_rates: bool,
-    /// The measurement prefilter (off without a sensor suite).
-    prefilter: PositionPrefilter,
-    /// The observer prefilter (under a sensor suite, [`crate::sensing::SensingPolicy`]).
-    observer: Option<ObserverBank>,
+    /// What the law reads the position through (off without a sensor suite).
+    filter: MeasurementFilter,
 }
 
 impl Pid {
@@ -45,26 +42,14 @@ impl Pid {
             integral: [0.0; CHANNELS],
             rate: gains.derivative_filter_s.map(FilteredDerivative::new),
             measured_rates: false,
-            prefilter: PositionPrefilter::off(),
-            observer: None,
+            filter: MeasurementFilter::off(),
         }
     }
 
     /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
         self.measured_rates = sensing.info.rates_measured;
-        if sensing.policy.observer_prefilter {
-            let mut bank = ObserverBank::new(
-                &[crate::sensing::PREFILTER_BANDWIDTH_RAD_S; CHANNELS],
-                b0,
-                self.h,
-            );
-            bank.apply_sensing(sensing, &self.limits, &self.gains.kp, false);
-            self.observer = Some(bank);
-        }
-        let limits = std::array::from_fn(|i| self.limits.get(i));
-        self.prefilter =
-            PositionPrefilter::new(&sensing.info, &sensing.policy, &self.gains.kp, &limits);
+        self.filter = MeasurementFilter::new(sensing, b0, self.h, &self.limits, &self.gains.kp);
     }
 
     /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and
@@ -113,19 +98,13 @@ impl Controller for Pid {
             self.integral[i] = self.limits.clamp(i, u);
             self.rate[i].reset(measurement.q[i], measurement.qd[i]);
         }
-        self.prefilter.reset(&measurement.q);
-        if let Some(bank) = &mut self.observer {
-            bank.reset(measurement, u_prev);
-        }
+        self.filter.reset(measurement, u_prev);
     }
 
     /// The integral (the force that balanced the disturbance) is kept.
     fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        self.prefilter.reset(&measurement.q);
-        if let Some(bank) = &mut self.observer {
-            bank.resume(measurement, u_applied);
-        }
+        self.filter.resume(measurement, u_applied);
     }
 
     /// The derivative filters are re-seated on the measurement and the integral set to what
@@ -138,10 +117,7 @@ impl Controller for Pid {
         u_target: &[f64; CHANNELS],
     ) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        self.prefilter.reset(&measurement.q);
-        if let Some(bank) = &mut self.observer {
-            bank.resume(measurement, u_applied);
-        }
+        self.filter.resume(measurement, u_applied);
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         for (i, &target) in u_target.iter().enumerate() {
@@ -169,21 +145,14 @@ impl Controller for Pid {
         let g = &self.gains;
         let mut integral = self.integral;
         let mut rate = self.rate;
-        let mut prefilter = self.prefilter;
-        let mut observer = self.observer;
-        let observed = observer
-            .as_mut()
-            .map(|bank| bank.observe(measurement, u_applied));
-        let q = match observed {
-            Some((z1, _)) => z1,
-            None => prefilter.step(measurement, elapsed_s),
-        };
+        let mut filter = self.filter;
+        let (q, observed_rate) = filter.step(measurement, u_applied, elapsed_s);
         let mut u = [0.0; CHANNELS];
         let mut rates = [0.0; CHANNELS];
         for i in 0..CHANNELS {
             let e = reference.pos[i] - q[i];
-            let y_dot = match observed {
-                Some((_, z2)) => {
+            let y_dot = match observed_rate {
+                Some(z2) => {
                     rate[i].step(q[i], elapsed_s, measurement.is_fresh(i));
                     z2[i]
                 }
@@ -202,8 +171,7 @@ impl Controller for Pid {
         check_result("PID prefiltered position", &q)?;
         self.integral = integral;
         self.rate = rate;
-        self.prefilter = prefilter;
-        self.observer = observer;
+        self.filter = filter;
         Ok(ControlOutput {
             u,
             diagnostics: Default::default(),

@@ -13,7 +13,8 @@
 //!   rate sensor too ([`SensingPolicy::rate_aided`]). docs/results.md ("Sensing") compares
 //!   these options; [`SensingPolicy::default`] is the one that measured best.
 
-use crate::CHANNELS;
+use crate::adrc::ObserverBank;
+use crate::{Measurement, OutputLimits, CHANNELS};
 
 /// The sensors as the controller sees them, per channel.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -242,7 +243,7 @@ impl PositionPrefilter {
     }
 
     /// The filtered `q` after `measurement`, `elapsed_s` after the previous step.
-    pub fn step(&mut self, measurement: &crate::Measurement, elapsed_s: f64) -> [f64; CHANNELS] {
+    pub fn step(&mut self, measurement: &Measurement, elapsed_s: f64) -> [f64; CHANNELS] {
         if !self.active {
             return measurement.q;
         }
@@ -255,6 +256,81 @@ impl PositionPrefilter {
             }
         }
         self.estimate
+    }
+}
+
+/// What PID and CFLC read the position (and, from an observer, the rate) through under a
+/// sensor suite: an observer bank ([`SensingPolicy::observer_prefilter`]) or the
+/// complementary [`PositionPrefilter`]; without a suite the measured `q` as it comes. One
+/// place for both baselines' set-up, restarts and step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct MeasurementFilter {
+    prefilter: PositionPrefilter,
+    observer: Option<ObserverBank>,
+}
+
+impl MeasurementFilter {
+    /// No filtering (perfect sensing).
+    pub fn off() -> Self {
+        Self {
+            prefilter: PositionPrefilter::off(),
+            observer: None,
+        }
+    }
+
+    /// The filter for `sensing` ahead of a law of position gains `kp` (N/m, N m/rad), input
+    /// gains `b0`, sample period `h` (s) and output limits `limits`.
+    pub fn new(
+        sensing: &Sensing,
+        b0: &[f64; CHANNELS],
+        h: f64,
+        limits: &OutputLimits,
+        kp: &[f64; CHANNELS],
+    ) -> Self {
+        let observer = sensing.policy.observer_prefilter.then(|| {
+            let mut bank = ObserverBank::new(&[PREFILTER_BANDWIDTH_RAD_S; CHANNELS], b0, h);
+            bank.apply_sensing(sensing, limits, kp, false);
+            bank
+        });
+        let limit_values = std::array::from_fn(|i| limits.get(i));
+        Self {
+            prefilter: PositionPrefilter::new(&sensing.info, &sensing.policy, kp, &limit_values),
+            observer,
+        }
+    }
+
+    /// Starts on `measurement` at a run's start, `u_prev` the force applied last.
+    pub fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
+        self.prefilter.reset(&measurement.q);
+        if let Some(bank) = &mut self.observer {
+            bank.reset(measurement, u_prev);
+        }
+    }
+
+    /// Re-seats on `measurement` after an outage or at a take-over, keeping what the observer
+    /// learnt of the disturbance.
+    pub fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
+        self.prefilter.reset(&measurement.q);
+        if let Some(bank) = &mut self.observer {
+            bank.resume(measurement, u_applied);
+        }
+    }
+
+    /// The position the law reads after `measurement` (`elapsed_s` after the previous one),
+    /// and the observer's rate estimate when there is an observer.
+    pub fn step(
+        &mut self,
+        measurement: &Measurement,
+        u_applied: &[f64; CHANNELS],
+        elapsed_s: f64,
+    ) -> ([f64; CHANNELS], Option<[f64; CHANNELS]>) {
+        match &mut self.observer {
+            Some(bank) => {
+                let (z1, z2) = bank.observe(measurement, u_applied);
+                (z1, Some(z2))
+            }
+            None => (self.prefilter.step(measurement, elapsed_s), None),
+        }
     }
 }
 
