@@ -76,7 +76,8 @@ fn main() -> anyhow::Result<()> {
                     auvms_inprocess::run_with_sensing_policy(&model, &scenario, &config, policy)?;
                 let trace = Trace::new(kind.name(), ticks);
                 let m = metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload);
-                let chatter = chatter_per_s(&trace, &scenario.actuator_limits);
+                // The command's total variation per second of run, in channel limits.
+                let chatter = m.command_variation / scenario.duration_s;
                 if std::env::var_os("PER_CHANNEL").is_some() {
                     let per: Vec<String> = (0..CHANNELS)
                         .map(|i| {
@@ -108,22 +109,4 @@ fn main() -> anyhow::Result<()> {
         }
     }
     Ok(())
-}
-
-/// `sum_k sum_i |u_i[k] - u_i[k-1]| / limit_i` over the run, per second of run.
-fn chatter_per_s(trace: &Trace, limits: &[f64; CHANNELS]) -> f64 {
-    let total: f64 = trace
-        .ticks
-        .windows(2)
-        .map(|w| {
-            (0..CHANNELS)
-                .map(|i| (w[1].u[i] - w[0].u[i]).abs() / limits[i])
-                .sum::<f64>()
-        })
-        .sum();
-    let duration_s = trace
-        .ticks
-        .last()
-        .map_or(0.0, |t| t.sim_time_ns as f64 * 1e-9);
-    total / duration_s.max(1e-9)
 }
