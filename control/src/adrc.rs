@@ -118,9 +118,11 @@ impl ObserverBank {
         }
     }
 
-    /// Adapts the observers to a sensor suite: bandwidths bounded by the sensors' noise and
-    /// rate (when the policy says so; `limits` are the output limits, N and N m), rate aiding
-    /// where rates are measured. `position_gain` is the law's gain on the position estimate
+    /// Adapts the observers to a sensor suite: Kalman gains from the sensors' noise and the
+    /// disturbance model (the default policy, [`crate::kalman`]; `limits` are the output
+    /// limits, N and N m, and the observers' `b0` now sets the disturbance's reach), or
+    /// bandwidths bounded by the sensors' noise and rate with rate aiding where rates are
+    /// measured. `position_gain` is the law's gain on the position estimate
     /// (N/m, N m/rad) for the position bound; `averaging_start` starts rate-aided observers by
     /// averaging the first fixes (the ADRC laws; see below).
     pub fn apply_sensing(
@@ -131,9 +133,23 @@ impl ObserverBank {
         averaging_start: bool,
     ) {
         let policy = &sensing.policy;
-        self.rate_aided = policy.rate_aided && sensing.info.rates_measured;
         let b0 = self.leso.map(|l| l.b0());
-        let limits = std::array::from_fn(|i| limits.get(i));
+        let limits: [f64; CHANNELS] = std::array::from_fn(|i| limits.get(i));
+        if policy.kalman {
+            // The covariance weighs position and rate samples, gaps, latency and the start;
+            // the bandwidth bounds below are the design it replaces.
+            self.rate_aided = sensing.info.rates_measured;
+            for (i, leso) in self.leso.iter_mut().enumerate() {
+                leso.set_kalman(Some(policy.channel_noise(
+                    &sensing.info,
+                    i,
+                    b0[i],
+                    limits[i],
+                )));
+            }
+            return;
+        }
+        self.rate_aided = policy.rate_aided && sensing.info.rates_measured;
         self.rate_bandwidth =
             crate::sensing::rate_bandwidth_bounds(&sensing.info, policy, &b0, &limits);
         if policy.bound_bandwidth {

@@ -18,6 +18,8 @@
 //! all three of its eigenvalues at `beta = exp(-w_o h)`, the image of the continuous triple pole
 //! under `z = exp(s h)`, for every `w_o > 0`.
 
+use crate::kalman::{ChannelNoise, Covariance};
+
 /// One channel's observer: the estimates `z = [z1, z2, z3]` of `[y, y', xi]` and the gains for
 /// its current bandwidth.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +52,12 @@ pub struct Leso {
     averaging_start: bool,
     /// Corrections since the last reset.
     corrections: u32,
+    /// Under a sensor suite (when the policy asks for it): the estimate's covariance, whose
+    /// Kalman gains replace the bandwidth's ([`crate::kalman`]).
+    kalman: Option<Covariance>,
+    /// The acceleration `z3 + b0 u` of the last prediction (m/s^2, rad/s^2), with which the
+    /// Kalman correction runs the estimate back over a sample's latency.
+    acceleration: f64,
 }
 
 impl Leso {
@@ -68,7 +76,22 @@ impl Leso {
             max_pole_per_correction: f64::INFINITY,
             averaging_start: false,
             corrections: 0,
+            kalman: None,
+            acceleration: 0.0,
         }
+    }
+
+    /// Corrects with the Kalman gains of `noise` from now on (`None`: the bandwidth's gains).
+    /// The bandwidth [`Leso::set_bandwidth`] sets stays a ceiling: a sample's variance is
+    /// taken as at least what makes the filter's bandwidth `w_o` (module docs of
+    /// [`crate::kalman`]), so a noiseless sensor gives the LESO's speed, not a deadbeat filter.
+    pub fn set_kalman(&mut self, noise: Option<ChannelNoise>) {
+        self.kalman = noise.map(|n| Covariance::new(n, self.h));
+    }
+
+    /// The estimate's covariance under the Kalman correction.
+    pub fn covariance(&self) -> Option<&Covariance> {
+        self.kalman.as_ref()
     }
 
     /// Turns the averaging start on (see the field's documentation).
@@ -101,6 +124,9 @@ impl Leso {
     pub fn reset(&mut self, y: f64, u_prev: f64) {
         self.z = [y, 0.0, -self.b0 * u_prev];
         self.uncorrected = 0;
+        if let Some(covariance) = &mut self.kalman {
+            covariance.reset();
+        }
         // The reset's own measurement is the first fix.
         self.corrections = 1;
     }
@@ -117,6 +143,9 @@ impl Leso {
         let acc = z3 + self.b0 * u_applied;
         self.z = [y - h * y_dot + 0.5 * h * h * acc, y_dot - h * acc, z3];
         self.uncorrected = 0;
+        if let Some(covariance) = &mut self.kalman {
+            covariance.reseat();
+        }
     }
 
     /// Takes over from another control law mid-run: the disturbance estimate becomes `z3`
@@ -155,6 +184,27 @@ impl Leso {
     pub fn update(&mut self, y: f64, u_applied: f64, periods: u32) -> [f64; 3] {
         let [p1, p2, p3] = self.predicted(u_applied, periods);
         let interval_s = self.h * f64::from(self.uncorrected.saturating_add(periods.max(1)));
+        if let Some(covariance) = &mut self.kalman {
+            covariance.predict(periods);
+            let noise = *covariance.noise();
+            // Never faster than w_o: (q / (r T))^(1/6) <= w_o.
+            let floor = noise.disturbance_psd / (self.w_o.powi(6) * interval_s);
+            let l = covariance.correct(0, noise.position_var.max(floor));
+            // The sample is `latency_s` old: compare it with the estimate then, the
+            // prediction run back over the latency with this period's acceleration (exact
+            // while the input held over it).
+            let tau = noise.latency_s;
+            let acc = p3 + self.b0 * u_applied;
+            self.acceleration = acc;
+            let innovation = y - (p1 - tau * p2 + 0.5 * tau * tau * acc);
+            self.z = [
+                p1 + l[0] * innovation,
+                p2 + l[1] * innovation,
+                p3 + l[2] * innovation,
+            ];
+            self.uncorrected = 0;
+            return self.z;
+        }
         let mut w_t = (self.w_o * interval_s).min(self.max_pole_per_correction);
         let mut floored = false;
         if self.averaging_start {
@@ -187,6 +237,9 @@ impl Leso {
     pub fn predict(&mut self, u_applied: f64, periods: u32) -> [f64; 3] {
         self.z = self.predicted(u_applied, periods);
         self.uncorrected = self.uncorrected.saturating_add(periods.max(1));
+        if let Some(covariance) = &mut self.kalman {
+            covariance.predict(periods);
+        }
         self.z
     }
 
@@ -195,8 +248,24 @@ impl Leso {
     /// (`y'' = z3 + b0 u`, output `y'`) whose double pole is `exp(-w_rate T)`,
     /// `[1 - beta^2, (1 - beta)^2 / T]`, `T` the interval the last correction spanned and
     /// `w_rate` (rad/s) the rate loop's own bandwidth.
+    ///
+    /// Under the Kalman correction the rate sample's own Kalman gains instead (`w_rate` unused),
+    /// its variance at least what keeps the rate loop within `w_o`: `(q / (r T))^(1/4) <= w_o`.
     pub fn correct_rate(&mut self, y_dot: f64, w_rate: f64, interval_periods: u32) {
         let interval_s = self.h * f64::from(interval_periods.max(1));
+        if let Some(covariance) = &mut self.kalman {
+            let noise = *covariance.noise();
+            let Some(rate_var) = noise.rate_var else {
+                return;
+            };
+            let floor = noise.disturbance_psd / (self.w_o.powi(4) * interval_s);
+            let l = covariance.correct(1, rate_var.max(floor));
+            let innovation = y_dot - (self.z[1] - noise.latency_s * self.acceleration);
+            for (z, l) in self.z.iter_mut().zip(l) {
+                *z += l * innovation;
+            }
+            return;
+        }
         let w_t = (w_rate * interval_s).min(self.max_pole_per_correction);
         let one_minus_beta = -(-w_t).exp_m1();
         let beta = 1.0 - one_minus_beta;
@@ -321,6 +390,52 @@ mod tests {
         let [z1, z2, _] = leso.state();
         assert!((z1 - y(10_000)).abs() < 1e-3, "z1 {z1}");
         assert!((z2 - 0.3).abs() < 1e-3, "z2 {z2}");
+    }
+
+    /// A glide at constant speed, fixes every 250 periods taken `latency` periods before they
+    /// arrive, rates measured with them: the Kalman observer's estimate at the end.
+    fn kalman_glide(latency: u32, compensate: bool) -> [f64; 3] {
+        let noise = ChannelNoise {
+            position_var: 0.05 * 0.05,
+            rate_var: Some(0.005 * 0.005),
+            disturbance_psd: 0.04,
+            disturbance_scale: 3.0,
+            latency_s: if compensate {
+                f64::from(latency) * H
+            } else {
+                0.0
+            },
+        };
+        let mut leso = Leso::new(500.0, 0.01, H);
+        leso.set_kalman(Some(noise));
+        let speed = 0.5;
+        leso.reset(0.0, 0.0);
+        leso.resume(0.0, speed, 0.0);
+        let y = |k: u32| speed * f64::from(k) * H;
+        for k in 1..=10_000u32 {
+            if k % 250 == latency {
+                leso.update(y(k - latency), 0.0, 1);
+                leso.correct_rate(speed, 0.0, 1);
+            } else {
+                leso.predict(0.0, 1);
+            }
+        }
+        let [z1, z2, z3] = leso.state();
+        [z1 - y(10_000), z2 - speed, z3]
+    }
+
+    #[test]
+    fn the_kalman_observer_compares_a_late_sample_with_the_estimate_of_its_time() {
+        // Noiseless samples 5 periods old at 0.5 m/s: read as new they put the position
+        // estimate about 2.5 mm behind; compared with the estimate of their time, not.
+        let late = kalman_glide(5, false);
+        let compensated = kalman_glide(5, true);
+        assert!(late[0] < -1e-3, "uncompensated error {late:?}");
+        assert!(
+            compensated[0].abs() < 1e-4,
+            "compensated error {compensated:?} (uncompensated {late:?})"
+        );
+        assert!(compensated[1].abs() < 1e-4 && compensated[2].abs() < 1e-3);
     }
 
     #[test]

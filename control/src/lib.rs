@@ -8,6 +8,7 @@
 //! | module | what it holds |
 //! |---|---|
 //! | [`leso`] | the per-channel observer, ZOH current-observer form (eq. 26-29) |
+//! | [`kalman`] | its Kalman correction under a sensor suite |
 //! | [`sliding`] | the sliding surface and the SMADRC law (eq. 32-33) |
 //! | [`fuzzy`] | Mamdani inference on triangular partitions: exact and sampled centroids |
 //! | [`tuner`] | Tables 2 and 3 and the tuner choosing `k`, `w_o` (section 3.2) |
@@ -40,6 +41,7 @@ pub mod cflc;
 pub mod config;
 pub mod fuzzy;
 pub mod input_gain;
+pub mod kalman;
 pub mod ladrc;
 pub mod leso;
 pub mod pid;

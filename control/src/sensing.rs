@@ -8,10 +8,16 @@
 //!   and CFLC hold their rate ([`crate::FilteredDerivative::hold`]);
 //! * PID and CFLC take the error rate from the rate sensor when there is one, and from their
 //!   derivative filter when there is none;
-//! * the ADRC family bounds each observer's bandwidth by the sensor's noise and rate
-//!   ([`bandwidth_bounds`]) and, where rates are measured, corrects the rate estimate with the
-//!   rate sensor too ([`SensingPolicy::rate_aided`]). docs/results.md ("Sensing") compares
-//!   these options; [`SensingPolicy::default`] is the one that measured best.
+//! * every observer (the ADRC family's, and the one PID and CFLC read through) corrects with
+//!   the Kalman gains of its sensor's noise, rate, latency and a disturbance model
+//!   ([`crate::kalman`], [`SensingPolicy::kalman`]), position and rate samples each weighed
+//!   by their variance; the law's `w_o` stays a ceiling;
+//! * the earlier design, still selectable: each observer's bandwidth bounded by the sensor's
+//!   noise and rate ([`bandwidth_bounds`]) and, where rates are measured, the rate estimate
+//!   corrected with the rate sensor too ([`SensingPolicy::rate_aided`]).
+//!
+//! docs/results.md ("Sensing") compares these options; [`SensingPolicy::default`] is the one
+//! that measured best on the shipped suites.
 
 use crate::adrc::ObserverBank;
 use crate::{Measurement, OutputLimits, CHANNELS};
@@ -30,6 +36,8 @@ pub struct SensorInfo {
     pub rate_noise_std: [f64; CHANNELS],
     /// Whether rates are measured at all.
     pub rates_measured: bool,
+    /// How old a sample of channel `i` is when it arrives, s.
+    pub latency_s: [f64; CHANNELS],
 }
 
 /// How the laws adapt to a sensor suite; the options docs/results.md compares.
@@ -56,6 +64,16 @@ pub struct SensingPolicy {
     /// and rate aided as they are; its `z3` unused) instead of the complementary
     /// [`PositionPrefilter`] and the rate sensor.
     pub observer_prefilter: bool,
+    /// Correct the observers with Kalman gains ([`crate::kalman`]) from the sensors' noise and
+    /// a disturbance model instead of bandwidth gains; the bandwidth bounds, the interval
+    /// gains and the averaging start then do not apply (the covariance does their work).
+    pub kalman: bool,
+    /// The disturbance model of the Kalman gains: within this time (s) the disturbance can
+    /// wander over the whole acceleration the actuator gives, `limit b0` (one standard
+    /// deviation of its random walk). The default, 300 s (a tenth of the reach in 3 s), was
+    /// chosen on the shipped suites from 1 to 1000 s (docs/results.md, "Sensing"): faster
+    /// models follow the 4 Hz fixes' noise into the disturbance estimate and saturate x.
+    pub disturbance_time_s: f64,
 }
 
 impl Default for SensingPolicy {
@@ -67,6 +85,8 @@ impl Default for SensingPolicy {
             max_pole_per_sample: 1.0,
             control_bandwidth_rad_s: 10.0,
             observer_prefilter: true,
+            kalman: true,
+            disturbance_time_s: 300.0,
         }
     }
 }
@@ -79,7 +99,37 @@ impl SensingPolicy {
             bound_bandwidth: false,
             rate_aided: false,
             observer_prefilter: false,
+            kalman: false,
             ..Self::default()
+        }
+    }
+
+    /// The bandwidth design (bounds, rate aiding, the averaging start) without the Kalman
+    /// gains: the shipped policy before them.
+    pub fn bandwidth_bounded() -> Self {
+        Self {
+            kalman: false,
+            ..Self::default()
+        }
+    }
+
+    /// Channel `i`'s noise model for the Kalman gains, for input gain `b0` and output limit
+    /// `limit` (N, N m).
+    pub fn channel_noise(
+        &self,
+        info: &SensorInfo,
+        i: usize,
+        b0: f64,
+        limit: f64,
+    ) -> crate::kalman::ChannelNoise {
+        let q = info.quantization[i];
+        let scale = (limit * b0).abs();
+        crate::kalman::ChannelNoise {
+            position_var: info.noise_std[i].powi(2) + q * q / 12.0,
+            rate_var: info.rates_measured.then(|| info.rate_noise_std[i].powi(2)),
+            disturbance_psd: scale * scale / self.disturbance_time_s,
+            disturbance_scale: scale,
+            latency_s: info.latency_s[i],
         }
     }
 }
@@ -345,6 +395,7 @@ mod tests {
             sample_interval_s: [1e-3; CHANNELS],
             rate_noise_std: [0.0; CHANNELS],
             rates_measured: true,
+            latency_s: [0.0; CHANNELS],
         }
     }
 

@@ -5,9 +5,9 @@
 //!
 //!     cargo run --release -p auvms-tools --example sensing_options -- task1_sensors task2_sensors
 //!
-//! `PER_CHANNEL=1` adds each run's saturated fraction per channel on stderr; `ALPHA`, `KAPPA`
-//! and `WC` override the policies' `force_noise_fraction`, `max_pole_per_sample` and
-//! `control_bandwidth_rad_s`.
+//! `PER_CHANNEL=1` adds each run's saturated fraction per channel on stderr; `ALPHA`, `KAPPA`,
+//! `WC` and `TAU` override the policies' `force_noise_fraction`, `max_pole_per_sample`,
+//! `control_bandwidth_rad_s` and `disturbance_time_s`.
 
 use auvms_control::config::ControllerKind;
 use auvms_control::sensing::SensingPolicy;
@@ -25,30 +25,32 @@ fn main() -> anyhow::Result<()> {
     let model = plant_sim::default_model();
     let ee = EndEffector::new(&model);
     let fk = |q: &[f64; CHANNELS]| ee.position_ned_m(q);
+    let bandwidth = SensingPolicy::bandwidth_bounded();
     let policies = [
         ("fresh-only", SensingPolicy::fresh_only()),
         (
             "bound",
             SensingPolicy {
                 rate_aided: false,
-                ..SensingPolicy::default()
+                ..bandwidth
             },
         ),
         (
             "rate-aided",
             SensingPolicy {
                 bound_bandwidth: false,
-                ..SensingPolicy::default()
+                ..bandwidth
             },
         ),
         (
             "bound+rate-aided, complementary prefilter",
             SensingPolicy {
                 observer_prefilter: false,
-                ..SensingPolicy::default()
+                ..bandwidth
             },
         ),
-        ("bound+rate-aided", SensingPolicy::default()),
+        ("bound+rate-aided", SensingPolicy::bandwidth_bounded()),
+        ("kalman", SensingPolicy::default()),
     ];
     // Variations of the bound's two criteria, `ALPHA=0.02 KAPPA=0.5`.
     let env = |name: &str| std::env::var(name).ok().and_then(|v| v.parse::<f64>().ok());
@@ -61,6 +63,9 @@ fn main() -> anyhow::Result<()> {
         }
         if let Some(kappa) = env("KAPPA") {
             p.max_pole_per_sample = kappa;
+        }
+        if let Some(tau) = env("TAU") {
+            p.disturbance_time_s = tau;
         }
         (label, p)
     });

@@ -6,8 +6,10 @@ use std::path::Path;
 use crate::trace::{Trace, CHANNEL_NAMES};
 
 /// Column groups, each with one column per channel (`ref_x`, `q_x`, ...).
-const GROUPS: [&str; 11] = [
-    "ref", "ref_vel", "q", "qd", "u", "z1", "z2", "z3", "k", "w_o", "xi",
+/// `q` and `qd` are what the controller was given (the sensors' output under a sensor suite);
+/// `q_true` and `qd_true` are the plant's true state, on which every metric is computed.
+const GROUPS: [&str; 13] = [
+    "ref", "ref_vel", "q", "qd", "q_true", "qd_true", "u", "z1", "z2", "z3", "k", "w_o", "xi",
 ];
 
 /// The header line.
@@ -38,6 +40,8 @@ pub fn write(trace: &Trace, out: &mut impl Write) -> io::Result<()> {
             &tick.reference_vel,
             &tick.q,
             &tick.qd,
+            &tick.q_true,
+            &tick.qd_true,
             &tick.u,
             &tick.z1,
             &tick.z2,
@@ -79,6 +83,9 @@ mod tests {
         let text = String::from_utf8(out).unwrap();
         let widths: Vec<usize> = text.lines().map(|l| l.split(',').count()).collect();
         assert_eq!(widths.len(), 4);
-        assert!(widths.iter().all(|&w| w == 1 + 11 * 9 + 4), "{widths:?}");
+        assert!(
+            widths.iter().all(|&w| w == 1 + GROUPS.len() * 9 + 4),
+            "{widths:?}"
+        );
     }
 }

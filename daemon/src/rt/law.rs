@@ -74,6 +74,7 @@ pub fn sensor_info(spec: &SensorSpec, h_s: f64) -> SensorInfo {
         }),
         rate_noise_std: spec.rate_noise_std,
         rates_measured: spec.rates_measured,
+        latency_s: spec.latency_ticks.map(|ticks| f64::from(ticks) * h_s),
     }
 }
 
