@@ -181,6 +181,10 @@ impl Leso {
     /// correction, the image of the same continuous pole. Gains for one period applied once per
     /// `T` would instead turn a position fix every 0.25 s into a kick of `z3` of `l3 e`, about
     /// `7e4 e` m/s^2 at `w_o = 533 rad/s`.
+    ///
+    /// Under the Kalman correction ([`Leso::set_kalman`]) the gains are the covariance's
+    /// instead (the interval, the bandwidth limit and the averaging start do not apply), and the
+    /// sample is compared with the estimate of the time it was taken.
     pub fn update(&mut self, y: f64, u_applied: f64, periods: u32) -> [f64; 3] {
         let [p1, p2, p3] = self.predicted(u_applied, periods);
         let interval_s = self.h * f64::from(self.uncorrected.saturating_add(periods.max(1)));
