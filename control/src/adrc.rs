@@ -171,6 +171,42 @@ impl ObserverBank {
         }
     }
 
+    /// Per channel, the factor on a law's closed-loop bandwidth that holds the command
+    /// variation its sensor's samples cause to the policy's budget
+    /// ([`crate::sensing::law_bandwidth_scale`]); `gains[i]` are the law's `(p, d)` on the
+    /// position and rate errors. Where the disturbance estimate's own steps already exceed the
+    /// budget (the light joints, whose encoders step every tick), the target is
+    /// [`crate::sensing::LAW_SHARE_OVER_DISTURBANCE`] times those steps instead: slowing the
+    /// law cannot remove them. All ones without the Kalman correction or a budget. Set-up
+    /// only.
+    pub fn law_bandwidth_scales(
+        &self,
+        sensing: &crate::sensing::Sensing,
+        limits: &OutputLimits,
+        gains: &[(f64, f64); CHANNELS],
+    ) -> [f64; CHANNELS] {
+        let budget = sensing.policy.command_variation_budget_per_s;
+        std::array::from_fn(|i| {
+            let leso = &self.leso[i];
+            let h = leso.sample_period();
+            let t = sensing.info.sample_interval_s[i].max(h);
+            let periods = (t / h).round().max(1.0) as u32;
+            let Some(steps) = leso.settled_sample_steps(periods) else {
+                return 1.0;
+            };
+            if budget <= 0.0 {
+                return 1.0;
+            }
+            let (b0, limit) = (leso.b0(), limits.get(i));
+            let disturbance_only =
+                crate::sensing::command_variation_per_s(&steps, &[0.0, 0.0, 1.0], b0, t, limit);
+            let target = budget.max(crate::sensing::LAW_SHARE_OVER_DISTURBANCE * disturbance_only);
+            crate::sensing::law_bandwidth_scale(
+                &steps, gains[i].0, gains[i].1, b0, t, limit, target,
+            )
+        })
+    }
+
     /// The observers' input gains `b0` now.
     pub fn b0(&self) -> [f64; CHANNELS] {
         self.leso.map(|l| l.b0())

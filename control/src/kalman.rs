@@ -133,9 +133,14 @@ impl Covariance {
     /// The gain of a sample of state `row` (0: position, 1: rate) with variance `var`, and the
     /// covariance after it: `K = P c^T / (c P c^T + var)`, `P = (I - K c) P`, symmetrised.
     pub fn correct(&mut self, row: usize, var: f64) -> [f64; 3] {
+        self.correct_with_innovation_var(row, var).0
+    }
+
+    /// [`Covariance::correct`], also returning the innovation's variance `c P c^T + var`.
+    pub fn correct_with_innovation_var(&mut self, row: usize, var: f64) -> ([f64; 3], f64) {
         let s = self.p[row][row] + var;
         if s <= 0.0 || !s.is_finite() {
-            return [0.0; 3];
+            return ([0.0; 3], 0.0);
         }
         let k = [self.p[0][row] / s, self.p[1][row] / s, self.p[2][row] / s];
         let c_p = self.p[row];
@@ -151,12 +156,34 @@ impl Covariance {
                 self.p[j][i] = mean;
             }
         }
-        k
+        (k, s)
     }
 
     /// The covariance, row-major.
     pub fn matrix(&self) -> Matrix3 {
         self.p
+    }
+}
+
+/// What one fresh sample does to the estimate once the filter has settled: the gain and the
+/// innovation variance of its position correction and, where rates are measured, of its rate
+/// correction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleSteps {
+    pub position: ([f64; 3], f64),
+    pub rate: Option<([f64; 3], f64)>,
+}
+
+impl SampleSteps {
+    /// The standard deviation of the step a fresh sample causes in `g . z`, for a law that
+    /// weighs the estimate `z = [z1, z2, z3]` by `g`: `sqrt(sum_j (g . K_j)^2 S_j)`.
+    pub fn std_of(&self, g: &[f64; 3]) -> f64 {
+        let step = |k: &[f64; 3], s: f64| (g[0] * k[0] + g[1] * k[1] + g[2] * k[2]).powi(2) * s;
+        let mut var = step(&self.position.0, self.position.1);
+        if let Some((k, s)) = &self.rate {
+            var += step(k, *s);
+        }
+        var.sqrt()
     }
 }
 

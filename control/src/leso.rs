@@ -18,7 +18,7 @@
 //! all three of its eigenvalues at `beta = exp(-w_o h)`, the image of the continuous triple pole
 //! under `z = exp(s h)`, for every `w_o > 0`.
 
-use crate::kalman::{ChannelNoise, Covariance};
+use crate::kalman::{ChannelNoise, Covariance, SampleSteps};
 
 /// One channel's observer: the estimates `z = [z1, z2, z3]` of `[y, y', xi]` and the gains for
 /// its current bandwidth.
@@ -92,6 +92,46 @@ impl Leso {
     /// The estimate's covariance under the Kalman correction.
     pub fn covariance(&self) -> Option<&Covariance> {
         self.kalman.as_ref()
+    }
+
+    /// The variances the Kalman correction weighs a position and a rate sample by, for a
+    /// correction spanning `interval_s`: the sensor's, but never below what would make the
+    /// filter faster than `w_o` (`(q / (r T))^(1/6) <= w_o` for the position,
+    /// `(q / (r T))^(1/4) <= w_o` for the rate). Zeros without the Kalman correction.
+    fn kalman_sample_vars(&self, interval_s: f64) -> (f64, Option<f64>) {
+        let Some(covariance) = &self.kalman else {
+            return (0.0, None);
+        };
+        let noise = covariance.noise();
+        let w2 = self.w_o * self.w_o;
+        let position = noise
+            .position_var
+            .max(noise.disturbance_psd / (w2 * w2 * w2 * interval_s));
+        let rate = noise
+            .rate_var
+            .map(|var| var.max(noise.disturbance_psd / (w2 * w2 * interval_s)));
+        (position, rate)
+    }
+
+    /// What a fresh sample does to the estimate once the Kalman correction has settled, for
+    /// samples every `interval_periods` periods at the present bandwidth ceiling; `None`
+    /// without the Kalman correction. Set-up only (it iterates the filter to steady state).
+    pub fn settled_sample_steps(&self, interval_periods: u32) -> Option<SampleSteps> {
+        let mut covariance = self.kalman?;
+        let interval_s = self.h * f64::from(interval_periods.max(1));
+        let (position_var, rate_var) = self.kalman_sample_vars(interval_s);
+        let mut steps = SampleSteps {
+            position: ([0.0; 3], 0.0),
+            rate: None,
+        };
+        // The slowest filter of interest settles within a few of its time constants; 2,000
+        // samples cover w T down to about 1e-3.
+        for _ in 0..2000 {
+            covariance.predict(interval_periods);
+            steps.position = covariance.correct_with_innovation_var(0, position_var);
+            steps.rate = rate_var.map(|var| covariance.correct_with_innovation_var(1, var));
+        }
+        Some(steps)
     }
 
     /// Turns the averaging start on (see the field's documentation).
@@ -188,12 +228,11 @@ impl Leso {
     pub fn update(&mut self, y: f64, u_applied: f64, periods: u32) -> [f64; 3] {
         let [p1, p2, p3] = self.predicted(u_applied, periods);
         let interval_s = self.h * f64::from(self.uncorrected.saturating_add(periods.max(1)));
+        let (position_var, _) = self.kalman_sample_vars(interval_s);
         if let Some(covariance) = &mut self.kalman {
             covariance.predict(periods);
             let noise = *covariance.noise();
-            // Never faster than w_o: (q / (r T))^(1/6) <= w_o.
-            let floor = noise.disturbance_psd / (self.w_o.powi(6) * interval_s);
-            let l = covariance.correct(0, noise.position_var.max(floor));
+            let l = covariance.correct(0, position_var);
             // The sample is `latency_s` old: compare it with the estimate then, the
             // prediction run back over the latency with this period's acceleration (exact
             // while the input held over it).
@@ -257,13 +296,13 @@ impl Leso {
     /// its variance at least what keeps the rate loop within `w_o`: `(q / (r T))^(1/4) <= w_o`.
     pub fn correct_rate(&mut self, y_dot: f64, w_rate: f64, interval_periods: u32) {
         let interval_s = self.h * f64::from(interval_periods.max(1));
+        let (_, rate_var) = self.kalman_sample_vars(interval_s);
         if let Some(covariance) = &mut self.kalman {
             let noise = *covariance.noise();
-            let Some(rate_var) = noise.rate_var else {
+            let Some(rate_var) = rate_var else {
                 return;
             };
-            let floor = noise.disturbance_psd / (self.w_o.powi(4) * interval_s);
-            let l = covariance.correct(1, rate_var.max(floor));
+            let l = covariance.correct(1, rate_var);
             let innovation = y_dot - (self.z[1] - noise.latency_s * self.acceleration);
             for (z, l) in self.z.iter_mut().zip(l) {
                 *z += l * innovation;
@@ -294,6 +333,11 @@ impl Leso {
     /// `[z1, z2, z3]`.
     pub fn state(&self) -> [f64; 3] {
         self.z
+    }
+
+    /// Sample period `h`, s.
+    pub fn sample_period(&self) -> f64 {
+        self.h
     }
 
     /// Bandwidth `w_o`, rad/s.

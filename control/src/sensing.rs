@@ -12,6 +12,9 @@
 //!   the Kalman gains of its sensor's noise, rate, latency and a disturbance model
 //!   ([`crate::kalman`], [`SensingPolicy::kalman`]), position and rate samples each weighed
 //!   by their variance; the law's `w_o` stays a ceiling;
+//! * the ADRC laws lower their closed-loop bandwidth per channel until the command steps the
+//!   samples cause fit a command-variation budget ([`law_bandwidth_scale`],
+//!   [`SensingPolicy::command_variation_budget_per_s`]);
 //! * the earlier design, still selectable: each observer's bandwidth bounded by the sensor's
 //!   noise and rate ([`bandwidth_bounds`]) and, where rates are measured, the rate estimate
 //!   corrected with the rate sensor too ([`SensingPolicy::rate_aided`]).
@@ -74,6 +77,12 @@ pub struct SensingPolicy {
     /// chosen on the shipped suites from 1 to 1000 s (docs/results.md, "Sensing"): faster
     /// models follow the 4 Hz fixes' noise into the disturbance estimate and saturate x.
     pub disturbance_time_s: f64,
+    /// The ADRC laws' closed-loop bandwidth is lowered, per channel, until the command steps
+    /// its fresh samples cause vary the command by at most this much per second (in channel
+    /// limits, expected value; [`law_bandwidth_scale`]). 0 turns it off. Kalman correction
+    /// only (it needs the settled gains). The default, 1 limit per second, was chosen on the
+    /// shipped suites against 0.5 (docs/results.md, "Sensing").
+    pub command_variation_budget_per_s: f64,
 }
 
 impl Default for SensingPolicy {
@@ -87,6 +96,7 @@ impl Default for SensingPolicy {
             observer_prefilter: true,
             kalman: true,
             disturbance_time_s: 300.0,
+            command_variation_budget_per_s: 1.0,
         }
     }
 }
@@ -140,6 +150,77 @@ pub struct Sensing {
     pub info: SensorInfo,
     pub policy: SensingPolicy,
 }
+
+/// The smallest [`law_bandwidth_scale`]: a law never slows below a twentieth of its tuned
+/// bandwidth, whatever the sensors (the disturbance estimate's own steps may exceed any budget).
+pub const MIN_LAW_BANDWIDTH_SCALE: f64 = 0.05;
+
+/// The factor in `[MIN_LAW_BANDWIDTH_SCALE, 1]` on a law's closed-loop bandwidth that holds the
+/// command variation its sensor's samples cause to `budget_per_s` (channel limits per second).
+///
+/// The law weighs the estimate by `g = [p, d, 1]` (`p` its gain on the position error, `d` on
+/// the rate error, in `q''` per unit; SMADRC `k c`, `k + c`; LADRC `w_c^2`, `2 w_c`), and a
+/// fresh sample steps the estimate by the settled Kalman gains ([`SampleSteps`]). Scaling the
+/// bandwidth by `a` (both poles) gives `g = [a^2 p, a d, 1]`; the force step is `g . dz / b0`,
+/// and a step of standard deviation `sigma` every `T` varies the command by
+/// `sqrt(2 / pi) sigma / T` per second. The largest `a` within the budget, by bisection.
+pub fn law_bandwidth_scale(
+    steps: &crate::kalman::SampleSteps,
+    position_gain: f64,
+    rate_gain: f64,
+    b0: f64,
+    sample_interval_s: f64,
+    limit: f64,
+    budget_per_s: f64,
+) -> f64 {
+    if budget_per_s <= 0.0 {
+        return 1.0;
+    }
+    let variation = |a: f64| {
+        command_variation_per_s(
+            steps,
+            &[a * a * position_gain, a * rate_gain, 1.0],
+            b0,
+            sample_interval_s,
+            limit,
+        )
+    };
+    if variation(1.0) <= budget_per_s {
+        return 1.0;
+    }
+    let (mut low, mut high) = (MIN_LAW_BANDWIDTH_SCALE, 1.0);
+    if variation(low) > budget_per_s {
+        return low;
+    }
+    for _ in 0..50 {
+        let mid = 0.5 * (low + high);
+        if variation(mid) <= budget_per_s {
+            low = mid;
+        } else {
+            high = mid;
+        }
+    }
+    low
+}
+
+/// The expected command variation per second (channel limits) of a law weighing the estimate
+/// by `g` (in `q''` per unit), input gain `b0`, whose estimate steps by `steps` every
+/// `sample_interval_s`: `sqrt(2 / pi) std(g . dz) / (b0 T limit)`.
+pub fn command_variation_per_s(
+    steps: &crate::kalman::SampleSteps,
+    g: &[f64; 3],
+    b0: f64,
+    sample_interval_s: f64,
+    limit: f64,
+) -> f64 {
+    let sigma = steps.std_of(g) / b0.abs();
+    (2.0 / std::f64::consts::PI).sqrt() * sigma / (sample_interval_s * limit)
+}
+
+/// Where the disturbance estimate's own steps exceed the command-variation budget, a law may
+/// vary its command this many times as much as they do (the observer bank's
+/// `law_bandwidth_scales`): chosen on the shipped suites against 3 (docs/results.md).
+pub const LAW_SHARE_OVER_DISTURBANCE: f64 = 2.0;
 
 /// The bandwidth PID's and CFLC's observer prefilter asks for, rad/s, before the sensors'
 /// bounds: the top of the ADRC range, so that only the sensors limit it.
@@ -397,6 +478,35 @@ mod tests {
             rates_measured: true,
             latency_s: [0.0; CHANNELS],
         }
+    }
+
+    #[test]
+    fn the_law_is_slowed_just_enough_to_keep_its_budget() {
+        // Settled steps of a 4 Hz fix of 5 cm with a 5 mm/s rate sample, a stiff x loop.
+        let noise = crate::kalman::ChannelNoise {
+            position_var: 0.05 * 0.05,
+            rate_var: Some(0.005 * 0.005),
+            disturbance_psd: 0.04,
+            disturbance_scale: 3.0,
+            latency_s: 0.0,
+        };
+        let mut leso = crate::Leso::new(500.0, 0.01, 1e-3);
+        leso.set_kalman(Some(noise));
+        let steps = leso.settled_sample_steps(250).unwrap();
+        let (p, d, b0, t, limit) = (400.0, 40.0, 0.01, 0.25, 1000.0);
+        let variation =
+            |a: f64| command_variation_per_s(&steps, &[a * a * p, a * d, 1.0], b0, t, limit);
+        let full = variation(1.0);
+        assert!(full > 0.5, "the stiff loop exceeds the budget: {full}");
+        let a = law_bandwidth_scale(&steps, p, d, b0, t, limit, 0.5);
+        assert!(a < 1.0 && a > MIN_LAW_BANDWIDTH_SCALE, "{a}");
+        assert!((variation(a) - 0.5).abs() < 1e-6, "{}", variation(a));
+        // A budget the loop already keeps leaves it as tuned; none at all too.
+        assert_eq!(
+            law_bandwidth_scale(&steps, p, d, b0, t, limit, 2.0 * full),
+            1.0
+        );
+        assert_eq!(law_bandwidth_scale(&steps, p, d, b0, t, limit, 0.0), 1.0);
     }
 
     #[test]

@@ -22,6 +22,9 @@ pub struct Fsmadrc {
     observers: ObserverBank,
     surfaces: [SlidingSurface; CHANNELS],
     tuners: [FuzzyTuner; CHANNELS],
+    /// Factor on the tuner's `k` (1 unless a sensor suite lowers the law's bandwidth; `c` is
+    /// scaled with it).
+    k_scale: [f64; CHANNELS],
     limits: OutputLimits,
 }
 
@@ -34,6 +37,7 @@ impl Fsmadrc {
             observers: ObserverBank::new(&Self::resting_bandwidths(&tuners), b0, h),
             surfaces: gains.c.map(SlidingSurface::new),
             tuners,
+            k_scale: [1.0; CHANNELS],
             limits,
         }
     }
@@ -41,13 +45,23 @@ impl Fsmadrc {
     /// Adapts the observers to a sensor suite ([`crate::sensing`]).
     ///
     /// The position bound uses the law's own gain on the position error, `k c / b0` with the
-    /// tuner's `k` at rest (where it sits at the small errors the bound is about).
+    /// tuner's `k` at rest (where it sits at the small errors the bound is about). Under the
+    /// Kalman correction the law's bandwidth is lowered to the policy's command-variation
+    /// budget instead: `c` and the tuner's `k` scaled alike, sized at the resting `k`.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
         let b0 = self.observers.b0();
-        let gain =
-            std::array::from_fn(|i| self.tuners[i].tune(0.0, 0.0).k * self.surfaces[i].c / b0[i]);
+        let k_rest: [f64; CHANNELS] = std::array::from_fn(|i| self.tuners[i].tune(0.0, 0.0).k);
+        let gain = std::array::from_fn(|i| k_rest[i] * self.surfaces[i].c / b0[i]);
         self.observers
             .apply_sensing(sensing, &self.limits, &gain, true);
+        let loop_gains = sliding_loop_gains(&self.surfaces, &k_rest);
+        let scale = self
+            .observers
+            .law_bandwidth_scales(sensing, &self.limits, &loop_gains);
+        for ((surface, k_scale), a) in self.surfaces.iter_mut().zip(&mut self.k_scale).zip(scale) {
+            surface.c *= a;
+            *k_scale = a;
+        }
     }
 
     /// Until the tuner has seen an error, the observers run at the bandwidth it gives on the
@@ -87,7 +101,7 @@ impl Controller for Fsmadrc {
         u_applied: &[f64; CHANNELS],
         u_target: &[f64; CHANNELS],
     ) {
-        let law = fsmadrc_law(&self.surfaces, &self.tuners);
+        let law = fsmadrc_law(&self.surfaces, &self.tuners, &self.k_scale);
         self.observers
             .take_over(measurement, reference, u_applied, u_target, law);
     }
@@ -98,7 +112,7 @@ impl Controller for Fsmadrc {
         reference: &ReferenceSample,
         u_applied: &[f64; CHANNELS],
     ) -> Result<ControlOutput, NonFiniteInput> {
-        let law = fsmadrc_law(&self.surfaces, &self.tuners);
+        let law = fsmadrc_law(&self.surfaces, &self.tuners, &self.k_scale);
         self.observers
             .step(&self.limits, measurement, reference, u_applied, law)
     }
@@ -125,12 +139,21 @@ impl Smadrc {
 
     /// Adapts the observers to a sensor suite ([`crate::sensing`]).
     ///
-    /// The position bound uses the law's own gain on the position error, `k c / b0`.
+    /// The position bound uses the law's own gain on the position error, `k c / b0`. Under the
+    /// Kalman correction `k` and `c` are scaled alike to the policy's command-variation budget.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
         let b0 = self.observers.b0();
         let gain = std::array::from_fn(|i| self.k[i] * self.surfaces[i].c / b0[i]);
         self.observers
             .apply_sensing(sensing, &self.limits, &gain, true);
+        let loop_gains = sliding_loop_gains(&self.surfaces, &self.k);
+        let scale = self
+            .observers
+            .law_bandwidth_scales(sensing, &self.limits, &loop_gains);
+        for ((surface, k), a) in self.surfaces.iter_mut().zip(&mut self.k).zip(scale) {
+            surface.c *= a;
+            *k *= a;
+        }
     }
 }
 
@@ -179,17 +202,28 @@ impl Controller for Smadrc {
     }
 }
 
+/// The sliding law's gains on the position and rate errors, `(k c, k + c)` per channel (its
+/// `s' = -k s` on `s = c e + e'`, eq. 32-33).
+fn sliding_loop_gains(
+    surfaces: &[SlidingSurface; CHANNELS],
+    k: &[f64; CHANNELS],
+) -> [(f64, f64); CHANNELS] {
+    std::array::from_fn(|i| (k[i] * surfaces[i].c, k[i] + surfaces[i].c))
+}
+
 /// FSMADRC's law for one channel: the tuner reads `e = r - y` and `e_dot = r' - z2` and
-/// chooses `k`, used at once, and `w_o`, used from the next correction on.
+/// chooses `k` (times `k_scale`), used at once, and `w_o`, used from the next correction on.
 fn fsmadrc_law<'a>(
     surfaces: &'a [SlidingSurface; CHANNELS],
     tuners: &'a [FuzzyTuner; CHANNELS],
+    k_scale: &'a [f64; CHANNELS],
 ) -> impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput + 'a {
     |i, leso, z, r, y| {
         let gains = tuners[i].tune(r.pos - y, r.vel - z[1]);
-        let u = surfaces[i].control(gains.k, leso.b0(), z, r);
+        let k = gains.k * k_scale[i];
+        let u = surfaces[i].control(k, leso.b0(), z, r);
         leso.set_bandwidth(gains.w_o);
-        LawOutput { u, k: gains.k }
+        LawOutput { u, k }
     }
 }
 

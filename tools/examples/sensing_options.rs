@@ -6,8 +6,9 @@
 //!     cargo run --release -p auvms-tools --example sensing_options -- task1_sensors task2_sensors
 //!
 //! `PER_CHANNEL=1` adds each run's saturated fraction per channel on stderr; `ALPHA`, `KAPPA`,
-//! `WC` and `TAU` override the policies' `force_noise_fraction`, `max_pole_per_sample`,
-//! `control_bandwidth_rad_s` and `disturbance_time_s`.
+//! `WC`, `TAU` and `BUDGET` override the policies' `force_noise_fraction`,
+//! `max_pole_per_sample`, `control_bandwidth_rad_s`, `disturbance_time_s` and
+//! `command_variation_budget_per_s` (the row without a budget keeps none).
 
 use auvms_control::config::ControllerKind;
 use auvms_control::sensing::SensingPolicy;
@@ -50,6 +51,13 @@ fn main() -> anyhow::Result<()> {
             },
         ),
         ("bound+rate-aided", SensingPolicy::bandwidth_bounded()),
+        (
+            "kalman, no command budget",
+            SensingPolicy {
+                command_variation_budget_per_s: 0.0,
+                ..SensingPolicy::default()
+            },
+        ),
         ("kalman", SensingPolicy::default()),
     ];
     // Variations of the bound's two criteria, `ALPHA=0.02 KAPPA=0.5`.
@@ -66,6 +74,11 @@ fn main() -> anyhow::Result<()> {
         }
         if let Some(tau) = env("TAU") {
             p.disturbance_time_s = tau;
+        }
+        if let Some(budget) = env("BUDGET") {
+            if p.command_variation_budget_per_s > 0.0 {
+                p.command_variation_budget_per_s = budget;
+            }
         }
         (label, p)
     });
