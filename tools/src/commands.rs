@@ -266,8 +266,8 @@ pub enum SweepCommand {
     },
 }
 
-/// One sweep sample's scenario and config (the plant's model is `sample.model` applied to the
-/// nominal one).
+/// One sweep sample's scenario (its seed, payload masses and, if it has one, sensor suite)
+/// and config (b0); the plant's model is `sample.model` applied to the nominal one.
 fn perturbed(
     scenario: &Scenario,
     config: &auvms_control::config::ControllerConfig,
@@ -277,6 +277,9 @@ fn perturbed(
     scenario.seed = sample.seed;
     for p in &mut scenario.payload {
         p.mass_kg *= sample.payload_mass_factor;
+    }
+    if let Some(spec) = &scenario.sensors {
+        scenario.sensors = Some(sample.sensors.apply(spec));
     }
     let mut config = config.clone();
     for (b, f) in config.b0.iter_mut().zip(sample.b0_factor) {
@@ -410,11 +413,12 @@ fn print_sweep(
         );
     } else {
         println!(
-            "# sweep: {task} ({seeds} samples per controller: current seeds {base_seed}.., payload mass +-{:.0}%, b0 +-{:.0}%, plant model: vehicle mass +-{:.0}%, link masses and hull coefficients +-{:.0}%)\n",
+            "# sweep: {task} ({seeds} samples per controller: current seeds {base_seed}.., payload mass +-{:.0}%, b0 +-{:.0}%, plant model: vehicle mass +-{:.0}%, link masses and hull coefficients +-{:.0}%, a sensor suite's noise and rates x1/{s}..x{s})\n",
             100.0 * sweep::PAYLOAD_MASS_SPREAD,
             100.0 * sweep::B0_SPREAD,
             100.0 * sweep::VEHICLE_MASS_SPREAD,
-            100.0 * sweep::MODEL_COEFFICIENT_SPREAD
+            100.0 * sweep::MODEL_COEFFICIENT_SPREAD,
+            s = sweep::SENSOR_SPREAD,
         );
         println!("{}", sweep::table(&summaries));
         for w in &wins {

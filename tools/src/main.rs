@@ -23,7 +23,8 @@ enum Command {
     Run(commands::RunArgs),
     /// Tune the laws' gains on in-process runs of Task I and Task II with the common cost.
     Tune(commands::TuneArgs),
-    /// Monte Carlo over current seeds, payload mass, b0 error and the plant's model, in parallel.
+    /// Monte Carlo over current seeds, payload mass, b0 error, the plant's model and (for a
+    /// scenario with sensors) the sensor suite, in parallel.
     Sweep(commands::SweepArgs),
     /// Inspect the plant model.
     #[command(subcommand)]

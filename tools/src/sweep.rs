@@ -14,6 +14,12 @@
 //!
 //! The controller's config (its b0 in particular) is computed from the nominal model; only
 //! the plant runs the perturbed one, as a real vehicle differs from its model.
+//!
+//! A scenario with a sensor suite (`[sensors]`) also draws the suite: every noise of the
+//! suite (position, bias walk, quantization, rate) scaled by one factor and every sensor's
+//! rate by another, each log-uniform in `[1/S, S]` ([`SENSOR_SPREAD`]). The controller is told
+//! the drawn suite, as it reads a scenario's: the draws are a family of suites, not a sensor
+//! that differs from its datasheet.
 
 use ipc_types::CHANNELS;
 use plant_sim::params::ModelParams;
@@ -31,6 +37,10 @@ pub const VEHICLE_MASS_SPREAD: f64 = 0.1;
 /// Relative range of each link's mass and of the hydrodynamic coefficients.
 pub const MODEL_COEFFICIENT_SPREAD: f64 = 0.2;
 
+/// The sensor suite's noise and rates are each scaled by a factor in `[1/S, S]`,
+/// log-uniform.
+pub const SENSOR_SPREAD: f64 = 2.0;
+
 /// The first ten primes: one Halton base per sampled dimension (payload mass, nine b0s).
 const PRIMES: [u64; 10] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29];
 
@@ -45,6 +55,48 @@ pub struct Sample {
     pub b0_factor: [f64; CHANNELS],
     /// How the plant's model differs from the controller's nominal one.
     pub model: ModelFactors,
+    /// How the sensor suite differs from the scenario's (used only when it has one).
+    pub sensors: SensorFactors,
+}
+
+/// Scales of a scenario's sensor suite in one draw (1 is the scenario's suite).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SensorFactors {
+    /// Every noise: `noise_std`, `bias_walk_std`, `quantization`, `rate_noise_std`.
+    pub noise: f64,
+    /// Every sensor's `rate_hz` (a sensor that measures every tick stays so).
+    pub rate: f64,
+}
+
+impl SensorFactors {
+    /// `spec` with these scales applied.
+    pub fn apply(&self, spec: &auvms_scenario::SensorSpec) -> auvms_scenario::SensorSpec {
+        let mut s = spec.clone();
+        for values in [
+            &mut s.noise_std,
+            &mut s.bias_walk_std,
+            &mut s.quantization,
+            &mut s.rate_noise_std,
+        ] {
+            for v in values.iter_mut() {
+                *v *= self.noise;
+            }
+        }
+        for rate in &mut s.rate_hz {
+            *rate = (*rate * self.rate).min(auvms_scenario::MAX_SENSOR_RATE_HZ);
+        }
+        s
+    }
+
+    /// Draw `draw`'s factors from `seed`, a stream apart from the model's.
+    fn draw(seed: u64, draw: u64) -> Self {
+        let mut state = (seed ^ 0x5e45_0a5d_0000_0001) ^ draw.wrapping_mul(0xd1b5_4a32_d192_ed03);
+        let mut next = || SENSOR_SPREAD.powf(2.0 * splitmix(&mut state) - 1.0);
+        Self {
+            noise: next(),
+            rate: next(),
+        }
+    }
 }
 
 /// Scales of the plant's model parameters in one draw (1 is the nominal model).
@@ -147,6 +199,7 @@ pub fn samples(count: usize, base_seed: u64) -> Vec<Sample> {
                 payload_mass_factor: spread(0, PAYLOAD_MASS_SPREAD),
                 b0_factor: std::array::from_fn(|i| spread(i + 1, B0_SPREAD)),
                 model: ModelFactors::draw(base_seed, j),
+                sensors: SensorFactors::draw(base_seed, j),
             }
         })
         .collect()
@@ -403,6 +456,35 @@ mod tests {
         for x in &s {
             assert!(x.b0_factor.iter().all(|b| (0.8..=1.2).contains(b)));
         }
+    }
+
+    #[test]
+    fn sensor_factors_stay_in_their_range_and_scale_the_suite() {
+        let s = samples(40, 5);
+        for x in &s {
+            let f = x.sensors;
+            assert!(
+                (0.5..=2.0).contains(&f.noise) && (0.5..=2.0).contains(&f.rate),
+                "{f:?}"
+            );
+        }
+        assert!(
+            s.iter().any(|x| x.sensors.noise < 0.8) && s.iter().any(|x| x.sensors.noise > 1.25)
+        );
+        let suite = auvms_scenario::load_scenario("task1_sensors")
+            .unwrap()
+            .sensors
+            .unwrap();
+        let drawn = SensorFactors {
+            noise: 2.0,
+            rate: 0.5,
+        }
+        .apply(&suite);
+        assert_eq!(drawn.noise_std[0], 2.0 * suite.noise_std[0]);
+        assert_eq!(drawn.quantization[6], 2.0 * suite.quantization[6]);
+        assert_eq!(drawn.rate_hz[0], 0.5 * suite.rate_hz[0]);
+        assert_eq!(drawn.rate_hz[6], 0.0, "every tick stays every tick");
+        assert_eq!(drawn.latency_ticks, suite.latency_ticks);
     }
 
     #[test]
