@@ -179,7 +179,7 @@ impl ObserverBank {
     /// [`crate::sensing::LAW_SHARE_OVER_DISTURBANCE`] times those steps instead: slowing the
     /// law cannot remove them. All ones without the Kalman correction or a budget. Set-up
     /// only.
-    pub fn law_bandwidth_scales(
+    fn law_bandwidth_scales(
         &self,
         sensing: &crate::sensing::Sensing,
         limits: &OutputLimits,
@@ -187,6 +187,9 @@ impl ObserverBank {
     ) -> [f64; CHANNELS] {
         let budget = sensing.policy.command_variation_budget_per_s;
         std::array::from_fn(|i| {
+            if budget <= 0.0 {
+                return 1.0;
+            }
             let leso = &self.leso[i];
             let h = leso.sample_period();
             let t = sensing.info.sample_interval_s[i].max(h);
@@ -194,9 +197,6 @@ impl ObserverBank {
             let Some(steps) = leso.settled_sample_steps(periods) else {
                 return 1.0;
             };
-            if budget <= 0.0 {
-                return 1.0;
-            }
             let (b0, limit) = (leso.b0(), limits.get(i));
             let disturbance_only =
                 crate::sensing::command_variation_per_s(&steps, &[0.0, 0.0, 1.0], b0, t, limit);
@@ -205,6 +205,23 @@ impl ObserverBank {
                 &steps, gains[i].0, gains[i].1, b0, t, limit, target,
             )
         })
+    }
+
+    /// Adapts the observers of an ADRC law to a sensor suite ([`ObserverBank::apply_sensing`],
+    /// with the averaging start) and returns the factors on the law's closed-loop bandwidth
+    /// ([`ObserverBank::law_bandwidth_scales`]). `loop_gains[i]` are the law's `(p, d)` on the
+    /// position and rate errors in `q''` per unit; the position bound reads `p / b0`, the
+    /// law's gain in force units.
+    pub fn apply_sensing_for_law(
+        &mut self,
+        sensing: &crate::sensing::Sensing,
+        limits: &OutputLimits,
+        loop_gains: &[(f64, f64); CHANNELS],
+    ) -> [f64; CHANNELS] {
+        let b0 = self.b0();
+        let position_gain = std::array::from_fn(|i| loop_gains[i].0 / b0[i]);
+        self.apply_sensing(sensing, limits, &position_gain, true);
+        self.law_bandwidth_scales(sensing, limits, loop_gains)
     }
 
     /// The observers' input gains `b0` now.

@@ -34,14 +34,10 @@ impl Ladrc {
     /// The position bound uses the law's own gain on the position error, `kp / b0 = w_c^2 / b0`.
     /// Under the Kalman correction `w_c` is scaled to the policy's command-variation budget.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        let b0 = self.observers.b0();
-        let gain = std::array::from_fn(|i| self.kp[i] / b0[i]);
-        self.observers
-            .apply_sensing(sensing, &self.limits, &gain, true);
         let loop_gains = std::array::from_fn(|i| (self.kp[i], self.kd[i]));
         let scale = self
             .observers
-            .law_bandwidth_scales(sensing, &self.limits, &loop_gains);
+            .apply_sensing_for_law(sensing, &self.limits, &loop_gains);
         for ((kp, kd), a) in self.kp.iter_mut().zip(&mut self.kd).zip(scale) {
             *kp *= a * a;
             *kd *= a;

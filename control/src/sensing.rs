@@ -43,6 +43,15 @@ pub struct SensorInfo {
     pub latency_s: [f64; CHANNELS],
 }
 
+impl SensorInfo {
+    /// The variance of a position sample of channel `i` (m^2, rad^2): its white noise plus
+    /// its quantization's `step^2 / 12`.
+    pub fn position_var(&self, i: usize) -> f64 {
+        let q = self.quantization[i];
+        self.noise_std[i].powi(2) + q * q / 12.0
+    }
+}
+
 /// How the laws adapt to a sensor suite; the options docs/results.md compares.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensingPolicy {
@@ -132,10 +141,9 @@ impl SensingPolicy {
         b0: f64,
         limit: f64,
     ) -> crate::kalman::ChannelNoise {
-        let q = info.quantization[i];
         let scale = (limit * b0).abs();
         crate::kalman::ChannelNoise {
-            position_var: info.noise_std[i].powi(2) + q * q / 12.0,
+            position_var: info.position_var(i),
             rate_var: info.rates_measured.then(|| info.rate_noise_std[i].powi(2)),
             disturbance_psd: scale * scale / self.disturbance_time_s,
             disturbance_scale: scale,
@@ -160,8 +168,8 @@ pub const MIN_LAW_BANDWIDTH_SCALE: f64 = 0.05;
 ///
 /// The law weighs the estimate by `g = [p, d, 1]` (`p` its gain on the position error, `d` on
 /// the rate error, in `q''` per unit; SMADRC `k c`, `k + c`; LADRC `w_c^2`, `2 w_c`), and a
-/// fresh sample steps the estimate by the settled Kalman gains ([`SampleSteps`]). Scaling the
-/// bandwidth by `a` (both poles) gives `g = [a^2 p, a d, 1]`; the force step is `g . dz / b0`,
+/// fresh sample steps the estimate by the settled Kalman gains
+/// ([`crate::kalman::SampleSteps`]). Scaling the bandwidth by `a` (both poles) gives `g = [a^2 p, a d, 1]`; the force step is `g . dz / b0`,
 /// and a step of standard deviation `sigma` every `T` varies the command by
 /// `sqrt(2 / pi) sigma / T` per second. The largest `a` within the budget, by bisection.
 pub fn law_bandwidth_scale(
@@ -251,8 +259,7 @@ pub fn bandwidth_bounds(
     std::array::from_fn(|i| {
         let t = info.sample_interval_s[i].max(f64::MIN_POSITIVE);
         let rate_bound = policy.max_pole_per_sample / t;
-        let q = info.quantization[i];
-        let sigma = (info.noise_std[i].powi(2) + q * q / 12.0).sqrt();
+        let sigma = info.position_var(i).sqrt();
         if sigma <= 0.0 {
             return rate_bound;
         }
@@ -347,8 +354,7 @@ impl PositionPrefilter {
         limits: &[f64; CHANNELS],
     ) -> Self {
         let kappa = std::array::from_fn(|i| {
-            let q = info.quantization[i];
-            let sigma = (info.noise_std[i].powi(2) + q * q / 12.0).sqrt();
+            let sigma = info.position_var(i).sqrt();
             let gain = kp[i].abs();
             if sigma <= 0.0 || gain <= 0.0 {
                 return 1.0;

@@ -49,15 +49,11 @@ impl Fsmadrc {
     /// Kalman correction the law's bandwidth is lowered to the policy's command-variation
     /// budget instead: `c` and the tuner's `k` scaled alike, sized at the resting `k`.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        let b0 = self.observers.b0();
         let k_rest: [f64; CHANNELS] = std::array::from_fn(|i| self.tuners[i].tune(0.0, 0.0).k);
-        let gain = std::array::from_fn(|i| k_rest[i] * self.surfaces[i].c / b0[i]);
-        self.observers
-            .apply_sensing(sensing, &self.limits, &gain, true);
         let loop_gains = sliding_loop_gains(&self.surfaces, &k_rest);
         let scale = self
             .observers
-            .law_bandwidth_scales(sensing, &self.limits, &loop_gains);
+            .apply_sensing_for_law(sensing, &self.limits, &loop_gains);
         for ((surface, k_scale), a) in self.surfaces.iter_mut().zip(&mut self.k_scale).zip(scale) {
             surface.c *= a;
             *k_scale = a;
@@ -142,14 +138,10 @@ impl Smadrc {
     /// The position bound uses the law's own gain on the position error, `k c / b0`. Under the
     /// Kalman correction `k` and `c` are scaled alike to the policy's command-variation budget.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        let b0 = self.observers.b0();
-        let gain = std::array::from_fn(|i| self.k[i] * self.surfaces[i].c / b0[i]);
-        self.observers
-            .apply_sensing(sensing, &self.limits, &gain, true);
         let loop_gains = sliding_loop_gains(&self.surfaces, &self.k);
         let scale = self
             .observers
-            .law_bandwidth_scales(sensing, &self.limits, &loop_gains);
+            .apply_sensing_for_law(sensing, &self.limits, &loop_gains);
         for ((surface, k), a) in self.surfaces.iter_mut().zip(&mut self.k).zip(scale) {
             surface.c *= a;
             *k *= a;

@@ -1,6 +1,7 @@
 //! The real-time path allocates nothing: 10,000 closed-loop steps of every controller under a
 //! counting global allocator that counts only the stepping thread (the harness's own threads
-//! allocate as they please), each test in its own count.
+//! allocate as they please), each test in its own count; every controller with perfect sensing
+//! and under a sensor suite.
 
 mod control_support;
 
@@ -8,6 +9,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use auvms_control::reference::ReferenceSample;
+use auvms_control::sensing::{Sensing, SensingPolicy, SensorInfo};
 use auvms_control::CHANNELS;
 use auvms_control::{AnyController, Controller, ControllerConfig, ControllerKind};
 use control_support::{DoubleIntegrator, H};
@@ -71,12 +73,33 @@ fn ten_thousand_steps_of_every_controller_allocate_nothing() {
     assert!(allocations() > before);
     drop(probe);
 
-    for kind in ControllerKind::ALL {
+    // Perfect sensing, and the stub's own exact, undelayed samples declared as a sensor suite
+    // with quantization: the Kalman correction and the command budget run, on a loop the
+    // baselines' gains still hold on this stub.
+    let suite = Sensing {
+        info: SensorInfo {
+            noise_std: [0.0; CHANNELS],
+            quantization: [1e-6; CHANNELS],
+            sample_interval_s: [H; CHANNELS],
+            rate_noise_std: [0.0; CHANNELS],
+            rates_measured: true,
+            latency_s: [0.0; CHANNELS],
+        },
+        policy: SensingPolicy::default(),
+    };
+    for (kind, sensing) in ControllerKind::ALL
+        .into_iter()
+        .flat_map(|kind| [(kind, None), (kind, Some(&suite))])
+    {
         let config = ControllerConfig::default_for(kind);
         let mut controller = AnyController::from_config(&config, &LIMITS).expect("shipped config");
+        if let Some(sensing) = sensing {
+            controller.apply_sensing(sensing, &config.b0);
+        }
         let mut plant = DoubleIntegrator::at_rest(config.b0, [0.0; CHANNELS], LIMITS);
         let mut applied = [0.0; CHANNELS];
         let mut refused = 0usize;
+        let mut first = None;
 
         let before = allocations();
         controller.reset(&plant.measure(), &applied);
@@ -97,17 +120,30 @@ fn ten_thousand_steps_of_every_controller_allocate_nothing() {
             }
             match controller.step(&measurement, &reference, &applied) {
                 Ok(out) => applied = plant.advance(&out.u, &[0.3; CHANNELS]),
-                Err(_) => refused += 1,
+                Err(e) => {
+                    // The first refusal the injected NaNs do not explain, for the message.
+                    if k % 1000 != 999 && first.is_none() {
+                        first = Some((k, e));
+                    }
+                    refused += 1
+                }
             }
         }
         COUNTING.with(|c| c.set(false));
         let allocations = allocations() - before;
 
         assert_eq!(
-            allocations, 0,
-            "{kind}: {allocations} allocations in {STEPS} steps"
+            allocations,
+            0,
+            "{kind} (sensor suite: {}): {allocations} allocations in {STEPS} steps",
+            sensing.is_some()
         );
-        assert_eq!(refused, STEPS / 1000, "{kind}");
+        assert_eq!(
+            refused,
+            STEPS / 1000,
+            "{kind} (sensor suite: {}): first refusal not of an injected NaN {first:?}",
+            sensing.is_some()
+        );
     }
 }
 
