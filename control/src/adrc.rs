@@ -70,6 +70,11 @@ pub(crate) struct ObserverBank {
     /// predicts with the gains of the period the applied input acted over, then switches to
     /// these before its law runs.
     next_b0: Option<[f64; CHANNELS]>,
+    /// Per channel, the share of the gap to the disturbance estimate the laws' compensation
+    /// closes each period (1: the estimate itself; [`crate::sensing::SensingPolicy::compensation_bandwidth_rad_s`]).
+    compensation_gain: [f64; CHANNELS],
+    /// The disturbance estimate the laws compensate: `z3` low-passed by `compensation_gain`.
+    compensation: [f64; CHANNELS],
 }
 
 impl ObserverBank {
@@ -81,6 +86,8 @@ impl ObserverBank {
             coupling: None,
             next_coupling: None,
             next_b0: None,
+            compensation_gain: [1.0; CHANNELS],
+            compensation: [0.0; CHANNELS],
         }
     }
 
@@ -171,39 +178,46 @@ impl ObserverBank {
         }
     }
 
+    /// Channel `i`'s sample interval under `sensing`, s, and in periods.
+    fn sample_interval(&self, sensing: &crate::sensing::Sensing, i: usize) -> (f64, u32) {
+        let h = self.leso[i].sample_period();
+        let t = sensing.info.sample_interval_s[i].max(h);
+        (t, (t / h).round().max(1.0) as u32)
+    }
+
     /// Per channel, the factor on a law's closed-loop bandwidth that holds the command
     /// variation its sensor's samples cause to the policy's budget
-    /// ([`crate::sensing::law_bandwidth_scale`]); `gains[i]` are the law's `(p, d)` on the
-    /// position and rate errors. Where the disturbance estimate's own steps already exceed the
-    /// budget (the light joints, whose encoders step every tick), the target is
-    /// [`crate::sensing::LAW_SHARE_OVER_DISTURBANCE`] times those steps instead: slowing the
-    /// law cannot remove them. All ones without the Kalman correction or a budget. Set-up
-    /// only.
-    fn law_bandwidth_scales(
+    /// ([`crate::sensing::law_bandwidth_scale`]), for a law that follows the estimate by
+    /// `laws[i]`. Where the disturbance estimate's own steps, through the compensation, already
+    /// exceed the budget, the target is [`crate::sensing::LAW_SHARE_OVER_DISTURBANCE`] times
+    /// those steps instead: slowing the law cannot remove them. All ones without the Kalman
+    /// correction or a budget. Set-up only.
+    pub fn law_bandwidth_scales(
         &self,
         sensing: &crate::sensing::Sensing,
-        limits: &OutputLimits,
-        gains: &[(f64, f64); CHANNELS],
+        laws: &[crate::sensing::LawWeights; CHANNELS],
     ) -> [f64; CHANNELS] {
+        use crate::sensing::{command_variation_per_s, LawWeights};
         let budget = sensing.policy.command_variation_budget_per_s;
         std::array::from_fn(|i| {
             if budget <= 0.0 {
                 return 1.0;
             }
-            let leso = &self.leso[i];
-            let h = leso.sample_period();
-            let t = sensing.info.sample_interval_s[i].max(h);
-            let periods = (t / h).round().max(1.0) as u32;
-            let Some(steps) = leso.settled_sample_steps(periods) else {
+            let (t, periods) = self.sample_interval(sensing, i);
+            let Some(steps) = self.leso[i].settled_sample_steps(periods) else {
                 return 1.0;
             };
-            let (b0, limit) = (leso.b0(), limits.get(i));
-            let disturbance_only =
-                crate::sensing::command_variation_per_s(&steps, &[0.0, 0.0, 1.0], b0, t, limit);
+            let disturbance_only = command_variation_per_s(
+                &steps,
+                &LawWeights {
+                    position_gain: 0.0,
+                    rate_gain: 0.0,
+                    ..laws[i]
+                },
+                t,
+            );
             let target = budget.max(crate::sensing::LAW_SHARE_OVER_DISTURBANCE * disturbance_only);
-            crate::sensing::law_bandwidth_scale(
-                &steps, gains[i].0, gains[i].1, b0, t, limit, target,
-            )
+            crate::sensing::law_bandwidth_scale(&steps, &laws[i], t, target)
         })
     }
 
@@ -221,7 +235,25 @@ impl ObserverBank {
         let b0 = self.b0();
         let position_gain = std::array::from_fn(|i| loop_gains[i].0 / b0[i]);
         self.apply_sensing(sensing, limits, &position_gain, true);
-        self.law_bandwidth_scales(sensing, limits, loop_gains)
+        let w = sensing.policy.compensation_bandwidth_rad_s;
+        if sensing.policy.kalman && w > 0.0 {
+            for (gain, leso) in self.compensation_gain.iter_mut().zip(&self.leso) {
+                *gain = -(-w * leso.sample_period()).exp_m1();
+            }
+        }
+        let laws = std::array::from_fn(|i| {
+            let (_, periods) = self.sample_interval(sensing, i);
+            let per_interval = 1.0 - (1.0 - self.compensation_gain[i]).powi(periods as i32);
+            crate::sensing::LawWeights {
+                position_gain: loop_gains[i].0,
+                rate_gain: loop_gains[i].1,
+                compensation_share: crate::sensing::compensation_step_share(per_interval),
+                command_per_acceleration: sensing
+                    .acceleration_cost
+                    .map_or(1.0 / (b0[i] * limits.get(i)).abs(), |cost| cost[i]),
+            }
+        });
+        self.law_bandwidth_scales(sensing, &laws)
     }
 
     /// The observers' input gains `b0` now.
@@ -245,6 +277,7 @@ impl ObserverBank {
         let u_prev = self.observed_input(u_prev);
         for (i, leso) in self.leso.iter_mut().enumerate() {
             leso.reset(measurement.q[i], u_prev[i]);
+            self.compensation[i] = leso.state()[2];
         }
     }
 
@@ -289,6 +322,7 @@ impl ObserverBank {
             let z3 = leso.b0() * (probe.u - u_target[i]);
             let z3 = if z3.is_finite() { z3 } else { leso.state()[2] };
             leso.take_over(y, y_dot, u_applied[i], z3);
+            self.compensation[i] = z3;
         }
     }
 
@@ -358,11 +392,14 @@ impl ObserverBank {
         for (i, &u) in observed.iter().enumerate() {
             let y = measurement.q[i];
             let z = next.channel_update(i, measurement, u);
+            let compensation = &mut next.compensation[i];
+            *compensation += next.compensation_gain[i] * (z[2] - *compensation);
+            let z_law = [z[0], z[1], *compensation];
             let leso = &mut next.leso[i];
             if let Some(b0) = &next_b0 {
                 leso.set_b0(b0[i]);
             }
-            let law_output = law(i, leso, &z, &channel_reference(reference, i), y);
+            let law_output = law(i, leso, &z_law, &channel_reference(reference, i), y);
             law_u[i] = law_output.u;
             let d = &mut out.diagnostics;
             [d.z1[i], d.z2[i], d.z3[i]] = z;

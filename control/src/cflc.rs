@@ -89,13 +89,28 @@ impl Cflc {
         }
     }
 
-    /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate.
+    /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate,
+    /// and under the Kalman correction the law is slowed to the command budget.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
         self.measured_rates = sensing.info.rates_measured;
         // Near zero error the normalised surface has about unit slope: the position gain is
         // `K_c / e_max`.
         let kp = std::array::from_fn(|i| self.gains.k_c[i] / self.gains.e_max[i]);
         self.filter = MeasurementFilter::new(sensing, b0, self.h, &self.limits, &kp);
+        // The same command budget as the other laws: the ranges widen, the output scale
+        // `K_c` stays, so the linear zone's gains `K_c / e_max`, `K_c / e_dot_max` fall by
+        // `a^2` and `a`.
+        let gains = std::array::from_fn(|i| {
+            let g = &self.gains;
+            (g.k_c[i] / g.e_max[i], g.k_c[i] / g.e_dot_max[i])
+        });
+        let scale = self
+            .filter
+            .law_bandwidth_scales(sensing, &self.limits, &gains);
+        for (i, a) in scale.into_iter().enumerate() {
+            self.gains.e_max[i] /= a * a;
+            self.gains.e_dot_max[i] /= a;
+        }
     }
 
     /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and

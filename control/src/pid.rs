@@ -46,10 +46,21 @@ impl Pid {
         }
     }
 
-    /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate.
+    /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate,
+    /// and under the Kalman correction the loop is slowed per channel to the same command
+    /// budget as the ADRC laws' (all three poles alike: `kp a^2`, `kd a`, `ki a^3`).
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
         self.measured_rates = sensing.info.rates_measured;
         self.filter = MeasurementFilter::new(sensing, b0, self.h, &self.limits, &self.gains.kp);
+        let gains = std::array::from_fn(|i| (self.gains.kp[i], self.gains.kd[i]));
+        let scale = self
+            .filter
+            .law_bandwidth_scales(sensing, &self.limits, &gains);
+        for (i, a) in scale.into_iter().enumerate() {
+            self.gains.kp[i] *= a * a;
+            self.gains.kd[i] *= a;
+            self.gains.ki[i] *= a * a * a;
+        }
     }
 
     /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and

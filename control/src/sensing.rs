@@ -12,9 +12,13 @@
 //!   the Kalman gains of its sensor's noise, rate, latency and a disturbance model
 //!   ([`crate::kalman`], [`SensingPolicy::kalman`]), position and rate samples each weighed
 //!   by their variance; the law's `w_o` stays a ceiling;
-//! * the ADRC laws lower their closed-loop bandwidth per channel until the command steps the
-//!   samples cause fit a command-variation budget ([`law_bandwidth_scale`],
-//!   [`SensingPolicy::command_variation_budget_per_s`]);
+//! * the ADRC laws cancel the disturbance estimate through a low-pass
+//!   ([`SensingPolicy::compensation_bandwidth_rad_s`]): its steps at every sample are noise;
+//! * FSMADRC's tuner reads the position error from the estimate, not the measured sample;
+//! * every law lowers its closed-loop bandwidth per channel until the command steps the
+//!   samples cause fit one command-variation budget ([`law_bandwidth_scale`],
+//!   [`SensingPolicy::command_variation_budget_per_s`]), counting for decoupled laws what an
+//!   acceleration moves in every channel ([`Sensing::acceleration_cost`]);
 //! * the earlier design, still selectable: each observer's bandwidth bounded by the sensor's
 //!   noise and rate ([`bandwidth_bounds`]) and, where rates are measured, the rate estimate
 //!   corrected with the rate sensor too ([`SensingPolicy::rate_aided`]).
@@ -86,12 +90,19 @@ pub struct SensingPolicy {
     /// chosen on the shipped suites from 1 to 1000 s (docs/results.md, "Sensing"): faster
     /// models follow the 4 Hz fixes' noise into the disturbance estimate and saturate x.
     pub disturbance_time_s: f64,
-    /// The ADRC laws' closed-loop bandwidth is lowered, per channel, until the command steps
-    /// its fresh samples cause vary the command by at most this much per second (in channel
+    /// Every law's closed-loop bandwidth is lowered, per channel, until the command steps its
+    /// fresh samples cause vary the command by at most this much per second (in channel
     /// limits, expected value; [`law_bandwidth_scale`]). 0 turns it off. Kalman correction
     /// only (it needs the settled gains). The default, 1 limit per second, was chosen on the
-    /// shipped suites against 0.5 (docs/results.md, "Sensing").
+    /// shipped suites against 0.5 and 0.7, which slow the 4 Hz x loop first
+    /// (docs/results.md, "Sensing").
     pub command_variation_budget_per_s: f64,
+    /// The ADRC laws compensate the disturbance estimate through a first-order low-pass of
+    /// this bandwidth (rad/s; 0: the estimate itself). The estimate's steps at every sample
+    /// are noise; the disturbances it follows (payload, current, gravity over the arm's
+    /// motion) change over tenths of seconds. Chosen on the shipped suites
+    /// (docs/results.md, "Sensing").
+    pub compensation_bandwidth_rad_s: f64,
 }
 
 impl Default for SensingPolicy {
@@ -106,6 +117,7 @@ impl Default for SensingPolicy {
             kalman: true,
             disturbance_time_s: 300.0,
             command_variation_budget_per_s: 1.0,
+            compensation_bandwidth_rad_s: 30.0,
         }
     }
 }
@@ -157,28 +169,77 @@ impl SensingPolicy {
 pub struct Sensing {
     pub info: SensorInfo,
     pub policy: SensingPolicy,
+    /// For laws decoupled through the nominal inertia (`b0_mode = "decoupled"`): per channel
+    /// `j`, the command a unit acceleration of `j` asks for, in channel limits summed over
+    /// every channel it reaches, `sum_i |M_ij| / limit_i` (1/(m/s^2), 1/(rad/s^2)), with the
+    /// heaviest nominal inertia the task holds ([`acceleration_costs`]). A light joint's
+    /// acceleration moves the hull's and the other joints' commands several times more than
+    /// its own, so the command budget counts all of it. `None`: each channel's command is its
+    /// own, `1 / (b0 limit)`.
+    pub acceleration_cost: Option<[f64; CHANNELS]>,
+}
+
+/// [`Sensing::acceleration_cost`] from nominal inertias `inertias` (row-major, kg, kg m,
+/// kg m^2) and output limits `limits` (N, N m): per channel the largest over `inertias`.
+pub fn acceleration_costs(
+    inertias: &[[[f64; CHANNELS]; CHANNELS]],
+    limits: &[f64; CHANNELS],
+) -> [f64; CHANNELS] {
+    std::array::from_fn(|j| {
+        inertias
+            .iter()
+            .map(|m| {
+                (0..CHANNELS)
+                    .map(|i| m[i][j].abs() / limits[i])
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max)
+    })
+}
+
+/// The share of the disturbance estimate's step that reaches a compensation low-passed with
+/// gain `alpha` per sample interval (`1 - exp(-w T)`), by standard deviation: the estimate
+/// holds between samples, so within an interval the compensation moves monotonically and the
+/// interval's variation is its net step; a first-order filter's step on white steps of
+/// `sigma` has the variance `alpha sigma^2 / (2 - alpha)`.
+pub fn compensation_step_share(alpha: f64) -> f64 {
+    let alpha = alpha.clamp(0.0, 1.0);
+    (alpha / (2.0 - alpha)).sqrt()
 }
 
 /// The smallest [`law_bandwidth_scale`]: a law never slows below a twentieth of its tuned
 /// bandwidth, whatever the sensors (the disturbance estimate's own steps may exceed any budget).
 pub const MIN_LAW_BANDWIDTH_SCALE: f64 = 0.05;
 
+/// How a law's command follows its estimate, for the command budget of one channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawWeights {
+    /// The law's gain on the position error, `q''` per unit (SMADRC `k c`; LADRC `w_c^2`).
+    pub position_gain: f64,
+    /// Its gain on the rate error, `q''` per unit per second (SMADRC `k + c`; LADRC `2 w_c`).
+    pub rate_gain: f64,
+    /// The share of the disturbance estimate's step its compensation passes on
+    /// ([`compensation_step_share`]; 1 unfiltered).
+    pub compensation_share: f64,
+    /// The command one unit of `q''` asks for, in channel limits (`1 / (b0 limit)`, or the
+    /// [`Sensing::acceleration_cost`] of a decoupled law).
+    pub command_per_acceleration: f64,
+}
+
 /// The factor in `[MIN_LAW_BANDWIDTH_SCALE, 1]` on a law's closed-loop bandwidth that holds the
 /// command variation its sensor's samples cause to `budget_per_s` (channel limits per second).
 ///
-/// The law weighs the estimate by `g = [p, d, 1]` (`p` its gain on the position error, `d` on
-/// the rate error, in `q''` per unit; SMADRC `k c`, `k + c`; LADRC `w_c^2`, `2 w_c`), and a
-/// fresh sample steps the estimate by the settled Kalman gains
-/// ([`crate::kalman::SampleSteps`]). Scaling the bandwidth by `a` (both poles) gives `g = [a^2 p, a d, 1]`; the force step is `g . dz / b0`,
-/// and a step of standard deviation `sigma` every `T` varies the command by
-/// `sqrt(2 / pi) sigma / T` per second. The largest `a` within the budget, by bisection.
+/// A fresh sample steps the estimate by the settled Kalman gains
+/// ([`crate::kalman::SampleSteps`]). The law passes the steps of `z1` and `z2` on through its
+/// gains, scaled by `a^2` and `a` when its bandwidth is scaled by `a` (both poles), and the
+/// disturbance estimate's through its compensation; the two parts are counted as independent
+/// (the filtered compensation lags the sample that moved the gains' part). A step of standard
+/// deviation `sigma` every `T` varies the command by `sqrt(2 / pi) sigma / T` per second. The
+/// largest `a` within the budget, by bisection.
 pub fn law_bandwidth_scale(
     steps: &crate::kalman::SampleSteps,
-    position_gain: f64,
-    rate_gain: f64,
-    b0: f64,
+    law: &LawWeights,
     sample_interval_s: f64,
-    limit: f64,
     budget_per_s: f64,
 ) -> f64 {
     if budget_per_s <= 0.0 {
@@ -187,10 +248,12 @@ pub fn law_bandwidth_scale(
     let variation = |a: f64| {
         command_variation_per_s(
             steps,
-            &[a * a * position_gain, a * rate_gain, 1.0],
-            b0,
+            &LawWeights {
+                position_gain: a * a * law.position_gain,
+                rate_gain: a * law.rate_gain,
+                ..*law
+            },
             sample_interval_s,
-            limit,
         )
     };
     if variation(1.0) <= budget_per_s {
@@ -211,23 +274,22 @@ pub fn law_bandwidth_scale(
     low
 }
 
-/// The expected command variation per second (channel limits) of a law weighing the estimate
-/// by `g` (in `q''` per unit), input gain `b0`, whose estimate steps by `steps` every
-/// `sample_interval_s`: `sqrt(2 / pi) std(g . dz) / (b0 T limit)`.
+/// The expected command variation per second (channel limits) of `law`, whose estimate steps
+/// by `steps` every `sample_interval_s` (see [`law_bandwidth_scale`]).
 pub fn command_variation_per_s(
     steps: &crate::kalman::SampleSteps,
-    g: &[f64; 3],
-    b0: f64,
+    law: &LawWeights,
     sample_interval_s: f64,
-    limit: f64,
 ) -> f64 {
-    let sigma = steps.std_of(g) / b0.abs();
-    (2.0 / std::f64::consts::PI).sqrt() * sigma / (sample_interval_s * limit)
+    let gains = steps.std_of(&[law.position_gain, law.rate_gain, 0.0]);
+    let compensation = law.compensation_share * steps.std_of(&[0.0, 0.0, 1.0]);
+    let sigma = gains.hypot(compensation) * law.command_per_acceleration;
+    (2.0 / std::f64::consts::PI).sqrt() * sigma / sample_interval_s
 }
 
 /// Where the disturbance estimate's own steps exceed the command-variation budget, a law may
 /// vary its command this many times as much as they do (the observer bank's
-/// `law_bandwidth_scales`): chosen on the shipped suites against 3 (docs/results.md).
+/// `law_bandwidth_scales`): chosen on the shipped suites against 1.5 and 3 (docs/results.md).
 pub const LAW_SHARE_OVER_DISTURBANCE: f64 = 2.0;
 
 /// The bandwidth PID's and CFLC's observer prefilter asks for, rad/s, before the sensors'
@@ -444,6 +506,28 @@ impl MeasurementFilter {
         }
     }
 
+    /// Per channel, the factor on the bandwidth of a law of force gains `gains[i] = (kp, kd)`
+    /// (N/m and N s/m, N m/rad and N m s/rad) on the position and rate it reads through this
+    /// filter that holds the policy's command budget (the ADRC laws' rule,
+    /// [`law_bandwidth_scale`]); all ones without the observer. Set-up only.
+    pub fn law_bandwidth_scales(
+        &self,
+        sensing: &Sensing,
+        limits: &OutputLimits,
+        gains: &[(f64, f64); CHANNELS],
+    ) -> [f64; CHANNELS] {
+        let Some(bank) = &self.observer else {
+            return [1.0; CHANNELS];
+        };
+        let laws = std::array::from_fn(|i| LawWeights {
+            position_gain: gains[i].0,
+            rate_gain: gains[i].1,
+            compensation_share: 0.0,
+            command_per_acceleration: 1.0 / limits.get(i),
+        });
+        bank.law_bandwidth_scales(sensing, &laws)
+    }
+
     /// Re-seats on `measurement` after an outage or at a take-over, keeping what the observer
     /// learnt of the disturbance.
     pub fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
@@ -500,19 +584,145 @@ mod tests {
         leso.set_kalman(Some(noise));
         let steps = leso.settled_sample_steps(250).unwrap();
         let (p, d, b0, t, limit) = (400.0, 40.0, 0.01, 0.25, 1000.0);
-        let variation =
-            |a: f64| command_variation_per_s(&steps, &[a * a * p, a * d, 1.0], b0, t, limit);
+        let law = LawWeights {
+            position_gain: p,
+            rate_gain: d,
+            compensation_share: 1.0,
+            command_per_acceleration: 1.0 / (b0 * limit),
+        };
+        let variation = |a: f64| {
+            let scaled = LawWeights {
+                position_gain: a * a * p,
+                rate_gain: a * d,
+                ..law
+            };
+            command_variation_per_s(&steps, &scaled, t)
+        };
         let full = variation(1.0);
         assert!(full > 0.5, "the stiff loop exceeds the budget: {full}");
-        let a = law_bandwidth_scale(&steps, p, d, b0, t, limit, 0.5);
+        let a = law_bandwidth_scale(&steps, &law, t, 0.5);
         assert!(a < 1.0 && a > MIN_LAW_BANDWIDTH_SCALE, "{a}");
         assert!((variation(a) - 0.5).abs() < 1e-6, "{}", variation(a));
         // A budget the loop already keeps leaves it as tuned; none at all too.
-        assert_eq!(
-            law_bandwidth_scale(&steps, p, d, b0, t, limit, 2.0 * full),
-            1.0
+        assert_eq!(law_bandwidth_scale(&steps, &law, t, 2.0 * full), 1.0);
+        assert_eq!(law_bandwidth_scale(&steps, &law, t, 0.0), 1.0);
+    }
+
+    #[test]
+    fn the_compensation_share_is_the_filtered_steps_spread() {
+        // White steps of unit spread, one per interval, through `y += alpha (z - y)`.
+        let alpha = 0.06;
+        let mut rng = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut z, mut y, mut sum_sq) = (0.0, 0.0, 0.0);
+        let n = 200_000;
+        for _ in 0..n {
+            // Uniform on [-0.5, 0.5] has variance 1/12.
+            z += uniform() * 12.0_f64.sqrt();
+            let step = alpha * (z - y);
+            y += step;
+            sum_sq += step * step;
+        }
+        let measured = (sum_sq / n as f64).sqrt();
+        let share = compensation_step_share(alpha);
+        assert!((measured / share - 1.0).abs() < 0.02, "{measured} {share}");
+        assert_eq!(compensation_step_share(1.0), 1.0);
+    }
+
+    #[test]
+    fn a_light_channels_acceleration_costs_what_it_moves_everywhere() {
+        let mut m = [[0.0; CHANNELS]; CHANNELS];
+        for (i, row) in m.iter_mut().enumerate() {
+            row[i] = 2.0;
+        }
+        m[3][8] = 0.5;
+        m[8][3] = 0.5;
+        let mut heavier = m;
+        heavier[8][8] = 4.0;
+        let limits = [100.0; CHANNELS];
+        let cost = acceleration_costs(&[m, heavier], &limits);
+        assert!((cost[8] - (4.0 + 0.5) / 100.0).abs() < 1e-12, "{}", cost[8]);
+        assert!((cost[0] - 2.0 / 100.0).abs() < 1e-12);
+    }
+
+    /// A double integrator under a constant disturbance, held at the origin by a PD law that
+    /// cancels what the bank hands it; returns per tick the observer's `z3` and the law's.
+    fn compensated_run(compensation_bandwidth_rad_s: f64) -> Vec<(f64, f64)> {
+        let h = 1e-3;
+        let disturbance = 2.0;
+        let mut bank = ObserverBank::new(&[300.0; CHANNELS], &[1.0; CHANNELS], h);
+        let sensing = Sensing {
+            info: SensorInfo {
+                quantization: [1e-6; CHANNELS],
+                rate_noise_std: [1e-4; CHANNELS],
+                ..info()
+            },
+            policy: SensingPolicy {
+                compensation_bandwidth_rad_s,
+                ..SensingPolicy::default()
+            },
+            acceleration_cost: None,
+        };
+        let limits = OutputLimits::new([100.0; CHANNELS]).unwrap();
+        bank.apply_sensing_for_law(&sensing, &limits, &[(100.0, 20.0); CHANNELS]);
+        let (mut y, mut v, mut u) = (0.0, 0.0, [0.0; CHANNELS]);
+        bank.reset(&Measurement::default(), &u);
+        let mut trace = Vec::new();
+        for _ in 0..3000 {
+            let measurement = Measurement::next([y; CHANNELS], [v; CHANNELS]);
+            let mut seen = 0.0;
+            let out = bank
+                .step(
+                    &limits,
+                    &measurement,
+                    &crate::reference::ReferenceSample::default(),
+                    &u,
+                    |i, _, z, _, _| {
+                        if i == 0 {
+                            seen = z[2];
+                        }
+                        crate::adrc::LawOutput {
+                            u: -100.0 * z[0] - 20.0 * z[1] - z[2],
+                            k: 0.0,
+                        }
+                    },
+                )
+                .unwrap();
+            trace.push((out.diagnostics.z3[0], seen));
+            u = out.u;
+            // The plant: y'' = u + disturbance over one period.
+            let a = u[0] + disturbance;
+            y += h * v + 0.5 * h * h * a;
+            v += h * a;
+        }
+        trace
+    }
+
+    #[test]
+    fn under_a_suite_the_laws_cancel_a_low_passed_disturbance_estimate() {
+        let w = 30.0;
+        let alpha = 1.0 - (-w * 1e-3_f64).exp();
+        let filtered = compensated_run(w);
+        for pair in filtered.windows(2) {
+            let ((_, before), (z3, after)) = (pair[0], pair[1]);
+            assert!((after - (before + alpha * (z3 - before))).abs() < 1e-12);
+        }
+        // The loop still settles on the disturbance: the observer sees the applied input, so
+        // what the filter leaves uncancelled is estimated too.
+        let &(z3, law) = filtered.last().unwrap();
+        assert!(
+            (z3 - 2.0).abs() < 0.02 && (law - 2.0).abs() < 0.02,
+            "{z3} {law}"
         );
-        assert_eq!(law_bandwidth_scale(&steps, p, d, b0, t, limit, 0.0), 1.0);
+        // Half-way there the law still lags the estimate; unfiltered it never does.
+        let (z3, law) = filtered[20];
+        assert!(law.abs() < 0.8 * z3.abs(), "{z3} {law}");
+        assert!(compensated_run(0.0).iter().all(|(z3, law)| z3 == law));
     }
 
     #[test]

@@ -25,6 +25,9 @@ pub struct Fsmadrc {
     /// Factor on the tuner's `k` (1 unless a sensor suite lowers the law's bandwidth; `c` is
     /// scaled with it).
     k_scale: [f64; CHANNELS],
+    /// The tuner reads the position error from the estimate `z1` instead of the measured `y`
+    /// (under a sensor suite, where `y` is a noisy, held, old sample).
+    tuner_reads_estimate: bool,
     limits: OutputLimits,
 }
 
@@ -38,11 +41,17 @@ impl Fsmadrc {
             surfaces: gains.c.map(SlidingSurface::new),
             tuners,
             k_scale: [1.0; CHANNELS],
+            tuner_reads_estimate: false,
             limits,
         }
     }
 
     /// Adapts the observers to a sensor suite ([`crate::sensing`]).
+    ///
+    /// The tuner then reads the position error from the estimate: a 5 cm fix held for
+    /// 250 ms while the reference moves makes `r - y` a noisy sawtooth, and the tuner's
+    /// "large error, low gains" rule follows it (Task I tracking cost 0.181 reading `y`,
+    /// 0.165 reading `z1`; docs/results.md, "Sensing").
     ///
     /// The position bound uses the law's own gain on the position error, `k c / b0` with the
     /// tuner's `k` at rest (where it sits at the small errors the bound is about). Under the
@@ -58,6 +67,7 @@ impl Fsmadrc {
             surface.c *= a;
             *k_scale = a;
         }
+        self.tuner_reads_estimate = true;
     }
 
     /// Until the tuner has seen an error, the observers run at the bandwidth it gives on the
@@ -97,7 +107,12 @@ impl Controller for Fsmadrc {
         u_applied: &[f64; CHANNELS],
         u_target: &[f64; CHANNELS],
     ) {
-        let law = fsmadrc_law(&self.surfaces, &self.tuners, &self.k_scale);
+        let law = fsmadrc_law(
+            &self.surfaces,
+            &self.tuners,
+            &self.k_scale,
+            self.tuner_reads_estimate,
+        );
         self.observers
             .take_over(measurement, reference, u_applied, u_target, law);
     }
@@ -108,7 +123,12 @@ impl Controller for Fsmadrc {
         reference: &ReferenceSample,
         u_applied: &[f64; CHANNELS],
     ) -> Result<ControlOutput, NonFiniteInput> {
-        let law = fsmadrc_law(&self.surfaces, &self.tuners, &self.k_scale);
+        let law = fsmadrc_law(
+            &self.surfaces,
+            &self.tuners,
+            &self.k_scale,
+            self.tuner_reads_estimate,
+        );
         self.observers
             .step(&self.limits, measurement, reference, u_applied, law)
     }
@@ -203,15 +223,18 @@ fn sliding_loop_gains(
     std::array::from_fn(|i| (k[i] * surfaces[i].c, k[i] + surfaces[i].c))
 }
 
-/// FSMADRC's law for one channel: the tuner reads `e = r - y` and `e_dot = r' - z2` and
-/// chooses `k` (times `k_scale`), used at once, and `w_o`, used from the next correction on.
+/// FSMADRC's law for one channel: the tuner reads `e = r - y` (`r - z1` when
+/// `reads_estimate`) and `e_dot = r' - z2` and chooses `k` (times `k_scale`), used at once,
+/// and `w_o`, used from the next correction on.
 fn fsmadrc_law<'a>(
     surfaces: &'a [SlidingSurface; CHANNELS],
     tuners: &'a [FuzzyTuner; CHANNELS],
     k_scale: &'a [f64; CHANNELS],
+    reads_estimate: bool,
 ) -> impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput + 'a {
-    |i, leso, z, r, y| {
-        let gains = tuners[i].tune(r.pos - y, r.vel - z[1]);
+    move |i, leso, z, r, y| {
+        let position = if reads_estimate { z[0] } else { y };
+        let gains = tuners[i].tune(r.pos - position, r.vel - z[1]);
         let k = gains.k * k_scale[i];
         let u = surfaces[i].control(k, leso.b0(), z, r);
         leso.set_bandwidth(gains.w_o);

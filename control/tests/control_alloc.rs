@@ -86,6 +86,7 @@ fn ten_thousand_steps_of_every_controller_allocate_nothing() {
             latency_s: [0.0; CHANNELS],
         },
         policy: SensingPolicy::default(),
+        acceleration_cost: None,
     };
     for (kind, sensing) in ControllerKind::ALL
         .into_iter()

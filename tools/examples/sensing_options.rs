@@ -58,6 +58,13 @@ fn main() -> anyhow::Result<()> {
                 ..SensingPolicy::default()
             },
         ),
+        (
+            "kalman, budget, unfiltered compensation",
+            SensingPolicy {
+                compensation_bandwidth_rad_s: 0.0,
+                ..SensingPolicy::default()
+            },
+        ),
         ("kalman", SensingPolicy::default()),
     ];
     // Variations of the bound's two criteria, `ALPHA=0.02 KAPPA=0.5`.

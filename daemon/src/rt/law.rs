@@ -7,7 +7,7 @@ use ipc_types::{PlantState, CHANNELS};
 
 use auvms_control::config::{ControllerConfig, ControllerKind, InputGainMode};
 use auvms_control::reference::{Reference, ReferenceSample};
-use auvms_control::sensing::{Sensing, SensingPolicy, SensorInfo};
+use auvms_control::sensing::{acceleration_costs, Sensing, SensingPolicy, SensorInfo};
 use auvms_control::{AnyController, ControlOutput, Controller, Measurement, NonFiniteInput};
 use auvms_control::{HeldPayload, InputGainModel};
 use auvms_scenario::SensorSpec;
@@ -96,9 +96,24 @@ impl ControlLaw {
         scenario: &Scenario,
         policy: &SensingPolicy,
     ) -> Result<Self, ConfigError> {
+        let mut input_gain = input_gain_model(config, scenario)?;
+        let decoupled = config.b0_mode == InputGainMode::Decoupled;
+        let acceleration_cost = match &mut input_gain {
+            Some(model) if decoupled => {
+                // The heaviest the task gets: at the start and with each payload held.
+                let times = std::iter::once(0.0).chain(scenario.payload.iter().map(|p| p.attach_s));
+                let inertias: Vec<_> = times
+                    .filter_map(|t| model.coupling(&scenario.initial.q, t))
+                    .map(|coupling| coupling.m)
+                    .collect();
+                Some(acceleration_costs(&inertias, &scenario.actuator_limits))
+            }
+            _ => None,
+        };
         let sensing = scenario.sensors.as_ref().map(|spec| Sensing {
             info: sensor_info(spec, config.sample_period_s),
             policy: *policy,
+            acceleration_cost,
         });
         let build = |kind| {
             let config = ControllerConfig {
@@ -116,8 +131,8 @@ impl ControlLaw {
             laws: [build(a)?, build(b)?, build(c)?, build(d)?, build(e)?],
             active: index_of(config.kind),
             reference: Reference::new(scenario.reference.clone()),
-            input_gain: input_gain_model(config, scenario)?,
-            decoupled: config.b0_mode == InputGainMode::Decoupled,
+            input_gain,
+            decoupled,
             last_seq: None,
         })
     }
