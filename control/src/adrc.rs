@@ -75,6 +75,71 @@ pub(crate) struct ObserverBank {
     compensation_gain: [f64; CHANNELS],
     /// The disturbance estimate the laws compensate: `z3` low-passed by `compensation_gain`.
     compensation: [f64; CHANNELS],
+    /// How the laws receive position jumps ([`crate::sensing::SensingPolicy::jump_time_s`]).
+    jumps: JumpSmoothing,
+}
+
+/// The part of the position estimates' jumps the laws do not see yet, per channel
+/// ([`crate::sensing::SensingPolicy::jump_time_s`]): the laws read `z1 - offset` and
+/// `z2 - offset'`, and the offset decays by `decay` per period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct JumpSmoothing {
+    /// A correction's step of `z1` beyond this reaches the offset (m, rad; infinite: off).
+    threshold: [f64; CHANNELS],
+    /// At a start, the gap from the reference up to this reaches the offset (m, rad).
+    start_gap: [f64; CHANNELS],
+    decay_per_period: f64,
+    time_s: f64,
+    offset: [f64; CHANNELS],
+    /// The next step seats the offset on the reference's gap (after a reset).
+    seat_on_reference: bool,
+}
+
+impl JumpSmoothing {
+    fn off() -> Self {
+        Self {
+            threshold: [f64::INFINITY; CHANNELS],
+            start_gap: [0.0; CHANNELS],
+            decay_per_period: 0.0,
+            time_s: 0.0,
+            offset: [0.0; CHANNELS],
+            seat_on_reference: false,
+        }
+    }
+
+    fn is_on(&self) -> bool {
+        self.time_s > 0.0
+    }
+
+    /// Channel `i` after a step: `prior` the prediction a fresh sample corrected to `z`
+    /// (`None` when the sample was held), `periods` since the last step, `reference` the
+    /// channel's position now. Returns the estimate as the laws read it.
+    fn step(
+        &mut self,
+        i: usize,
+        prior: Option<f64>,
+        z: &[f64; 3],
+        periods: u32,
+        reference: Option<f64>,
+    ) -> [f64; 3] {
+        if !self.is_on() {
+            return *z;
+        }
+        let offset = &mut self.offset[i];
+        *offset *= self.decay_per_period.powi(periods.max(1) as i32);
+        if let Some(prior) = prior {
+            let jump = z[0] - prior;
+            let threshold = self.threshold[i];
+            *offset += jump - jump.clamp(-threshold, threshold);
+        }
+        if self.seat_on_reference {
+            if let Some(r) = reference {
+                let gap = self.start_gap[i];
+                *offset = (z[0] - r).clamp(-gap, gap);
+            }
+        }
+        [z[0] - *offset, z[1] + *offset / self.time_s, z[2]]
+    }
 }
 
 impl ObserverBank {
@@ -88,6 +153,7 @@ impl ObserverBank {
             next_b0: None,
             compensation_gain: [1.0; CHANNELS],
             compensation: [0.0; CHANNELS],
+            jumps: JumpSmoothing::off(),
         }
     }
 
@@ -153,6 +219,20 @@ impl ObserverBank {
                     b0[i],
                     limits[i],
                 )));
+            }
+            if policy.jump_time_s > 0.0 {
+                let h = self.leso[0].sample_period();
+                let mut jumps = JumpSmoothing::off();
+                jumps.time_s = policy.jump_time_s;
+                jumps.decay_per_period = (-h / policy.jump_time_s).exp();
+                for i in 0..CHANNELS {
+                    let (_, periods) = self.sample_interval(sensing, i);
+                    if let Some(steps) = self.leso[i].settled_sample_steps(periods) {
+                        jumps.threshold[i] = 3.0 * steps.std_of(&[1.0, 0.0, 0.0]);
+                    }
+                    jumps.start_gap[i] = 3.0 * sensing.info.position_var(i).sqrt();
+                }
+                self.jumps = jumps;
             }
             return;
         }
@@ -279,6 +359,8 @@ impl ObserverBank {
             leso.reset(measurement.q[i], u_prev[i]);
             self.compensation[i] = leso.state()[2];
         }
+        self.jumps.offset = [0.0; CHANNELS];
+        self.jumps.seat_on_reference = self.jumps.is_on();
     }
 
     /// Re-seats every observer on the measurement, keeping its disturbance estimate (see
@@ -324,6 +406,8 @@ impl ObserverBank {
             leso.take_over(y, y_dot, u_applied[i], z3);
             self.compensation[i] = z3;
         }
+        self.jumps.offset = [0.0; CHANNELS];
+        self.jumps.seat_on_reference = false;
     }
 
     /// The observers alone, as a measurement prefilter (PID and CFLC under a sensor suite):
@@ -332,33 +416,47 @@ impl ObserverBank {
     pub fn observe(
         &mut self,
         measurement: &Measurement,
+        reference: &ReferenceSample,
         u_applied: &[f64; CHANNELS],
     ) -> ([f64; CHANNELS], [f64; CHANNELS]) {
         let mut z1 = [0.0; CHANNELS];
         let mut z2 = [0.0; CHANNELS];
         for i in 0..CHANNELS {
-            let z = self.channel_update(i, measurement, u_applied[i]);
-            z1[i] = z[0];
-            z2[i] = z[1];
+            let (_, seen) =
+                self.channel_update(i, measurement, u_applied[i], Some(reference.pos[i]));
+            z1[i] = seen[0];
+            z2[i] = seen[1];
         }
+        self.jumps.seat_on_reference = false;
         (z1, z2)
     }
 
     /// Channel `i`'s observer on this tick: corrected when `q_i` is fresh (and with the rate
-    /// sensor when rate aided), predicted otherwise.
-    fn channel_update(&mut self, i: usize, measurement: &Measurement, u_applied: f64) -> [f64; 3] {
+    /// sensor when rate aided), predicted otherwise. Returns the estimate and the estimate as
+    /// the laws read it (the position jumps not yet passed on taken out, [`JumpSmoothing`]);
+    /// `reference` is the channel's reference position, for the start's offset.
+    fn channel_update(
+        &mut self,
+        i: usize,
+        measurement: &Measurement,
+        u_applied: f64,
+        reference: Option<f64>,
+    ) -> ([f64; 3], [f64; 3]) {
         let periods = measurement.periods;
         let leso = &mut self.leso[i];
-        if measurement.is_fresh(i) {
+        let (z, prior) = if measurement.is_fresh(i) {
+            let prior = leso.predicted(u_applied, periods)[0];
             let interval = leso.uncorrected_periods().saturating_add(periods.max(1));
             leso.update(measurement.q[i], u_applied, periods);
             if self.rate_aided && measurement.rates_measured {
                 leso.correct_rate(measurement.qd[i], self.rate_bandwidth[i], interval);
             }
-            leso.state()
+            (leso.state(), Some(prior))
         } else {
-            leso.predict(u_applied, periods)
-        }
+            (leso.predict(u_applied, periods), None)
+        };
+        let seen = self.jumps.step(i, prior, &z, periods, reference);
+        (z, seen)
     }
 
     pub fn set_bandwidths(&mut self, w_o: &[f64; CHANNELS]) {
@@ -391,10 +489,10 @@ impl ObserverBank {
         let mut law_u = [0.0; CHANNELS];
         for (i, &u) in observed.iter().enumerate() {
             let y = measurement.q[i];
-            let z = next.channel_update(i, measurement, u);
+            let (z, seen) = next.channel_update(i, measurement, u, Some(reference.pos[i]));
             let compensation = &mut next.compensation[i];
             *compensation += next.compensation_gain[i] * (z[2] - *compensation);
-            let z_law = [z[0], z[1], *compensation];
+            let z_law = [seen[0], seen[1], *compensation];
             let leso = &mut next.leso[i];
             if let Some(b0) = &next_b0 {
                 leso.set_b0(b0[i]);
@@ -420,9 +518,65 @@ impl ObserverBank {
         check_result("observer estimate z3", &d.z3)?;
         check_result("control output", &out.u)?;
         next.coupling = coupling;
+        next.jumps.seat_on_reference = false;
         next.next_coupling = None;
         next.next_b0 = None;
         *self = next;
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn smoothing() -> JumpSmoothing {
+        let mut jumps = JumpSmoothing::off();
+        jumps.time_s = 1.0;
+        jumps.decay_per_period = (-1e-3_f64).exp();
+        jumps.threshold = [0.01; CHANNELS];
+        jumps.start_gap = [0.15; CHANNELS];
+        jumps
+    }
+
+    #[test]
+    fn a_jump_the_noise_does_not_explain_reaches_the_laws_over_its_time_constant() {
+        let mut jumps = smoothing();
+        // A step within the threshold passes at once.
+        let seen = jumps.step(0, Some(0.0), &[0.005, 0.0, 0.0], 1, None);
+        assert_eq!(seen, [0.005, 0.0, 0.0]);
+        // A 0.2 m correction: 0.01 passes, the rest is taken out and comes back with its rate.
+        let seen = jumps.step(0, Some(0.0), &[0.2, 0.0, 0.0], 1, None);
+        assert!((seen[0] - 0.01).abs() < 1e-12, "{seen:?}");
+        assert!((seen[1] - 0.19).abs() < 1e-12, "{seen:?}");
+        // One time constant later, held samples only: exp(-1) of the offset is left.
+        let mut seen = seen;
+        for _ in 0..1000 {
+            seen = jumps.step(0, None, &[0.2, 0.0, 0.0], 1, None);
+        }
+        let left = 0.2 - seen[0];
+        assert!((left / 0.19 - (-1.0_f64).exp()).abs() < 1e-9, "{left}");
+        // Other channels never saw it.
+        assert_eq!(
+            jumps.step(1, None, &[0.3, 0.1, 0.0], 1, None),
+            [0.3, 0.1, 0.0]
+        );
+    }
+
+    #[test]
+    fn a_start_off_the_reference_is_taken_in_up_to_the_samples_noise() {
+        let mut jumps = smoothing();
+        jumps.seat_on_reference = true;
+        let near = jumps.step(0, None, &[1.1, 0.0, 0.0], 1, Some(1.0));
+        assert!((near[0] - 1.0).abs() < 1e-12, "{near:?}");
+        let far = jumps.step(1, None, &[2.0, 0.0, 0.0], 1, Some(1.0));
+        assert!((far[0] - (2.0 - 0.15)).abs() < 1e-12, "{far:?}");
+        // Off, the estimate passes as it is.
+        let mut off = JumpSmoothing::off();
+        off.seat_on_reference = true;
+        assert_eq!(
+            off.step(0, Some(0.0), &[2.0, 1.0, 3.0], 1, Some(1.0)),
+            [2.0, 1.0, 3.0]
+        );
     }
 }

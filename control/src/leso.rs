@@ -323,7 +323,7 @@ impl Leso {
     }
 
     /// `Phi z + Gamma u`: the double integrator driven by `z3 + b0 u`, held over `periods`.
-    fn predicted(&self, u_applied: f64, periods: u32) -> [f64; 3] {
+    pub fn predicted(&self, u_applied: f64, periods: u32) -> [f64; 3] {
         let h = self.h * f64::from(periods.max(1));
         let [z1, z2, z3] = self.z;
         let acc = z3 + self.b0 * u_applied;

@@ -157,7 +157,7 @@ impl Controller for Pid {
         let mut integral = self.integral;
         let mut rate = self.rate;
         let mut filter = self.filter;
-        let (q, observed_rate) = filter.step(measurement, u_applied, elapsed_s);
+        let (q, observed_rate) = filter.step(measurement, reference, u_applied, elapsed_s);
         let mut u = [0.0; CHANNELS];
         let mut rates = [0.0; CHANNELS];
         for i in 0..CHANNELS {

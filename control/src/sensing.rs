@@ -15,6 +15,9 @@
 //! * the ADRC laws cancel the disturbance estimate through a low-pass
 //!   ([`SensingPolicy::compensation_bandwidth_rad_s`]): its steps at every sample are noise;
 //! * FSMADRC's tuner reads the position error from the estimate, not the measured sample;
+//! * a position estimate's jump the noise does not explain (the first fix after an outage, a
+//!   start off the reference within the noise) reaches the laws over
+//!   [`SensingPolicy::jump_time_s`];
 //! * every law lowers its closed-loop bandwidth per channel until the command steps the
 //!   samples cause fit one command-variation budget ([`law_bandwidth_scale`],
 //!   [`SensingPolicy::command_variation_budget_per_s`]), counting for decoupled laws what an
@@ -103,6 +106,13 @@ pub struct SensingPolicy {
     /// motion) change over tenths of seconds. Chosen on the shipped suites
     /// (docs/results.md, "Sensing").
     pub compensation_bandwidth_rad_s: f64,
+    /// A position estimate's jump the sensors' noise does not explain (the first fix after an
+    /// outage, beyond three standard deviations of the settled filter's step; at the start,
+    /// the gap from the reference up to three standard deviations of a sample) reaches the
+    /// laws over this time constant (s) instead of at once: the laws read the estimate minus
+    /// an offset that decays to zero. 0 turns it off. Chosen on the shipped suites
+    /// (docs/results.md, "Sensing").
+    pub jump_time_s: f64,
 }
 
 impl Default for SensingPolicy {
@@ -118,6 +128,7 @@ impl Default for SensingPolicy {
             disturbance_time_s: 300.0,
             command_variation_budget_per_s: 1.0,
             compensation_bandwidth_rad_s: 30.0,
+            jump_time_s: 1.0,
         }
     }
 }
@@ -542,12 +553,13 @@ impl MeasurementFilter {
     pub fn step(
         &mut self,
         measurement: &Measurement,
+        reference: &crate::reference::ReferenceSample,
         u_applied: &[f64; CHANNELS],
         elapsed_s: f64,
     ) -> ([f64; CHANNELS], Option<[f64; CHANNELS]>) {
         match &mut self.observer {
             Some(bank) => {
-                let (z1, z2) = bank.observe(measurement, u_applied);
+                let (z1, z2) = bank.observe(measurement, reference, u_applied);
                 (z1, Some(z2))
             }
             None => (self.prefilter.step(measurement, elapsed_s), None),

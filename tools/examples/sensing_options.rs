@@ -65,6 +65,13 @@ fn main() -> anyhow::Result<()> {
                 ..SensingPolicy::default()
             },
         ),
+        (
+            "kalman, budget, no jump smoothing",
+            SensingPolicy {
+                jump_time_s: 0.0,
+                ..SensingPolicy::default()
+            },
+        ),
         ("kalman", SensingPolicy::default()),
     ];
     // Variations of the bound's two criteria, `ALPHA=0.02 KAPPA=0.5`.
