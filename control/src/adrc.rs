@@ -113,14 +113,14 @@ impl JumpSmoothing {
 
     /// Channel `i` after a step: `prior` the prediction a fresh sample corrected to `z`
     /// (`None` when the sample was held), `periods` since the last step, `reference` the
-    /// channel's position now. Returns the estimate as the laws read it.
+    /// channel's reference position now. Returns the estimate as the laws read it.
     fn step(
         &mut self,
         i: usize,
         prior: Option<f64>,
         z: &[f64; 3],
         periods: u32,
-        reference: Option<f64>,
+        reference: f64,
     ) -> [f64; 3] {
         if !self.is_on() {
             return *z;
@@ -133,10 +133,8 @@ impl JumpSmoothing {
             *offset += jump - jump.clamp(-threshold, threshold);
         }
         if self.seat_on_reference {
-            if let Some(r) = reference {
-                let gap = self.start_gap[i];
-                *offset = (z[0] - r).clamp(-gap, gap);
-            }
+            let gap = self.start_gap[i];
+            *offset = (z[0] - reference).clamp(-gap, gap);
         }
         [z[0] - *offset, z[1] + *offset / self.time_s, z[2]]
     }
@@ -422,8 +420,7 @@ impl ObserverBank {
         let mut z1 = [0.0; CHANNELS];
         let mut z2 = [0.0; CHANNELS];
         for i in 0..CHANNELS {
-            let (_, seen) =
-                self.channel_update(i, measurement, u_applied[i], Some(reference.pos[i]));
+            let (_, seen) = self.channel_update(i, measurement, u_applied[i], reference.pos[i]);
             z1[i] = seen[0];
             z2[i] = seen[1];
         }
@@ -440,7 +437,7 @@ impl ObserverBank {
         i: usize,
         measurement: &Measurement,
         u_applied: f64,
-        reference: Option<f64>,
+        reference: f64,
     ) -> ([f64; 3], [f64; 3]) {
         let periods = measurement.periods;
         let leso = &mut self.leso[i];
@@ -489,9 +486,14 @@ impl ObserverBank {
         let mut law_u = [0.0; CHANNELS];
         for (i, &u) in observed.iter().enumerate() {
             let y = measurement.q[i];
-            let (z, seen) = next.channel_update(i, measurement, u, Some(reference.pos[i]));
-            let compensation = &mut next.compensation[i];
-            *compensation += next.compensation_gain[i] * (z[2] - *compensation);
+            let (z, seen) = next.channel_update(i, measurement, u, reference.pos[i]);
+            let (compensation, gain) = (&mut next.compensation[i], next.compensation_gain[i]);
+            // Unfiltered (perfect sensing) the law gets `z3` itself, bit for bit.
+            *compensation = if gain < 1.0 {
+                *compensation + gain * (z[2] - *compensation)
+            } else {
+                z[2]
+            };
             let z_law = [seen[0], seen[1], *compensation];
             let leso = &mut next.leso[i];
             if let Some(b0) = &next_b0 {
@@ -543,22 +545,22 @@ mod tests {
     fn a_jump_the_noise_does_not_explain_reaches_the_laws_over_its_time_constant() {
         let mut jumps = smoothing();
         // A step within the threshold passes at once.
-        let seen = jumps.step(0, Some(0.0), &[0.005, 0.0, 0.0], 1, None);
+        let seen = jumps.step(0, Some(0.0), &[0.005, 0.0, 0.0], 1, 0.0);
         assert_eq!(seen, [0.005, 0.0, 0.0]);
         // A 0.2 m correction: 0.01 passes, the rest is taken out and comes back with its rate.
-        let seen = jumps.step(0, Some(0.0), &[0.2, 0.0, 0.0], 1, None);
+        let seen = jumps.step(0, Some(0.0), &[0.2, 0.0, 0.0], 1, 0.0);
         assert!((seen[0] - 0.01).abs() < 1e-12, "{seen:?}");
         assert!((seen[1] - 0.19).abs() < 1e-12, "{seen:?}");
         // One time constant later, held samples only: exp(-1) of the offset is left.
         let mut seen = seen;
         for _ in 0..1000 {
-            seen = jumps.step(0, None, &[0.2, 0.0, 0.0], 1, None);
+            seen = jumps.step(0, None, &[0.2, 0.0, 0.0], 1, 0.0);
         }
         let left = 0.2 - seen[0];
         assert!((left / 0.19 - (-1.0_f64).exp()).abs() < 1e-9, "{left}");
         // Other channels never saw it.
         assert_eq!(
-            jumps.step(1, None, &[0.3, 0.1, 0.0], 1, None),
+            jumps.step(1, None, &[0.3, 0.1, 0.0], 1, 0.0),
             [0.3, 0.1, 0.0]
         );
     }
@@ -567,15 +569,15 @@ mod tests {
     fn a_start_off_the_reference_is_taken_in_up_to_the_samples_noise() {
         let mut jumps = smoothing();
         jumps.seat_on_reference = true;
-        let near = jumps.step(0, None, &[1.1, 0.0, 0.0], 1, Some(1.0));
+        let near = jumps.step(0, None, &[1.1, 0.0, 0.0], 1, 1.0);
         assert!((near[0] - 1.0).abs() < 1e-12, "{near:?}");
-        let far = jumps.step(1, None, &[2.0, 0.0, 0.0], 1, Some(1.0));
+        let far = jumps.step(1, None, &[2.0, 0.0, 0.0], 1, 1.0);
         assert!((far[0] - (2.0 - 0.15)).abs() < 1e-12, "{far:?}");
         // Off, the estimate passes as it is.
         let mut off = JumpSmoothing::off();
         off.seat_on_reference = true;
         assert_eq!(
-            off.step(0, Some(0.0), &[2.0, 1.0, 3.0], 1, Some(1.0)),
+            off.step(0, Some(0.0), &[2.0, 1.0, 3.0], 1, 1.0),
             [2.0, 1.0, 3.0]
         );
     }

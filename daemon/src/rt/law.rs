@@ -96,10 +96,12 @@ impl ControlLaw {
         scenario: &Scenario,
         policy: &SensingPolicy,
     ) -> Result<Self, ConfigError> {
-        let mut input_gain = input_gain_model(config, scenario)?;
+        let input_gain = input_gain_model(config, scenario)?;
         let decoupled = config.b0_mode == InputGainMode::Decoupled;
-        let acceleration_cost = match &mut input_gain {
+        let acceleration_cost = match &input_gain {
             Some(model) if decoupled => {
+                // A copy: the law's own model keeps no coupling from these probes.
+                let mut model = model.clone();
                 // The heaviest the task gets: at the start and with each payload held.
                 let times = std::iter::once(0.0).chain(scenario.payload.iter().map(|p| p.attach_s));
                 let inertias: Vec<_> = times
