@@ -79,6 +79,14 @@ pub(crate) struct ObserverBank {
     jumps: JumpSmoothing,
 }
 
+/// The state an [`ObserverBank`] step changes ([`ObserverBank::save`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SavedObservers {
+    leso: [Leso; CHANNELS],
+    compensation: [f64; CHANNELS],
+    jumps: JumpSmoothing,
+}
+
 /// The part of the position estimates' jumps the laws do not see yet, per channel
 /// ([`crate::sensing::SensingPolicy::jump_time_s`]): the laws read `z1 - offset` and
 /// `z2 - offset'`, and the offset decays by `decay` per period.
@@ -410,7 +418,8 @@ impl ObserverBank {
 
     /// The observers alone, as a measurement prefilter (PID and CFLC under a sensor suite):
     /// corrects on fresh samples, predicts through held ones, and returns `[z1, z2]` per
-    /// channel. The caller commits the bank only if the estimates are finite.
+    /// channel. A caller that refuses non-finite estimates puts back what
+    /// [`ObserverBank::save`] kept before.
     pub fn observe(
         &mut self,
         measurement: &Measurement,
@@ -473,21 +482,61 @@ impl ObserverBank {
         measurement: &Measurement,
         reference: &ReferenceSample,
         u_applied: &[f64; CHANNELS],
-        mut law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
+        law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
     ) -> Result<ControlOutput, NonFiniteInput> {
         check_inputs(measurement, reference, u_applied)?;
         // The last period's input as the observers model it, through the coupling it was
         // commanded under; the law then works with the coupling at this configuration.
         let observed = self.observed_input(u_applied);
-        let coupling = self.next_coupling.or(self.coupling);
-        let next_b0 = self.next_b0;
-        let mut next = *self;
+        let saved = self.save();
+        let result = self.update(limits, measurement, reference, &observed, law);
+        match result {
+            Ok(_) => {
+                if let Some(coupling) = self.next_coupling.take() {
+                    self.coupling = Some(coupling);
+                }
+                self.next_b0 = None;
+                self.jumps.seat_on_reference = false;
+            }
+            Err(_) => self.restore(&saved),
+        }
+        result
+    }
+
+    /// What a step or an observation changes, to put back when its result is refused.
+    /// Copying only this (about half the bank; the couplings stay out) instead of the whole
+    /// bank twice per tick took FSMADRC's step from about 3 us to under 1 us.
+    pub(crate) fn save(&self) -> SavedObservers {
+        SavedObservers {
+            leso: self.leso,
+            compensation: self.compensation,
+            jumps: self.jumps,
+        }
+    }
+
+    /// Puts back what [`ObserverBank::save`] kept.
+    pub(crate) fn restore(&mut self, saved: &SavedObservers) {
+        self.leso = saved.leso;
+        self.compensation = saved.compensation;
+        self.jumps = saved.jumps;
+    }
+
+    /// [`ObserverBank::step`] after its input checks, in place: every channel's observer and
+    /// law, then the command through the coming step's coupling, checked.
+    fn update(
+        &mut self,
+        limits: &OutputLimits,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+        observed: &[f64; CHANNELS],
+        mut law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
+    ) -> Result<ControlOutput, NonFiniteInput> {
         let mut out = ControlOutput::default();
         let mut law_u = [0.0; CHANNELS];
         for (i, &u) in observed.iter().enumerate() {
             let y = measurement.q[i];
-            let (z, seen) = next.channel_update(i, measurement, u, reference.pos[i]);
-            let (compensation, gain) = (&mut next.compensation[i], next.compensation_gain[i]);
+            let (z, seen) = self.channel_update(i, measurement, u, reference.pos[i]);
+            let (compensation, gain) = (&mut self.compensation[i], self.compensation_gain[i]);
             // Unfiltered (perfect sensing) the law gets `z3` itself, bit for bit.
             *compensation = if gain < 1.0 {
                 *compensation + gain * (z[2] - *compensation)
@@ -495,8 +544,8 @@ impl ObserverBank {
                 z[2]
             };
             let z_law = [seen[0], seen[1], *compensation];
-            let leso = &mut next.leso[i];
-            if let Some(b0) = &next_b0 {
+            let leso = &mut self.leso[i];
+            if let Some(b0) = &self.next_b0 {
                 leso.set_b0(b0[i]);
             }
             let law_output = law(i, leso, &z_law, &channel_reference(reference, i), y);
@@ -507,7 +556,7 @@ impl ObserverBank {
             d.w_o[i] = leso.bandwidth();
         }
         // Decoupled, the laws asked for accelerations: `u = M a`.
-        let force = match &coupling {
+        let force = match self.next_coupling.as_ref().or(self.coupling.as_ref()) {
             Some(coupling) => coupling.force(&law_u),
             None => law_u,
         };
@@ -519,11 +568,6 @@ impl ObserverBank {
         check_result("observer estimate z2", &d.z2)?;
         check_result("observer estimate z3", &d.z3)?;
         check_result("control output", &out.u)?;
-        next.coupling = coupling;
-        next.jumps.seat_on_reference = false;
-        next.next_coupling = None;
-        next.next_b0 = None;
-        *self = next;
         Ok(out)
     }
 }
@@ -531,6 +575,60 @@ impl ObserverBank {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_step_refused_for_its_result_leaves_the_bank_as_it_was() {
+        let limits = OutputLimits::new([100.0; CHANNELS]).unwrap();
+        let mut bank = ObserverBank::new(&[300.0; CHANNELS], &[0.5; CHANNELS], 1e-3);
+        let mut q = [0.0; CHANNELS];
+        bank.reset(&Measurement::next(q, [0.0; CHANNELS]), &[0.0; CHANNELS]);
+        let reference = ReferenceSample::default();
+        let steady = |_: usize, _: &mut Leso, z: &[f64; 3], _: &ChannelSample, _: f64| LawOutput {
+            u: -z[0],
+            k: 1.0,
+        };
+        for k in 1..20 {
+            q[4] = 1e-3 * k as f64;
+            bank.step(
+                &limits,
+                &Measurement::next(q, [0.0; CHANNELS]),
+                &reference,
+                &[1.0; CHANNELS],
+                steady,
+            )
+            .expect("finite");
+        }
+        let before = bank;
+        // The law retunes every observer and then gives a non-finite force on channel 6.
+        let failing = |i: usize, leso: &mut Leso, _: &[f64; 3], _: &ChannelSample, _: f64| {
+            leso.set_bandwidth(50.0);
+            LawOutput {
+                u: if i == 6 { f64::NAN } else { 0.0 },
+                k: 1.0,
+            }
+        };
+        q[4] = 0.05;
+        let refused = bank.step(
+            &limits,
+            &Measurement::next(q, [0.0; CHANNELS]),
+            &reference,
+            &[1.0; CHANNELS],
+            failing,
+        );
+        assert!(refused.is_err());
+        assert_eq!(bank, before);
+        // And it steps on from there as if the refused step had not happened.
+        let mut twin = before;
+        let next = Measurement::next(q, [0.0; CHANNELS]);
+        let a = bank
+            .step(&limits, &next, &reference, &[1.0; CHANNELS], steady)
+            .unwrap();
+        let b = twin
+            .step(&limits, &next, &reference, &[1.0; CHANNELS], steady)
+            .unwrap();
+        assert_eq!(a.u, b.u);
+        assert_eq!(bank, twin);
+    }
 
     fn smoothing() -> JumpSmoothing {
         let mut jumps = JumpSmoothing::off();

@@ -189,8 +189,10 @@ impl Controller for Cflc {
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         let mut rate = self.rate;
-        let mut filter = self.filter;
-        let (q, observed_rate) = filter.step(measurement, reference, u_applied, elapsed_s);
+        let saved = self.filter.save();
+        let (q, observed_rate) = self
+            .filter
+            .step(measurement, reference, u_applied, elapsed_s);
         let mut rates = [0.0; CHANNELS];
         let mut u = [0.0; CHANNELS];
         for i in 0..CHANNELS {
@@ -207,11 +209,14 @@ impl Controller for Cflc {
             let surface = fuzzy_surface(e / g.e_max[i], e_dot / g.e_dot_max[i]);
             u[i] = self.limits.clamp(i, self.bias[i] + g.k_c[i] * surface);
         }
-        check_result("control output", &u)?;
-        check_result("CFLC rate estimate", &rates)?;
-        check_result("CFLC prefiltered position", &q)?;
+        let checked = check_result("control output", &u)
+            .and(check_result("CFLC rate estimate", &rates))
+            .and(check_result("CFLC prefiltered position", &q));
+        if let Err(refused) = checked {
+            self.filter.restore(&saved);
+            return Err(refused);
+        }
         self.rate = rate;
-        self.filter = filter;
         Ok(ControlOutput {
             u,
             diagnostics: Default::default(),

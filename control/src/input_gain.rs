@@ -89,7 +89,7 @@ impl InputGainModel {
     /// The nominal `M(q)` and its inverse at the measured `q` with the payload held at
     /// `time_s` (`b0_mode = "decoupled"`). A configuration whose mass matrix cannot be
     /// factored keeps the last coupling; `None` only if there never was one.
-    pub fn coupling(&mut self, q: &[f64; DOF], time_s: f64) -> Option<InputCoupling> {
+    pub fn coupling(&mut self, q: &[f64; DOF], time_s: f64) -> Option<&InputCoupling> {
         let m = self.model.mass_matrix(q, self.held(time_s));
         if let Some(factor) = MassFactor::new(&m) {
             let coupling = InputCoupling {
@@ -100,7 +100,7 @@ impl InputGainModel {
                 self.last_coupling = Some(coupling);
             }
         }
-        self.last_coupling
+        self.last_coupling.as_ref()
     }
 }
 
@@ -156,7 +156,7 @@ mod tests {
     #[test]
     fn the_coupling_inverts_the_mass_matrix() {
         let mut gains = with_payload();
-        let coupling = gains.coupling(&Q0, 6.0).expect("a finite configuration");
+        let coupling = *gains.coupling(&Q0, 6.0).expect("a finite configuration");
         let u = [10.0, -5.0, 3.0, 1.0, -2.0, 0.5, 4.0, -3.0, 1.0];
         let back = coupling.force(&coupling.acceleration(&u));
         for i in 0..CHANNELS {

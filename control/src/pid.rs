@@ -156,8 +156,10 @@ impl Controller for Pid {
         let g = &self.gains;
         let mut integral = self.integral;
         let mut rate = self.rate;
-        let mut filter = self.filter;
-        let (q, observed_rate) = filter.step(measurement, reference, u_applied, elapsed_s);
+        let saved = self.filter.save();
+        let (q, observed_rate) = self
+            .filter
+            .step(measurement, reference, u_applied, elapsed_s);
         let mut u = [0.0; CHANNELS];
         let mut rates = [0.0; CHANNELS];
         for i in 0..CHANNELS {
@@ -176,13 +178,16 @@ impl Controller for Pid {
                 self.clamped_integral(i, integral[i] + g.ki[i] * elapsed_s * e, integral[i], pd);
             u[i] = self.limits.clamp(i, pd + integral[i]);
         }
-        check_result("control output", &u)?;
-        check_result("PID integral", &integral)?;
-        check_result("PID rate estimate", &rates)?;
-        check_result("PID prefiltered position", &q)?;
+        let checked = check_result("control output", &u)
+            .and(check_result("PID integral", &integral))
+            .and(check_result("PID rate estimate", &rates))
+            .and(check_result("PID prefiltered position", &q));
+        if let Err(refused) = checked {
+            self.filter.restore(&saved);
+            return Err(refused);
+        }
         self.integral = integral;
         self.rate = rate;
-        self.filter = filter;
         Ok(ControlOutput {
             u,
             diagnostics: Default::default(),

@@ -29,7 +29,7 @@
 //! docs/results.md ("Sensing") compares these options; [`SensingPolicy::default`] is the one
 //! that measured best on the shipped suites.
 
-use crate::adrc::ObserverBank;
+use crate::adrc::{ObserverBank, SavedObservers};
 use crate::{Measurement, OutputLimits, CHANNELS};
 
 /// The sensors as the controller sees them, per channel.
@@ -469,6 +469,13 @@ impl PositionPrefilter {
     }
 }
 
+/// The state of a [`MeasurementFilter`] before a step ([`MeasurementFilter::save`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SavedFilter {
+    prefilter: PositionPrefilter,
+    observer: Option<SavedObservers>,
+}
+
 /// What PID and CFLC read the position (and, from an observer, the rate) through under a
 /// sensor suite: an observer bank ([`SensingPolicy::observer_prefilter`]) or the
 /// complementary [`PositionPrefilter`]; without a suite the measured `q` as it comes. One
@@ -545,6 +552,24 @@ impl MeasurementFilter {
         self.prefilter.reset(&measurement.q);
         if let Some(bank) = &mut self.observer {
             bank.resume(measurement, u_applied);
+        }
+    }
+
+    /// What [`MeasurementFilter::step`] changes, to put back with
+    /// [`MeasurementFilter::restore`] when the law refuses the step (the law's state is
+    /// unchanged then). Cheaper than stepping a copy of the filter and committing it.
+    pub fn save(&self) -> SavedFilter {
+        SavedFilter {
+            prefilter: self.prefilter,
+            observer: self.observer.as_ref().map(ObserverBank::save),
+        }
+    }
+
+    /// Puts back what [`MeasurementFilter::save`] kept.
+    pub fn restore(&mut self, saved: &SavedFilter) {
+        self.prefilter = saved.prefilter;
+        if let (Some(bank), Some(state)) = (&mut self.observer, &saved.observer) {
+            bank.restore(state);
         }
     }
 

@@ -106,11 +106,36 @@ impl AuvmsModel {
 
     /// `M(q)` in q-coordinates, `T^-T M_zeta T^-1`: the paper's `M(q)` of eq. (1), whose
     /// inverse's diagonal gives the input gains `b_i = (M^-1)_ii` (eq. 23-24).
+    ///
+    /// `T^-1 = diag(R^T, T_Theta^-1, 1)` is block diagonal, so the congruence is worked per
+    /// 3x3 block, `D_a^T M_ab D_b`, skipping the zero blocks and the identity: the same sums
+    /// in the same order as the dense 9x9 products (bit for bit, tested), at a fifth of the
+    /// multiplications. The controller evaluates it every tick (`b0_mode = "decoupled"`).
     pub fn mass_matrix(&self, q: &[f64; DOF], payload: Option<&PayloadModel>) -> Matrix9 {
         let frames = self.frames(q);
         let m = self.mass_matrix_quasi(&frames.placements, payload);
-        let t_inv = q_to_quasi(&frames);
-        t_inv.transpose() * m * t_inv
+        let d = [
+            Some(frames.body_to_ned.transpose()),
+            Some(frames.attitude.rate_transform_inverse()),
+            None,
+        ];
+        let mut out = Matrix9::zeros();
+        for (a, d_a) in d.iter().enumerate() {
+            for (b, d_b) in d.iter().enumerate() {
+                let block = m.fixed_view::<3, 3>(3 * a, 3 * b).into_owned();
+                let left = match d_a {
+                    Some(d_a) => d_a.transpose() * block,
+                    None => block,
+                };
+                let congruent = match d_b {
+                    Some(d_b) => left * d_b,
+                    None => left,
+                };
+                out.fixed_view_mut::<3, 3>(3 * a, 3 * b)
+                    .copy_from(&congruent);
+            }
+        }
+        out
     }
 
     /// The input gains `(M(q)^-1)_ii` of every channel at `q` with `payload` held: how much
@@ -277,6 +302,36 @@ mod tests {
                 "channel {i}: {gain} against {}",
                 inverse[(i, i)]
             );
+        }
+    }
+
+    #[test]
+    fn the_block_congruence_equals_the_dense_products_bit_for_bit() {
+        let model = AuvmsModel::new(&crate::default_model());
+        let payload = model.payload(3.25, 2700.0);
+        // A deterministic spread of configurations, attitudes up to +-1.2 rad.
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for k in 0..2000 {
+            let q: [f64; DOF] = std::array::from_fn(|i| match i {
+                0..=2 => 5.0 * next(),
+                3..=5 => 1.2 * next(),
+                _ => 3.0 * next(),
+            });
+            let held = (k % 2 == 0).then_some(&payload);
+            let frames = model.frames(&q);
+            let t_inv = q_to_quasi(&frames);
+            let dense =
+                t_inv.transpose() * model.mass_matrix_quasi(&frames.placements, held) * t_inv;
+            let blocks = model.mass_matrix(&q, held);
+            for (x, y) in dense.iter().zip(blocks.iter()) {
+                assert!(x == y, "{q:?}: {x} against {y}");
+            }
         }
     }
 

@@ -266,28 +266,6 @@ pub enum SweepCommand {
     },
 }
 
-/// One sweep sample's scenario (its seed, payload masses and, if it has one, sensor suite)
-/// and config (b0); the plant's model is `sample.model` applied to the nominal one.
-fn perturbed(
-    scenario: &Scenario,
-    config: &auvms_control::config::ControllerConfig,
-    sample: &sweep::Sample,
-) -> (Scenario, auvms_control::config::ControllerConfig) {
-    let mut scenario = scenario.clone();
-    scenario.seed = sample.seed;
-    for p in &mut scenario.payload {
-        p.mass_kg *= sample.payload_mass_factor;
-    }
-    if let Some(spec) = &scenario.sensors {
-        scenario.sensors = Some(sample.sensors.apply(spec));
-    }
-    let mut config = config.clone();
-    for (b, f) in config.b0.iter_mut().zip(sample.b0_factor) {
-        *b *= f;
-    }
-    (scenario, config)
-}
-
 /// `auvms sweep`.
 pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
     if let Some(SweepCommand::Merge { dirs, json }) = &args.merge {
@@ -307,8 +285,6 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
     }
     let scenario = scenario(&args.task)?;
     let model = model(&args.model)?;
-    let end_effector = EndEffector::new(&model);
-    let fk = |q: &[f64; ipc_types::CHANNELS]| end_effector.position_ned_m(q);
     let samples = sweep::samples(args.seeds, scenario.seed);
     let owned: Vec<(usize, &sweep::Sample)> = samples
         .iter()
@@ -326,21 +302,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
         // The controller's config, b0 included, comes from the nominal model.
         let config = configs::for_entry(&entry, &model, &scenario)?;
         digest_parts.push(toml::to_string(&config)?);
-        let results: Vec<(usize, Option<metrics::Metrics>)> = owned
-            .par_iter()
-            .map(|&(j, sample)| {
-                let (scenario, config) = perturbed(&scenario, &config, sample);
-                let plant_model = sample.model.apply(&model);
-                // A run the controller had to put in SAFE diverged (its states were refused).
-                let metrics = inprocess::run(&plant_model, &scenario, &config)
-                    .ok()
-                    .filter(|trace| !trace.went_safe())
-                    .map(|trace| {
-                        metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload)
-                    });
-                (j, metrics)
-            })
-            .collect();
+        let results = sweep::run_draws(&model, &scenario, &config, &owned);
         per_controller.push((entry.label(), results));
     }
     let wall_s = started.elapsed().as_secs_f64();

@@ -21,11 +21,16 @@
 //! the drawn suite, as it reads a scenario's: the draws are a family of suites, not a sensor
 //! that differs from its datasheet.
 
+use auvms_control::config::ControllerConfig;
+use auvms_scenario::Scenario;
 use ipc_types::CHANNELS;
 use plant_sim::params::ModelParams;
+use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::metrics::{Metrics, PhaseName};
+use crate::kinematics::EndEffector;
+use crate::metrics::{self, Metrics, PhaseName};
+use crate::run::inprocess;
 
 /// Relative payload-mass range: the mass is scaled by a factor in `[1 - M, 1 + M]`.
 pub const PAYLOAD_MASS_SPREAD: f64 = 0.5;
@@ -43,6 +48,56 @@ pub const SENSOR_SPREAD: f64 = 2.0;
 
 /// The first ten primes: one Halton base per sampled dimension (payload mass, nine b0s).
 const PRIMES: [u64; 10] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29];
+
+/// One sweep sample's scenario (its seed, payload masses and, if it has one, sensor suite)
+/// and config (b0); the plant's model is `sample.model` applied to the nominal one.
+pub fn perturbed(
+    scenario: &Scenario,
+    config: &ControllerConfig,
+    sample: &Sample,
+) -> (Scenario, ControllerConfig) {
+    let mut scenario = scenario.clone();
+    scenario.seed = sample.seed;
+    for p in &mut scenario.payload {
+        p.mass_kg *= sample.payload_mass_factor;
+    }
+    if let Some(spec) = &scenario.sensors {
+        scenario.sensors = Some(sample.sensors.apply(spec));
+    }
+    let mut config = config.clone();
+    for (b, f) in config.b0.iter_mut().zip(sample.b0_factor) {
+        *b *= f;
+    }
+    (scenario, config)
+}
+
+/// Runs `config` in process on each draw of `draws` (`(index, sample)`), in parallel over
+/// rayon's pool, and returns each draw's index with its metrics: `None` for a run that
+/// diverged (the controller put it in SAFE, its states refused). `config` and `model` are the
+/// nominal ones; each draw perturbs them ([`perturbed`], [`Sample::model`]).
+pub fn run_draws(
+    model: &ModelParams,
+    scenario: &Scenario,
+    config: &ControllerConfig,
+    draws: &[(usize, &Sample)],
+) -> Vec<(usize, Option<Metrics>)> {
+    let end_effector = EndEffector::new(model);
+    let fk = |q: &[f64; CHANNELS]| end_effector.position_ned_m(q);
+    draws
+        .par_iter()
+        .map(|&(j, sample)| {
+            let (scenario, config) = perturbed(scenario, config, sample);
+            let plant_model = sample.model.apply(model);
+            let metrics = inprocess::run(&plant_model, &scenario, &config)
+                .ok()
+                .filter(|trace| !trace.went_safe())
+                .map(|trace| {
+                    metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload)
+                });
+            (j, metrics)
+        })
+        .collect()
+}
 
 /// One Monte Carlo sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -105,8 +105,7 @@ impl ControlLaw {
                 // The heaviest the task gets: at the start and with each payload held.
                 let times = std::iter::once(0.0).chain(scenario.payload.iter().map(|p| p.attach_s));
                 let inertias: Vec<_> = times
-                    .filter_map(|t| model.coupling(&scenario.initial.q, t))
-                    .map(|coupling| coupling.m)
+                    .filter_map(|t| model.coupling(&scenario.initial.q, t).map(|c| c.m))
                     .collect();
                 Some(acceleration_costs(&inertias, &scenario.actuator_limits))
             }
@@ -151,7 +150,7 @@ impl ControlLaw {
         let law = &mut self.laws[self.active];
         if self.decoupled {
             if let Some(coupling) = model.coupling(&state.q, time_s) {
-                law.set_input_coupling(&coupling);
+                law.set_input_coupling(coupling);
             }
         } else {
             law.set_input_gains(&model.gains(&state.q, time_s));

@@ -7,7 +7,9 @@
 //! 3. the IPC baseline: bare iceoryx2 ping-pong with the project's message sizes, busy-poll
 //!    and event-driven;
 //! 4. the project's round trip (state k published to command k received), from step 2;
-//! 5. compute: one nine-channel step of each controller and one plant step, in-process.
+//! 5. compute: one nine-channel step of each controller and one plant step, in-process;
+//! 6. speed: Task I in process and in lockstep over IPC as multiples of real time, and a
+//!    250-run sweep's wall time ([`speed`]), with the compute rows' p50 targets.
 //!
 //! With `--bridge`, step 2 runs a second time in each round with the plant and the controller
 //! on two service prefixes joined by two `auvms-bridge` processes over Zenoh on loopback
@@ -23,6 +25,7 @@ pub mod figure;
 pub mod ipc;
 pub mod load;
 pub mod report;
+pub mod speed;
 pub mod timer;
 
 use std::path::PathBuf;
@@ -94,6 +97,8 @@ pub enum BenchError {
     Ipc(#[from] ipc::IpcBenchError),
     #[error("compute step: {0}")]
     Compute(#[from] compute::ComputeError),
+    #[error("speed step: {0}")]
+    Speed(#[from] speed::SpeedError),
     #[error(transparent)]
     Write(#[from] report::WriteError),
 }
@@ -199,6 +204,9 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
         compute.plant_step,
     ));
 
+    tracing::info!("speed: Task I in process and in lockstep, a 250-run sweep");
+    let speed_figures = speed::run(&args.out)?;
+
     let settings = Settings {
         secs_per_step: args.secs,
         rounds,
@@ -211,6 +219,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BenchError> {
     };
     let mut report = BenchReport::new(settings, &figures, warnings);
     report.cpu = cpu;
+    report.add_speed(speed_figures);
     report::write_all(&args.out, &report, &figures)?;
     if args.json {
         eprint!("{}", report.table());

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::figure::{Figure, Kind, Percentiles, Ratios};
+use super::speed::{Bound, SpeedFigure};
 use crate::plot::percentile::{self, Curve, PlotError};
 use auvms_daemon::timing::report::percentile_distribution;
 
@@ -64,6 +65,8 @@ pub struct BenchReport {
     pub targets: Vec<Target>,
     /// CPU cost of the daemon step's variants (the event wait, the bounded spins).
     pub cpu: Vec<CpuRecord>,
+    /// Step 6 and the compute rows' p50 against their targets ([`super::speed`]).
+    pub speed: Vec<SpeedFigure>,
     /// Set-up steps that failed (RT not available, ...) and other caveats.
     pub warnings: Vec<String>,
 }
@@ -87,6 +90,12 @@ pub struct CpuRecord {
     /// Deadlines the controller missed over the rounds.
     pub missed_deadlines: u64,
 }
+
+/// `(compute figure id, label, limit on its p50 in us)`.
+const COMPUTE_TARGETS_US: [(&str, &str, f64); 2] = [
+    ("compute_plant_step", "plant step p50", 2.5),
+    ("compute_fsmadrc", "fsmadrc step p50", 0.5),
+];
 
 /// `(figure id, baseline id, which percentile, limit)`: the targets.
 const TARGETS: [(&str, &str, &str, f64); 3] = [
@@ -125,8 +134,23 @@ impl BenchReport {
             figures: records,
             targets,
             cpu: Vec::new(),
+            speed: Vec::new(),
             warnings,
         }
+    }
+
+    /// Adds the speed figures after the compute rows' p50 with their targets (the plant
+    /// period and FSMADRC's step).
+    pub fn add_speed(&mut self, figures: Vec<SpeedFigure>) {
+        for (id, label, limit) in COMPUTE_TARGETS_US {
+            if let Some(record) = self.figures.iter().find(|f| f.id == id) {
+                let p50_us = record.percentiles.p50 as f64 / 1_000.0;
+                self.speed.push(
+                    SpeedFigure::new(id, label, p50_us, "us").with_target(Bound::AtMost, limit),
+                );
+            }
+        }
+        self.speed.extend(figures);
     }
 
     /// The table the command prints.
@@ -187,6 +211,21 @@ impl BenchReport {
                 out,
                 "cpu {} ({spin}): controller {:.1} %, plant {:.1} % of {:.0} s; {} missed deadlines",
                 c.id, c.controller_percent, c.plant_percent, c.run_s, c.missed_deadlines
+            );
+        }
+        for f in &self.speed {
+            let target = f.target.map_or_else(String::new, |t| {
+                let bound = match t.bound {
+                    Bound::AtMost => "at most",
+                    Bound::AtLeast => "at least",
+                };
+                let met = if t.met { "met" } else { "NOT met" };
+                format!("   target {bound} {} {met}", t.limit)
+            });
+            let _ = writeln!(
+                out,
+                "speed {:<50} {:>9.2} {}{target}",
+                f.label, f.value, f.unit
             );
         }
         for t in &self.targets {
@@ -291,13 +330,8 @@ mod tests {
         Figure::new(id, id, Kind::WakeLatency, histogram)
     }
 
-    #[test]
-    fn a_daemon_wake_up_twice_the_timers_misses_its_target() {
-        let figures = [
-            figure("timer", 20_000),
-            figure("daemon_wake", 40_000).compared_with("timer"),
-        ];
-        let settings = Settings {
+    fn settings() -> Settings {
+        Settings {
             secs_per_step: 1,
             rounds: 1,
             period_ns: 1_000_000,
@@ -306,12 +340,52 @@ mod tests {
             other_cpus: vec![0],
             load: None,
             cyclictest: false,
-        };
-        let report = BenchReport::new(settings, &figures, Vec::new());
+        }
+    }
+
+    #[test]
+    fn a_daemon_wake_up_twice_the_timers_misses_its_target() {
+        let figures = [
+            figure("timer", 20_000),
+            figure("daemon_wake", 40_000).compared_with("timer"),
+        ];
+        let report = BenchReport::new(settings(), &figures, Vec::new());
         assert_eq!(report.targets.len(), 1);
         let target = &report.targets[0];
         assert!((target.ratio - 2.0).abs() < 0.01, "{}", target.ratio);
         assert!(!target.met);
         assert!(report.table().contains("NOT met"));
+    }
+
+    #[test]
+    fn the_compute_rows_and_the_speed_figures_are_held_to_their_targets() {
+        let figures = [
+            figure("compute_plant_step", 3_000),
+            figure("compute_fsmadrc", 400),
+        ];
+        let mut report = BenchReport::new(settings(), &figures, Vec::new());
+        report.add_speed(vec![
+            SpeedFigure::new("lockstep_fsmadrc", "lockstep", 120.0, "x real time")
+                .with_target(Bound::AtLeast, 100.0),
+            SpeedFigure::new("sweep", "sweep", 6.0, "s").with_target(Bound::AtMost, 5.0),
+        ]);
+        let met: Vec<(&str, bool)> = report
+            .speed
+            .iter()
+            .map(|f| (f.id.as_str(), f.target.expect("every row has a target").met))
+            .collect();
+        assert_eq!(
+            met,
+            [
+                ("compute_plant_step", false),
+                ("compute_fsmadrc", true),
+                ("lockstep_fsmadrc", true),
+                ("sweep", false),
+            ]
+        );
+        assert!((report.speed[0].value - 3.0).abs() < 0.01);
+        let table = report.table();
+        assert!(table.contains("plant step p50"), "{table}");
+        assert!(table.contains("target at most 2.5 NOT met"), "{table}");
     }
 }
