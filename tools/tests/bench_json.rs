@@ -35,6 +35,20 @@ const FIGURE_FIELDS: [&str; 10] = [
 ];
 const RATIO_FIELDS: [&str; 4] = ["p50", "p99", "p999", "max"];
 
+/// The speed step's figures (`auvms_tools::bench::speed`) and the compute rows' targets.
+const SPEED_FIGURES: [&str; 10] = [
+    "compute_plant_step",
+    "compute_fsmadrc",
+    "inprocess_fsmadrc",
+    "inprocess_smadrc",
+    "inprocess_ladrc",
+    "inprocess_pid",
+    "inprocess_cflc",
+    "inprocess_slowest",
+    "lockstep_fsmadrc",
+    "sweep",
+];
+
 fn run_bench(out: &std::path::Path) -> Value {
     let output = Command::new(env!("CARGO_BIN_EXE_auvms"))
         .args(["bench", "--secs", SECS, "--json", "--out"])
@@ -79,7 +93,7 @@ fn a_short_bench_reports_every_figure_with_finite_fields_and_writes_its_files() 
 
     assert_all_leaves_finite(&report, "bench.json");
     for key in [
-        "date_utc", "kernel", "settings", "figures", "targets", "warnings",
+        "date_utc", "kernel", "settings", "figures", "targets", "speed", "warnings",
     ] {
         assert!(report.get(key).is_some(), "bench.json has no {key}");
     }
@@ -111,6 +125,30 @@ fn a_short_bench_reports_every_figure_with_finite_fields_and_writes_its_files() 
         }
         let hgrm = dir.path().join(figure["hgrm"].as_str().unwrap());
         assert!(hgrm.exists(), "{} missing", hgrm.display());
+    }
+
+    // Step 6: every speed figure measured, positive, and those with a target judged on it.
+    let speed = report["speed"].as_array().expect("speed is a list");
+    let speed_ids: Vec<&str> = speed.iter().filter_map(|f| f["id"].as_str()).collect();
+    for id in SPEED_FIGURES {
+        assert!(
+            speed_ids.contains(&id),
+            "no speed figure {id} in {speed_ids:?}"
+        );
+    }
+    for figure in speed {
+        let id = figure["id"].as_str().unwrap();
+        let value = figure["value"].as_f64().unwrap();
+        assert!(value > 0.0, "speed {id} = {value}");
+        if let Some(target) = figure.get("target") {
+            let limit = target["limit"].as_f64().unwrap();
+            let met = match target["bound"].as_str().unwrap() {
+                "at_most" => value <= limit,
+                "at_least" => value >= limit,
+                bound => panic!("speed {id}: bound {bound}"),
+            };
+            assert_eq!(target["met"].as_bool(), Some(met), "speed {id}");
+        }
     }
 
     let file: Value =
