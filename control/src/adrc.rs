@@ -187,13 +187,18 @@ impl ObserverBank {
     /// Takes up gains set since the last step at once (before a reset, resume or take-over,
     /// which have no prediction to make with the old ones).
     fn apply_input_gains(&mut self) {
-        if let Some(coupling) = self.next_coupling.take() {
-            self.coupling = Some(coupling);
-        }
+        self.take_up_next_coupling();
         if let Some(b0) = self.next_b0.take() {
             for (leso, &b) in self.leso.iter_mut().zip(&b0) {
                 leso.set_b0(b);
             }
+        }
+    }
+
+    /// The coupling set since the last step becomes the one the inputs are read through.
+    fn take_up_next_coupling(&mut self) {
+        if let Some(coupling) = self.next_coupling.take() {
+            self.coupling = Some(coupling);
         }
     }
 
@@ -492,9 +497,8 @@ impl ObserverBank {
         let result = self.update(limits, measurement, reference, &observed, law);
         match result {
             Ok(_) => {
-                if let Some(coupling) = self.next_coupling.take() {
-                    self.coupling = Some(coupling);
-                }
+                // The laws already switched the observers' b0 channel by channel.
+                self.take_up_next_coupling();
                 self.next_b0 = None;
                 self.jumps.seat_on_reference = false;
             }
