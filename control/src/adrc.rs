@@ -77,6 +77,10 @@ pub(crate) struct ObserverBank {
     compensation: [f64; CHANNELS],
     /// How the laws receive position jumps ([`crate::sensing::SensingPolicy::jump_time_s`]).
     jumps: JumpSmoothing,
+    /// Per channel, the share of the gap from the applied command to the law's the next
+    /// command closes (1: the law's command itself;
+    /// [`crate::sensing::SensingPolicy::command_bandwidth_factor`]).
+    command_gain: [f64; CHANNELS],
 }
 
 /// The state an [`ObserverBank`] step changes ([`ObserverBank::save`]).
@@ -160,6 +164,7 @@ impl ObserverBank {
             compensation_gain: [1.0; CHANNELS],
             compensation: [0.0; CHANNELS],
             jumps: JumpSmoothing::off(),
+            command_gain: [1.0; CHANNELS],
         }
     }
 
@@ -281,23 +286,31 @@ impl ObserverBank {
     /// ([`crate::sensing::law_bandwidth_scale`]), for a law that follows the estimate by
     /// `laws[i]`. Where the disturbance estimate's own steps, through the compensation, already
     /// exceed the budget, the target is [`crate::sensing::LAW_SHARE_OVER_DISTURBANCE`] times
-    /// those steps instead: slowing the law cannot remove them. All ones without the Kalman
-    /// correction or a budget. Set-up only.
+    /// those steps instead: slowing the law cannot remove them. Under the policy's
+    /// [`crate::sensing::SensingPolicy::nyquist_bound`] the factor is also held to
+    /// [`crate::sensing::nyquist_scale`]. All ones without the Kalman correction. Set-up only.
     pub fn law_bandwidth_scales(
         &self,
         sensing: &crate::sensing::Sensing,
         laws: &[crate::sensing::LawWeights; CHANNELS],
     ) -> [f64; CHANNELS] {
-        use crate::sensing::{command_variation_per_s, LawWeights};
-        let budget = sensing.policy.command_variation_budget_per_s;
+        use crate::sensing::{command_variation_per_s, nyquist_scale, LawWeights};
+        let policy = &sensing.policy;
+        let budget = policy.command_variation_budget_per_s;
         std::array::from_fn(|i| {
-            if budget <= 0.0 {
-                return 1.0;
-            }
             let (t, periods) = self.sample_interval(sensing, i);
+            // The covariance's settled steps exist under the Kalman correction only.
             let Some(steps) = self.leso[i].settled_sample_steps(periods) else {
                 return 1.0;
             };
+            let nyquist = if policy.nyquist_bound {
+                nyquist_scale(laws[i].natural_frequency_rad_s, t)
+            } else {
+                1.0
+            };
+            if budget <= 0.0 {
+                return nyquist;
+            }
             let disturbance_only = command_variation_per_s(
                 &steps,
                 &LawWeights {
@@ -308,7 +321,7 @@ impl ObserverBank {
                 t,
             );
             let target = budget.max(crate::sensing::LAW_SHARE_OVER_DISTURBANCE * disturbance_only);
-            crate::sensing::law_bandwidth_scale(&steps, &laws[i], t, target)
+            crate::sensing::law_bandwidth_scale(&steps, &laws[i], t, target).min(nyquist)
         })
     }
 
@@ -342,9 +355,18 @@ impl ObserverBank {
                 command_per_acceleration: sensing
                     .acceleration_cost
                     .map_or(1.0 / (b0[i] * limits.get(i)).abs(), |cost| cost[i]),
+                natural_frequency_rad_s: loop_gains[i].0.abs().sqrt(),
             }
         });
-        self.law_bandwidth_scales(sensing, &laws)
+        let scales = self.law_bandwidth_scales(sensing, &laws);
+        let factor = sensing.policy.command_bandwidth_factor;
+        if sensing.policy.kalman && factor > 0.0 {
+            for (i, gain) in self.command_gain.iter_mut().enumerate() {
+                let w = factor * loop_gains[i].1 * scales[i];
+                *gain = -(-w * self.leso[i].sample_period()).exp_m1();
+            }
+        }
+        scales
     }
 
     /// The observers' input gains `b0` now.
@@ -494,7 +516,7 @@ impl ObserverBank {
         // commanded under; the law then works with the coupling at this configuration.
         let observed = self.observed_input(u_applied);
         let saved = self.save();
-        let result = self.update(limits, measurement, reference, &observed, law);
+        let result = self.update(limits, measurement, reference, u_applied, &observed, law);
         match result {
             Ok(_) => {
                 // The laws already switched the observers' b0 channel by channel.
@@ -532,6 +554,7 @@ impl ObserverBank {
         limits: &OutputLimits,
         measurement: &Measurement,
         reference: &ReferenceSample,
+        u_applied: &[f64; CHANNELS],
         observed: &[f64; CHANNELS],
         mut law: impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput,
     ) -> Result<ControlOutput, NonFiniteInput> {
@@ -565,7 +588,15 @@ impl ObserverBank {
             None => law_u,
         };
         for (i, u) in out.u.iter_mut().enumerate() {
-            *u = limits.clamp(i, force[i]);
+            // Under a sensor suite the command moves from the applied one by its share of the
+            // gap; without, the law's command itself, bit for bit.
+            let gain = self.command_gain[i];
+            let commanded = if gain < 1.0 {
+                u_applied[i] + gain * (force[i] - u_applied[i])
+            } else {
+                force[i]
+            };
+            *u = limits.clamp(i, commanded);
         }
         let d = &out.diagnostics;
         check_result("observer estimate z1", &d.z1)?;

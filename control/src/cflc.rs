@@ -55,6 +55,24 @@ pub fn fuzzy_surface_sampled(e_n: f64, e_dot_n: f64, points: usize) -> f64 {
     sampled_centroid(&spec, e_n, e_dot_n, points)
 }
 
+/// The rate range `e_dot_max` that damps the linear zone of `K_c`, `e_max` on a channel of
+/// input gain `b0` at least by `min_damping`
+/// ([`crate::sensing::SensingPolicy::cflc_min_damping`]): `e_dot_max` itself where it already
+/// does, narrower where it does not. Near zero error the surface has about unit slope in both
+/// inputs, so the law is a PD of gains `kp = K_c / e_max`, `kd = K_c / e_dot_max`, whose
+/// damping ratio is `kd sqrt(b0 / kp) / 2`. Unchanged for a channel without a finite positive
+/// gain, and for `min_damping` 0.
+pub fn damped_rate_range(k_c: f64, e_max: f64, e_dot_max: f64, b0: f64, min_damping: f64) -> f64 {
+    let kp = k_c / e_max;
+    let kd_min = 2.0 * min_damping * (kp / b0).sqrt();
+    let range = k_c / kd_min;
+    if range.is_finite() && range > 0.0 {
+        e_dot_max.min(range)
+    } else {
+        e_dot_max
+    }
+}
+
 /// `u = u_bias + K_c U(e / e_max, e_dot / e_dot_max)` per channel, `e = y_d - y`, with
 /// `e_dot = y_d' - y'_f` from the measured position through a first-order filter.
 ///
@@ -90,9 +108,16 @@ impl Cflc {
     }
 
     /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate,
-    /// and under the Kalman correction the law is slowed to the command budget.
+    /// the linear zone is damped at least by the policy's
+    /// [`crate::sensing::SensingPolicy::cflc_min_damping`] ([`damped_rate_range`]), and under
+    /// the Kalman correction the law is slowed to the command budget.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
         self.measured_rates = sensing.info.rates_measured;
+        for (i, &b) in b0.iter().enumerate() {
+            let g = &mut self.gains;
+            let zeta = sensing.policy.cflc_min_damping;
+            g.e_dot_max[i] = damped_rate_range(g.k_c[i], g.e_max[i], g.e_dot_max[i], b, zeta);
+        }
         // Near zero error the normalised surface has about unit slope: the position gain is
         // `K_c / e_max`.
         let kp = std::array::from_fn(|i| self.gains.k_c[i] / self.gains.e_max[i]);
@@ -221,5 +246,37 @@ impl Controller for Cflc {
             u,
             diagnostics: Default::default(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The damping ratio of the linear zone `kd sqrt(b0 / kp) / 2`.
+    fn damping(k_c: f64, e_max: f64, e_dot_max: f64, b0: f64) -> f64 {
+        (k_c / e_dot_max) * (b0 / (k_c / e_max)).sqrt() / 2.0
+    }
+
+    #[test]
+    fn the_rate_range_narrows_to_the_damping_floor_and_no_further() {
+        // The shipped x channel: about 0.18 before.
+        let (k_c, e_max, e_dot_max, b0) = (4.151043e4, 1.915249e-1, 2.837740e1, 0.0128);
+        assert!(damping(k_c, e_max, e_dot_max, b0) < 0.2);
+        let narrowed = damped_rate_range(k_c, e_max, e_dot_max, b0, 1.0);
+        assert!(narrowed < e_dot_max);
+        let zeta = damping(k_c, e_max, narrowed, b0);
+        assert!((zeta - 1.0).abs() < 1e-12, "{zeta}");
+        // Off, it keeps its range.
+        assert_eq!(damped_rate_range(k_c, e_max, e_dot_max, b0, 0.0), e_dot_max);
+        // The shipped wrist, already damped beyond it, keeps its range.
+        let (k_c, e_max, e_dot_max, b0) = (4.165418e1, 1.070066e-1, 8.101713, 73.8);
+        assert!(damping(k_c, e_max, e_dot_max, b0) > 1.0);
+        assert_eq!(damped_rate_range(k_c, e_max, e_dot_max, b0, 1.0), e_dot_max);
+        // No finite gain: unchanged.
+        assert_eq!(
+            damped_rate_range(k_c, e_max, e_dot_max, 0.0, 1.0),
+            e_dot_max
+        );
     }
 }

@@ -14,6 +14,12 @@
 //!   by their variance; the law's `w_o` stays a ceiling;
 //! * the ADRC laws cancel the disturbance estimate through a low-pass
 //!   ([`SensingPolicy::compensation_bandwidth_rad_s`]): its steps at every sample are noise;
+//! * the ADRC laws' command moves from the applied one through a low-pass at a multiple of
+//!   the law's own bandwidth ([`SensingPolicy::command_bandwidth_factor`]): the every-tick
+//!   samples of encoders, drives and attitude sensor reach it through the rate estimate;
+//! * CFLC's linear zone is damped at least a little ([`SensingPolicy::cflc_min_damping`]);
+//! * every law's natural frequency stays below the Nyquist frequency of its position samples
+//!   ([`SensingPolicy::nyquist_bound`]);
 //! * FSMADRC's tuner reads the position error from the estimate, not the measured sample;
 //! * a position estimate's jump the noise does not explain (the first fix after an outage, a
 //!   start off the reference within the noise) reaches the laws over
@@ -113,6 +119,33 @@ pub struct SensingPolicy {
     /// an offset that decays to zero. 0 turns it off. Chosen on the shipped suites
     /// (docs/results.md, "Sensing").
     pub jump_time_s: f64,
+    /// The ADRC laws pass their command through a first-order low-pass per channel whose
+    /// bandwidth is this many times the law's rate gain after the command budget (SMADRC and
+    /// FSMADRC `k + c`, LADRC `2 w_c`, rad/s; 0 turns it off). The encoders, drives and
+    /// attitude sensor sample every tick or every few, and their noise reaches the command
+    /// through the rate estimate each time; the filter's state is the command the plant
+    /// applied last, which the observers read, so its lag is part of what they model.
+    /// Chosen on the shipped suites against 1.5, 3 and 5 (docs/results.md, "Sensing").
+    pub command_bandwidth_factor: f64,
+    /// CFLC's linear zone is damped at least this much (damping ratio;
+    /// [`crate::cflc::damped_rate_range`]; 0 turns it off). The tuned ranges (tuned under
+    /// perfect sensing) damp it by 0.05 to 0.43 on every channel but the wrist: there the law
+    /// works as a relay with a narrow boundary, switching every millisecond on exact
+    /// measurements. Slowed to a suite's command budget it works inside that zone, and each
+    /// position fix starts a lightly damped swing. Chosen on the sweep's 100 sensor-suite
+    /// draws from 0 to 1 (docs/results.md, "Sensing"): up to 0.4 no draw saturates over 1 %,
+    /// and from 0 to 0.5 the cost moves from Task I to Task II at about the same sum; 0.3 varies
+    /// the command least.
+    pub cflc_min_damping: f64,
+    /// Every law's natural frequency stays below the Nyquist frequency of its position
+    /// samples, `pi / T` ([`nyquist_scale`]): a loop faster than that is closed on a
+    /// prediction the samples cannot correct in time. It binds where fixes are slow: the tuned
+    /// CFLC's x and y loops at the shipped 4 Hz are at 1.2 times it, PID's at 0.99, and at
+    /// 2 to 3.5 Hz fixes (the sweep's slower sensor draws) PID saturated over 1 % of ticks in
+    /// 16 of 50 Task I draws without it, 3 with it (docs/results.md, "Sensing"). It is the
+    /// hard limit, not a tuned margin; a margin (`2 / T`) was measured too. Kalman correction
+    /// only.
+    pub nyquist_bound: bool,
 }
 
 impl Default for SensingPolicy {
@@ -129,6 +162,9 @@ impl Default for SensingPolicy {
             command_variation_budget_per_s: 1.0,
             compensation_bandwidth_rad_s: 30.0,
             jump_time_s: 1.0,
+            command_bandwidth_factor: 2.0,
+            cflc_min_damping: 0.3,
+            nyquist_bound: true,
         }
     }
 }
@@ -235,6 +271,22 @@ pub struct LawWeights {
     /// The command one unit of `q''` asks for, in channel limits (`1 / (b0 limit)`, or the
     /// [`Sensing::acceleration_cost`] of a decoupled law).
     pub command_per_acceleration: f64,
+    /// The law's natural frequency on the channel, rad/s: the square root of its position
+    /// gain in `q''` per unit (SMADRC `sqrt(k c)`, LADRC `w_c`, PID `sqrt(kp b0)`), for
+    /// [`nyquist_scale`].
+    pub natural_frequency_rad_s: f64,
+}
+
+/// The largest factor in `(0, 1]` on a law's bandwidth that keeps its natural frequency
+/// `natural_frequency_rad_s` at or below the Nyquist frequency `pi / T` of position samples
+/// every `sample_interval_s` ([`SensingPolicy::nyquist_bound`]); 1 for a law without one.
+pub fn nyquist_scale(natural_frequency_rad_s: f64, sample_interval_s: f64) -> f64 {
+    let nyquist = std::f64::consts::PI / sample_interval_s;
+    if natural_frequency_rad_s > nyquist {
+        nyquist / natural_frequency_rad_s
+    } else {
+        1.0
+    }
 }
 
 /// The factor in `[MIN_LAW_BANDWIDTH_SCALE, 1]` on a law's closed-loop bandwidth that holds the
@@ -537,11 +589,13 @@ impl MeasurementFilter {
         let Some(bank) = &self.observer else {
             return [1.0; CHANNELS];
         };
+        let b0 = bank.b0();
         let laws = std::array::from_fn(|i| LawWeights {
             position_gain: gains[i].0,
             rate_gain: gains[i].1,
             compensation_share: 0.0,
             command_per_acceleration: 1.0 / limits.get(i),
+            natural_frequency_rad_s: (gains[i].0 * b0[i]).abs().sqrt(),
         });
         bank.law_bandwidth_scales(sensing, &laws)
     }
@@ -626,6 +680,7 @@ mod tests {
             rate_gain: d,
             compensation_share: 1.0,
             command_per_acceleration: 1.0 / (b0 * limit),
+            natural_frequency_rad_s: p.sqrt(),
         };
         let variation = |a: f64| {
             let scaled = LawWeights {
@@ -687,11 +742,21 @@ mod tests {
         assert!((cost[0] - 2.0 / 100.0).abs() < 1e-12);
     }
 
-    /// A double integrator under a constant disturbance, held at the origin by a PD law that
-    /// cancels what the bank hands it; returns per tick the observer's `z3` and the law's.
-    fn compensated_run(compensation_bandwidth_rad_s: f64) -> Vec<(f64, f64)> {
+    /// One tick of [`pd_run`]: the observer's `z3`, the compensation the law was handed, the
+    /// law's command, the command applied before it and the one the bank gave.
+    struct PdTick {
+        z3: f64,
+        compensation: f64,
+        law: f64,
+        applied: f64,
+        commanded: f64,
+    }
+
+    /// A double integrator under a constant disturbance of 2, started at `y0` and held at the
+    /// origin by a PD law that cancels what the bank hands it, under `policy`; returns the
+    /// factor the budget put on the law and channel 0's ticks.
+    fn pd_run(policy: SensingPolicy, y0: f64) -> (f64, Vec<PdTick>) {
         let h = 1e-3;
-        let disturbance = 2.0;
         let mut bank = ObserverBank::new(&[300.0; CHANNELS], &[1.0; CHANNELS], h);
         let sensing = Sensing {
             info: SensorInfo {
@@ -699,20 +764,17 @@ mod tests {
                 rate_noise_std: [1e-4; CHANNELS],
                 ..info()
             },
-            policy: SensingPolicy {
-                compensation_bandwidth_rad_s,
-                ..SensingPolicy::default()
-            },
+            policy,
             acceleration_cost: None,
         };
         let limits = OutputLimits::new([100.0; CHANNELS]).unwrap();
-        bank.apply_sensing_for_law(&sensing, &limits, &[(100.0, 20.0); CHANNELS]);
-        let (mut y, mut v, mut u) = (0.0, 0.0, [0.0; CHANNELS]);
-        bank.reset(&Measurement::default(), &u);
+        let scales = bank.apply_sensing_for_law(&sensing, &limits, &[(100.0, 20.0); CHANNELS]);
+        let (mut y, mut v, mut u) = (y0, 0.0, [0.0; CHANNELS]);
+        bank.reset(&Measurement::next([y; CHANNELS], [v; CHANNELS]), &u);
         let mut trace = Vec::new();
         for _ in 0..3000 {
             let measurement = Measurement::next([y; CHANNELS], [v; CHANNELS]);
-            let mut seen = 0.0;
+            let (mut compensation, mut law) = (0.0, 0.0);
             let out = bank
                 .step(
                     &limits,
@@ -720,24 +782,39 @@ mod tests {
                     &crate::reference::ReferenceSample::default(),
                     &u,
                     |i, _, z, _, _| {
+                        let u = -100.0 * z[0] - 20.0 * z[1] - z[2];
                         if i == 0 {
-                            seen = z[2];
+                            (compensation, law) = (z[2], u);
                         }
-                        crate::adrc::LawOutput {
-                            u: -100.0 * z[0] - 20.0 * z[1] - z[2],
-                            k: 0.0,
-                        }
+                        crate::adrc::LawOutput { u, k: 0.0 }
                     },
                 )
                 .unwrap();
-            trace.push((out.diagnostics.z3[0], seen));
+            trace.push(PdTick {
+                z3: out.diagnostics.z3[0],
+                compensation,
+                law,
+                applied: u[0],
+                commanded: out.u[0],
+            });
             u = out.u;
             // The plant: y'' = u + disturbance over one period.
-            let a = u[0] + disturbance;
+            let a = u[0] + 2.0;
             y += h * v + 0.5 * h * h * a;
             v += h * a;
         }
-        trace
+        (scales[0], trace)
+    }
+
+    /// [`pd_run`] from the origin with the compensation at `compensation_bandwidth_rad_s`:
+    /// per tick the observer's `z3` and the law's.
+    fn compensated_run(compensation_bandwidth_rad_s: f64) -> Vec<(f64, f64)> {
+        let policy = SensingPolicy {
+            compensation_bandwidth_rad_s,
+            ..SensingPolicy::default()
+        };
+        let (_, trace) = pd_run(policy, 0.0);
+        trace.iter().map(|t| (t.z3, t.compensation)).collect()
     }
 
     #[test]
@@ -760,6 +837,51 @@ mod tests {
         let (z3, law) = filtered[20];
         assert!(law.abs() < 0.8 * z3.abs(), "{z3} {law}");
         assert!(compensated_run(0.0).iter().all(|(z3, law)| z3 == law));
+    }
+
+    #[test]
+    fn under_a_suite_the_command_closes_its_share_of_the_gap_from_the_applied_one() {
+        let policy = SensingPolicy::default();
+        let (a, trace) = pd_run(policy, 0.1);
+        let w = policy.command_bandwidth_factor * 20.0 * a;
+        let gain = 1.0 - (-w * 1e-3_f64).exp();
+        assert!(gain > 0.0 && gain < 1.0, "{gain}");
+        for t in &trace {
+            let expected = t.applied + gain * (t.law - t.applied);
+            assert!(
+                (t.commanded - expected).abs() < 1e-9,
+                "{} {expected}",
+                t.commanded
+            );
+        }
+        // The loop settles on the disturbance and the start's offset all the same.
+        let last = trace.last().unwrap();
+        assert!(
+            (last.commanded + 2.0).abs() < 0.02 && (last.law + 2.0).abs() < 0.02,
+            "{}",
+            last.law
+        );
+        // Off, the bank gives the law's command itself.
+        let off = SensingPolicy {
+            command_bandwidth_factor: 0.0,
+            ..policy
+        };
+        let (_, trace) = pd_run(off, 0.1);
+        assert!(trace.iter().all(|t| t.law == t.commanded));
+    }
+
+    #[test]
+    fn a_law_faster_than_its_fixes_nyquist_frequency_is_slowed_to_it() {
+        // 4 Hz fixes: Nyquist at 4 pi rad/s.
+        let t = 0.25;
+        let nyquist = std::f64::consts::PI / t;
+        assert_eq!(nyquist_scale(0.5 * nyquist, t), 1.0);
+        assert_eq!(nyquist_scale(nyquist, t), 1.0);
+        let a = nyquist_scale(2.0 * nyquist, t);
+        assert!((a - 0.5).abs() < 1e-15, "{a}");
+        // Every tick, no tuned loop comes near it.
+        assert_eq!(nyquist_scale(500.0, 1e-3), 1.0);
+        assert_eq!(nyquist_scale(0.0, t), 1.0);
     }
 
     #[test]

@@ -6,9 +6,10 @@
 //!     cargo run --release -p auvms-tools --example sensing_options -- task1_sensors task2_sensors
 //!
 //! `PER_CHANNEL=1` adds each run's saturated fraction per channel on stderr; `ALPHA`, `KAPPA`,
-//! `WC`, `TAU` and `BUDGET` override the policies' `force_noise_fraction`,
-//! `max_pole_per_sample`, `control_bandwidth_rad_s`, `disturbance_time_s` and
-//! `command_variation_budget_per_s` (the row without a budget keeps none).
+//! `WC`, `TAU`, `BUDGET`, `CMD` and `ZETA` override the policies' `force_noise_fraction`,
+//! `max_pole_per_sample`, `control_bandwidth_rad_s`, `disturbance_time_s`,
+//! `command_variation_budget_per_s`, `command_bandwidth_factor` and `cflc_min_damping` (the
+//! rows without a budget, a command filter or CFLC's damping keep none).
 
 use auvms_control::config::ControllerKind;
 use auvms_control::sensing::SensingPolicy;
@@ -72,6 +73,27 @@ fn main() -> anyhow::Result<()> {
                 ..SensingPolicy::default()
             },
         ),
+        (
+            "kalman, budget, no command filter",
+            SensingPolicy {
+                command_bandwidth_factor: 0.0,
+                ..SensingPolicy::default()
+            },
+        ),
+        (
+            "kalman, budget, CFLC undamped",
+            SensingPolicy {
+                cflc_min_damping: 0.0,
+                ..SensingPolicy::default()
+            },
+        ),
+        (
+            "kalman, budget, no Nyquist bound",
+            SensingPolicy {
+                nyquist_bound: false,
+                ..SensingPolicy::default()
+            },
+        ),
         ("kalman", SensingPolicy::default()),
     ];
     // Variations of the bound's two criteria, `ALPHA=0.02 KAPPA=0.5`.
@@ -94,13 +116,23 @@ fn main() -> anyhow::Result<()> {
                 p.command_variation_budget_per_s = budget;
             }
         }
+        if let Some(factor) = env("CMD") {
+            if p.command_bandwidth_factor > 0.0 {
+                p.command_bandwidth_factor = factor;
+            }
+        }
+        if let Some(zeta) = env("ZETA") {
+            if p.cflc_min_damping > 0.0 {
+                p.cflc_min_damping = zeta;
+            }
+        }
         (label, p)
     });
     for name in &scenarios {
         let scenario = auvms_scenario::load_scenario(name)?;
         println!("# {name}");
-        println!("| law | policy | rms pos (m) | rms att (rad) | rms joint (rad) | saturated (%) | chatter (1/s) | safe |");
-        println!("|---|---|---:|---:|---:|---:|---:|---|");
+        println!("| law | policy | rms pos (m) | rms att (rad) | rms joint (rad) | tracking cost | command variation | saturated (%) | chatter (1/s) | safe |");
+        println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---|");
         for kind in ControllerKind::ALL {
             for (label, policy) in &policies {
                 let config = configs::for_run(kind, &model, &scenario)?;
@@ -128,11 +160,13 @@ fn main() -> anyhow::Result<()> {
                     );
                 }
                 println!(
-                    "| {} | {label} | {:.4} | {:.4} | {:.4} | {:.2} | {:.1} | {} |",
+                    "| {} | {label} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.2} | {:.1} | {} |",
                     kind.name(),
                     m.rms_pos_error_m,
                     m.rms_att_error_rad,
                     m.rms_joint_error_rad,
+                    m.tracking_cost,
+                    m.command_variation,
                     100.0 * m.saturated_fraction,
                     chatter,
                     if trace.went_safe() { "yes" } else { "no" },
