@@ -9,7 +9,13 @@
 //! `WC`, `TAU`, `BUDGET`, `CMD` and `ZETA` override the policies' `force_noise_fraction`,
 //! `max_pole_per_sample`, `control_bandwidth_rad_s`, `disturbance_time_s`,
 //! `command_variation_budget_per_s`, `command_bandwidth_factor` and `cflc_min_damping` (the
-//! rows without a budget, a command filter or CFLC's damping keep none).
+//! rows without a budget, a command filter or CFLC's damping keep none); `NYQ=0` turns the
+//! Nyquist bound off in every row.
+//!
+//! `SWEEP=50` runs the last row's policy instead over the first 50 draws of `auvms sweep`
+//! on each scenario and prints, per law, the mean tracking cost and command variation and the
+//! draws over 1 % saturated, and per draw how often FSMADRC is ahead of PID and CFLC (and at
+//! no more command variation).
 
 use auvms_control::config::ControllerKind;
 use auvms_control::sensing::SensingPolicy;
@@ -126,8 +132,18 @@ fn main() -> anyhow::Result<()> {
                 p.cflc_min_damping = zeta;
             }
         }
+        if env("NYQ") == Some(0.0) {
+            p.nyquist_bound = false;
+        }
         (label, p)
     });
+    if let Some(draws) = env("SWEEP") {
+        let (_, shipped) = policies[policies.len() - 1];
+        for name in &scenarios {
+            sweep_row(&model, name, draws as usize, &shipped)?;
+        }
+        return Ok(());
+    }
     for name in &scenarios {
         let scenario = auvms_scenario::load_scenario(name)?;
         println!("# {name}");
@@ -173,6 +189,70 @@ fn main() -> anyhow::Result<()> {
                 );
             }
         }
+    }
+    Ok(())
+}
+
+/// `SWEEP=N`: the last row's policy (the shipped one, with the overrides) over the first `N`
+/// draws of `auvms sweep` on `name` (`sweep::samples`, the same draws and seeds), every law
+/// on each draw: per law the mean tracking cost and command variation and the draws over 1 %
+/// saturated, and per draw FSMADRC against PID and CFLC, as the sensing issue's done-when
+/// reads a single run.
+fn sweep_row(
+    model: &plant_sim::params::ModelParams,
+    name: &str,
+    draws: usize,
+    policy: &SensingPolicy,
+) -> anyhow::Result<()> {
+    let scenario = auvms_scenario::load_scenario(name)?;
+    let samples = auvms_tools::sweep::samples(draws, scenario.seed);
+    let indexed: Vec<_> = samples.iter().enumerate().collect();
+    let mut per_law = Vec::new();
+    for kind in ControllerKind::ALL {
+        let config = configs::for_run(kind, model, &scenario)?;
+        let results = auvms_tools::sweep::run_draws_with_sensing_policy(
+            model, &scenario, &config, &indexed, policy,
+        );
+        let by_draw: Vec<Option<metrics::Metrics>> = results.into_iter().map(|(_, m)| m).collect();
+        per_law.push((kind, by_draw));
+    }
+    println!("# {name}, {draws} sweep draws");
+    println!("| law | mean tracking cost | mean command variation | draws over 1 % saturated | diverged |");
+    println!("|---|---:|---:|---:|---:|");
+    for (kind, runs) in &per_law {
+        let ok: Vec<&metrics::Metrics> = runs.iter().flatten().collect();
+        let mean = |f: fn(&metrics::Metrics) -> f64| {
+            ok.iter().map(|m| f(m)).sum::<f64>() / ok.len().max(1) as f64
+        };
+        println!(
+            "| {} | {:.3} | {:.1} | {} | {} |",
+            kind.name(),
+            mean(|m| m.tracking_cost),
+            mean(|m| m.command_variation),
+            ok.iter().filter(|m| m.saturated_fraction > 0.01).count(),
+            runs.len() - ok.len(),
+        );
+    }
+    let runs_of = |k: ControllerKind| &per_law.iter().find(|(kind, _)| *kind == k).unwrap().1;
+    let fsmadrc = runs_of(ControllerKind::Fsmadrc);
+    for baseline in [ControllerKind::Pid, ControllerKind::Cflc] {
+        let pairs = fsmadrc
+            .iter()
+            .zip(runs_of(baseline))
+            .filter_map(|(f, b)| f.as_ref().zip(b.as_ref()));
+        let (mut ahead, mut ahead_smoother) = (0, 0);
+        for (f, b) in pairs {
+            if f.tracking_cost < b.tracking_cost {
+                ahead += 1;
+                if f.command_variation <= b.command_variation {
+                    ahead_smoother += 1;
+                }
+            }
+        }
+        println!(
+            "fsmadrc ahead of {} on tracking in {ahead} of {draws} draws, at no more command variation in {ahead_smoother}",
+            baseline.name()
+        );
     }
     Ok(())
 }

@@ -22,6 +22,7 @@
 //! that differs from its datasheet.
 
 use auvms_control::config::ControllerConfig;
+use auvms_control::sensing::SensingPolicy;
 use auvms_scenario::Scenario;
 use ipc_types::CHANNELS;
 use plant_sim::params::ModelParams;
@@ -81,6 +82,18 @@ pub fn run_draws(
     config: &ControllerConfig,
     draws: &[(usize, &Sample)],
 ) -> Vec<(usize, Option<Metrics>)> {
+    run_draws_with_sensing_policy(model, scenario, config, draws, &SensingPolicy::default())
+}
+
+/// [`run_draws`] with the laws adapted to the scenario's sensors by `policy` (for comparing
+/// sensing policies over the sweep's draws).
+pub fn run_draws_with_sensing_policy(
+    model: &ModelParams,
+    scenario: &Scenario,
+    config: &ControllerConfig,
+    draws: &[(usize, &Sample)],
+    policy: &SensingPolicy,
+) -> Vec<(usize, Option<Metrics>)> {
     let end_effector = EndEffector::new(model);
     let fk = |q: &[f64; CHANNELS]| end_effector.position_ned_m(q);
     draws
@@ -88,12 +101,13 @@ pub fn run_draws(
         .map(|&(j, sample)| {
             let (scenario, config) = perturbed(scenario, config, sample);
             let plant_model = sample.model.apply(model);
-            let metrics = inprocess::run(&plant_model, &scenario, &config)
-                .ok()
-                .filter(|trace| !trace.went_safe())
-                .map(|trace| {
-                    metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload)
-                });
+            let metrics =
+                inprocess::run_with_sensing_policy(&plant_model, &scenario, &config, policy)
+                    .ok()
+                    .filter(|trace| !trace.went_safe())
+                    .map(|trace| {
+                        metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload)
+                    });
             (j, metrics)
         })
         .collect()
