@@ -139,8 +139,9 @@ pub struct SensingPolicy {
     pub cflc_min_damping: f64,
     /// Every law's natural frequency stays below the Nyquist frequency of its position
     /// samples, `pi / T` ([`nyquist_scale`]): a loop faster than that is closed on a
-    /// prediction the samples cannot correct in time. It binds where fixes are slow: the tuned
-    /// CFLC's x and y loops at the shipped 4 Hz are at 1.2 times it, PID's at 0.99, and at
+    /// prediction the samples cannot correct in time. It binds where fixes are slow: at the
+    /// shipped 4 Hz the tuned CFLC's x and y loops are at 1.2 times it after the budget (and
+    /// FSMADRC's x in Task II at 1.1), PID's at 0.99, and at
     /// 2 to 3.5 Hz fixes (the sweep's slower sensor draws) PID saturated over 1 % of ticks in
     /// 16 of 50 Task I draws without it, 3 with it (docs/results.md, "Sensing"). It is the
     /// hard limit, not a tuned margin; a margin (`2 / T`) was measured too. Kalman correction
