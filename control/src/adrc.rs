@@ -52,6 +52,23 @@ impl InputCoupling {
     }
 }
 
+/// The share of the gap a first-order low-pass of bandwidth `w_rad_s` closes in one period
+/// `h_s`: `1 - exp(-w h)`.
+fn low_pass_gain(w_rad_s: f64, h_s: f64) -> f64 {
+    -(-w_rad_s * h_s).exp_m1()
+}
+
+/// One period of a first-order low-pass from `state` towards `target` with `gain`
+/// ([`low_pass_gain`]); a gain of 1 (no filter) gives `target` itself, bit for bit (the update
+/// `state + (target - state)` is not exact when the two differ in sign).
+fn low_pass_step(state: f64, target: f64, gain: f64) -> f64 {
+    if gain < 1.0 {
+        state + gain * (target - state)
+    } else {
+        target
+    }
+}
+
 /// The nine observers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct ObserverBank {
@@ -342,7 +359,7 @@ impl ObserverBank {
         let w = sensing.policy.compensation_bandwidth_rad_s;
         if sensing.policy.kalman && w > 0.0 {
             for (gain, leso) in self.compensation_gain.iter_mut().zip(&self.leso) {
-                *gain = -(-w * leso.sample_period()).exp_m1();
+                *gain = low_pass_gain(w, leso.sample_period());
             }
         }
         let laws = std::array::from_fn(|i| {
@@ -363,7 +380,7 @@ impl ObserverBank {
         if sensing.policy.kalman && factor > 0.0 {
             for (i, gain) in self.command_gain.iter_mut().enumerate() {
                 let w = factor * loop_gains[i].1 * scales[i];
-                *gain = -(-w * self.leso[i].sample_period()).exp_m1();
+                *gain = low_pass_gain(w, self.leso[i].sample_period());
             }
         }
         scales
@@ -565,11 +582,7 @@ impl ObserverBank {
             let (z, seen) = self.channel_update(i, measurement, u, reference.pos[i]);
             let (compensation, gain) = (&mut self.compensation[i], self.compensation_gain[i]);
             // Unfiltered (perfect sensing) the law gets `z3` itself, bit for bit.
-            *compensation = if gain < 1.0 {
-                *compensation + gain * (z[2] - *compensation)
-            } else {
-                z[2]
-            };
+            *compensation = low_pass_step(*compensation, z[2], gain);
             let z_law = [seen[0], seen[1], *compensation];
             let leso = &mut self.leso[i];
             if let Some(b0) = &self.next_b0 {
@@ -590,12 +603,7 @@ impl ObserverBank {
         for (i, u) in out.u.iter_mut().enumerate() {
             // Under a sensor suite the command moves from the applied one by its share of the
             // gap; without, the law's command itself, bit for bit.
-            let gain = self.command_gain[i];
-            let commanded = if gain < 1.0 {
-                u_applied[i] + gain * (force[i] - u_applied[i])
-            } else {
-                force[i]
-            };
+            let commanded = low_pass_step(u_applied[i], force[i], self.command_gain[i]);
             *u = limits.clamp(i, commanded);
         }
         let d = &out.diagnostics;

@@ -113,9 +113,9 @@ impl Cflc {
     /// the Kalman correction the law is slowed to the command budget.
     pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
         self.measured_rates = sensing.info.rates_measured;
+        let zeta = sensing.policy.cflc_min_damping;
+        let g = &mut self.gains;
         for (i, &b) in b0.iter().enumerate() {
-            let g = &mut self.gains;
-            let zeta = sensing.policy.cflc_min_damping;
             g.e_dot_max[i] = damped_rate_range(g.k_c[i], g.e_max[i], g.e_dot_max[i], b, zeta);
         }
         // Near zero error the normalised surface has about unit slope: the position gain is

@@ -117,21 +117,15 @@ fn main() -> anyhow::Result<()> {
         if let Some(tau) = env("TAU") {
             p.disturbance_time_s = tau;
         }
-        if let Some(budget) = env("BUDGET") {
-            if p.command_variation_budget_per_s > 0.0 {
-                p.command_variation_budget_per_s = budget;
+        // These three only where the row has the part on: a row without it keeps none.
+        let where_on = |field: &mut f64, name: &str| {
+            if let Some(value) = env(name).filter(|_| *field > 0.0) {
+                *field = value;
             }
-        }
-        if let Some(factor) = env("CMD") {
-            if p.command_bandwidth_factor > 0.0 {
-                p.command_bandwidth_factor = factor;
-            }
-        }
-        if let Some(zeta) = env("ZETA") {
-            if p.cflc_min_damping > 0.0 {
-                p.cflc_min_damping = zeta;
-            }
-        }
+        };
+        where_on(&mut p.command_variation_budget_per_s, "BUDGET");
+        where_on(&mut p.command_bandwidth_factor, "CMD");
+        where_on(&mut p.cflc_min_damping, "ZETA");
         if env("NYQ") == Some(0.0) {
             p.nyquist_bound = false;
         }
