@@ -104,7 +104,7 @@ pub const DEFAULT_B0: [f64; CHANNELS] = [
 /// Controller sample period, s: the loop's 1 kHz.
 pub const DEFAULT_SAMPLE_PERIOD_S: f64 = 1e-3;
 
-/// The fuzzy tuner's output at `e = e_dot = 0` with the paper's ranges (DESIGN.md section 5):
+/// The fuzzy tuner's output at `e = e_dot = 0` with the paper's ranges (docs/controllers.md):
 /// `k = 1 + 14 * 5/6 = 12.667`, `w_o = 400 + 800/6 = 533.33`. The fixed-gain ablations use
 /// these, so they differ from FSMADRC only while errors are large.
 pub const TUNER_K_AT_ZERO_ERROR: f64 = 1.0 + 14.0 * 5.0 / 6.0;
@@ -409,7 +409,7 @@ pub struct PidGains {
 impl Default for PidGains {
     /// Pole placement on the nominal double integrator `y'' = b0 u` with the shipped [`DEFAULT_B0`]:
     /// a triple closed-loop pole at `-w`, `w = 10 rad/s` ([`PidGains::pole_placement`]). A
-    /// starting point for the optimiser that tunes the baselines (DESIGN.md section 5).
+    /// starting point for the optimiser that tunes the baselines (docs/controllers.md).
     fn default() -> Self {
         Self::pole_placement(&DEFAULT_B0, BASELINE_BANDWIDTH_RAD_S)
     }

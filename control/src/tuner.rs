@@ -24,7 +24,7 @@ use Level::{B, M, S};
 ///
 /// Convention: the paper's header reads "k1, e1_dot, e1"; we read **rows as `e_dot`** (NB at the
 /// top to PB at the bottom) and **columns as `e`** (NB on the left to PB on the right), as
-/// DESIGN.md section 5 fixes. Swapping the convention means transposing this one table (and
+/// docs/controllers.md fixes. Swapping the convention means transposing this one table (and
 /// [`W_O_RULES`]); both tables happen to be symmetric under NB<->PB in each axis, but not under
 /// transposition.
 pub const K_RULES: [[Level; 7]; 7] = [

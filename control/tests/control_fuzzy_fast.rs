@@ -1,5 +1,5 @@
 //! The tuner's hot path against its generic reference and the plain sampled Mamdani inference
-//! (DESIGN.md section 5) on a dense grid of inputs, clamping included.
+//! (docs/controllers.md, "The fuzzy tuner") on a dense grid of inputs, clamping included.
 
 use auvms_control::tuner::TunerRanges;
 use auvms_control::FuzzyTuner;

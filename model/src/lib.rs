@@ -1,6 +1,6 @@
 //! The AUVMS's model as the controller and the simulator both need it: the parameters of a
 //! model file, the bodies derived from them (hull, links, payload), the kinematics and the mass
-//! matrix `M(q)` (paper section 2, DESIGN.md section 6).
+//! matrix `M(q)` (paper section 2; parameters and their sources in docs/model.md).
 //!
 //! The simulator (`plant-sim`) adds what only a simulation needs: the bias forces, damping,
 //! drag and lift, the current and the integrator. The controller evaluates a nominal copy of

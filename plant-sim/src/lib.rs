@@ -1,4 +1,4 @@
-//! The coupled 9-DOF AUVMS plant model (paper section 2, DESIGN.md section 6).
+//! The coupled 9-DOF AUVMS plant model (paper section 2, docs/model.md).
 //!
 //! The model itself (parameters, bodies, kinematics, the mass matrix) is crate `auvms-model`,
 //! which the controller shares; it is re-exported here under its old paths. This crate adds:

@@ -1,5 +1,5 @@
-//! The dynamics against a plain, unoptimised transcription of the same equations (DESIGN.md
-//! section 6, paper eq. 1): composite rigid bodies with generic 6x6 congruences, recursive
+//! The dynamics against a plain, unoptimised transcription of the same equations
+//! (docs/model.md, paper eq. 1): composite rigid bodies with generic 6x6 congruences, recursive
 //! Newton-Euler with every body's frame composed from NED, strip loads summed strip by strip,
 //! and nalgebra's own Cholesky solve. The plant's evaluation is restructured for speed; this
 //! keeps it honest: `M`, `b`, `zeta'` and `q''` must agree to 1e-12 relative on random states.

@@ -18,7 +18,7 @@ use ipc_types::CHANNELS;
 
 use crate::plant::{first_non_finite, Plant, PlantError, PlantReading};
 
-/// The stub's period, ns: the 1 kHz of DESIGN.md section 4.
+/// The stub's period, ns: the loops' 1 kHz (docs/timing.md).
 pub const LOOPBACK_PERIOD_NS: u64 = 1_000_000;
 
 /// Input gain `b_i` per channel: 1/kg for x, y, z, 1/(kg m^2) for the angles and joints.

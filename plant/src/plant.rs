@@ -25,7 +25,8 @@ use ipc_types::CHANNELS;
 /// What a plant reports at one instant: everything the state message carries about the plant
 /// (the loop adds sequence numbers, timestamps and flags of its own).
 ///
-/// Channel order is `q = [x, y, z, phi, theta, psi, th1, th2, th3]` (DESIGN.md section 3).
+/// Channel order is `q = [x, y, z, phi, theta, psi, th1, th2, th3]` (docs/design.md,
+/// "Coordinates and signals").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantReading {
     /// Plant time since the start of the run, ns: `k * period_ns` after `k` advances.

@@ -1,4 +1,4 @@
-//! How the plant and the controller pace each other (DESIGN.md section 4).
+//! How the plant and the controller pace each other (docs/timing.md, "Modes").
 
 use serde::{Deserialize, Serialize};
 

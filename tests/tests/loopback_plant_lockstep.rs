@@ -26,7 +26,7 @@ use ipc_types::{CommandMode, StateFlags};
 /// Task I's first segment (to the pick-up at 5 s) and the start of the second, s.
 const RUN_S: &str = "6";
 const TICKS: usize = 6_001;
-/// The fuzzy tuner's smallest `k` (DESIGN.md section 5) and the sliding surface slope `c`.
+/// The fuzzy tuner's smallest `k` (docs/controllers.md) and the sliding surface slope `c`.
 const K_MIN: f64 = 1.0;
 const SURFACE_SLOPE: f64 = 10.0;
 /// The last second, over which the observer must have found the load.
@@ -34,7 +34,7 @@ const SETTLED_TICKS: usize = 1_000;
 /// `|z3 - d| / |d|` allowed there: the estimate is exact up to rounding.
 const LOAD_ESTIMATE_TOLERANCE: f64 = 1e-3;
 
-/// The paper's FSMADRC settings (DESIGN.md section 5) on the stub's own fixed gains.
+/// The paper's FSMADRC settings (docs/controllers.md) on the stub's own fixed gains.
 const STUB_CONTROLLER: &str = "[controller]
 kind = \"fsmadrc\"
 b0_mode = \"fixed\"

@@ -28,7 +28,7 @@ pub const HIGHEST_TRACKABLE_NS: u64 = 10_000_000_000;
 /// Significant decimal digits kept by every histogram.
 pub const SIGNIFICANT_DIGITS: u8 = 3;
 
-/// The timing figures of DESIGN.md section 4, each one histogram in ns.
+/// The timing figures of docs/timing.md ("What is recorded"), each one histogram in ns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Metric {
     /// Actual wake-up minus the tick's deadline (realtime mode only).
