@@ -55,10 +55,17 @@ struct Row {
 }
 
 fn workspace() -> Workspace {
-    let cargo = std::env::var_os("CARGO").expect("cargo sets CARGO for the tests it runs");
+    // Cargo sets CARGO for the tests it runs; a test binary started by hand finds it on PATH.
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR")).join("../Cargo.toml");
     let output = Command::new(cargo)
-        .args(["metadata", "--format-version", "1", "--no-deps", "--manifest-path"])
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--manifest-path",
+        ])
         .arg(&manifest)
         .output()
         .expect("cargo metadata runs");
@@ -98,7 +105,10 @@ fn workspace() -> Workspace {
                     optional: dependency["optional"].as_bool().unwrap_or(false),
                 })
                 .collect();
-            (package["name"].as_str().expect("a name").to_owned(), on_members)
+            (
+                package["name"].as_str().expect("a name").to_owned(),
+                on_members,
+            )
         })
         .collect();
     let root = PathBuf::from(metadata["workspace_root"].as_str().expect("workspace_root"));
@@ -166,7 +176,12 @@ fn crate_table(doc: &str) -> BTreeMap<String, Row> {
             )
         });
     let header = cells(lines[header_index]);
-    let column = |name: &str| header.iter().position(|cell| *cell == name).expect("checked");
+    let column = |name: &str| {
+        header
+            .iter()
+            .position(|cell| *cell == name)
+            .expect("checked")
+    };
     let (depends_on, never_reaches) = (column(DEPENDS_ON_COLUMN), column(NEVER_REACHES_COLUMN));
     let mut rows = BTreeMap::new();
     let body = lines[header_index + 2..]
@@ -180,7 +195,11 @@ fn crate_table(doc: &str) -> BTreeMap<String, Row> {
         if row.len() != header.len() {
             panic!(
                 "{}",
-                at(format!("{} cells, the header has {}", row.len(), header.len()))
+                at(format!(
+                    "{} cells, the header has {}",
+                    row.len(),
+                    header.len()
+                ))
             );
         }
         let name = first_code_span(row[0])
@@ -198,7 +217,10 @@ fn crate_table(doc: &str) -> BTreeMap<String, Row> {
             never_reaches,
         };
         if let Some(earlier) = rows.insert(name.to_owned(), parsed) {
-            panic!("{}", at(format!("`{name}` has a row already, line {}", earlier.line)));
+            panic!(
+                "{}",
+                at(format!("`{name}` has a row already, line {}", earlier.line))
+            );
         }
     }
     rows
@@ -290,7 +312,10 @@ fn differences(workspace: &Workspace, doc: &str) -> Vec<String> {
     }
     for (name, row) in &table {
         if !workspace.dependencies.contains_key(name) {
-            differences.push(format!("`{name}` (line {}) is no workspace member", row.line));
+            differences.push(format!(
+                "`{name}` (line {}) is no workspace member",
+                row.line
+            ));
         }
     }
     differences
@@ -330,7 +355,10 @@ fn a_wrong_table_is_reported() {
         .iter()
         .find(|(name, _)| *name != spoilt)
         .expect("two crates");
-    let dropped = workspace.dependencies[spoilt].iter().next().expect("non-empty");
+    let dropped = workspace.dependencies[spoilt]
+        .iter()
+        .next()
+        .expect("non-empty");
     let mut doc = format!(
         "| {CRATE_COLUMN} | {DEPENDS_ON_COLUMN} | {NEVER_REACHES_COLUMN} |\n|---|---|---|\n"
     );
@@ -340,9 +368,15 @@ fn a_wrong_table_is_reported() {
         }
         let (listed, forbidden) = if name == spoilt {
             let kept = dependencies.iter().filter(|d| *d != dropped);
-            (join(kept.map(ToString::to_string)), format!("`{}`", dropped.name))
+            (
+                join(kept.map(ToString::to_string)),
+                format!("`{}`", dropped.name),
+            )
         } else {
-            (join(dependencies.iter().map(ToString::to_string)), "none".into())
+            (
+                join(dependencies.iter().map(ToString::to_string)),
+                "none".into(),
+            )
         };
         doc.push_str(&format!("| `{name}` | {listed} | {forbidden} |\n"));
     }
