@@ -10,7 +10,9 @@ use super::{
     Cflc, ControlOutput, Controller, Fsmadrc, InputCoupling, Ladrc, Measurement, NonFiniteInput,
     OutputLimits, Pid, Smadrc,
 };
+use crate::cflc::damped_rate_range;
 use crate::reference::ReferenceSample;
+use crate::sensing::{adrc_suite, baseline_suite, Sensing};
 
 // Held by value (about 1.7 kB for FSMADRC): boxing the large variant would only put the
 // real-time state behind a pointer.
@@ -26,21 +28,86 @@ pub enum AnyController {
 
 impl AnyController {
     /// Builds the law `config.kind` after validating the config and `actuator_limits` (the
-    /// scenario's, N and N m). The output limits are per channel the tighter of the actuator
-    /// limits and the config's optional `output_limits`.
+    /// scenario's, N and N m), for perfect sensing. The output limits are per channel the
+    /// tighter of the actuator limits and the config's optional `output_limits`.
     pub fn from_config(
         config: &ControllerConfig,
         actuator_limits: &[f64; CHANNELS],
     ) -> Result<Self, ConfigError> {
+        Self::build(config, actuator_limits, None)
+    }
+
+    /// [`AnyController::from_config`] under the sensor suite `sensing`: the law with the
+    /// observers and gains the suite's design gives it ([`crate::sensing`]).
+    pub fn for_sensors(
+        config: &ControllerConfig,
+        actuator_limits: &[f64; CHANNELS],
+        sensing: &Sensing,
+    ) -> Result<Self, ConfigError> {
+        Self::build(config, actuator_limits, Some(sensing))
+    }
+
+    fn build(
+        config: &ControllerConfig,
+        actuator_limits: &[f64; CHANNELS],
+        sensing: Option<&Sensing>,
+    ) -> Result<Self, ConfigError> {
         config.validate()?;
         let limits = OutputLimits::new(config.effective_limits(actuator_limits)?)?;
         let (b0, h) = (&config.b0, config.sample_period_s);
+        let Some(sensing) = sensing else {
+            return Ok(match config.kind {
+                ControllerKind::Fsmadrc => {
+                    Self::Fsmadrc(Fsmadrc::new(&config.fsmadrc, b0, h, limits))
+                }
+                ControllerKind::Smadrc => Self::Smadrc(Smadrc::new(&config.smadrc, b0, h, limits)),
+                ControllerKind::Ladrc => Self::Ladrc(Ladrc::new(&config.ladrc, b0, h, limits)),
+                ControllerKind::Pid => Self::Pid(Pid::new(&config.pid, h, limits)),
+                ControllerKind::Cflc => Self::Cflc(Cflc::new(&config.cflc, h, limits)),
+            });
+        };
+        let adrc = |w_o: &[f64; CHANNELS], loop_gains| {
+            adrc_suite(sensing, b0, w_o, h, &limits, loop_gains)
+        };
+        let baseline = |loop_gains| baseline_suite(sensing, b0, h, &limits, loop_gains);
         Ok(match config.kind {
-            ControllerKind::Fsmadrc => Self::Fsmadrc(Fsmadrc::new(&config.fsmadrc, b0, h, limits)),
-            ControllerKind::Smadrc => Self::Smadrc(Smadrc::new(&config.smadrc, b0, h, limits)),
-            ControllerKind::Ladrc => Self::Ladrc(Ladrc::new(&config.ladrc, b0, h, limits)),
-            ControllerKind::Pid => Self::Pid(Pid::new(&config.pid, h, limits)),
-            ControllerKind::Cflc => Self::Cflc(Cflc::new(&config.cflc, h, limits)),
+            ControllerKind::Fsmadrc => {
+                let (w_o, loop_gains) = Fsmadrc::resting_loop(&config.fsmadrc);
+                let suite = adrc(&w_o, &loop_gains);
+                Self::Fsmadrc(Fsmadrc::with_suite(&config.fsmadrc, &suite, limits))
+            }
+            ControllerKind::Smadrc => {
+                let gains = &config.smadrc;
+                let suite = adrc(&gains.w_o, &Smadrc::loop_gains(gains));
+                Self::Smadrc(Smadrc::with_suite(gains, &suite, limits))
+            }
+            ControllerKind::Ladrc => {
+                let gains = &config.ladrc;
+                let [kp, kd] = Ladrc::loop_gains(gains);
+                let suite = adrc(&gains.w_o, &std::array::from_fn(|i| (kp[i], kd[i])));
+                Self::Ladrc(Ladrc::with_suite(gains, &suite, limits))
+            }
+            ControllerKind::Pid => {
+                let suite = baseline(&Pid::loop_gains(&config.pid));
+                Self::Pid(Pid::with_suite(&config.pid, &suite, h, limits))
+            }
+            ControllerKind::Cflc => {
+                // The linear zone damped at least by the policy's floor before the design
+                // sizes the law.
+                let mut gains = config.cflc.clone();
+                let zeta = sensing.policy.cflc_min_damping;
+                for (i, &b) in b0.iter().enumerate() {
+                    gains.e_dot_max[i] = damped_rate_range(
+                        gains.k_c[i],
+                        gains.e_max[i],
+                        gains.e_dot_max[i],
+                        b,
+                        zeta,
+                    );
+                }
+                let suite = baseline(&Cflc::loop_gains(&gains));
+                Self::Cflc(Cflc::with_suite(&gains, &suite, h, limits))
+            }
         })
     }
 
@@ -65,21 +132,6 @@ macro_rules! dispatch {
             AnyController::Cflc($c) => $body,
         }
     };
-}
-
-impl AnyController {
-    /// Adapts the law to a sensor suite ([`crate::sensing`]); without one (perfect sensing)
-    /// it is never called and the law runs as designed.
-    /// `b0` are the config's input gains, for the observer prefilter of PID and CFLC.
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
-        match self {
-            Self::Fsmadrc(c) => c.apply_sensing(sensing),
-            Self::Smadrc(c) => c.apply_sensing(sensing),
-            Self::Ladrc(c) => c.apply_sensing(sensing),
-            Self::Pid(c) => c.apply_sensing(sensing, b0),
-            Self::Cflc(c) => c.apply_sensing(sensing, b0),
-        }
-    }
 }
 
 impl Controller for AnyController {

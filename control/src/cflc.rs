@@ -4,13 +4,14 @@
 use crate::CHANNELS;
 
 use super::config::{CflcGains, ControllerKind};
-use super::fuzzy::{partition_centroid, sampled_centroid, MamdaniSpec, Partition};
 use super::{
     check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
     NonFiniteInput, OutputLimits,
 };
+use crate::prefilter::Prefilter;
 use crate::reference::ReferenceSample;
-use crate::sensing::MeasurementFilter;
+use crate::sensing::BaselineSuite;
+use fsmadrc::fuzzy::{partition_centroid, sampled_centroid, MamdaniSpec, Partition};
 
 /// The standard PD rule base (MacVicar-Whelan): `RULES[e_dot][e]` is the output set, sets
 /// indexed 0 = NB .. 3 = Z .. 6 = PB; rows are `e_dot` (NB at the top), columns `e` (NB on the
@@ -56,8 +57,8 @@ pub fn fuzzy_surface_sampled(e_n: f64, e_dot_n: f64, points: usize) -> f64 {
 }
 
 /// The rate range `e_dot_max` that damps the linear zone of `K_c`, `e_max` on a channel of
-/// input gain `b0` at least by `min_damping`
-/// ([`crate::sensing::SensingPolicy::cflc_min_damping`]): `e_dot_max` itself where it already
+/// input gain `b0` at least by `min_damping` (under a sensor suite,
+/// [`crate::sensing::SensingPolicy::cflc_min_damping`]): `e_dot_max` itself where it already
 /// does, narrower where it does not. Near zero error the surface has about unit slope in both
 /// inputs, so the law is a PD of gains `kp = K_c / e_max`, `kd = K_c / e_dot_max`, whose
 /// damping ratio is `kd sqrt(b0 / kp) / 2`. Unchanged for a channel without a finite positive
@@ -87,11 +88,9 @@ pub struct Cflc {
     limits: OutputLimits,
     bias: [f64; CHANNELS],
     rate: [FilteredDerivative; CHANNELS],
-    /// Take the error rate from the rate sensor instead of the derivative filter (under a
-    /// sensor suite that measures rates, [`crate::sensing`]).
-    measured_rates: bool,
-    /// What the law reads the position through (off without a sensor suite).
-    filter: MeasurementFilter,
+    /// Under a sensor suite, what the law reads position and rate through (without one, the
+    /// measured position and the derivative filter).
+    filter: Option<Prefilter>,
 }
 
 impl Cflc {
@@ -102,58 +101,41 @@ impl Cflc {
             limits,
             bias: [0.0; CHANNELS],
             rate: gains.derivative_filter_s.map(FilteredDerivative::new),
-            measured_rates: false,
-            filter: MeasurementFilter::off(),
+            filter: None,
         }
     }
 
-    /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate,
-    /// the linear zone is damped at least by the policy's
-    /// [`crate::sensing::SensingPolicy::cflc_min_damping`] ([`damped_rate_range`]), and under
-    /// the Kalman correction the law is slowed to the command budget.
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
-        self.measured_rates = sensing.info.rates_measured;
-        let zeta = sensing.policy.cflc_min_damping;
-        let g = &mut self.gains;
-        for (i, &b) in b0.iter().enumerate() {
-            g.e_dot_max[i] = damped_rate_range(g.k_c[i], g.e_max[i], g.e_dot_max[i], b, zeta);
+    /// The law under a sensor suite, from its design ([`crate::sensing::baseline_suite`],
+    /// sized at [`Cflc::loop_gains`] of `gains`, whose linear zone the set-up has damped,
+    /// [`damped_rate_range`]): position and rate read through the suite's filter, the law
+    /// slowed by its bandwidth factors. The ranges widen and the output scale `K_c` stays, so
+    /// the linear zone's gains `K_c / e_max`, `K_c / e_dot_max` fall by `a^2` and `a`.
+    pub(crate) fn with_suite(
+        gains: &CflcGains,
+        suite: &BaselineSuite,
+        h: f64,
+        limits: OutputLimits,
+    ) -> Self {
+        let mut gains = gains.clone();
+        for (i, &a) in suite.bandwidth_scale.iter().enumerate() {
+            gains.e_max[i] /= a * a;
+            gains.e_dot_max[i] /= a;
         }
-        // Near zero error the normalised surface has about unit slope: the position gain is
-        // `K_c / e_max`.
-        let kp = std::array::from_fn(|i| self.gains.k_c[i] / self.gains.e_max[i]);
-        self.filter = MeasurementFilter::new(sensing, b0, self.h, &self.limits, &kp);
-        // The same command budget as the other laws: the ranges widen, the output scale
-        // `K_c` stays, so the linear zone's gains `K_c / e_max`, `K_c / e_dot_max` fall by
-        // `a^2` and `a`.
-        let gains = std::array::from_fn(|i| {
-            let g = &self.gains;
-            (g.k_c[i] / g.e_max[i], g.k_c[i] / g.e_dot_max[i])
-        });
-        let scale = self
-            .filter
-            .law_bandwidth_scales(sensing, &self.limits, &gains);
-        for (i, a) in scale.into_iter().enumerate() {
-            self.gains.e_max[i] /= a * a;
-            self.gains.e_dot_max[i] /= a;
+        Self {
+            filter: Some(suite.filter),
+            ..Self::new(&gains, h, limits)
         }
     }
 
-    /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and
-    /// holds through held ones); the rate sensor's value replaces it where it is used.
-    fn rate_of(
-        &self,
-        filter: &mut FilteredDerivative,
-        measurement: &Measurement,
-        value: f64,
-        i: usize,
-        elapsed_s: f64,
-    ) -> f64 {
-        let filtered = filter.step(value, elapsed_s, measurement.is_fresh(i));
-        if self.measured_rates && measurement.rates_measured {
-            measurement.qd[i]
-        } else {
-            filtered
-        }
+    /// The force gains `(K_c / e_max, K_c / e_dot_max)` of the linear zone on the position and
+    /// rate errors, per channel: near zero error the normalised surface has about unit slope.
+    pub(crate) fn loop_gains(gains: &CflcGains) -> [(f64, f64); CHANNELS] {
+        std::array::from_fn(|i| {
+            (
+                gains.k_c[i] / gains.e_max[i],
+                gains.k_c[i] / gains.e_dot_max[i],
+            )
+        })
     }
 }
 
@@ -167,13 +149,17 @@ impl Controller for Cflc {
             self.bias[i] = self.limits.clamp(i, u);
             self.rate[i].reset(measurement.q[i], measurement.qd[i]);
         }
-        self.filter.reset(measurement, u_prev);
+        if let Some(filter) = &mut self.filter {
+            filter.reset(measurement, u_prev);
+        }
     }
 
     /// The bias is kept.
     fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        self.filter.resume(measurement, u_applied);
+        if let Some(filter) = &mut self.filter {
+            filter.resume(measurement, u_applied);
+        }
     }
 
     /// The derivative filters are re-seated on the measurement and the bias set to what the
@@ -186,7 +172,9 @@ impl Controller for Cflc {
         u_target: &[f64; CHANNELS],
     ) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        self.filter.resume(measurement, u_applied);
+        if let Some(filter) = &mut self.filter {
+            filter.resume(measurement, u_applied);
+        }
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         for (i, &target) in u_target.iter().enumerate() {
@@ -214,21 +202,22 @@ impl Controller for Cflc {
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         let mut rate = self.rate;
-        let saved = self.filter.save();
-        let (q, observed_rate) = self
-            .filter
-            .step(measurement, reference, u_applied, elapsed_s);
+        let saved = self.filter;
+        let (q, observed_rate) = match &mut self.filter {
+            Some(filter) => {
+                let (z1, z2) = filter.step(measurement, reference, u_applied);
+                (z1, Some(z2))
+            }
+            None => (measurement.q, None),
+        };
         let mut rates = [0.0; CHANNELS];
         let mut u = [0.0; CHANNELS];
         for i in 0..CHANNELS {
             let e = reference.pos[i] - q[i];
-            rates[i] = match observed_rate {
-                Some(z2) => {
-                    rate[i].step(q[i], elapsed_s, measurement.is_fresh(i));
-                    z2[i]
-                }
-                None => self.rate_of(&mut rate[i], measurement, q[i], i, elapsed_s),
-            };
+            // The derivative filter runs on fresh samples and holds through held ones; under a
+            // suite the filter's rate estimate replaces it.
+            let filtered = rate[i].step(q[i], elapsed_s, measurement.is_fresh(i));
+            rates[i] = observed_rate.map_or(filtered, |z2| z2[i]);
             let e_dot = reference.vel[i] - rates[i];
             // eq. (55): tau = K_c U.
             let surface = fuzzy_surface(e / g.e_max[i], e_dot / g.e_dot_max[i]);
@@ -238,7 +227,7 @@ impl Controller for Cflc {
             .and(check_result("CFLC rate estimate", &rates))
             .and(check_result("CFLC prefiltered position", &q));
         if let Err(refused) = checked {
-            self.filter.restore(&saved);
+            self.filter = saved;
             return Err(refused);
         }
         self.rate = rate;

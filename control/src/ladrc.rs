@@ -1,105 +1,85 @@
 //! LADRC (Gao 2003): PD on the observer estimates with disturbance cancellation; the ablation
 //! that replaces the sliding-mode law by the linear one.
 
-use crate::CHANNELS;
+use fsmadrc::{ChannelReference, Estimator, Leso};
 
-use super::adrc::{InputCoupling, LawOutput, ObserverBank};
-use super::config::{ControllerKind, LadrcGains};
-use super::leso::Leso;
-use super::{ControlOutput, Controller, Measurement, NonFiniteInput, OutputLimits};
-use crate::reference::{ChannelSample, ReferenceSample};
+use crate::adrc::{adrc_controller, AdrcBlocks, LawOutput, Shaping, ShapingGains};
+use crate::config::{ControllerKind, LadrcGains};
+use crate::observer::Observer;
+use crate::sensing::AdrcSuite;
+use crate::{OutputLimits, CHANNELS};
 
 /// `u = (kp (y_d - z1) + kd (y_d' - z2) + y_d'' - z3) / b0`, `kp = w_c^2`, `kd = 2 w_c`: a
 /// double closed-loop pole at `-w_c` once the observer has converged.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ladrc {
-    observers: ObserverBank,
-    kp: [f64; CHANNELS],
-    kd: [f64; CHANNELS],
+    shaping: Shaping,
+    blocks: LadrcBlocks,
     limits: OutputLimits,
 }
 
-impl Ladrc {
-    pub fn new(gains: &LadrcGains, b0: &[f64; CHANNELS], h: f64, limits: OutputLimits) -> Self {
-        Self {
-            observers: ObserverBank::new(&gains.w_o, b0, h),
-            kp: gains.w_c.map(|w| w * w),
-            kd: gains.w_c.map(|w| 2.0 * w),
-            limits,
-        }
-    }
-
-    /// Adapts the observers to a sensor suite ([`crate::sensing`]).
-    ///
-    /// The position bound uses the law's own gain on the position error, `kp / b0 = w_c^2 / b0`.
-    /// Under the Kalman correction `w_c` is scaled to the policy's command-variation budget.
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        let loop_gains = std::array::from_fn(|i| (self.kp[i], self.kd[i]));
-        let scale = self
-            .observers
-            .apply_sensing_for_law(sensing, &self.limits, &loop_gains);
-        for ((kp, kd), a) in self.kp.iter_mut().zip(&mut self.kd).zip(scale) {
-            *kp *= a * a;
-            *kd *= a;
-        }
-    }
+#[derive(Debug, Clone, PartialEq)]
+struct LadrcBlocks {
+    observers: [Observer; CHANNELS],
+    kp: [f64; CHANNELS],
+    kd: [f64; CHANNELS],
 }
 
-impl Controller for Ladrc {
-    fn name(&self) -> &'static str {
-        ControllerKind::Ladrc.name()
+impl AdrcBlocks for LadrcBlocks {
+    fn observers(&self) -> &[Observer; CHANNELS] {
+        &self.observers
     }
 
-    fn set_input_gains(&mut self, b0: &[f64; CHANNELS]) {
-        self.observers.set_input_gains(b0);
+    fn observers_mut(&mut self) -> &mut [Observer; CHANNELS] {
+        &mut self.observers
     }
 
-    fn set_input_coupling(&mut self, coupling: &InputCoupling) {
-        self.observers.set_input_coupling(coupling);
-    }
-
-    fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
-        self.observers.reset(measurement, u_prev);
-    }
-
-    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
-        self.observers.resume(measurement, u_applied);
-    }
-
-    fn take_over(
-        &mut self,
-        measurement: &Measurement,
-        reference: &ReferenceSample,
-        u_applied: &[f64; CHANNELS],
-        u_target: &[f64; CHANNELS],
-    ) {
-        let law = ladrc_law(&self.kp, &self.kd);
-        self.observers
-            .take_over(measurement, reference, u_applied, u_target, law);
-    }
-
-    fn step(
-        &mut self,
-        measurement: &Measurement,
-        reference: &ReferenceSample,
-        u_applied: &[f64; CHANNELS],
-    ) -> Result<ControlOutput, NonFiniteInput> {
-        let law = ladrc_law(&self.kp, &self.kd);
-        self.observers
-            .step(&self.limits, measurement, reference, u_applied, law)
-    }
-}
-
-/// LADRC's law for one channel.
-fn ladrc_law<'a>(
-    kp: &'a [f64; CHANNELS],
-    kd: &'a [f64; CHANNELS],
-) -> impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput + 'a {
-    |i, leso, z, r, _| {
-        let u0 = kp[i] * (r.pos - z[0]) + kd[i] * (r.vel - z[1]) + r.acc;
+    fn control(&mut self, i: usize, z: &[f64; 3], r: &ChannelReference, _: f64) -> LawOutput {
+        let u0 = self.kp[i] * (r.pos - z[0]) + self.kd[i] * (r.vel - z[1]) + r.acc;
         LawOutput {
-            u: (u0 - z[2]) / leso.b0(),
+            u: (u0 - z[2]) / self.observers[i].b0(),
             k: 0.0,
         }
     }
 }
+
+impl Ladrc {
+    pub fn new(gains: &LadrcGains, b0: &[f64; CHANNELS], h: f64, limits: OutputLimits) -> Self {
+        let [kp, kd] = Self::loop_gains(gains);
+        Self {
+            shaping: Shaping::new(&ShapingGains::pass_through()),
+            blocks: LadrcBlocks {
+                observers: std::array::from_fn(|i| {
+                    Observer::Leso(Leso::new(gains.w_o[i], b0[i], h))
+                }),
+                kp,
+                kd,
+            },
+            limits,
+        }
+    }
+
+    /// The law under a sensor suite, from its design ([`crate::sensing::adrc_suite`], sized at
+    /// [`Ladrc::loop_gains`]): the suite's observers and shaping, `w_c` scaled by its bandwidth
+    /// factors.
+    pub(crate) fn with_suite(gains: &LadrcGains, suite: &AdrcSuite, limits: OutputLimits) -> Self {
+        let [kp, kd] = Self::loop_gains(gains);
+        let a = &suite.bandwidth_scale;
+        Self {
+            shaping: Shaping::new(&suite.shaping),
+            blocks: LadrcBlocks {
+                observers: suite.observers,
+                kp: std::array::from_fn(|i| kp[i] * (a[i] * a[i])),
+                kd: std::array::from_fn(|i| kd[i] * a[i]),
+            },
+            limits,
+        }
+    }
+
+    /// The law's gains on the position and rate errors, `[w_c^2, 2 w_c]` per channel.
+    pub(crate) fn loop_gains(gains: &LadrcGains) -> [[f64; CHANNELS]; 2] {
+        [gains.w_c.map(|w| w * w), gains.w_c.map(|w| 2.0 * w)]
+    }
+}
+
+adrc_controller!(Ladrc, ControllerKind::Ladrc);

@@ -1,22 +1,27 @@
-//! Control laws: LESO, SMADRC, the fuzzy tuner, FSMADRC and the PID / CFLC / LADRC baselines
-//! (paper sections 3 and 5).
+//! Control laws on the vehicle's nine channels: FSMADRC and the SMADRC / LADRC ablations on
+//! the paper's blocks ([`fsmadrc`]), the PID and CFLC baselines (paper sections 3 and 5), and
+//! what each runs with under a sensor suite.
 //!
 //! Every controller is a small state machine over the nine channels behind [`Controller`]:
 //! `reset` from a measured state (bumpless), `step` once per tick. No I/O, no allocation per
 //! step, and nothing that can panic on a finite input.
 //!
+//! The layers, in reading order:
+//!
 //! | module | what it holds |
 //! |---|---|
-//! | [`leso`] | the per-channel observer, ZOH current-observer form (eq. 26-29) |
-//! | [`kalman`] | its Kalman correction under a sensor suite |
-//! | [`sliding`] | the sliding surface and the SMADRC law (eq. 32-33) |
-//! | [`fuzzy`] | Mamdani inference on triangular partitions: exact and sampled centroids |
-//! | [`tuner`] | Tables 2 and 3 and the tuner choosing `k`, `w_o` (section 3.2) |
-//! | [`smadrc`] | [`Fsmadrc`] and the fixed-gain [`Smadrc`] |
+//! | [`leso`], [`sliding`], [`fuzzy`], [`tuner`] | the paper's blocks, from [`fsmadrc`]: the observer (eq. 26-29), the sliding surface (eq. 30-33), Mamdani inference and the tuner of Tables 2 and 3 |
+//! | [`kalman`] | the Kalman-corrected observer under a sensor suite, a second [`Estimator`] |
+//! | [`observer`] | [`Observer`], either of the two per channel, and the nine-channel observation stage |
+//! | `adrc` | the ADRC family's shaping stage around the paper's blocks, in its order: decoupling through `M(q)` ([`InputCoupling`]), jump smoothing, compensation filter, command filter |
+//! | [`smadrc`] | [`Fsmadrc`] (the paper's wiring on nine channels) and the fixed-gain [`Smadrc`] |
 //! | [`ladrc`], [`pid`], [`cflc`] | the ablation and the two baselines (eq. 55) |
+//! | `prefilter` | what PID and CFLC read position and rate through under a sensor suite |
+//! | [`sensing`] | the sensor-suite design: set-up code that returns each law's observers and gains |
 //! | [`config`] | [`ControllerConfig`]: kind, gains, `b0`, limits, validation |
-//! | [`input_gain`] | [`InputGainModel`]: `b0` from the nominal model each tick |
-//! | `any` | [`AnyController`], what the real-time loop holds |
+//! | [`input_gain`] | [`InputGainModel`]: `b0` and `M(q)` from the nominal model each tick |
+//! | [`reference`] | the scenario's reference trajectories |
+//! | `any` | [`AnyController`], what the real-time loop holds, and its set-up from a config |
 //!
 //! Contract shared by every law:
 //! * a step with any non-finite input (measured `q` or `q'`, reference, applied input; also
@@ -33,35 +38,36 @@
 
 use auvms_config::{check_range, ConfigError};
 
-use crate::reference::{ChannelSample, ReferenceSample};
+use crate::reference::ReferenceSample;
 
 mod adrc;
 mod any;
 pub mod cflc;
 pub mod config;
-pub mod fuzzy;
 pub mod input_gain;
 pub mod kalman;
 pub mod ladrc;
-pub mod leso;
+pub mod observer;
 pub mod pid;
+mod prefilter;
 pub mod reference;
 pub mod sensing;
-pub mod sliding;
 pub mod smadrc;
-pub mod tuner;
+
+pub use fsmadrc::{fuzzy, leso, sliding, tuner};
 
 pub use adrc::InputCoupling;
 pub use any::AnyController;
 pub use cflc::Cflc;
 pub use config::{ControllerConfig, ControllerKind, InputGainMode};
+pub use fsmadrc::{ChannelReference, Estimator, FuzzyTuner, Leso, SlidingSurface};
+pub use fsmadrc::{TunedGains, TunerRanges};
 pub use input_gain::{HeldPayload, InputGainModel};
+pub use kalman::KalmanObserver;
 pub use ladrc::Ladrc;
-pub use leso::Leso;
+pub use observer::Observer;
 pub use pid::Pid;
-pub use sliding::SlidingSurface;
 pub use smadrc::{Fsmadrc, Smadrc};
-pub use tuner::{FuzzyTuner, TunedGains, TunerRanges};
 
 /// The nine channels, in the order `q = [x, y, z, phi, theta, psi, th1, th2, th3]`.
 pub const CHANNELS: usize = 9;
@@ -75,7 +81,7 @@ pub struct Measurement {
     /// `q` (m, rad).
     pub q: [f64; CHANNELS],
     /// `q'` (m/s, rad/s). The ADRC family uses only `q` (and, under a sensor suite, the rate
-    /// sensor, [`sensing`]); PID and CFLC may use it for the error derivative. Meaningless
+    /// sensor, [`kalman`]); PID and CFLC may use it for the error derivative. Meaningless
     /// when `rates_measured` is false.
     pub qd: [f64; CHANNELS],
     /// Sample periods since the measurement of the previous step, at least 1: more when the
@@ -235,8 +241,8 @@ pub(crate) fn check_result(
 }
 
 /// Channel `i` of a reference sample.
-pub(crate) fn channel_reference(reference: &ReferenceSample, i: usize) -> ChannelSample {
-    ChannelSample {
+pub(crate) fn channel_reference(reference: &ReferenceSample, i: usize) -> ChannelReference {
+    ChannelReference {
         pos: reference.pos[i],
         vel: reference.vel[i],
         acc: reference.acc[i],

@@ -7,8 +7,9 @@ use super::{
     check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
     NonFiniteInput, OutputLimits,
 };
+use crate::prefilter::Prefilter;
 use crate::reference::ReferenceSample;
-use crate::sensing::MeasurementFilter;
+use crate::sensing::BaselineSuite;
 
 /// `u = kp e + I + kd (y_d' - y'_f)` with `e = y_d - y`.
 ///
@@ -26,11 +27,9 @@ pub struct Pid {
     limits: OutputLimits,
     integral: [f64; CHANNELS],
     rate: [FilteredDerivative; CHANNELS],
-    /// Take the error rate from the rate sensor instead of the derivative filter (under a
-    /// sensor suite that measures rates, [`crate::sensing`]).
-    measured_rates: bool,
-    /// What the law reads the position through (off without a sensor suite).
-    filter: MeasurementFilter,
+    /// Under a sensor suite, what the law reads position and rate through (without one, the
+    /// measured position and the derivative filter).
+    filter: Option<Prefilter>,
 }
 
 impl Pid {
@@ -41,44 +40,34 @@ impl Pid {
             limits,
             integral: [0.0; CHANNELS],
             rate: gains.derivative_filter_s.map(FilteredDerivative::new),
-            measured_rates: false,
-            filter: MeasurementFilter::off(),
+            filter: None,
         }
     }
 
-    /// Adapts to a sensor suite: the rate sensor, where there is one, gives the error rate,
-    /// and under the Kalman correction the loop is slowed per channel to the same command
-    /// budget as the ADRC laws' (all three poles alike: `kp a^2`, `kd a`, `ki a^3`).
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing, b0: &[f64; CHANNELS]) {
-        self.measured_rates = sensing.info.rates_measured;
-        self.filter = MeasurementFilter::new(sensing, b0, self.h, &self.limits, &self.gains.kp);
-        let gains = std::array::from_fn(|i| (self.gains.kp[i], self.gains.kd[i]));
-        let scale = self
-            .filter
-            .law_bandwidth_scales(sensing, &self.limits, &gains);
-        for (i, a) in scale.into_iter().enumerate() {
-            self.gains.kp[i] *= a * a;
-            self.gains.kd[i] *= a;
-            self.gains.ki[i] *= a * a * a;
+    /// The law under a sensor suite, from its design ([`crate::sensing::baseline_suite`],
+    /// sized at `(kp, kd)`): position and rate read through the suite's filter, the loop
+    /// slowed by its bandwidth factors (all three poles alike: `kp a^2`, `kd a`, `ki a^3`).
+    pub(crate) fn with_suite(
+        gains: &PidGains,
+        suite: &BaselineSuite,
+        h: f64,
+        limits: OutputLimits,
+    ) -> Self {
+        let mut gains = gains.clone();
+        for (i, &a) in suite.bandwidth_scale.iter().enumerate() {
+            gains.kp[i] *= a * a;
+            gains.kd[i] *= a;
+            gains.ki[i] *= a * a * a;
+        }
+        Self {
+            filter: Some(suite.filter),
+            ..Self::new(&gains, h, limits)
         }
     }
 
-    /// Channel `i`'s rate for this step: the derivative filter runs on fresh samples (and
-    /// holds through held ones); the rate sensor's value replaces it where it is used.
-    fn rate_of(
-        &self,
-        filter: &mut FilteredDerivative,
-        measurement: &Measurement,
-        value: f64,
-        i: usize,
-        elapsed_s: f64,
-    ) -> f64 {
-        let filtered = filter.step(value, elapsed_s, measurement.is_fresh(i));
-        if self.measured_rates && measurement.rates_measured {
-            measurement.qd[i]
-        } else {
-            filtered
-        }
+    /// The law's force gains `(kp, kd)` on the position and rate errors, per channel.
+    pub(crate) fn loop_gains(gains: &PidGains) -> [(f64, f64); CHANNELS] {
+        std::array::from_fn(|i| (gains.kp[i], gains.kd[i]))
     }
 }
 
@@ -109,13 +98,17 @@ impl Controller for Pid {
             self.integral[i] = self.limits.clamp(i, u);
             self.rate[i].reset(measurement.q[i], measurement.qd[i]);
         }
-        self.filter.reset(measurement, u_prev);
+        if let Some(filter) = &mut self.filter {
+            filter.reset(measurement, u_prev);
+        }
     }
 
     /// The integral (the force that balanced the disturbance) is kept.
     fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        self.filter.resume(measurement, u_applied);
+        if let Some(filter) = &mut self.filter {
+            filter.resume(measurement, u_applied);
+        }
     }
 
     /// The derivative filters are re-seated on the measurement and the integral set to what
@@ -128,7 +121,9 @@ impl Controller for Pid {
         u_target: &[f64; CHANNELS],
     ) {
         FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        self.filter.resume(measurement, u_applied);
+        if let Some(filter) = &mut self.filter {
+            filter.resume(measurement, u_applied);
+        }
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         for (i, &target) in u_target.iter().enumerate() {
@@ -156,21 +151,22 @@ impl Controller for Pid {
         let g = &self.gains;
         let mut integral = self.integral;
         let mut rate = self.rate;
-        let saved = self.filter.save();
-        let (q, observed_rate) = self
-            .filter
-            .step(measurement, reference, u_applied, elapsed_s);
+        let saved = self.filter;
+        let (q, observed_rate) = match &mut self.filter {
+            Some(filter) => {
+                let (z1, z2) = filter.step(measurement, reference, u_applied);
+                (z1, Some(z2))
+            }
+            None => (measurement.q, None),
+        };
         let mut u = [0.0; CHANNELS];
         let mut rates = [0.0; CHANNELS];
         for i in 0..CHANNELS {
             let e = reference.pos[i] - q[i];
-            let y_dot = match observed_rate {
-                Some(z2) => {
-                    rate[i].step(q[i], elapsed_s, measurement.is_fresh(i));
-                    z2[i]
-                }
-                None => self.rate_of(&mut rate[i], measurement, q[i], i, elapsed_s),
-            };
+            // The derivative filter runs on fresh samples and holds through held ones; under a
+            // suite the filter's rate estimate replaces it.
+            let filtered = rate[i].step(q[i], elapsed_s, measurement.is_fresh(i));
+            let y_dot = observed_rate.map_or(filtered, |z2| z2[i]);
             rates[i] = y_dot;
             let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
             // eq. (55), with clamping anti-windup on the integral.
@@ -183,7 +179,7 @@ impl Controller for Pid {
             .and(check_result("PID rate estimate", &rates))
             .and(check_result("PID prefiltered position", &q));
         if let Err(refused) = checked {
-            self.filter.restore(&saved);
+            self.filter = saved;
             return Err(refused);
         }
         self.integral = integral;

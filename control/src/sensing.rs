@@ -1,17 +1,17 @@
-//! What the laws know of the sensors, and how they adapt to a sensor suite.
+//! The sensor-suite design: from what the controller knows of the sensors ([`SensorInfo`]) and
+//! a few design choices ([`SensingPolicy`]), the observers and gains every law runs with under
+//! a suite. Set-up code only: it returns them, and the laws read them at construction
+//! ([`crate::AnyController::for_sensors`]); nothing here runs per tick.
 //!
 //! Under perfect sensing (no suite: the paper's tasks) nothing here applies and every law runs
-//! as it always did. Under a suite (the scenario's `[sensors]`, which the controller reads as
-//! it reads the reference) every law:
-//! * updates only on fresh samples: the observers predict through held samples and correct
-//!   with gains for the whole interval ([`crate::Leso::update`]); the derivative filters of PID
-//!   and CFLC hold their rate ([`crate::FilteredDerivative::hold`]);
-//! * PID and CFLC take the error rate from the rate sensor when there is one, and from their
-//!   derivative filter when there is none;
-//! * every observer (the ADRC family's, and the one PID and CFLC read through) corrects with
-//!   the Kalman gains of its sensor's noise, rate, latency and a disturbance model
-//!   ([`crate::kalman`], [`SensingPolicy::kalman`]), position and rate samples each weighed
-//!   by their variance; the law's `w_o` stays a ceiling;
+//! as designed. Under a suite (the scenario's `[sensors]`, which the controller reads as it
+//! reads the reference):
+//! * every observer (the ADRC family's, and the one PID and CFLC read position and rate
+//!   through) is the [`KalmanObserver`], corrected with the Kalman gains of its sensor's noise,
+//!   rate and latency and a disturbance model ([`crate::kalman`]), position and rate samples
+//!   each weighed by their variance; the law's `w_o` stays a ceiling. It updates only on fresh
+//!   samples and predicts through held ones; the derivative filters of PID and CFLC hold their
+//!   rate ([`crate::FilteredDerivative::hold`]);
 //! * the ADRC laws cancel the disturbance estimate through a low-pass
 //!   ([`SensingPolicy::compensation_bandwidth_rad_s`]): its steps at every sample are noise;
 //! * the ADRC laws' command moves from the applied one through a low-pass at a multiple of
@@ -27,16 +27,18 @@
 //! * every law lowers its closed-loop bandwidth per channel until the command steps the
 //!   samples cause fit one command-variation budget ([`law_bandwidth_scale`],
 //!   [`SensingPolicy::command_variation_budget_per_s`]), counting for decoupled laws what an
-//!   acceleration moves in every channel ([`Sensing::acceleration_cost`]);
-//! * the earlier design, still selectable: each observer's bandwidth bounded by the sensor's
-//!   noise and rate ([`bandwidth_bounds`]) and, where rates are measured, the rate estimate
-//!   corrected with the rate sensor too ([`SensingPolicy::rate_aided`]).
+//!   acceleration moves in every channel ([`Sensing::acceleration_cost`]).
 //!
-//! docs/results.md ("Sensing") compares these options; [`SensingPolicy::default`] is the one
-//! that measured best on the shipped suites.
+//! [`adrc_suite`] designs an ADRC law's observers, shaping gains and bandwidth factors,
+//! [`baseline_suite`] PID's and CFLC's measurement filter and bandwidth factors.
 
-use crate::adrc::{ObserverBank, SavedObservers};
-use crate::{Measurement, OutputLimits, CHANNELS};
+use fsmadrc::Leso;
+
+use crate::adrc::{low_pass_gain, JumpSmoothing, ShapingGains};
+use crate::kalman::{ChannelNoise, KalmanObserver, SampleSteps};
+use crate::observer::Observer;
+use crate::prefilter::Prefilter;
+use crate::{OutputLimits, CHANNELS};
 
 /// The sensors as the controller sees them, per channel.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,34 +67,9 @@ impl SensorInfo {
     }
 }
 
-/// How the laws adapt to a sensor suite; the options docs/results.md compares.
+/// The design choices under a sensor suite. [`SensingPolicy::default`] is what ships.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensingPolicy {
-    /// Bound each ADRC observer's bandwidth by [`bandwidth_bounds`].
-    pub bound_bandwidth: bool,
-    /// Correct the ADRC observers' rate estimate with the rate sensor, where there is one.
-    pub rate_aided: bool,
-    /// The bound's noise criterion: the standard deviation of the force that measurement noise
-    /// causes through the disturbance estimate (`z3 / b0`), as a fraction of the channel's
-    /// output limit.
-    pub force_noise_fraction: f64,
-    /// The bound's rate criterion: the largest `w_o T`, `T` the sample interval (1: the error
-    /// shrinks by `exp(-1)` per sample, well inside the sampling theorem's reach).
-    pub max_pole_per_sample: f64,
-    /// Where rates are measured and the observers are rate aided, the position correction is
-    /// bounded too, so that the noise of `z1` through a law of this closed-loop bandwidth
-    /// (rad/s; position gain `w_c^2 / b0`) stays within `force_noise_fraction` of the limit:
-    /// the rate sensor then carries the motion and the disturbance, the position fixes only
-    /// the drift. 0 turns this off.
-    pub control_bandwidth_rad_s: f64,
-    /// PID and CFLC read position and rate from an observer bank like the ADRC laws' (bounded
-    /// and rate aided as they are; its `z3` unused) instead of the complementary
-    /// [`PositionPrefilter`] and the rate sensor.
-    pub observer_prefilter: bool,
-    /// Correct the observers with Kalman gains ([`crate::kalman`]) from the sensors' noise and
-    /// a disturbance model instead of bandwidth gains; the bandwidth bounds, the interval
-    /// gains and the averaging start then do not apply (the covariance does their work).
-    pub kalman: bool,
     /// The disturbance model of the Kalman gains: within this time (s) the disturbance can
     /// wander over the whole acceleration the actuator gives, `limit b0` (one standard
     /// deviation of its random walk). The default, 300 s (a tenth of the reach in 3 s), was
@@ -101,10 +78,9 @@ pub struct SensingPolicy {
     pub disturbance_time_s: f64,
     /// Every law's closed-loop bandwidth is lowered, per channel, until the command steps its
     /// fresh samples cause vary the command by at most this much per second (in channel
-    /// limits, expected value; [`law_bandwidth_scale`]). 0 turns it off. Kalman correction
-    /// only (it needs the settled gains). The default, 1 limit per second, was chosen on the
-    /// shipped suites against 0.5 and 0.7, which slow the 4 Hz x loop first
-    /// (docs/results.md, "Sensing").
+    /// limits, expected value; [`law_bandwidth_scale`]). 0 turns it off. The default, 1 limit
+    /// per second, was chosen on the shipped suites against 0.5 and 0.7, which slow the 4 Hz x
+    /// loop first (docs/results.md, "Sensing").
     pub command_variation_budget_per_s: f64,
     /// The ADRC laws compensate the disturbance estimate through a first-order low-pass of
     /// this bandwidth (rad/s; 0: the estimate itself). The estimate's steps at every sample
@@ -144,21 +120,13 @@ pub struct SensingPolicy {
     /// FSMADRC's x in Task II at 1.1), PID's at 0.99, and at
     /// 2 to 3.5 Hz fixes (the sweep's slower sensor draws) PID saturated over 1 % of ticks in
     /// 16 of 50 Task I draws without it, 3 with it (docs/results.md, "Sensing"). It is the
-    /// hard limit, not a tuned margin; a margin (`2 / T`) was measured too. Kalman correction
-    /// only.
+    /// hard limit, not a tuned margin.
     pub nyquist_bound: bool,
 }
 
 impl Default for SensingPolicy {
     fn default() -> Self {
         Self {
-            bound_bandwidth: true,
-            rate_aided: true,
-            force_noise_fraction: 0.05,
-            max_pole_per_sample: 1.0,
-            control_bandwidth_rad_s: 10.0,
-            observer_prefilter: true,
-            kalman: true,
             disturbance_time_s: 300.0,
             command_variation_budget_per_s: 1.0,
             compensation_bandwidth_rad_s: 30.0,
@@ -171,38 +139,11 @@ impl Default for SensingPolicy {
 }
 
 impl SensingPolicy {
-    /// Only the fresh-sample handling, no bound, no rate aiding: the reference the other
-    /// options are measured against.
-    pub fn fresh_only() -> Self {
-        Self {
-            bound_bandwidth: false,
-            rate_aided: false,
-            observer_prefilter: false,
-            kalman: false,
-            ..Self::default()
-        }
-    }
-
-    /// The bandwidth design (bounds, rate aiding, the averaging start) without the Kalman
-    /// gains: the shipped policy before them.
-    pub fn bandwidth_bounded() -> Self {
-        Self {
-            kalman: false,
-            ..Self::default()
-        }
-    }
-
     /// Channel `i`'s noise model for the Kalman gains, for input gain `b0` and output limit
     /// `limit` (N, N m).
-    pub fn channel_noise(
-        &self,
-        info: &SensorInfo,
-        i: usize,
-        b0: f64,
-        limit: f64,
-    ) -> crate::kalman::ChannelNoise {
+    pub fn channel_noise(&self, info: &SensorInfo, i: usize, b0: f64, limit: f64) -> ChannelNoise {
         let scale = (limit * b0).abs();
-        crate::kalman::ChannelNoise {
+        ChannelNoise {
             position_var: info.position_var(i),
             rate_var: info.rates_measured.then(|| info.rate_noise_std[i].powi(2)),
             disturbance_psd: scale * scale / self.disturbance_time_s,
@@ -294,14 +235,14 @@ pub fn nyquist_scale(natural_frequency_rad_s: f64, sample_interval_s: f64) -> f6
 /// command variation its sensor's samples cause to `budget_per_s` (channel limits per second).
 ///
 /// A fresh sample steps the estimate by the settled Kalman gains
-/// ([`crate::kalman::SampleSteps`]). The law passes the steps of `z1` and `z2` on through its
+/// ([`SampleSteps`]). The law passes the steps of `z1` and `z2` on through its
 /// gains, scaled by `a^2` and `a` when its bandwidth is scaled by `a` (both poles), and the
 /// disturbance estimate's through its compensation; the two parts are counted as independent
 /// (the filtered compensation lags the sample that moved the gains' part). A step of standard
 /// deviation `sigma` every `T` varies the command by `sqrt(2 / pi) sigma / T` per second. The
 /// largest `a` within the budget, by bisection.
 pub fn law_bandwidth_scale(
-    steps: &crate::kalman::SampleSteps,
+    steps: &SampleSteps,
     law: &LawWeights,
     sample_interval_s: f64,
     budget_per_s: f64,
@@ -341,7 +282,7 @@ pub fn law_bandwidth_scale(
 /// The expected command variation per second (channel limits) of `law`, whose estimate steps
 /// by `steps` every `sample_interval_s` (see [`law_bandwidth_scale`]).
 pub fn command_variation_per_s(
-    steps: &crate::kalman::SampleSteps,
+    steps: &SampleSteps,
     law: &LawWeights,
     sample_interval_s: f64,
 ) -> f64 {
@@ -352,299 +293,195 @@ pub fn command_variation_per_s(
 }
 
 /// Where the disturbance estimate's own steps exceed the command-variation budget, a law may
-/// vary its command this many times as much as they do (the observer bank's
-/// `law_bandwidth_scales`): chosen on the shipped suites against 1.5 and 3 (docs/results.md).
+/// vary its command this many times as much as they do (slowing the law cannot remove them):
+/// chosen on the shipped suites against 1.5 and 3 (docs/results.md).
 pub const LAW_SHARE_OVER_DISTURBANCE: f64 = 2.0;
 
-/// The bandwidth PID's and CFLC's observer prefilter asks for, rad/s, before the sensors'
-/// bounds: the top of the ADRC range, so that only the sensors limit it.
+/// The bandwidth ceiling of PID's and CFLC's measurement filter, rad/s: the top of the ADRC
+/// range, so that only the sensors' noise sets its speed.
 pub const PREFILTER_BANDWIDTH_RAD_S: f64 = 1000.0;
 
-/// The largest observer bandwidth per channel (rad/s) that the sensor supports, for input gains
-/// `b0` and output limits `limits` (N, N m): the smaller of
-///
-/// * the rate bound `max_pole_per_sample / T`, and
-/// * the noise bound: white measurement noise `sigma` sampled every `T` passes into the
-///   observer's disturbance estimate through `w^3 s^2 / (s + w)^3` (eq. 26-29 from `y` to
-///   `z3`), whose noise gain gives `std(z3) = sigma sqrt(3 T / 16) w^(5/2)`. The force it causes,
-///   `std(z3) / b0`, is held to `force_noise_fraction * limit`:
-///   `w <= (fraction limit b0 / (sigma sqrt(3 T / 16)))^(2/5)`.
-///
-/// A channel without noise or quantization has the rate bound only.
-///
-/// and, for rate-aided observers, the position bound of
-/// [`SensingPolicy::control_bandwidth_rad_s`], with the law's position gain `position_gain`
-/// (N/m, N m/rad; `w_c^2 / b0` when `None`).
-pub fn bandwidth_bounds(
-    info: &SensorInfo,
-    policy: &SensingPolicy,
+/// What a sensor suite makes of an ADRC law: its observers, its shaping stage's gains and the
+/// factors on its closed-loop bandwidth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct AdrcSuite {
+    pub observers: [Observer; CHANNELS],
+    pub shaping: ShapingGains,
+    /// Per channel the factor in `(0, 1]` on the law's closed-loop bandwidth (both poles).
+    pub bandwidth_scale: [f64; CHANNELS],
+}
+
+/// What a sensor suite makes of PID or CFLC: the filter the law reads position and rate
+/// through, and the factors on its closed-loop bandwidth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BaselineSuite {
+    pub filter: Prefilter,
+    /// Per channel the factor in `(0, 1]` on the law's closed-loop bandwidth (all its poles).
+    pub bandwidth_scale: [f64; CHANNELS],
+}
+
+/// The design of an ADRC law under `sensing`: Kalman observers at the law's bandwidths `w_o`
+/// (rad/s) and input gains `b0` on a loop of period `h` (s) with output limits `limits`; the
+/// compensation and command filters and the jump smoothing; and the bandwidth factors that hold
+/// the command budget and the Nyquist bound. `loop_gains[i]` are the law's `(p, d)` on the
+/// position and rate errors in `q''` per unit, as it runs at rest.
+pub(crate) fn adrc_suite(
+    sensing: &Sensing,
     b0: &[f64; CHANNELS],
-    limits: &[f64; CHANNELS],
-    position_gain: Option<&[f64; CHANNELS]>,
-) -> [f64; CHANNELS] {
-    std::array::from_fn(|i| {
-        let t = info.sample_interval_s[i].max(f64::MIN_POSITIVE);
-        let rate_bound = policy.max_pole_per_sample / t;
-        let sigma = info.position_var(i).sqrt();
-        if sigma <= 0.0 {
-            return rate_bound;
+    w_o: &[f64; CHANNELS],
+    h: f64,
+    limits: &OutputLimits,
+    loop_gains: &[(f64, f64); CHANNELS],
+) -> AdrcSuite {
+    let policy = &sensing.policy;
+    let (observers, steps) = kalman_observers(sensing, b0, w_o, h, limits);
+    let w = policy.compensation_bandwidth_rad_s;
+    let compensation_gain = [if w > 0.0 { low_pass_gain(w, h) } else { 1.0 }; CHANNELS];
+    let laws = std::array::from_fn(|i| {
+        let (_, periods) = sample_interval(&sensing.info, i, h);
+        let per_interval = 1.0 - (1.0 - compensation_gain[i]).powi(periods as i32);
+        LawWeights {
+            position_gain: loop_gains[i].0,
+            rate_gain: loop_gains[i].1,
+            compensation_share: compensation_step_share(per_interval),
+            command_per_acceleration: sensing
+                .acceleration_cost
+                .map_or(1.0 / (b0[i] * limits.get(i)).abs(), |cost| cost[i]),
+            natural_frequency_rad_s: loop_gains[i].0.abs().sqrt(),
         }
-        let allowed_z3 = policy.force_noise_fraction * limits[i] * b0[i].abs();
-        let noise_bound = (allowed_z3 / (sigma * (3.0 * t / 16.0).sqrt())).powf(0.4);
-        let w_c = policy.control_bandwidth_rad_s;
-        let gain = position_gain.map_or(w_c * w_c / b0[i].abs(), |g| g[i].abs());
-        let position_bound = if policy.rate_aided && info.rates_measured && w_c > 0.0 && gain > 0.0
-        {
-            // z1's noise: sigma sqrt(l1 / (2 - l1)) per correction, l1 = 1 - beta^3; held to
-            // fraction * limit / gain, i.e. l1 <= 2 r^2 / (1 + r^2).
-            let r = policy.force_noise_fraction * limits[i] / (gain * sigma);
-            let l1 = (2.0 * r * r / (1.0 + r * r)).min(1.0);
-            if l1 >= 1.0 {
-                f64::INFINITY
-            } else {
-                // beta^3 = 1 - l1  =>  w T = -ln(1 - l1) / 3.
-                -(-l1).ln_1p() / (3.0 * t)
-            }
+    });
+    let bandwidth_scale = bandwidth_scales(sensing, h, &steps, &laws);
+    let factor = policy.command_bandwidth_factor;
+    let command_gain = std::array::from_fn(|i| {
+        if factor > 0.0 {
+            low_pass_gain(factor * loop_gains[i].1 * bandwidth_scale[i], h)
         } else {
-            f64::INFINITY
-        };
-        rate_bound.min(noise_bound).min(position_bound)
-    })
+            1.0
+        }
+    });
+    AdrcSuite {
+        observers: observers.map(Observer::Kalman),
+        shaping: ShapingGains {
+            jumps: jump_smoothing(sensing, h, &steps),
+            compensation_gain,
+            command_gain,
+        },
+        bandwidth_scale,
+    }
 }
 
-/// The bandwidth of the rate sensor's correction per channel (rad/s, [`SensingPolicy::rate_aided`]):
-/// the rate bound `max_pole_per_sample / T`, and the noise bound of the rate noise `sigma_v`
-/// into `z3` through `w^2 s / (s + w)^2`, `std(z3) = sigma_v sqrt(T) w^(3/2) / 2`, held to the
-/// same fraction of the limit: `w <= (2 fraction limit b0 / (sigma_v sqrt(T)))^(2/3)`.
-pub fn rate_bandwidth_bounds(
-    info: &SensorInfo,
-    policy: &SensingPolicy,
+/// The design of PID or CFLC under `sensing`: the measurement filter (Kalman observers at
+/// [`PREFILTER_BANDWIDTH_RAD_S`], input gains `b0`, the jump smoothing) on a loop of period
+/// `h` (s) with output limits `limits`, and the bandwidth factors that hold the command budget
+/// and the Nyquist bound. `gains[i] = (kp, kd)` are the law's force gains on the position and
+/// rate errors (N/m and N s/m, N m/rad and N m s/rad).
+pub(crate) fn baseline_suite(
+    sensing: &Sensing,
     b0: &[f64; CHANNELS],
-    limits: &[f64; CHANNELS],
+    h: f64,
+    limits: &OutputLimits,
+    gains: &[(f64, f64); CHANNELS],
+) -> BaselineSuite {
+    let w_o = [PREFILTER_BANDWIDTH_RAD_S; CHANNELS];
+    let (observers, steps) = kalman_observers(sensing, b0, &w_o, h, limits);
+    let laws = std::array::from_fn(|i| LawWeights {
+        position_gain: gains[i].0,
+        rate_gain: gains[i].1,
+        compensation_share: 0.0,
+        command_per_acceleration: 1.0 / limits.get(i),
+        natural_frequency_rad_s: (gains[i].0 * b0[i]).abs().sqrt(),
+    });
+    BaselineSuite {
+        filter: Prefilter::new(
+            observers.map(Observer::Kalman),
+            jump_smoothing(sensing, h, &steps),
+        ),
+        bandwidth_scale: bandwidth_scales(sensing, h, &steps, &laws),
+    }
+}
+
+/// Channel `i`'s sample interval on a loop of period `h` (s): in seconds and in periods.
+fn sample_interval(info: &SensorInfo, i: usize, h: f64) -> (f64, u32) {
+    let t = info.sample_interval_s[i].max(h);
+    (t, (t / h).round().max(1.0) as u32)
+}
+
+/// One Kalman observer per channel at the bandwidth ceiling `w_o` (rad/s), input gain `b0`
+/// and sample period `h` (s), its disturbance model sized by the output limit; and what a
+/// fresh sample does to each once it has settled.
+fn kalman_observers(
+    sensing: &Sensing,
+    b0: &[f64; CHANNELS],
+    w_o: &[f64; CHANNELS],
+    h: f64,
+    limits: &OutputLimits,
+) -> ([KalmanObserver; CHANNELS], [SampleSteps; CHANNELS]) {
+    let observers: [KalmanObserver; CHANNELS] = std::array::from_fn(|i| {
+        let noise = sensing
+            .policy
+            .channel_noise(&sensing.info, i, b0[i], limits.get(i));
+        KalmanObserver::new(Leso::new(w_o[i], b0[i], h), noise)
+    });
+    let steps = std::array::from_fn(|i| {
+        let (_, periods) = sample_interval(&sensing.info, i, h);
+        observers[i].settled_sample_steps(periods)
+    });
+    (observers, steps)
+}
+
+/// How position jumps reach the laws ([`SensingPolicy::jump_time_s`]): a correction's step
+/// beyond three standard deviations of the settled one, and at a start the gap from the
+/// reference up to three standard deviations of a sample, over the policy's time constant.
+fn jump_smoothing(sensing: &Sensing, h: f64, steps: &[SampleSteps; CHANNELS]) -> JumpSmoothing {
+    let time_s = sensing.policy.jump_time_s;
+    if time_s > 0.0 {
+        JumpSmoothing::new(
+            time_s,
+            h,
+            std::array::from_fn(|i| 3.0 * steps[i].std_of(&[1.0, 0.0, 0.0])),
+            std::array::from_fn(|i| 3.0 * sensing.info.position_var(i).sqrt()),
+        )
+    } else {
+        JumpSmoothing::off()
+    }
+}
+
+/// Per channel, the factor on a law's closed-loop bandwidth that holds the command variation
+/// its sensor's samples cause to the policy's budget ([`law_bandwidth_scale`]), for a law that
+/// follows the estimate by `laws[i]`. Where the disturbance estimate's own steps, through the
+/// compensation, already exceed the budget, the target is [`LAW_SHARE_OVER_DISTURBANCE`]
+/// times those steps instead: slowing the law cannot remove them. Under the policy's
+/// [`SensingPolicy::nyquist_bound`] the factor is also held to [`nyquist_scale`].
+fn bandwidth_scales(
+    sensing: &Sensing,
+    h: f64,
+    steps: &[SampleSteps; CHANNELS],
+    laws: &[LawWeights; CHANNELS],
 ) -> [f64; CHANNELS] {
+    let policy = &sensing.policy;
+    let budget = policy.command_variation_budget_per_s;
     std::array::from_fn(|i| {
-        let t = info.sample_interval_s[i].max(f64::MIN_POSITIVE);
-        let rate_bound = policy.max_pole_per_sample / t;
-        let sigma_v = info.rate_noise_std[i];
-        if sigma_v <= 0.0 {
-            return rate_bound;
-        }
-        let allowed_z3 = policy.force_noise_fraction * limits[i] * b0[i].abs();
-        rate_bound.min((2.0 * allowed_z3 / (sigma_v * t.sqrt())).powf(2.0 / 3.0))
-    })
-}
-
-/// The measurement prefilter of PID and CFLC under a sensor suite: per channel a
-/// complementary filter that carries the position on the rate sensor between fixes (where rates
-/// are measured) and moves towards each fresh fix by `kappa`:
-///
-/// ```text
-/// every tick:   p += h y'_measured          (rates measured)
-/// fresh fix:    p += kappa (y - p)
-/// ```
-///
-/// A fix's noise reaches `p` with the standard deviation `sigma sqrt(kappa / (2 - kappa))`;
-/// `kappa` is the largest that keeps it, times the law's position gain `kp` (N/m, N m/rad),
-/// within `force_noise_fraction` of the limit: `kappa = min(1, 2 r^2 / (1 + r^2))`,
-/// `r = fraction limit / (kp sigma)`. A noiseless sensor gets `kappa = 1` (the fix itself).
-/// Without a suite the prefilter is off and the laws read `q` as it comes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PositionPrefilter {
-    kappa: [f64; CHANNELS],
-    estimate: [f64; CHANNELS],
-    active: bool,
-}
-
-impl Default for PositionPrefilter {
-    fn default() -> Self {
-        Self::off()
-    }
-}
-
-impl PositionPrefilter {
-    /// No filtering: [`PositionPrefilter::step`] returns the measured `q`.
-    pub fn off() -> Self {
-        Self {
-            kappa: [1.0; CHANNELS],
-            estimate: [0.0; CHANNELS],
-            active: false,
-        }
-    }
-
-    /// The prefilter for `info`'s sensors ahead of a law of position gains `kp` (N/m, N m/rad)
-    /// and output limits `limits`.
-    pub fn new(
-        info: &SensorInfo,
-        policy: &SensingPolicy,
-        kp: &[f64; CHANNELS],
-        limits: &[f64; CHANNELS],
-    ) -> Self {
-        let kappa = std::array::from_fn(|i| {
-            let sigma = info.position_var(i).sqrt();
-            let gain = kp[i].abs();
-            if sigma <= 0.0 || gain <= 0.0 {
-                return 1.0;
-            }
-            let r = policy.force_noise_fraction * limits[i] / (gain * sigma);
-            (2.0 * r * r / (1.0 + r * r)).min(1.0)
-        });
-        Self {
-            kappa,
-            estimate: [0.0; CHANNELS],
-            active: true,
-        }
-    }
-
-    /// The gain applied to each fresh fix.
-    pub fn kappa(&self) -> [f64; CHANNELS] {
-        self.kappa
-    }
-
-    /// Starts on the measured `q`.
-    pub fn reset(&mut self, q: &[f64; CHANNELS]) {
-        self.estimate = *q;
-    }
-
-    /// The filtered `q` after `measurement`, `elapsed_s` after the previous step.
-    pub fn step(&mut self, measurement: &Measurement, elapsed_s: f64) -> [f64; CHANNELS] {
-        if !self.active {
-            return measurement.q;
-        }
-        for i in 0..CHANNELS {
-            if measurement.rates_measured {
-                self.estimate[i] += elapsed_s * measurement.qd[i];
-            }
-            if measurement.is_fresh(i) {
-                self.estimate[i] += self.kappa[i] * (measurement.q[i] - self.estimate[i]);
-            }
-        }
-        self.estimate
-    }
-}
-
-/// The state of a [`MeasurementFilter`] before a step ([`MeasurementFilter::save`]).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct SavedFilter {
-    prefilter: PositionPrefilter,
-    observer: Option<SavedObservers>,
-}
-
-/// What PID and CFLC read the position (and, from an observer, the rate) through under a
-/// sensor suite: an observer bank ([`SensingPolicy::observer_prefilter`]) or the
-/// complementary [`PositionPrefilter`]; without a suite the measured `q` as it comes. One
-/// place for both baselines' set-up, restarts and step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct MeasurementFilter {
-    prefilter: PositionPrefilter,
-    observer: Option<ObserverBank>,
-}
-
-impl MeasurementFilter {
-    /// No filtering (perfect sensing).
-    pub fn off() -> Self {
-        Self {
-            prefilter: PositionPrefilter::off(),
-            observer: None,
-        }
-    }
-
-    /// The filter for `sensing` ahead of a law of position gains `kp` (N/m, N m/rad), input
-    /// gains `b0`, sample period `h` (s) and output limits `limits`.
-    pub fn new(
-        sensing: &Sensing,
-        b0: &[f64; CHANNELS],
-        h: f64,
-        limits: &OutputLimits,
-        kp: &[f64; CHANNELS],
-    ) -> Self {
-        let observer = sensing.policy.observer_prefilter.then(|| {
-            let mut bank = ObserverBank::new(&[PREFILTER_BANDWIDTH_RAD_S; CHANNELS], b0, h);
-            bank.apply_sensing(sensing, limits, kp, false);
-            bank
-        });
-        let limit_values = std::array::from_fn(|i| limits.get(i));
-        Self {
-            prefilter: PositionPrefilter::new(&sensing.info, &sensing.policy, kp, &limit_values),
-            observer,
-        }
-    }
-
-    /// Starts on `measurement` at a run's start, `u_prev` the force applied last.
-    pub fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
-        self.prefilter.reset(&measurement.q);
-        if let Some(bank) = &mut self.observer {
-            bank.reset(measurement, u_prev);
-        }
-    }
-
-    /// Per channel, the factor on the bandwidth of a law of force gains `gains[i] = (kp, kd)`
-    /// (N/m and N s/m, N m/rad and N m s/rad) on the position and rate it reads through this
-    /// filter that holds the policy's command budget (the ADRC laws' rule,
-    /// [`law_bandwidth_scale`]); all ones without the observer. Set-up only.
-    pub fn law_bandwidth_scales(
-        &self,
-        sensing: &Sensing,
-        limits: &OutputLimits,
-        gains: &[(f64, f64); CHANNELS],
-    ) -> [f64; CHANNELS] {
-        let Some(bank) = &self.observer else {
-            return [1.0; CHANNELS];
+        let (t, _) = sample_interval(&sensing.info, i, h);
+        let nyquist = if policy.nyquist_bound {
+            nyquist_scale(laws[i].natural_frequency_rad_s, t)
+        } else {
+            1.0
         };
-        let b0 = bank.b0();
-        let laws = std::array::from_fn(|i| LawWeights {
-            position_gain: gains[i].0,
-            rate_gain: gains[i].1,
-            compensation_share: 0.0,
-            command_per_acceleration: 1.0 / limits.get(i),
-            natural_frequency_rad_s: (gains[i].0 * b0[i]).abs().sqrt(),
-        });
-        bank.law_bandwidth_scales(sensing, &laws)
-    }
-
-    /// Re-seats on `measurement` after an outage or at a take-over, keeping what the observer
-    /// learnt of the disturbance.
-    pub fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
-        self.prefilter.reset(&measurement.q);
-        if let Some(bank) = &mut self.observer {
-            bank.resume(measurement, u_applied);
+        if budget <= 0.0 {
+            return nyquist;
         }
-    }
-
-    /// What [`MeasurementFilter::step`] changes, to put back with
-    /// [`MeasurementFilter::restore`] when the law refuses the step (the law's state is
-    /// unchanged then). Cheaper than stepping a copy of the filter and committing it.
-    pub fn save(&self) -> SavedFilter {
-        SavedFilter {
-            prefilter: self.prefilter,
-            observer: self.observer.as_ref().map(ObserverBank::save),
-        }
-    }
-
-    /// Puts back what [`MeasurementFilter::save`] kept.
-    pub fn restore(&mut self, saved: &SavedFilter) {
-        self.prefilter = saved.prefilter;
-        if let (Some(bank), Some(state)) = (&mut self.observer, &saved.observer) {
-            bank.restore(state);
-        }
-    }
-
-    /// The position the law reads after `measurement` (`elapsed_s` after the previous one),
-    /// and the observer's rate estimate when there is an observer.
-    pub fn step(
-        &mut self,
-        measurement: &Measurement,
-        reference: &crate::reference::ReferenceSample,
-        u_applied: &[f64; CHANNELS],
-        elapsed_s: f64,
-    ) -> ([f64; CHANNELS], Option<[f64; CHANNELS]>) {
-        match &mut self.observer {
-            Some(bank) => {
-                let (z1, z2) = bank.observe(measurement, reference, u_applied);
-                (z1, Some(z2))
-            }
-            None => (self.prefilter.step(measurement, elapsed_s), None),
-        }
-    }
+        let disturbance_only = command_variation_per_s(
+            &steps[i],
+            &LawWeights {
+                position_gain: 0.0,
+                rate_gain: 0.0,
+                ..laws[i]
+            },
+            t,
+        );
+        let target = budget.max(LAW_SHARE_OVER_DISTURBANCE * disturbance_only);
+        law_bandwidth_scale(&steps[i], &laws[i], t, target).min(nyquist)
+    })
 }
 
 #[cfg(test)]
@@ -665,16 +502,15 @@ mod tests {
     #[test]
     fn the_law_is_slowed_just_enough_to_keep_its_budget() {
         // Settled steps of a 4 Hz fix of 5 cm with a 5 mm/s rate sample, a stiff x loop.
-        let noise = crate::kalman::ChannelNoise {
+        let noise = ChannelNoise {
             position_var: 0.05 * 0.05,
             rate_var: Some(0.005 * 0.005),
             disturbance_psd: 0.04,
             disturbance_scale: 3.0,
             latency_s: 0.0,
         };
-        let mut leso = crate::Leso::new(500.0, 0.01, 1e-3);
-        leso.set_kalman(Some(noise));
-        let steps = leso.settled_sample_steps(250).unwrap();
+        let observer = KalmanObserver::new(Leso::new(500.0, 0.01, 1e-3), noise);
+        let steps = observer.settled_sample_steps(250);
         let (p, d, b0, t, limit) = (400.0, 40.0, 0.01, 0.25, 1000.0);
         let law = LawWeights {
             position_gain: p,
@@ -744,7 +580,7 @@ mod tests {
     }
 
     /// One tick of [`pd_run`]: the observer's `z3`, the compensation the law was handed, the
-    /// law's command, the command applied before it and the one the bank gave.
+    /// law's command, the command applied before it and the one the shaping stage gave.
     struct PdTick {
         z3: f64,
         compensation: f64,
@@ -754,11 +590,12 @@ mod tests {
     }
 
     /// A double integrator under a constant disturbance of 2, started at `y0` and held at the
-    /// origin by a PD law that cancels what the bank hands it, under `policy`; returns the
+    /// origin by a PD law that cancels what the shaping stage hands it, under `policy`; returns the
     /// factor the budget put on the law and channel 0's ticks.
     fn pd_run(policy: SensingPolicy, y0: f64) -> (f64, Vec<PdTick>) {
+        use crate::adrc::{PdBlocks, Shaping};
+        use crate::Measurement;
         let h = 1e-3;
-        let mut bank = ObserverBank::new(&[300.0; CHANNELS], &[1.0; CHANNELS], h);
         let sensing = Sensing {
             info: SensorInfo {
                 quantization: [1e-6; CHANNELS],
@@ -769,31 +606,34 @@ mod tests {
             acceleration_cost: None,
         };
         let limits = OutputLimits::new([100.0; CHANNELS]).unwrap();
-        let scales = bank.apply_sensing_for_law(&sensing, &limits, &[(100.0, 20.0); CHANNELS]);
+        let gains = (100.0, 20.0);
+        let suite = adrc_suite(
+            &sensing,
+            &[1.0; CHANNELS],
+            &[300.0; CHANNELS],
+            h,
+            &limits,
+            &[gains; CHANNELS],
+        );
+        let mut shaping = Shaping::new(&suite.shaping);
+        let mut blocks = PdBlocks::new(suite.observers, gains);
         let (mut y, mut v, mut u) = (y0, 0.0, [0.0; CHANNELS]);
-        bank.reset(&Measurement::next([y; CHANNELS], [v; CHANNELS]), &u);
+        shaping.reset(
+            &mut blocks,
+            &Measurement::next([y; CHANNELS], [v; CHANNELS]),
+            &u,
+        );
         let mut trace = Vec::new();
         for _ in 0..3000 {
             let measurement = Measurement::next([y; CHANNELS], [v; CHANNELS]);
-            let (mut compensation, mut law) = (0.0, 0.0);
-            let out = bank
-                .step(
-                    &limits,
-                    &measurement,
-                    &crate::reference::ReferenceSample::default(),
-                    &u,
-                    |i, _, z, _, _| {
-                        let u = -100.0 * z[0] - 20.0 * z[1] - z[2];
-                        if i == 0 {
-                            (compensation, law) = (z[2], u);
-                        }
-                        crate::adrc::LawOutput { u, k: 0.0 }
-                    },
-                )
+            let reference = crate::reference::ReferenceSample::default();
+            let out = shaping
+                .step(&mut blocks, &limits, &measurement, &reference, &u)
                 .unwrap();
+            let (seen, law) = blocks.seen;
             trace.push(PdTick {
                 z3: out.diagnostics.z3[0],
-                compensation,
+                compensation: seen[2],
                 law,
                 applied: u[0],
                 commanded: out.u[0],
@@ -804,7 +644,7 @@ mod tests {
             y += h * v + 0.5 * h * h * a;
             v += h * a;
         }
-        (scales[0], trace)
+        (suite.bandwidth_scale[0], trace)
     }
 
     /// [`pd_run`] from the origin with the compensation at `compensation_bandwidth_rad_s`:
@@ -862,7 +702,7 @@ mod tests {
             "{}",
             last.law
         );
-        // Off, the bank gives the law's command itself.
+        // Off, the shaping stage gives the law's command itself.
         let off = SensingPolicy {
             command_bandwidth_factor: 0.0,
             ..policy
@@ -883,39 +723,5 @@ mod tests {
         // Every tick, no tuned loop comes near it.
         assert_eq!(nyquist_scale(500.0, 1e-3), 1.0);
         assert_eq!(nyquist_scale(0.0, t), 1.0);
-    }
-
-    #[test]
-    fn a_noiseless_sensor_is_bounded_by_its_rate_only() {
-        let mut i = info();
-        i.sample_interval_s[0] = 0.25;
-        let w = bandwidth_bounds(
-            &i,
-            &SensingPolicy::default(),
-            &[0.01; CHANNELS],
-            &[1e3; 9],
-            None,
-        );
-        assert_eq!(w[0], 4.0);
-        assert_eq!(w[1], 1000.0);
-    }
-
-    #[test]
-    fn more_noise_allows_less_bandwidth_by_the_two_fifths_power() {
-        let mut i = info();
-        i.noise_std[3] = 0.001;
-        i.noise_std[4] = 0.032;
-        let w = bandwidth_bounds(
-            &i,
-            &SensingPolicy::default(),
-            &[0.2; CHANNELS],
-            &[300.0; 9],
-            None,
-        );
-        // 32 times the noise: 32^(2/5) = 4 times less bandwidth.
-        assert!((w[3] / w[4] - 4.0).abs() < 1e-9, "{} {}", w[3], w[4]);
-        // At the bound, the force noise is the allowed fraction of the limit.
-        let sigma_z3 = 0.001 * (3.0 * 1e-3 / 16.0_f64).sqrt() * w[3].powf(2.5);
-        assert!((sigma_z3 / 0.2 - 0.05 * 300.0).abs() < 1e-6);
     }
 }

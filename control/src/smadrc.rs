@@ -1,15 +1,14 @@
-//! SMADRC (eq. 26-33) with fixed gains, and FSMADRC: the same law with the fuzzy tuner
-//! choosing `k` and `w_o` for each channel every tick (section 3.2, Fig. 4).
+//! FSMADRC on the vehicle's nine channels: the paper's blocks ([`fsmadrc::Fsmadrc`]) inside the
+//! ADRC family's shaping stage ([`crate::adrc`]); and SMADRC (eq. 26-33), the same law with
+//! fixed `k` and `w_o`.
 
-use crate::CHANNELS;
+use fsmadrc::{ChannelReference, Estimator, FuzzyTuner, Leso, SlidingSurface};
 
-use super::adrc::{InputCoupling, LawOutput, ObserverBank};
-use super::config::{ControllerKind, FsmadrcGains, SmadrcGains};
-use super::leso::Leso;
-use super::sliding::SlidingSurface;
-use super::tuner::FuzzyTuner;
-use super::{ControlOutput, Controller, Measurement, NonFiniteInput, OutputLimits};
-use crate::reference::{ChannelSample, ReferenceSample};
+use crate::adrc::{adrc_controller, AdrcBlocks, LawOutput, Shaping, ShapingGains};
+use crate::config::{ControllerKind, FsmadrcGains, SmadrcGains};
+use crate::observer::Observer;
+use crate::sensing::AdrcSuite;
+use crate::{OutputLimits, CHANNELS};
 
 /// The paper's controller.
 ///
@@ -19,236 +18,174 @@ use crate::reference::{ChannelSample, ReferenceSample};
 /// the sliding-mode law, and `w_o`, used from the next correction on.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fsmadrc {
-    observers: ObserverBank,
-    surfaces: [SlidingSurface; CHANNELS],
-    tuners: [FuzzyTuner; CHANNELS],
-    /// Factor on the tuner's `k` (1 unless a sensor suite lowers the law's bandwidth; `c` is
-    /// scaled with it).
-    k_scale: [f64; CHANNELS],
+    shaping: Shaping,
+    blocks: FsmadrcBlocks,
+    limits: OutputLimits,
+}
+
+/// The paper's blocks, and what the tuner reads.
+#[derive(Debug, Clone, PartialEq)]
+struct FsmadrcBlocks {
+    paper: fsmadrc::Fsmadrc<CHANNELS, Observer>,
     /// The tuner reads the position error from the estimate `z1` instead of the measured `y`
     /// (under a sensor suite, where `y` is a noisy, held, old sample).
     tuner_reads_estimate: bool,
-    limits: OutputLimits,
+}
+
+impl AdrcBlocks for FsmadrcBlocks {
+    fn observers(&self) -> &[Observer; CHANNELS] {
+        self.paper.observers()
+    }
+
+    fn observers_mut(&mut self) -> &mut [Observer; CHANNELS] {
+        self.paper.observers_mut()
+    }
+
+    /// The observers start at the tuner's resting bandwidths.
+    fn reset(&mut self, q: &[f64; CHANNELS], u_prev: &[f64; CHANNELS]) {
+        self.paper.reset(q, u_prev);
+    }
+
+    fn control(&mut self, i: usize, z: &[f64; 3], r: &ChannelReference, y: f64) -> LawOutput {
+        let position = if self.tuner_reads_estimate { z[0] } else { y };
+        let out = self.paper.control(i, z, r, position);
+        LawOutput { u: out.u, k: out.k }
+    }
 }
 
 impl Fsmadrc {
     /// `gains`, `b0` and `h` as checked by the config; `limits` the effective output limits.
+    /// Until the tuner has seen an error, the observers run at the bandwidth it gives on the
+    /// reference.
     pub fn new(gains: &FsmadrcGains, b0: &[f64; CHANNELS], h: f64, limits: OutputLimits) -> Self {
-        let tuners: [FuzzyTuner; CHANNELS] =
-            std::array::from_fn(|i| FuzzyTuner::new(&gains.ranges(i)));
+        let paper = fsmadrc::Fsmadrc::with_observers(&ranges(gains), &gains.c, |i, w_o| {
+            Observer::Leso(Leso::new(w_o, b0[i], h))
+        });
         Self {
-            observers: ObserverBank::new(&Self::resting_bandwidths(&tuners), b0, h),
-            surfaces: gains.c.map(SlidingSurface::new),
-            tuners,
-            k_scale: [1.0; CHANNELS],
-            tuner_reads_estimate: false,
+            shaping: Shaping::new(&ShapingGains::pass_through()),
+            blocks: FsmadrcBlocks {
+                paper,
+                tuner_reads_estimate: false,
+            },
             limits,
         }
     }
 
-    /// Adapts the observers to a sensor suite ([`crate::sensing`]).
+    /// The law under a sensor suite, from its design ([`crate::sensing::adrc_suite`], sized
+    /// at [`Fsmadrc::resting_loop`]): the suite's observers and shaping, `c` and the tuner's
+    /// `k` scaled alike by its bandwidth factors.
     ///
     /// The tuner then reads the position error from the estimate: a 5 cm fix held for
     /// 250 ms while the reference moves makes `r - y` a noisy sawtooth, and the tuner's
-    /// "large error, low gains" rule follows it (Task I tracking cost 0.181 reading `y`,
-    /// 0.165 reading `z1`; docs/results.md, "Sensing").
-    ///
-    /// The position bound uses the law's own gain on the position error, `k c / b0` with the
-    /// tuner's `k` at rest (where it sits at the small errors the bound is about). Under the
-    /// Kalman correction the law's bandwidth is lowered to the policy's command-variation
-    /// budget instead: `c` and the tuner's `k` scaled alike, sized at the resting `k`.
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        let k_rest: [f64; CHANNELS] = std::array::from_fn(|i| self.tuners[i].tune(0.0, 0.0).k);
-        let loop_gains = sliding_loop_gains(&self.surfaces, &k_rest);
-        let scale = self
-            .observers
-            .apply_sensing_for_law(sensing, &self.limits, &loop_gains);
-        for ((surface, k_scale), a) in self.surfaces.iter_mut().zip(&mut self.k_scale).zip(scale) {
-            surface.c *= a;
-            *k_scale = a;
+    /// "large error, low gains" rule follows it.
+    pub(crate) fn with_suite(
+        gains: &FsmadrcGains,
+        suite: &AdrcSuite,
+        limits: OutputLimits,
+    ) -> Self {
+        let c = std::array::from_fn(|i| gains.c[i] * suite.bandwidth_scale[i]);
+        let paper = fsmadrc::Fsmadrc::with_observers(&ranges(gains), &c, |i, _| suite.observers[i])
+            .with_gain_scale(suite.bandwidth_scale);
+        Self {
+            shaping: Shaping::new(&suite.shaping),
+            blocks: FsmadrcBlocks {
+                paper,
+                tuner_reads_estimate: true,
+            },
+            limits,
         }
-        self.tuner_reads_estimate = true;
     }
 
-    /// Until the tuner has seen an error, the observers run at the bandwidth it gives on the
-    /// reference (`e = e_dot = 0`).
-    fn resting_bandwidths(tuners: &[FuzzyTuner; CHANNELS]) -> [f64; CHANNELS] {
-        tuners.map(|t| t.tune(0.0, 0.0).w_o)
+    /// Per channel the tuner's resting `w_o` (rad/s) and the law's gains `(k c, k + c)` on the
+    /// position and rate errors at the resting `k`, where the law sits at the small errors a
+    /// sensor suite's design is about.
+    pub(crate) fn resting_loop(gains: &FsmadrcGains) -> ([f64; CHANNELS], [(f64, f64); CHANNELS]) {
+        let resting = ranges(gains).map(|r| FuzzyTuner::new(&r).resting());
+        let loop_gains =
+            std::array::from_fn(|i| SlidingSurface::new(gains.c[i]).loop_gains(resting[i].k));
+        (resting.map(|g| g.w_o), loop_gains)
     }
 }
 
-impl Controller for Fsmadrc {
-    fn name(&self) -> &'static str {
-        ControllerKind::Fsmadrc.name()
-    }
-
-    fn set_input_gains(&mut self, b0: &[f64; CHANNELS]) {
-        self.observers.set_input_gains(b0);
-    }
-
-    fn set_input_coupling(&mut self, coupling: &InputCoupling) {
-        self.observers.set_input_coupling(coupling);
-    }
-
-    fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
-        self.observers.reset(measurement, u_prev);
-        self.observers
-            .set_bandwidths(&Self::resting_bandwidths(&self.tuners));
-    }
-
-    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
-        self.observers.resume(measurement, u_applied);
-    }
-
-    fn take_over(
-        &mut self,
-        measurement: &Measurement,
-        reference: &ReferenceSample,
-        u_applied: &[f64; CHANNELS],
-        u_target: &[f64; CHANNELS],
-    ) {
-        let law = fsmadrc_law(
-            &self.surfaces,
-            &self.tuners,
-            &self.k_scale,
-            self.tuner_reads_estimate,
-        );
-        self.observers
-            .take_over(measurement, reference, u_applied, u_target, law);
-    }
-
-    fn step(
-        &mut self,
-        measurement: &Measurement,
-        reference: &ReferenceSample,
-        u_applied: &[f64; CHANNELS],
-    ) -> Result<ControlOutput, NonFiniteInput> {
-        let law = fsmadrc_law(
-            &self.surfaces,
-            &self.tuners,
-            &self.k_scale,
-            self.tuner_reads_estimate,
-        );
-        self.observers
-            .step(&self.limits, measurement, reference, u_applied, law)
-    }
+/// Every channel's tuner ranges.
+fn ranges(gains: &FsmadrcGains) -> [fsmadrc::TunerRanges; CHANNELS] {
+    std::array::from_fn(|i| gains.ranges(i))
 }
+
+adrc_controller!(Fsmadrc, ControllerKind::Fsmadrc);
 
 /// SMADRC with fixed `k` and `w_o` per channel (ablation of the tuner).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Smadrc {
-    observers: ObserverBank,
+    shaping: Shaping,
+    blocks: SmadrcBlocks,
+    limits: OutputLimits,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct SmadrcBlocks {
+    observers: [Observer; CHANNELS],
     surfaces: [SlidingSurface; CHANNELS],
     k: [f64; CHANNELS],
-    limits: OutputLimits,
+}
+
+impl AdrcBlocks for SmadrcBlocks {
+    fn observers(&self) -> &[Observer; CHANNELS] {
+        &self.observers
+    }
+
+    fn observers_mut(&mut self) -> &mut [Observer; CHANNELS] {
+        &mut self.observers
+    }
+
+    fn control(&mut self, i: usize, z: &[f64; 3], r: &ChannelReference, _: f64) -> LawOutput {
+        LawOutput {
+            u: self.surfaces[i].control(self.k[i], self.observers[i].b0(), z, r),
+            k: self.k[i],
+        }
+    }
 }
 
 impl Smadrc {
     pub fn new(gains: &SmadrcGains, b0: &[f64; CHANNELS], h: f64, limits: OutputLimits) -> Self {
+        let observers = std::array::from_fn(|i| Observer::Leso(Leso::new(gains.w_o[i], b0[i], h)));
+        Self::build(gains, observers, &ShapingGains::pass_through(), limits)
+    }
+
+    /// The law under a sensor suite, from its design ([`crate::sensing::adrc_suite`], sized at
+    /// [`Smadrc::loop_gains`]): the suite's observers and shaping, `k` and `c` scaled alike by
+    /// its bandwidth factors.
+    pub(crate) fn with_suite(gains: &SmadrcGains, suite: &AdrcSuite, limits: OutputLimits) -> Self {
+        let a = &suite.bandwidth_scale;
+        let scaled = SmadrcGains {
+            c: std::array::from_fn(|i| gains.c[i] * a[i]),
+            k: std::array::from_fn(|i| gains.k[i] * a[i]),
+            w_o: gains.w_o,
+        };
+        Self::build(&scaled, suite.observers, &suite.shaping, limits)
+    }
+
+    fn build(
+        gains: &SmadrcGains,
+        observers: [Observer; CHANNELS],
+        shaping: &ShapingGains,
+        limits: OutputLimits,
+    ) -> Self {
         Self {
-            observers: ObserverBank::new(&gains.w_o, b0, h),
-            surfaces: gains.c.map(SlidingSurface::new),
-            k: gains.k,
+            shaping: Shaping::new(shaping),
+            blocks: SmadrcBlocks {
+                observers,
+                surfaces: gains.c.map(SlidingSurface::new),
+                k: gains.k,
+            },
             limits,
         }
     }
 
-    /// Adapts the observers to a sensor suite ([`crate::sensing`]).
-    ///
-    /// The position bound uses the law's own gain on the position error, `k c / b0`. Under the
-    /// Kalman correction `k` and `c` are scaled alike to the policy's command-variation budget.
-    pub fn apply_sensing(&mut self, sensing: &crate::sensing::Sensing) {
-        let loop_gains = sliding_loop_gains(&self.surfaces, &self.k);
-        let scale = self
-            .observers
-            .apply_sensing_for_law(sensing, &self.limits, &loop_gains);
-        for ((surface, k), a) in self.surfaces.iter_mut().zip(&mut self.k).zip(scale) {
-            surface.c *= a;
-            *k *= a;
-        }
+    /// The law's gains `(k c, k + c)` on the position and rate errors, per channel.
+    pub(crate) fn loop_gains(gains: &SmadrcGains) -> [(f64, f64); CHANNELS] {
+        std::array::from_fn(|i| SlidingSurface::new(gains.c[i]).loop_gains(gains.k[i]))
     }
 }
 
-impl Controller for Smadrc {
-    fn name(&self) -> &'static str {
-        ControllerKind::Smadrc.name()
-    }
-
-    fn set_input_gains(&mut self, b0: &[f64; CHANNELS]) {
-        self.observers.set_input_gains(b0);
-    }
-
-    fn set_input_coupling(&mut self, coupling: &InputCoupling) {
-        self.observers.set_input_coupling(coupling);
-    }
-
-    fn reset(&mut self, measurement: &Measurement, u_prev: &[f64; CHANNELS]) {
-        self.observers.reset(measurement, u_prev);
-    }
-
-    fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
-        self.observers.resume(measurement, u_applied);
-    }
-
-    fn take_over(
-        &mut self,
-        measurement: &Measurement,
-        reference: &ReferenceSample,
-        u_applied: &[f64; CHANNELS],
-        u_target: &[f64; CHANNELS],
-    ) {
-        let law = smadrc_law(&self.surfaces, &self.k);
-        self.observers
-            .take_over(measurement, reference, u_applied, u_target, law);
-    }
-
-    fn step(
-        &mut self,
-        measurement: &Measurement,
-        reference: &ReferenceSample,
-        u_applied: &[f64; CHANNELS],
-    ) -> Result<ControlOutput, NonFiniteInput> {
-        let law = smadrc_law(&self.surfaces, &self.k);
-        self.observers
-            .step(&self.limits, measurement, reference, u_applied, law)
-    }
-}
-
-/// The sliding law's gains on the position and rate errors, `(k c, k + c)` per channel (its
-/// `s' = -k s` on `s = c e + e'`, eq. 32-33).
-fn sliding_loop_gains(
-    surfaces: &[SlidingSurface; CHANNELS],
-    k: &[f64; CHANNELS],
-) -> [(f64, f64); CHANNELS] {
-    std::array::from_fn(|i| (k[i] * surfaces[i].c, k[i] + surfaces[i].c))
-}
-
-/// FSMADRC's law for one channel: the tuner reads `e = r - y` (`r - z1` when
-/// `reads_estimate`) and `e_dot = r' - z2` and chooses `k` (times `k_scale`), used at once,
-/// and `w_o`, used from the next correction on.
-fn fsmadrc_law<'a>(
-    surfaces: &'a [SlidingSurface; CHANNELS],
-    tuners: &'a [FuzzyTuner; CHANNELS],
-    k_scale: &'a [f64; CHANNELS],
-    reads_estimate: bool,
-) -> impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput + 'a {
-    move |i, leso, z, r, y| {
-        let position = if reads_estimate { z[0] } else { y };
-        let gains = tuners[i].tune(r.pos - position, r.vel - z[1]);
-        let k = gains.k * k_scale[i];
-        let u = surfaces[i].control(k, leso.b0(), z, r);
-        leso.set_bandwidth(gains.w_o);
-        LawOutput { u, k }
-    }
-}
-
-/// SMADRC's law for one channel, with its fixed `k`.
-fn smadrc_law<'a>(
-    surfaces: &'a [SlidingSurface; CHANNELS],
-    k: &'a [f64; CHANNELS],
-) -> impl FnMut(usize, &mut Leso, &[f64; 3], &ChannelSample, f64) -> LawOutput + 'a {
-    |i, leso, z, r, _| LawOutput {
-        u: surfaces[i].control(k[i], leso.b0(), z, r),
-        k: k[i],
-    }
-}
+adrc_controller!(Smadrc, ControllerKind::Smadrc);

@@ -93,10 +93,11 @@ fn ten_thousand_steps_of_every_controller_allocate_nothing() {
         .flat_map(|kind| [(kind, None), (kind, Some(&suite))])
     {
         let config = ControllerConfig::default_for(kind);
-        let mut controller = AnyController::from_config(&config, &LIMITS).expect("shipped config");
-        if let Some(sensing) = sensing {
-            controller.apply_sensing(sensing, &config.b0);
+        let mut controller = match sensing {
+            Some(sensing) => AnyController::for_sensors(&config, &LIMITS, sensing),
+            None => AnyController::from_config(&config, &LIMITS),
         }
+        .expect("shipped config");
         let mut plant = DoubleIntegrator::at_rest(config.b0, [0.0; CHANNELS], LIMITS);
         let mut applied = [0.0; CHANNELS];
         let mut refused = 0usize;

@@ -28,7 +28,6 @@ use plant_sim::params::ModelParams;
 use plant_sim::{SimError, Simulator};
 
 use auvms_control::config::ControllerConfig;
-use auvms_control::sensing::SensingPolicy;
 
 /// The run id the in-process plant stamps on its states.
 pub const IN_PROCESS_RUN_ID: u64 = 1;
@@ -56,16 +55,33 @@ pub fn run(
     scenario: &Scenario,
     controller: &ControllerConfig,
 ) -> Result<Vec<Telemetry>, InProcessError> {
-    run_with_sensing_policy(model, scenario, controller, &SensingPolicy::default())
+    run_law(
+        model,
+        scenario,
+        controller,
+        ControlLaw::new(controller, scenario)?,
+    )
 }
 
-/// [`run`] with the laws adapted to the scenario's sensors by `policy` instead of the default
-/// (for comparing policies; without `[sensors]` the policy has no effect).
+/// [`run`] with the laws set up for the scenario's sensors by `policy` instead of the shipped
+/// one (for comparing policies; without `[sensors]` the policy has no effect).
+#[cfg(feature = "experiments")]
 pub fn run_with_sensing_policy(
     model: &ModelParams,
     scenario: &Scenario,
     controller: &ControllerConfig,
-    policy: &SensingPolicy,
+    policy: &auvms_control::sensing::SensingPolicy,
+) -> Result<Vec<Telemetry>, InProcessError> {
+    let law = ControlLaw::with_sensing_policy(controller, scenario, policy)?;
+    run_law(model, scenario, controller, law)
+}
+
+/// [`run`] with the laws `law` (built from `controller` on `scenario`).
+fn run_law(
+    model: &ModelParams,
+    scenario: &Scenario,
+    controller: &ControllerConfig,
+    law: ControlLaw,
 ) -> Result<Vec<Telemetry>, InProcessError> {
     let mut sim = Simulator::new(model, scenario)?;
     let daemon = DaemonConfig::embedded()?;
@@ -75,7 +91,7 @@ pub fn run_with_sensing_policy(
         period_ns,
     };
     let mut tick = ControllerTick::with_law(
-        ControlLaw::with_sensing_policy(controller, scenario, policy)?,
+        law,
         controller,
         scenario,
         checks,

@@ -1,13 +1,12 @@
-//! Compares the ways the laws can adapt to a sensor suite (docs/results.md, "Sensing"): every
-//! law on the given scenarios in process, under each sensing policy, with the rms errors on the
-//! true state, the saturated fraction and the command chatter
-//! `sum_k sum_i |u_i[k] - u_i[k-1]| / limit_i` per second.
+//! Compares the design choices under a sensor suite (docs/results.md, "Sensing"): every law
+//! on the given scenarios in process, under the shipped sensing policy and with each of its
+//! parts turned off, with the rms errors on the true state, the saturated fraction and the
+//! command chatter `sum_k sum_i |u_i[k] - u_i[k-1]| / limit_i` per second.
 //!
-//!     cargo run --release -p auvms-tools --example sensing_options -- task1_sensors task2_sensors
+//!     cargo run --release -p auvms-tools --features experiments --example sensing_options -- task1_sensors task2_sensors
 //!
-//! `PER_CHANNEL=1` adds each run's saturated fraction per channel on stderr; `ALPHA`, `KAPPA`,
-//! `WC`, `TAU`, `BUDGET`, `CMD` and `ZETA` override the policies' `force_noise_fraction`,
-//! `max_pole_per_sample`, `control_bandwidth_rad_s`, `disturbance_time_s`,
+//! `PER_CHANNEL=1` adds each run's saturated fraction per channel on stderr; `TAU`, `BUDGET`,
+//! `CMD` and `ZETA` override the policies' `disturbance_time_s`,
 //! `command_variation_budget_per_s`, `command_bandwidth_factor` and `cflc_min_damping` (the
 //! rows without a budget, a command filter or CFLC's damping keep none); `NYQ=0` turns the
 //! Nyquist bound off in every row.
@@ -33,87 +32,54 @@ fn main() -> anyhow::Result<()> {
     let model = plant_sim::default_model();
     let ee = EndEffector::new(&model);
     let fk = |q: &[f64; CHANNELS]| ee.position_ned_m(q);
-    let bandwidth = SensingPolicy::bandwidth_bounded();
+    let shipped = SensingPolicy::default();
     let policies = [
-        ("fresh-only", SensingPolicy::fresh_only()),
         (
-            "bound",
-            SensingPolicy {
-                rate_aided: false,
-                ..bandwidth
-            },
-        ),
-        (
-            "rate-aided",
-            SensingPolicy {
-                bound_bandwidth: false,
-                ..bandwidth
-            },
-        ),
-        (
-            "bound+rate-aided, complementary prefilter",
-            SensingPolicy {
-                observer_prefilter: false,
-                ..bandwidth
-            },
-        ),
-        ("bound+rate-aided", SensingPolicy::bandwidth_bounded()),
-        (
-            "kalman, no command budget",
+            "no command budget",
             SensingPolicy {
                 command_variation_budget_per_s: 0.0,
-                ..SensingPolicy::default()
+                ..shipped
             },
         ),
         (
-            "kalman, budget, unfiltered compensation",
+            "unfiltered compensation",
             SensingPolicy {
                 compensation_bandwidth_rad_s: 0.0,
-                ..SensingPolicy::default()
+                ..shipped
             },
         ),
         (
-            "kalman, budget, no jump smoothing",
+            "no jump smoothing",
             SensingPolicy {
                 jump_time_s: 0.0,
-                ..SensingPolicy::default()
+                ..shipped
             },
         ),
         (
-            "kalman, budget, no command filter",
+            "no command filter",
             SensingPolicy {
                 command_bandwidth_factor: 0.0,
-                ..SensingPolicy::default()
+                ..shipped
             },
         ),
         (
-            "kalman, budget, CFLC undamped",
+            "CFLC undamped",
             SensingPolicy {
                 cflc_min_damping: 0.0,
-                ..SensingPolicy::default()
+                ..shipped
             },
         ),
         (
-            "kalman, budget, no Nyquist bound",
+            "no Nyquist bound",
             SensingPolicy {
                 nyquist_bound: false,
-                ..SensingPolicy::default()
+                ..shipped
             },
         ),
-        ("kalman", SensingPolicy::default()),
+        ("shipped", shipped),
     ];
-    // Variations of the bound's two criteria, `ALPHA=0.02 KAPPA=0.5`.
     let env = |name: &str| std::env::var(name).ok().and_then(|v| v.parse::<f64>().ok());
     let policies = policies.map(|(label, mut p)| {
-        if let Some(alpha) = env("ALPHA") {
-            p.force_noise_fraction = alpha;
-        }
-        if let Some(w_c) = env("WC") {
-            p.control_bandwidth_rad_s = w_c;
-        }
-        if let Some(kappa) = env("KAPPA") {
-            p.max_pole_per_sample = kappa;
-        }
         if let Some(tau) = env("TAU") {
             p.disturbance_time_s = tau;
         }
@@ -204,9 +170,11 @@ fn sweep_row(
     let mut per_law = Vec::new();
     for kind in ControllerKind::ALL {
         let config = configs::for_run(kind, model, &scenario)?;
-        let results = auvms_tools::sweep::run_draws_with_sensing_policy(
-            model, &scenario, &config, &indexed, policy,
-        );
+        let run = |model: &_, scenario: &_, config: &auvms_control::ControllerConfig| {
+            auvms_inprocess::run_with_sensing_policy(model, scenario, config, policy)
+                .map(|ticks| Trace::new(config.kind.name(), ticks))
+        };
+        let results = auvms_tools::sweep::run_draws_with(model, &scenario, &config, &indexed, run);
         let by_draw: Vec<Option<metrics::Metrics>> = results.into_iter().map(|(_, m)| m).collect();
         per_law.push((kind, by_draw));
     }

@@ -22,7 +22,6 @@
 //! that differs from its datasheet.
 
 use auvms_control::config::ControllerConfig;
-use auvms_control::sensing::SensingPolicy;
 use auvms_scenario::Scenario;
 use ipc_types::CHANNELS;
 use plant_sim::params::ModelParams;
@@ -32,6 +31,7 @@ use serde::Serialize;
 use crate::kinematics::EndEffector;
 use crate::metrics::{self, Metrics, PhaseName};
 use crate::run::inprocess;
+use crate::trace::Trace;
 
 /// Relative payload-mass range: the mass is scaled by a factor in `[1 - M, 1 + M]`.
 pub const PAYLOAD_MASS_SPREAD: f64 = 0.5;
@@ -82,17 +82,17 @@ pub fn run_draws(
     config: &ControllerConfig,
     draws: &[(usize, &Sample)],
 ) -> Vec<(usize, Option<Metrics>)> {
-    run_draws_with_sensing_policy(model, scenario, config, draws, &SensingPolicy::default())
+    run_draws_with(model, scenario, config, draws, inprocess::run)
 }
 
-/// [`run_draws`] with the laws adapted to the scenario's sensors by `policy` (for comparing
-/// sensing policies over the sweep's draws).
-pub fn run_draws_with_sensing_policy(
+/// [`run_draws`] with another in-process runner `run` of a model, scenario and config (for
+/// comparing set-ups over the sweep's draws).
+pub fn run_draws_with<E>(
     model: &ModelParams,
     scenario: &Scenario,
     config: &ControllerConfig,
     draws: &[(usize, &Sample)],
-    policy: &SensingPolicy,
+    run: impl Fn(&ModelParams, &Scenario, &ControllerConfig) -> Result<Trace, E> + Sync,
 ) -> Vec<(usize, Option<Metrics>)> {
     let end_effector = EndEffector::new(model);
     let fk = |q: &[f64; CHANNELS]| end_effector.position_ned_m(q);
@@ -101,13 +101,12 @@ pub fn run_draws_with_sensing_policy(
         .map(|&(j, sample)| {
             let (scenario, config) = perturbed(scenario, config, sample);
             let plant_model = sample.model.apply(model);
-            let metrics =
-                inprocess::run_with_sensing_policy(&plant_model, &scenario, &config, policy)
-                    .ok()
-                    .filter(|trace| !trace.went_safe())
-                    .map(|trace| {
-                        metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload)
-                    });
+            let metrics = run(&plant_model, &scenario, &config)
+                .ok()
+                .filter(|trace| !trace.went_safe())
+                .map(|trace| {
+                    metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload)
+                });
             (j, metrics)
         })
         .collect()

@@ -84,14 +84,24 @@ pub fn reference_time_s(state: &PlantState) -> f64 {
 }
 
 impl ControlLaw {
-    /// The laws of `config` on `scenario`, adapted to its `[sensors]` (if any) with the
-    /// default [`SensingPolicy`].
+    /// The laws of `config` on `scenario`, set up for its `[sensors]` (if any) with the
+    /// shipped [`SensingPolicy`].
     pub fn new(config: &ControllerConfig, scenario: &Scenario) -> Result<Self, ConfigError> {
-        Self::with_sensing_policy(config, scenario, &SensingPolicy::default())
+        Self::set_up(config, scenario, &SensingPolicy::default())
     }
 
-    /// [`ControlLaw::new`] with another way of adapting to the sensors (for comparing them).
+    /// [`ControlLaw::new`] with other design choices under a sensor suite (for comparing
+    /// them).
+    #[cfg(feature = "experiments")]
     pub fn with_sensing_policy(
+        config: &ControllerConfig,
+        scenario: &Scenario,
+        policy: &SensingPolicy,
+    ) -> Result<Self, ConfigError> {
+        Self::set_up(config, scenario, policy)
+    }
+
+    fn set_up(
         config: &ControllerConfig,
         scenario: &Scenario,
         policy: &SensingPolicy,
@@ -121,11 +131,11 @@ impl ControlLaw {
                 kind,
                 ..config.clone()
             };
-            let mut law = AnyController::from_config(&config, &scenario.actuator_limits)?;
-            if let Some(sensing) = &sensing {
-                law.apply_sensing(sensing, &config.b0);
+            let limits = &scenario.actuator_limits;
+            match &sensing {
+                Some(sensing) => AnyController::for_sensors(&config, limits, sensing),
+                None => AnyController::from_config(&config, limits),
             }
-            Ok::<_, ConfigError>(law)
         };
         let [a, b, c, d, e] = ControllerKind::ALL;
         Ok(Self {

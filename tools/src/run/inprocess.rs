@@ -4,7 +4,6 @@
 //! `auvms run --mode inprocess`, `auvms tune` and `auvms sweep`.
 
 use auvms_control::config::ControllerConfig;
-use auvms_control::sensing::SensingPolicy;
 use auvms_scenario::Scenario;
 use plant_sim::ModelParams;
 
@@ -17,25 +16,11 @@ pub fn run(
     scenario: &Scenario,
     config: &ControllerConfig,
 ) -> Result<Trace, RunError> {
-    run_with_sensing_policy(model, scenario, config, &SensingPolicy::default())
-}
-
-/// [`run`] with the laws adapted to the scenario's sensors by `policy` (for comparing
-/// policies; without `[sensors]` it has no effect).
-pub fn run_with_sensing_policy(
-    model: &ModelParams,
-    scenario: &Scenario,
-    config: &ControllerConfig,
-    policy: &SensingPolicy,
-) -> Result<Trace, RunError> {
     let started = std::time::Instant::now();
-    let ticks =
-        auvms_inprocess::run_with_sensing_policy(model, scenario, config, policy).map_err(|e| {
-            RunError::Failed {
-                controller: config.kind.name().into(),
-                reason: e.to_string(),
-            }
-        })?;
+    let ticks = auvms_inprocess::run(model, scenario, config).map_err(|e| RunError::Failed {
+        controller: config.kind.name().into(),
+        reason: e.to_string(),
+    })?;
     let mut trace = Trace::new(config.kind.name(), ticks);
     trace.sim_wall_s = started.elapsed().as_secs_f64();
     Ok(trace)

@@ -2,7 +2,7 @@
 //! gain `k` and the observer bandwidth `w_o` of one channel from the tracking error and its
 //! derivative, on the principle "large errors, low gains; small errors, high gains".
 
-use super::fuzzy::{
+use crate::fuzzy::{
     max_of, min_of, partition_centroid, sampled_centroid, three_set_centroids, MamdaniSpec,
     Partition,
 };
@@ -22,11 +22,10 @@ use Level::{B, M, S};
 
 /// Table 2, rules for `k`: `K_RULES[e_dot][e]`.
 ///
-/// Convention: the paper's header reads "k1, e1_dot, e1"; we read **rows as `e_dot`** (NB at the
-/// top to PB at the bottom) and **columns as `e`** (NB on the left to PB on the right), as
-/// DESIGN.md section 5 fixes. Swapping the convention means transposing this one table (and
-/// [`W_O_RULES`]); both tables happen to be symmetric under NB<->PB in each axis, but not under
-/// transposition.
+/// Convention: the paper's header reads "k1, e1_dot, e1"; this crate reads **rows as `e_dot`**
+/// (NB at the top to PB at the bottom) and **columns as `e`** (NB on the left to PB on the
+/// right). Swapping the convention means transposing this one table (and [`W_O_RULES`]); both
+/// tables happen to be symmetric under NB<->PB in each axis, but not under transposition.
 pub const K_RULES: [[Level; 7]; 7] = [
     [S, S, M, M, M, S, S],
     [S, S, M, B, M, S, S],
@@ -146,7 +145,7 @@ impl FuzzyTuner {
     }
 
     /// The same inference written generically: the four rules through the pairs of
-    /// [`super::fuzzy::Fuzzified`], aggregation by indexed `max`, and the N-set centroid
+    /// [`crate::fuzzy::Fuzzified`], aggregation by indexed `max`, and the N-set centroid
     /// [`partition_centroid`]. The reference [`Self::tune`] is checked against.
     pub fn tune_reference(&self, e: f64, e_dot: f64) -> TunedGains {
         let column = self.e.fuzzify(e);
@@ -188,6 +187,11 @@ impl FuzzyTuner {
             k: sampled_centroid(&k_spec, e, e_dot, points),
             w_o: sampled_centroid(&w_spec, e, e_dot, points),
         }
+    }
+
+    /// The gains on the reference (`e = e_dot = 0`), where the loop sits once it tracks.
+    pub fn resting(&self) -> TunedGains {
+        self.tune(0.0, 0.0)
     }
 
     /// The output ranges `(k_min, k_max)` and `(w_o_min, w_o_max)`.
@@ -250,4 +254,48 @@ fn aggregate(strength: &[f64; 4], masks: &[[f64; 3]; 4]) -> [f64; 3] {
 
 fn level_indices(table: &[[Level; 7]; 7]) -> [[usize; 7]; 7] {
     table.map(|row| row.map(|level| level as usize))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn on_the_reference_the_paper_ranges_give_k_12_667_and_w_o_533_33() {
+        let gains = FuzzyTuner::default().tune(0.0, 0.0);
+        assert!((gains.k - 38.0 / 3.0).abs() < 1e-12, "k = {}", gains.k);
+        assert!(
+            (gains.w_o - 1600.0 / 3.0).abs() < 1e-9,
+            "w_o = {}",
+            gains.w_o
+        );
+    }
+
+    #[test]
+    fn large_errors_get_a_low_gain_and_a_high_observer_bandwidth() {
+        let tuner = FuzzyTuner::default();
+        let small = tuner.tune(0.0, 0.0);
+        let large = tuner.tune(0.3, 3.0);
+        assert!(
+            large.k < small.k && large.w_o > small.w_o,
+            "{small:?} {large:?}"
+        );
+    }
+
+    #[test]
+    fn the_hot_path_equals_the_generic_inference_bit_for_bit() {
+        let tuner = FuzzyTuner::default();
+        for i in -40..=40 {
+            for j in -40..=40 {
+                let (e, e_dot) = (0.01 * f64::from(i), 0.1 * f64::from(j));
+                assert_eq!(tuner.tune(e, e_dot), tuner.tune_reference(e, e_dot));
+                // Tables 2 and 3 are symmetric under NB <-> PB in both axes.
+                let (a, b) = (tuner.tune(e, e_dot), tuner.tune(-e, -e_dot));
+                assert!(
+                    (a.k - b.k).abs() < 1e-9 && (a.w_o - b.w_o).abs() < 1e-9,
+                    "{a:?} {b:?}"
+                );
+            }
+        }
+    }
 }

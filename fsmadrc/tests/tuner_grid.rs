@@ -1,8 +1,8 @@
 //! The tuner's hot path against its generic reference and the plain sampled Mamdani inference
-//! (DESIGN.md section 5) on a dense grid of inputs, clamping included.
+//! on a dense grid of inputs, clamping included.
 
-use auvms_control::tuner::TunerRanges;
-use auvms_control::FuzzyTuner;
+use fsmadrc::FuzzyTuner;
+use fsmadrc::TunerRanges;
 
 /// Grid points per input axis, over 1.2 times each input range (the outer tenth on each side
 /// exercises the clamping).

@@ -1,7 +1,8 @@
 //! The discrete LESO: where its poles are, why it is discretised by zero-order hold, and how
 //! fast it finds a disturbance.
 
-use auvms_control::leso::{current_observer_gains, Leso};
+use fsmadrc::leso::current_observer_gains;
+use fsmadrc::{Estimator, Leso};
 
 const H: f64 = 1e-3;
 const B0: f64 = 0.01;
