@@ -140,7 +140,37 @@ pub fn run_counting(
     // The streams first, the liveliness token last: the other bridge sees this one come up
     // only once everything it will send to is declared.
     let streams = relay::Streams::declare(&session, &keys, config.side)?;
-    let (own, other, other_side) = match config.side {
+    let _liveliness = watch_link(&session, &keys, config.side, &counters)?;
+    tracing::info!(
+        "bridging {} ({} host) as auvms/{name}: listen {listen:?}, connect {connect:?}",
+        names.prefix(),
+        config.side
+    );
+
+    let result = relay_until_stopped(config, stop, &names, &streams, &counters);
+    log_first_refusals(&counters);
+    let last = counters.snapshot();
+    tracing::info!("stopped: {last}");
+    drop(streams);
+    let _ = session.close().wait();
+    result.map(|()| last)
+}
+
+/// This bridge's liveliness token, and the watch on the other one's that keeps `link_up` and
+/// `link_losses`; both live as long as the returned pair.
+fn watch_link(
+    session: &zenoh::Session,
+    keys: &Keys,
+    side: Side,
+    counters: &Arc<Counters>,
+) -> Result<
+    (
+        zenoh::liveliness::LivelinessToken,
+        zenoh::pubsub::Subscriber<()>,
+    ),
+    BridgeError,
+> {
+    let (own, other, other_side) = match side {
         Side::Plant => (
             &keys.plant_bridge,
             &keys.controller_bridge,
@@ -148,7 +178,7 @@ pub fn run_counting(
         ),
         Side::Controller => (&keys.controller_bridge, &keys.plant_bridge, Side::Plant),
     };
-    let _token = session
+    let token = session
         .liveliness()
         .declare_token(own.clone())
         .wait()
@@ -156,8 +186,8 @@ pub fn run_counting(
             what: "declaring the liveliness token",
             reason: format!("{own}: {e}"),
         })?;
-    let watched = Arc::clone(&counters);
-    let _watch = session
+    let watched = Arc::clone(counters);
+    let watch = session
         .liveliness()
         .declare_subscriber(other.clone())
         .history(true)
@@ -181,22 +211,28 @@ pub fn run_counting(
             what: "watching the other bridge's liveliness",
             reason: format!("{other}: {e}"),
         })?;
-    tracing::info!(
-        "bridging {} ({} host) as auvms/{name}: listen {listen:?}, connect {connect:?}",
-        names.prefix(),
-        config.side
-    );
+    Ok((token, watch))
+}
 
+/// The two relay threads, one per direction, supervised from this one: until `stop` is set
+/// or a thread ends, logging the first refusals and the counters every `stats_interval`.
+fn relay_until_stopped(
+    config: &BridgeConfig,
+    stop: &AtomicBool,
+    names: &ipc_types::ServiceNames,
+    streams: &relay::Streams,
+    counters: &Counters,
+) -> Result<(), BridgeError> {
     let halt = AtomicBool::new(false);
     let state_times = relay::StateTimes::new();
     let relay = relay::Relay {
-        names: &names,
-        streams: &streams,
-        counters: &counters,
+        names,
+        streams,
+        counters,
         state_times: &state_times,
         halt: &halt,
     };
-    let result = std::thread::scope(|scope| {
+    std::thread::scope(|scope| {
         let spawn = |thread: &'static str, body: fn(&relay::Relay) -> Result<(), BridgeError>| {
             let relay = &relay;
             std::thread::Builder::new()
@@ -225,7 +261,7 @@ pub fn run_counting(
             if stop.load(Ordering::Relaxed) || uplink.is_finished() || downlink.is_finished() {
                 halt.store(true, Ordering::Relaxed);
             }
-            log_first_refusals(&counters);
+            log_first_refusals(counters);
             if last_log.elapsed() >= config.stats_interval {
                 let now = counters.snapshot();
                 if now != logged {
@@ -238,13 +274,7 @@ pub fn run_counting(
         let up_result = uplink.join().map_err(|_| BridgeError::Panicked(up))?;
         let down_result = downlink.join().map_err(|_| BridgeError::Panicked(down))?;
         up_result.and(down_result)
-    });
-    log_first_refusals(&counters);
-    let last = counters.snapshot();
-    tracing::info!("stopped: {last}");
-    drop(streams);
-    let _ = session.close().wait();
-    result.map(|()| last)
+    })
 }
 
 fn log_first_refusals(counters: &Counters) {

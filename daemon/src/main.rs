@@ -15,7 +15,7 @@ use auvms_runtime::LoopMode;
 use clap::Parser;
 
 /// Small blocks freed on the loop thread are reused there, so its steady state makes no heap
-/// allocation (iceoryx2 0.10 boxes a sample state per loan; see `rt::alloc`).
+/// allocation (iceoryx2 0.10 boxes a sample state per loan; see `auvms_runtime::alloc`).
 #[global_allocator]
 static ALLOCATOR: auvms_runtime::alloc::RecyclingAllocator =
     auvms_runtime::alloc::RecyclingAllocator::system();

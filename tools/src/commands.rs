@@ -1,24 +1,24 @@
-//! The subcommands of `auvms`, as library functions over parsed arguments (`main.rs` only
-//! parses and maps errors to one line and an exit code).
+//! The subcommands of `auvms`: each one's arguments, and what it does with them, calling into
+//! the libraries (`auvms-runner`, `auvms-experiments`, `auvms-bench`, `auvms-record`) and
+//! printing what they return. `main.rs` dispatches and maps errors to one line and an exit
+//! code.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use auvms_control::config::ControllerKind;
+use auvms_control::config::{ControllerConfig, ControllerKind};
+use auvms_eval::kinematics::EndEffector;
+use auvms_eval::selection::{ControllerChoice, GainSet};
+use auvms_eval::timing::Mode;
+use auvms_experiments::configs::kind_of;
+use auvms_experiments::shard::{self, Shard};
+use auvms_experiments::sweep_run::{self, Summary};
+use auvms_experiments::training::Training;
+use auvms_runner::{self as runner, inprocess, RunPlan};
 use auvms_scenario::{load_scenario, Scenario};
 use plant_sim::ModelParams;
-use rayon::prelude::*;
-
-use crate::configs::{self, kind_of};
-use crate::cost::tuning_cost;
-use crate::kinematics::EndEffector;
-use crate::metrics;
-use crate::run::{self, inprocess, RunPlan};
-use crate::selection::{ControllerChoice, GainSet};
-use crate::sweep;
-use crate::timing::Mode;
 
 /// Writes `text` and a newline to stdout; a closed pipe (`auvms run --json | head`) ends the
 /// output quietly instead of panicking.
@@ -64,7 +64,7 @@ pub struct RunArgs {
     pub controller: ControllerChoice,
     /// Gains of FSMADRC, SMADRC and LADRC: the shipped tuned set or the paper's untuned one
     /// (PID and CFLC have only tuned gains). `--controller all` reports both sets of the three
-    /// laws whatever this says (rows `fsmadrc (paper)` and `fsmadrc`).
+    /// laws whatever this says (rows `fsmadrc (paper gains)` and `fsmadrc`).
     #[arg(long, value_enum, default_value = "tuned")]
     pub gains: GainSet,
     #[arg(long, value_enum, default_value = "realtime")]
@@ -102,7 +102,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(crate::clock::now_utc()));
+        .unwrap_or_else(|| PathBuf::from("runs").join(runner::clock::now_utc()));
     let plan = RunPlan {
         scenario,
         mode: args.mode,
@@ -115,11 +115,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let report = match args.mode {
         Mode::Inprocess => {
             let mut source = inprocess::Source { model: &model };
-            run::execute(&plan, &mut source, &fk)?
+            runner::execute(&plan, &mut source, &fk)?
         }
         Mode::Realtime | Mode::Lockstep => {
-            let mut source = run::ipc::Source::new(&model, plan.mode, &plan.out, &args.inject)?;
-            run::execute(&plan, &mut source, &fk)?
+            let mut source = runner::ipc::Source::new(&model, plan.mode, &plan.out, &args.inject)?;
+            runner::execute(&plan, &mut source, &fk)?
         }
     };
     if args.json {
@@ -155,50 +155,18 @@ pub struct TuneArgs {
     pub model: Option<PathBuf>,
 }
 
-/// The training set of `auvms tune`: each scenario with the config `auvms run` gives it
-/// (whose b0 and sample period each evaluation keeps).
-struct Training {
-    model: ModelParams,
-    tasks: Vec<(Scenario, auvms_control::config::ControllerConfig)>,
-}
-
-impl Training {
-    /// The mean over the training scenarios of the tuning cost of `gains` (its gains; b0 and
-    /// the sample period are each scenario's). The scenarios run in parallel; the mean is
-    /// summed in scenario order, so the cost is the same on any number of threads.
-    fn cost(&self, gains: &auvms_control::config::ControllerConfig) -> f64 {
-        let costs: Vec<f64> = self
-            .tasks
-            .par_iter()
-            .map(|(scenario, run_config)| {
-                let mut config = gains.clone();
-                config.b0 = run_config.b0;
-                config.sample_period_s = run_config.sample_period_s;
-                match inprocess::run(&self.model, scenario, &config) {
-                    Ok(trace) => {
-                        tuning_cost(&trace, &scenario.actuator_limits, scenario.duration_s)
-                    }
-                    Err(_) => crate::cost::DIVERGED,
-                }
-            })
-            .collect();
-        costs.iter().sum::<f64>() / costs.len().max(1) as f64
-    }
-}
-
 /// `auvms tune`.
 pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
     let model = model(&args.model)?;
-    let mut tasks = Vec::new();
-    for name in &args.tasks {
-        let scenario = scenario(name)?;
-        let run_config = configs::for_run(ControllerKind::default(), &model, &scenario)?;
-        tasks.push((scenario, run_config));
-    }
-    let training = Training { model, tasks };
+    let scenarios = args
+        .tasks
+        .iter()
+        .map(|name| scenario(name))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let training = Training::new(model, scenarios)?;
     let task_list = args.tasks.join(" + ");
     for name in args.controller.names() {
-        let base = auvms_control::config::ControllerConfig::default_for(kind(name)?);
+        let base = ControllerConfig::default_for(kind(name)?);
         let started = Instant::now();
         let start_cost = training.cost(&base);
         if args.budget == 0 {
@@ -207,7 +175,8 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
             );
             continue;
         }
-        let (tuned, minimum) = crate::tune::tune(&base, args.budget, |c| training.cost(c));
+        let (tuned, minimum) =
+            auvms_experiments::tune::tune(&base, args.budget, |c| training.cost(c));
         let note = format!(
             "auvms tune --controller {name} --budget {} on {task_list}: cost {start_cost:.5} -> {:.5} after {} runs",
             args.budget, minimum.cost, minimum.evaluations
@@ -215,10 +184,10 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
         println!(
             "# {note} ({:.1} s)\n{}",
             started.elapsed().as_secs_f64(),
-            crate::tune::gains_toml(&tuned)
+            auvms_experiments::tune::gains_toml(&tuned)
         );
         if let Some(path) = &args.write {
-            crate::tune::write_section(path, &tuned, &note)
+            auvms_experiments::tune::write_section(path, &tuned, &note)
                 .with_context(|| format!("{}: cannot write", path.display()))?;
         }
     }
@@ -248,7 +217,7 @@ pub struct SweepArgs {
     /// Run only shard I of N (the draws j with j % N == I) and write them to --out, for
     /// `auvms sweep merge` (batch schedulers: one shard per array task).
     #[arg(long, value_name = "I/N", requires = "out")]
-    pub shard: Option<crate::shard::Shard>,
+    pub shard: Option<Shard>,
     /// Folder for the shard's file (`sweep-shard-I-of-N.json`).
     #[arg(long, requires = "shard")]
     pub out: Option<PathBuf>,
@@ -269,127 +238,54 @@ pub enum SweepCommand {
 /// `auvms sweep`.
 pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
     if let Some(SweepCommand::Merge { dirs, json }) = &args.merge {
-        let merged = crate::shard::merge(dirs)?;
-        let threads = None;
-        return print_sweep(
-            &merged.task,
-            merged.seeds,
-            merged.base_seed,
-            &merged.controllers,
-            (merged.wall_time_s, threads),
-            *json,
-        );
+        let merged = shard::merge(dirs)?;
+        let summary = Summary {
+            task: &merged.task,
+            seeds: merged.seeds,
+            base_seed: merged.base_seed,
+            results: &merged.controllers,
+            wall_time_s: merged.wall_time_s,
+            threads: None,
+        };
+        return print_summary(&summary, *json);
     }
     if args.seeds == 0 {
         bail!("--seeds 0: allowed at least 1");
     }
     let scenario = scenario(&args.task)?;
     let model = model(&args.model)?;
-    let samples = sweep::samples(args.seeds, scenario.seed);
-    let owned: Vec<(usize, &sweep::Sample)> = samples
-        .iter()
-        .enumerate()
-        .filter(|(j, _)| args.shard.is_none_or(|s| s.owns(*j)))
-        .collect();
-    let started = Instant::now();
-    let mut digest_parts = vec![
-        toml::to_string(&scenario)?,
-        toml::to_string(&model)?,
-        serde_json::to_string(&samples)?,
-    ];
-    let mut per_controller = Vec::new();
-    for entry in args.controller.entries(args.gains) {
-        // The controller's config, b0 included, comes from the nominal model.
-        let config = configs::for_entry(&entry, &model, &scenario)?;
-        digest_parts.push(toml::to_string(&config)?);
-        let results = sweep::run_draws(&model, &scenario, &config, &owned);
-        per_controller.push((entry.label(), results));
-    }
-    let wall_s = started.elapsed().as_secs_f64();
+    let entries = args.controller.entries(args.gains);
+    let sweep = sweep_run::run(&model, &scenario, &entries, args.seeds, args.shard)?;
     if let (Some(shard), Some(out)) = (args.shard, &args.out) {
-        let file = crate::shard::ShardFile {
-            task: scenario.name.clone(),
-            seeds: args.seeds,
-            base_seed: scenario.seed,
-            shard,
-            digest: crate::shard::digest(&digest_parts),
-            wall_time_s: wall_s,
-            controllers: per_controller
-                .into_iter()
-                .map(|(name, draws)| crate::shard::ControllerDraws {
-                    controller: name,
-                    draws,
-                })
-                .collect(),
-        };
-        let path = crate::shard::write(out, &file)?;
+        let (draws, wall_s) = (sweep.draws_run, sweep.wall_time_s);
+        let path = shard::write(out, &sweep.into_shard_file(shard))?;
         eprintln!(
-            "shard {}/{}: {} draws per controller in {wall_s:.1} s, written to {}",
+            "shard {}/{}: {draws} draws per controller in {wall_s:.1} s, written to {}",
             shard.index,
             shard.count,
-            owned.len(),
             path.display()
         );
         return Ok(());
     }
-    let results: Vec<(String, Vec<Option<metrics::Metrics>>)> = per_controller
-        .into_iter()
-        .map(|(name, draws)| (name, draws.into_iter().map(|(_, m)| m).collect()))
-        .collect();
-    print_sweep(
-        &scenario.name,
-        args.seeds,
-        scenario.seed,
-        &results,
-        (wall_s, Some(rayon::current_num_threads())),
-        args.json,
-    )
+    let wall_time_s = sweep.wall_time_s;
+    let results = sweep.results();
+    let summary = Summary {
+        task: &scenario.name,
+        seeds: args.seeds,
+        base_seed: scenario.seed,
+        results: &results,
+        wall_time_s,
+        threads: Some(rayon::current_num_threads()),
+    };
+    print_summary(&summary, args.json)
 }
 
-/// Prints a sweep's summary from every controller's runs in draw order: the table and the
-/// wins matrices, or JSON whose `controllers`, `wins` and header depend only on the draws'
-/// results (the same for a sharded and an unsharded sweep) and whose `timing` says how long
-/// it took.
-fn print_sweep(
-    task: &str,
-    seeds: usize,
-    base_seed: u64,
-    results: &[(String, Vec<Option<metrics::Metrics>>)],
-    (wall_s, threads): (f64, Option<usize>),
-    json: bool,
-) -> anyhow::Result<()> {
-    let summaries: Vec<_> = results
-        .iter()
-        .map(|(name, runs)| sweep::summarise(name, runs))
-        .collect();
-    let wins = sweep::wins(results);
+/// Prints a sweep's summary: the table and the wins matrices, or JSON.
+fn print_summary(summary: &Summary, json: bool) -> anyhow::Result<()> {
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&serde_json::json!({
-                "task": task, "seeds": seeds, "base_seed": base_seed,
-                "controllers": summaries,
-                "wins": wins,
-                "timing": { "wall_time_s": wall_s, "threads": threads },
-            }))?
-        );
+        println!("{}", serde_json::to_string_pretty(&summary.json())?);
     } else {
-        println!(
-            "# sweep: {task} ({seeds} samples per controller: current seeds {base_seed}.., payload mass +-{:.0}%, b0 +-{:.0}%, plant model: vehicle mass +-{:.0}%, link masses and hull coefficients +-{:.0}%, a sensor suite's noise and rates x1/{s}..x{s})\n",
-            100.0 * sweep::PAYLOAD_MASS_SPREAD,
-            100.0 * sweep::B0_SPREAD,
-            100.0 * sweep::VEHICLE_MASS_SPREAD,
-            100.0 * sweep::MODEL_COEFFICIENT_SPREAD,
-            s = sweep::SENSOR_SPREAD,
-        );
-        println!("{}", sweep::table(&summaries));
-        for w in &wins {
-            println!("{}", sweep::wins_table(w));
-        }
-        match threads {
-            Some(threads) => println!("wall time {wall_s:.1} s on {threads} threads"),
-            None => println!("wall time {wall_s:.1} s, summed over the shards"),
-        }
+        print!("{}", summary.text());
     }
     Ok(())
 }
@@ -412,9 +308,135 @@ pub fn model_b0(args: &B0Args) -> anyhow::Result<()> {
         scenario.name
     );
     println!("# (1/kg for x, y, z; 1/(kg m^2) for the angles and joints)");
-    for (name, b) in crate::trace::CHANNEL_NAMES.iter().zip(b0) {
+    for (name, b) in auvms_eval::trace::CHANNEL_NAMES.iter().zip(b0) {
         println!("{name:>6} {b:.6e}");
     }
     println!("b0 = [{}]", b0.map(|b| format!("{b:.6e}")).join(", "));
     Ok(())
+}
+
+/// `auvms bench` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchArgs {
+    /// Seconds each latency step runs (timer, cyclictest, daemon, each IPC variant).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub secs: u64,
+    /// Repeat the latency steps with a CPU hog on the other core(s) and report both.
+    #[arg(long)]
+    pub load: bool,
+    /// Run the latency steps in this many interleaved rounds of `--secs / rounds` each, so
+    /// that drift in the machine's latency affects a figure and its baseline alike (at most
+    /// one round per second of `--secs`).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub rounds: u32,
+    /// Also measure the round trip across two `auvms-bridge` processes (Zenoh on loopback),
+    /// next to the shared-memory round trip, in the same rounds.
+    #[arg(long)]
+    pub bridge: bool,
+    /// Print `bench.json` on stdout instead of the table (the table goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+    /// Folder for bench.json, the .hgrm tables and latency.png/.svg.
+    #[arg(long, default_value = "bench-results")]
+    pub out: PathBuf,
+    /// SCHED_FIFO priority of the measuring threads (the daemon's default); 0 keeps the
+    /// normal scheduler.
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u8).range(0..=99))]
+    pub priority: u8,
+    /// Core of the measuring threads; default the last core. Peers and load use the others.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Internal: run as the IPC ping-pong peer.
+    #[arg(long, hide = true, requires = "ipc_prefix")]
+    pub ipc_peer: Option<auvms_bench::Waiting>,
+    /// Internal: service prefix of the ping-pong peer.
+    #[arg(long, hide = true)]
+    pub ipc_prefix: Option<String>,
+}
+
+/// `auvms bench`.
+pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
+    if let (Some(waiting), Some(prefix)) = (args.ipc_peer, &args.ipc_prefix) {
+        return Ok(auvms_bench::serve_ipc_peer(
+            waiting,
+            prefix,
+            args.priority,
+            args.cpu,
+        )?);
+    }
+    let report = auvms_bench::run(&auvms_bench::BenchOptions {
+        secs: args.secs,
+        load: args.load,
+        rounds: args.rounds,
+        bridge: args.bridge,
+        out: args.out.clone(),
+        priority: args.priority,
+        cpu: args.cpu,
+    })?;
+    if args.json {
+        eprint!("{}", report.table());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).expect("the report serialises")
+        );
+    } else {
+        print!("{}", report.table());
+        println!("results in {}", args.out.display());
+    }
+    Ok(())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RecordArgs {
+    /// Service prefix of the deployment to record.
+    #[arg(long, default_value = ipc_types::service::DEFAULT_PREFIX)]
+    pub prefix: String,
+    /// The MCAP file to write (created or truncated).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Stop after this many seconds (default: until SIGINT or SIGTERM).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+}
+
+/// `auvms record`.
+pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
+    let n = auvms_record::recorder::record(&auvms_record::recorder::Recording {
+        prefix: args.prefix.clone(),
+        out: args.out.clone(),
+        seconds: args.seconds,
+    })?;
+    eprintln!(
+        "recorded {} states, {} commands, {} telemetry samples into {}",
+        n.states,
+        n.commands,
+        n.telemetry,
+        args.out.display()
+    );
+    Ok(())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CtlArgs {
+    /// Service prefix of the deployment.
+    #[arg(long, default_value = ipc_types::service::DEFAULT_PREFIX)]
+    pub prefix: String,
+    /// How long to wait for the controller's answer, ms.
+    #[arg(long, default_value_t = 2000)]
+    pub timeout_ms: u64,
+    /// Print the answer as JSON.
+    #[arg(long, global = true)]
+    pub json: bool,
+    #[command(subcommand)]
+    pub op: CtlOp,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum CtlOp {
+    /// The law, the run, the tick, SAFE or not, and the run's counters.
+    Status,
+    /// Switch the law, bumpless, at the next fresh state: fsmadrc, smadrc, ladrc, pid, cflc.
+    Switch { law: String },
+    /// Set a live setting, KEY=VALUE (stale_after_ticks).
+    Set { assignment: String },
 }

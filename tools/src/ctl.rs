@@ -8,30 +8,7 @@ use auvms_ipc::{ControlClient, ControlError};
 use ipc_types::{ControlRequest, ControlResponse, ControlStatus, LawId, ServiceNames};
 use serde_json::json;
 
-#[derive(Debug, clap::Args)]
-pub struct CtlArgs {
-    /// Service prefix of the deployment.
-    #[arg(long, default_value = ipc_types::service::DEFAULT_PREFIX)]
-    pub prefix: String,
-    /// How long to wait for the controller's answer, ms.
-    #[arg(long, default_value_t = 2000)]
-    pub timeout_ms: u64,
-    /// Print the answer as JSON.
-    #[arg(long, global = true)]
-    pub json: bool,
-    #[command(subcommand)]
-    pub op: CtlOp,
-}
-
-#[derive(Debug, clap::Subcommand)]
-pub enum CtlOp {
-    /// The law, the run, the tick, SAFE or not, and the run's counters.
-    Status,
-    /// Switch the law, bumpless, at the next fresh state: fsmadrc, smadrc, ladrc, pid, cflc.
-    Switch { law: String },
-    /// Set a live setting, KEY=VALUE (stale_after_ticks).
-    Set { assignment: String },
-}
+use crate::commands::{CtlArgs, CtlOp};
 
 /// Why `auvms ctl` failed; every one exits with status 2.
 #[derive(Debug, thiserror::Error)]

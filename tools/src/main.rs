@@ -2,9 +2,10 @@
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+mod commands;
+mod ctl;
 
-use auvms_tools::commands;
+use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(
@@ -30,12 +31,12 @@ enum Command {
     #[command(subcommand)]
     Model(ModelCommand),
     /// Latency and jitter against this machine's own limits, as ratios.
-    Bench(auvms_tools::bench::BenchArgs),
+    Bench(commands::BenchArgs),
     /// A running controller: status, a live law switch, a live setting (exit status 2 on any
     /// error: unknown law or key, no controller on the prefix, no answer).
-    Ctl(auvms_tools::ctl::CtlArgs),
+    Ctl(commands::CtlArgs),
     /// Record a live deployment's states, commands and telemetry to an MCAP file.
-    Record(auvms_tools::record::RecordArgs),
+    Record(commands::RecordArgs),
 }
 
 #[derive(Subcommand)]
@@ -53,18 +54,8 @@ fn main() -> ExitCode {
         Command::Sweep(args) => commands::sweep(args),
         Command::Model(ModelCommand::B0(args)) => commands::model_b0(args),
         Command::Ctl(args) => return ctl(args),
-        Command::Bench(args) => auvms_tools::bench::run(args).map_err(Into::into),
-        Command::Record(args) => auvms_tools::record::run(args)
-            .map(|n| {
-                eprintln!(
-                    "recorded {} states, {} commands, {} telemetry samples into {}",
-                    n.states,
-                    n.commands,
-                    n.telemetry,
-                    args.out.display()
-                )
-            })
-            .map_err(Into::into),
+        Command::Bench(args) => commands::bench(args),
+        Command::Record(args) => commands::record(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -85,11 +76,11 @@ fn main() -> ExitCode {
 
 /// `auvms ctl`: exit status 2 on every error, with the controller's answer as JSON on stdout
 /// when it refused and `--json` was given.
-fn ctl(args: &auvms_tools::ctl::CtlArgs) -> ExitCode {
-    match auvms_tools::ctl::run(args) {
+fn ctl(args: &commands::CtlArgs) -> ExitCode {
+    match ctl::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            if let (true, auvms_tools::ctl::CtlError::Refused { json, .. }) = (args.json, &error) {
+            if let (true, ctl::CtlError::Refused { json, .. }) = (args.json, &error) {
                 println!("{json}");
             }
             eprintln!("auvms ctl: error: {error}");

@@ -35,7 +35,7 @@ const FIGURE_FIELDS: [&str; 10] = [
 ];
 const RATIO_FIELDS: [&str; 4] = ["p50", "p99", "p999", "max"];
 
-/// The speed step's figures (`auvms_tools::bench::speed`) and the compute rows' targets.
+/// The speed step's figures (`auvms_bench::speed`) and the compute rows' targets.
 const SPEED_FIGURES: [&str; 10] = [
     "compute_plant_step",
     "compute_fsmadrc",

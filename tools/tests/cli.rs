@@ -161,11 +161,11 @@ fn an_inprocess_run_reports_every_field_finite_for_all_five_controllers() {
     let dir = tempfile::tempdir().unwrap();
     let report = run_json("inprocess", "all", dir.path());
     let rows = [
-        "fsmadrc (paper)",
+        "fsmadrc (paper gains)",
         "fsmadrc",
-        "smadrc (paper)",
+        "smadrc (paper gains)",
         "smadrc",
-        "ladrc (paper)",
+        "ladrc (paper gains)",
         "ladrc",
         "pid",
         "cflc",
@@ -175,7 +175,7 @@ fn an_inprocess_run_reports_every_field_finite_for_all_five_controllers() {
     assert_eq!(names.len(), rows.len(), "{names:?}");
     let out = dir.path().join("out");
     for file in [
-        "telemetry_fsmadrc_paper.csv",
+        "telemetry_fsmadrc_paper_gains.csv",
         "telemetry_fsmadrc.csv",
         "fig15_tuner_activity.png",
     ] {

@@ -38,7 +38,6 @@
 
 use auvms_config::ConfigFile;
 use auvms_control::config::ControllerKind;
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
@@ -54,7 +53,8 @@ use super::events::{EventLog, LoopEvent, SafeCause};
 use super::io::ControllerIo;
 use super::tick::{self, CheckedState, ControllerTick};
 use crate::config::DaemonConfig;
-use crate::timing::{report, Metric, RunCounters, RunFiles, RunTiming};
+use crate::timing::summary::{EndedRun, RunEnd, RunReport};
+use crate::timing::{Metric, RunCounters, RunFiles, RunTiming};
 use auvms_ipc::ControllerPorts;
 use auvms_runtime::notify;
 
@@ -69,33 +69,6 @@ pub enum ServeError {
     Ipc(#[from] IpcError),
     #[error("cannot start a helper thread (timing writer, event log): {0}")]
     Thread(std::io::Error),
-}
-
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-pub enum RunEnd {
-    /// The plant flagged the last state of the run.
-    Completed,
-    /// No state for `plant_silent_ms`.
-    PlantSilent,
-    /// A state of another run arrived; that run starts next.
-    NewRun,
-    /// SIGTERM / SIGINT (or the caller's stop flag).
-    Stopped,
-}
-
-/// What one run left behind.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunReport {
-    pub run_id: u64,
-    pub mode: LoopMode,
-    pub end: RunEnd,
-    pub counters: RunCounters,
-    pub summary: report::TimingSummary,
-    /// The folder of the timing files and `summary.json`, if they could be written.
-    pub timing_dir: Option<PathBuf>,
-    /// The first state refused in the run, as text.
-    pub first_rejection: Option<String>,
 }
 
 /// A hook called after every tick, outside the deadline-critical part (tests count
@@ -125,21 +98,10 @@ pub fn serve(
     options: &ServeOptions,
     stop: &AtomicBool,
     observer: &mut impl TickObserver,
-    mut on_run: impl FnMut(&RunReport),
+    on_run: impl FnMut(&RunReport),
 ) -> Result<(), ServeError> {
     // --- set-up: everything that allocates or can fail ---
-    config.validate()?;
-    let scenario = auvms_scenario::load_scenario(&config.scenario)?;
-    let checks = StateChecks {
-        bounds: config.state_bounds.clone(),
-        period_ns: config.period_ns(),
-    };
-    let tick = ControllerTick::new(
-        &config.controller,
-        &scenario,
-        checks,
-        config.thresholds.stale_after_ticks,
-    )?;
+    let (tick, scenario) = controller_tick(config)?;
     let names = ServiceNames::new(&config.service_prefix).map_err(IpcError::from)?;
     let rt = rt_setup::apply_to_current_thread(&config.rt_for_mode(), options.require_rt)?;
     tracing::info!("real-time set-up: {}", rt.summary());
@@ -148,8 +110,6 @@ pub fn serve(
     auvms_runtime::alloc::recycle_on_this_thread();
     let ports = ControllerPorts::open(&names, "auvms-controller")?;
     let clock = MonotonicClock::new();
-
-    let interval_ns = (config.timing.interval_s * 1e9).round() as u64;
     tracing::info!(
         "serving {} mode on {} ({} at {} Hz, scenario {})",
         config.mode,
@@ -177,58 +137,44 @@ pub fn serve(
         events: &events,
         law_in_effect: config.controller.kind,
     };
-    let mut pending: Option<CheckedState> = None;
-    let mut writer: Option<std::thread::JoinHandle<RunReport>> = None;
-    let mut last_run_id = 0;
-    let mut runs = 0;
-    while !stop.load(Ordering::Relaxed) && options.max_runs.is_none_or(|max| runs < max) {
-        let files = RunFiles {
-            output_dir: config.output_dir.clone(),
-            mode: config.mode,
-        };
-        let mut timing = RunTiming::new(interval_ns, files).map_err(ServeError::Thread)?;
-        let first = match pending.take() {
-            Some(state) => state,
-            None => match loop_state.wait_for_new_run(last_run_id) {
-                Some(state) => state,
-                None => break,
-            },
-        };
-        let run_id = first.state().header.run_id;
-        tracing::info!("run {run_id} started");
-        let (end, next) = loop_state.run(first, &mut timing, observer);
-        pending = next;
-        last_run_id = run_id;
-        runs += 1;
-
-        // --- between runs: files and logs, off the loop thread, because the next run may
-        // already be waiting (a new plant publishing while this one was SAFE) ---
-        let ended = super::summary::EndedRun {
-            run_id,
-            mode: config.mode,
-            end,
-            end_ns: clock.now_ns(),
-            first_rejection: loop_state.first_rejection.take().map(|e| e.to_string()),
-            output_dir: config.output_dir.clone(),
-        };
-        if let Some(previous) = writer.take() {
-            report_run(previous, &mut on_run);
-        }
-        writer = Some(
-            std::thread::Builder::new()
-                .name("run-files".into())
-                .spawn(move || {
-                    auvms_runtime::rt_setup::demote_current_thread();
-                    ended.write_files(timing)
-                })
-                .map_err(ServeError::Thread)?,
-        );
-    }
-    if let Some(last) = writer.take() {
-        report_run(last, &mut on_run);
-    }
+    loop_state.serve_runs(config, options.max_runs, observer, on_run)?;
     drop(rt);
     Ok(())
+}
+
+/// The config's scenario and the tick (state checks, law, command guard) that runs on it.
+fn controller_tick(
+    config: &DaemonConfig,
+) -> Result<(ControllerTick, auvms_scenario::Scenario), ServeError> {
+    config.validate()?;
+    let scenario = auvms_scenario::load_scenario(&config.scenario)?;
+    let checks = StateChecks {
+        bounds: config.state_bounds.clone(),
+        period_ns: config.period_ns(),
+    };
+    let tick = ControllerTick::new(
+        &config.controller,
+        &scenario,
+        checks,
+        config.thresholds.stale_after_ticks,
+    )?;
+    Ok((tick, scenario))
+}
+
+/// Between runs: the ended run's final files and `summary.json`, written by a thread of its
+/// own (off the loop thread, because the next run may already be waiting: a new plant
+/// publishing while this one was SAFE), which hands back the run's report.
+fn write_run_files(
+    ended: EndedRun,
+    timing: RunTiming,
+) -> Result<std::thread::JoinHandle<RunReport>, ServeError> {
+    std::thread::Builder::new()
+        .name("run-files".into())
+        .spawn(move || {
+            auvms_runtime::rt_setup::demote_current_thread();
+            ended.write_files(timing)
+        })
+        .map_err(ServeError::Thread)
 }
 
 /// Waits for a run's files to be written and hands its report to `on_run`.
@@ -397,6 +343,59 @@ struct Loop<'a, C: Clock, Io: ControllerIo> {
 }
 
 impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
+    /// Run after run until stopped or `max_runs` are done; each ended run's files are written
+    /// while the next one goes, and `on_run` gets its report once they are.
+    fn serve_runs(
+        &mut self,
+        config: &DaemonConfig,
+        max_runs: Option<u64>,
+        observer: &mut impl TickObserver,
+        mut on_run: impl FnMut(&RunReport),
+    ) -> Result<(), ServeError> {
+        let interval_ns = (config.timing.interval_s * 1e9).round() as u64;
+        let mut pending: Option<CheckedState> = None;
+        let mut writer: Option<std::thread::JoinHandle<RunReport>> = None;
+        let mut last_run_id = 0;
+        let mut runs = 0;
+        while !self.stopped() && max_runs.is_none_or(|max| runs < max) {
+            let files = RunFiles {
+                output_dir: config.output_dir.clone(),
+                mode: config.mode,
+            };
+            let mut timing = RunTiming::new(interval_ns, files).map_err(ServeError::Thread)?;
+            let first = match pending.take() {
+                Some(state) => state,
+                None => match self.wait_for_new_run(last_run_id) {
+                    Some(state) => state,
+                    None => break,
+                },
+            };
+            let run_id = first.state().header.run_id;
+            tracing::info!("run {run_id} started");
+            let (end, next) = self.run(first, &mut timing, observer);
+            pending = next;
+            last_run_id = run_id;
+            runs += 1;
+
+            let ended = EndedRun {
+                run_id,
+                mode: config.mode,
+                end,
+                end_ns: self.clock.now_ns(),
+                first_rejection: self.first_rejection.take().map(|e| e.to_string()),
+                output_dir: config.output_dir.clone(),
+            };
+            if let Some(previous) = writer.take() {
+                report_run(previous, &mut on_run);
+            }
+            writer = Some(write_run_files(ended, timing)?);
+        }
+        if let Some(last) = writer.take() {
+            report_run(last, &mut on_run);
+        }
+        Ok(())
+    }
+
     fn stopped(&self) -> bool {
         self.stop.load(Ordering::Relaxed)
     }

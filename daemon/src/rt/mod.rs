@@ -12,5 +12,4 @@ pub mod control_loop;
 pub mod events;
 pub mod io;
 pub mod law;
-pub mod summary;
 pub mod tick;

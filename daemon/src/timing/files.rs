@@ -13,11 +13,14 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use auvms_runtime::LoopMode;
-use hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder;
-use hdrhistogram::serialization::V2DeflateSerializer;
+use hdrhistogram::serialization::interval_log::{
+    IntervalLogIterator, IntervalLogWriterBuilder, LogEntry,
+};
+use hdrhistogram::serialization::{Deserializer, V2DeflateSerializer};
+use hdrhistogram::Histogram;
 
 use super::report::{self, Durability, TimingSummary};
-use super::{HistogramSet, IntervalBatch, Metric, RunCounters, RunFiles, RunStart};
+use super::{new_histogram, HistogramSet, IntervalBatch, Metric, RunCounters, RunFiles, RunStart};
 
 /// The `.hlog` column legend line, as HdrHistogram's `HistogramLogWriter.outputLegend` writes it.
 pub const HLOG_LEGEND: &str =
@@ -70,12 +73,7 @@ impl OpenRun {
             file.write_all(&line)?;
             hlogs.push(file);
         }
-        crate::rt::summary::write_in_progress(
-            &dir,
-            start.run_id,
-            files.mode,
-            &RunCounters::default(),
-        )?;
+        super::summary::write_in_progress(&dir, start.run_id, files.mode, &RunCounters::default())?;
         Ok(Self {
             dir,
             run_id: start.run_id,
@@ -125,7 +123,7 @@ impl OpenRun {
             Durability::ProcessCrash,
         )
         .and_then(|()| {
-            crate::rt::summary::write_in_progress(&self.dir, self.run_id, self.mode, &counters)
+            super::summary::write_in_progress(&self.dir, self.run_id, self.mode, &counters)
         });
         if let Err(e) = written {
             self.report("the summaries", &e);
@@ -147,4 +145,110 @@ impl OpenRun {
 /// `{metric}.hlog`.
 pub fn hlog_name(metric: Metric) -> String {
     format!("{}.hlog", metric.name())
+}
+
+/// Why an `.hlog` could not be read back.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadLogError {
+    #[error("reading {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: not an HdrHistogram interval log: {problem}")]
+    Bad { path: PathBuf, problem: String },
+}
+
+/// The sum of every interval of an HdrHistogram V2 interval log (`.hlog`), such as the ones
+/// written here, in a histogram of this module's bounds.
+pub fn read_interval_log(path: &Path) -> Result<Histogram<u64>, ReadLogError> {
+    use base64::Engine as _;
+    let bad = |problem: String| ReadLogError::Bad {
+        path: path.to_owned(),
+        problem,
+    };
+    let text = std::fs::read(path).map_err(|source| ReadLogError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let mut total = new_histogram();
+    let mut deserializer = Deserializer::new();
+    for entry in IntervalLogIterator::new(&text) {
+        let entry = entry.map_err(|e| bad(format!("{e:?}")))?;
+        if let LogEntry::Interval(interval) = entry {
+            let bytes = base64::engine::general_purpose::STANDARD
+                .decode(interval.encoded_histogram())
+                .map_err(|e| bad(e.to_string()))?;
+            let histogram: Histogram<u64> = deserializer
+                .deserialize(&mut bytes.as_slice())
+                .map_err(|e| bad(format!("{e:?}")))?;
+            total.add(&histogram).map_err(|e| bad(format!("{e:?}")))?;
+        }
+    }
+    Ok(total)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hdrhistogram::serialization::interval_log::Tag;
+
+    #[test]
+    fn an_interval_log_reads_back_as_the_sum_of_its_intervals() {
+        let mut first = new_histogram();
+        let mut second = new_histogram();
+        first.record(10_000).unwrap();
+        second.record_n(20_000, 3).unwrap();
+        let mut text = Vec::new();
+        let mut serializer = V2DeflateSerializer::new();
+        {
+            let mut writer = IntervalLogWriterBuilder::new()
+                .begin_log_with(&mut text, &mut serializer)
+                .unwrap();
+            for (start, h) in [(0.0, &first), (1.0, &second)] {
+                writer
+                    .write_histogram(
+                        h,
+                        Duration::from_secs_f64(start),
+                        Duration::from_secs(1),
+                        Tag::new("wake"),
+                    )
+                    .unwrap();
+            }
+        }
+        let dir = Scratch::new("reads-back");
+        let path = dir.0.join("wake.hlog");
+        std::fs::write(&path, text).unwrap();
+        let total = read_interval_log(&path).unwrap();
+        assert_eq!(total.len(), 4);
+        assert_eq!(total.count_at(20_000), 3);
+    }
+
+    #[test]
+    fn a_file_that_is_not_an_interval_log_is_refused_with_its_name() {
+        let dir = Scratch::new("garbage");
+        let path = dir.0.join("garbage.hlog");
+        std::fs::write(&path, "0.0,1.0,2.0,not-base64!\n").unwrap();
+        let error = read_interval_log(&path).unwrap_err();
+        assert!(error.to_string().contains("garbage.hlog"), "{error}");
+    }
+
+    /// A scratch folder, removed when dropped.
+    struct Scratch(PathBuf);
+
+    impl Scratch {
+        fn new(test: &str) -> Self {
+            let path = std::env::temp_dir()
+                .join(format!("auvms-daemon-hlog-{test}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&path);
+            std::fs::create_dir_all(&path).unwrap();
+            Self(path)
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }

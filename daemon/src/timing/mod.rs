@@ -9,11 +9,13 @@
 //! finished interval to the run's `.hlog` files at once, adds it into the run totals it keeps,
 //! and rewrites the run's `.hgrm`, `timing.json` and `summary.json` ([`files`]): a controller
 //! killed mid-run leaves every interval but the one it was in, and a day-long run holds the same
-//! memory as a minute-long one.
+//! memory as a minute-long one. When the run ends, its final files and `summary.json` are
+//! written off the loop ([`summary`]).
 
 pub mod collector;
 pub mod files;
 pub mod report;
+pub mod summary;
 
 use std::path::PathBuf;
 use std::time::SystemTime;

@@ -1,0 +1,557 @@
+//! Tracking, energy and observer metrics of one run, from its per-tick telemetry.
+//!
+//! Conventions (also in `docs/results.md`):
+//! - Error vectors group channels: position (x, y, z), attitude (phi, theta, psi, wrapped),
+//!   joints (th1..th3). `rms_*` is the root mean square over ticks of the error vector's
+//!   Euclidean norm, `max_*` its largest value.
+//! - The input is the command clamped to the scenario's actuator limits (what the plant applies).
+//!   It is held over each tick (zero-order hold), so integrals over time are sums of
+//!   `value(t_k) * (t_{k+1} - t_k)`.
+//! - Every figure is computed on the plant's true state (`q_true`, `qd_true` of the telemetry),
+//!   not on what the sensors measured; under perfect sensing the two are equal.
+//! - `energy_j` is the integral of the mechanical power `sum_i |u_i q_i'|` (paper Figs. 9 and 14);
+//!   `effort_n2s` is the integral of `|u|^2` (mixed units N^2 s and (N m)^2 s, as a plain sum).
+//! - `electrical_energy_j` is a thruster-like electrical energy: the integral of
+//!   `sum_i P_RATED_W (|u_i| / limit_i)^1.5`. By actuator-disk momentum theory a thruster's
+//!   ideal electrical power at thrust `T` is `T^1.5 / sqrt(2 rho A)`, so power grows with
+//!   thrust to the 1.5; every channel is normalised by its limit so that full command on one
+//!   channel costs [`RATED_POWER_W`]. Unlike `energy_j` it charges holding a force at rest
+//!   (hovering against the payload's weight costs power even when `q' = 0`).
+//! - `command_variation` is the total variation of the applied command, `sum_k sum_i
+//!   |u_i[k] - u_i[k-1]| / limit_i` (dimensionless, in channel limits): actuator wear, and the
+//!   chattering the paper's sliding-mode design is concerned with.
+//! - `tracking_cost` is the tracking part of the tuning cost ([`crate::cost`]): `(1/9) sum_i
+//!   rms(e_i) / s_i` with the per-channel error scales [`ERROR_SCALE`].
+//! - `phases`: the rms errors before the first payload's pick-up, while a payload is held and
+//!   after the last drop-off ([`Phase`]).
+
+use auvms_scenario::PayloadEvent;
+use ipc_types::{Telemetry, CHANNELS};
+use serde::{Deserialize, Serialize};
+
+use crate::trace::{tracking_error, Trace};
+
+/// Electrical power of one channel at its full command, W, for `electrical_energy_j`. By
+/// momentum theory, 1000 N (the vehicle's limit per axis) through an actuator disk of 0.2 m
+/// diameter in sea water (rho = 1025 kg/m^3) takes `1000^1.5 / sqrt(2 * 1025 * 0.0314)` =
+/// 3.9 kW of ideal power; rounded to 4 kW and used for every channel, so that the measure
+/// weighs channels by how hard they are driven relative to their limit.
+pub const RATED_POWER_W: f64 = 4000.0;
+
+/// Error scale per channel, the `s_i` of the tracking cost: m for x, y, z; rad for the angles
+/// and joints ([`crate::cost`] says why).
+pub const ERROR_SCALE: [f64; CHANNELS] = [0.05, 0.05, 0.05, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02];
+
+/// The tracking part of the tuning cost: `(1/9) sum_i rms(e_i) / s_i` over the per-channel rms
+/// errors `rms` (m, rad). Reported on its own as the metric `tracking_cost`.
+pub fn tracking_part(rms: &[f64; CHANNELS]) -> f64 {
+    rms.iter().zip(ERROR_SCALE).map(|(e, s)| e / s).sum::<f64>() / CHANNELS as f64
+}
+
+/// Forward kinematics of the end effector: earth-frame position (m) from `q`.
+pub type EndEffectorFn<'a> = &'a dyn Fn(&[f64; CHANNELS]) -> [f64; 3];
+
+/// The tracking and energy figures of one run; field names are `report.json`'s.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Metrics {
+    pub rms_pos_error_m: f64,
+    pub max_pos_error_m: f64,
+    pub rms_att_error_rad: f64,
+    pub rms_joint_error_rad: f64,
+    pub max_joint_error_rad: f64,
+    pub rms_ee_error_m: f64,
+    pub energy_j: f64,
+    pub effort_n2s: f64,
+    /// Fraction of ticks on which at least one channel's command reached its limit.
+    pub saturated_fraction: f64,
+    /// Thruster-like electrical energy, J: integral of `sum_i RATED_POWER_W (|u_i| /
+    /// limit_i)^1.5` (module docs).
+    pub electrical_energy_j: f64,
+    /// Total variation of the applied command in channel limits, summed over channels.
+    pub command_variation: f64,
+    /// The tuning cost's tracking part ([`tracking_part`]), dimensionless.
+    pub tracking_cost: f64,
+    /// Errors per payload phase, in time order; phases without ticks are left out.
+    pub phases: Vec<Phase>,
+    /// Per channel, rms of `z3 - xi` (observer estimate minus true total disturbance, m/s^2 or
+    /// rad/s^2). For controllers without an observer `z3 = 0`, so this is the rms of `xi` itself.
+    pub rms_disturbance_error: [f64; CHANNELS],
+}
+
+/// Which part of a run a [`Phase`] covers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseName {
+    /// Before the first payload's pick-up.
+    BeforePickup,
+    /// From the first pick-up to the last drop-off (a payload is held; with several payloads
+    /// the gaps between them count here too).
+    Held,
+    /// From the last drop-off (a payload kept to the end has none).
+    AfterDropoff,
+    /// The whole run of a scenario without payload.
+    NoPayload,
+}
+
+impl PhaseName {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::BeforePickup => "before_pickup",
+            Self::Held => "held",
+            Self::AfterDropoff => "after_dropoff",
+            Self::NoPayload => "no_payload",
+        }
+    }
+}
+
+/// The rms errors of one part of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Phase {
+    pub phase: PhaseName,
+    /// Simulated time of the phase's first tick and the end of its last, s.
+    pub start_s: f64,
+    pub end_s: f64,
+    pub rms_pos_error_m: f64,
+    pub rms_joint_error_rad: f64,
+    pub rms_ee_error_m: f64,
+}
+
+/// The phase a tick at `t_s` belongs to, from the scenario's payload events: before the
+/// earliest `attach_s`, held until the latest `detach_s` (the end of the run if any payload
+/// is kept), after it.
+pub fn phase_at(payload: &[PayloadEvent], t_s: f64) -> PhaseName {
+    let Some(attach) = payload.iter().map(|p| p.attach_s).reduce(f64::min) else {
+        return PhaseName::NoPayload;
+    };
+    let detach = payload
+        .iter()
+        .map(|p| p.detach_s.unwrap_or(f64::INFINITY))
+        .fold(f64::NEG_INFINITY, f64::max);
+    if t_s < attach {
+        PhaseName::BeforePickup
+    } else if t_s < detach {
+        PhaseName::Held
+    } else {
+        PhaseName::AfterDropoff
+    }
+}
+
+/// Running sums of one phase.
+struct PhaseStats {
+    phase: PhaseName,
+    start_s: f64,
+    end_s: f64,
+    ticks: usize,
+    pos: NormStats,
+    joint: NormStats,
+    ee: NormStats,
+}
+
+impl PhaseStats {
+    fn finish(&self) -> Phase {
+        Phase {
+            phase: self.phase,
+            start_s: self.start_s,
+            end_s: self.end_s,
+            rms_pos_error_m: self.pos.rms(self.ticks),
+            rms_joint_error_rad: self.joint.rms(self.ticks),
+            rms_ee_error_m: self.ee.rms(self.ticks),
+        }
+    }
+}
+
+/// Running sums of square and maximum of one error norm.
+#[derive(Default)]
+struct NormStats {
+    sum_sq: f64,
+    max: f64,
+}
+
+impl NormStats {
+    fn add(&mut self, norm: f64) {
+        self.sum_sq += norm * norm;
+        self.max = self.max.max(norm);
+    }
+
+    fn rms(&self, n: usize) -> f64 {
+        (self.sum_sq / n as f64).sqrt()
+    }
+}
+
+/// The command of `tick` as the plant applies it: clamped to `limits`.
+pub fn applied_input(tick: &Telemetry, limits: &[f64; CHANNELS]) -> [f64; CHANNELS] {
+    std::array::from_fn(|i| tick.u[i].clamp(-limits[i], limits[i]))
+}
+
+/// Mechanical power `sum_i |u_i q_i'|` of one tick, W.
+pub fn mechanical_power_w(u: &[f64; CHANNELS], qd: &[f64; CHANNELS]) -> f64 {
+    u.iter().zip(qd).map(|(u, v)| (u * v).abs()).sum()
+}
+
+/// Electrical power of one tick, W: `sum_i RATED_POWER_W (|u_i| / limit_i)^1.5` (module docs).
+pub fn electrical_power_w(u: &[f64; CHANNELS], limits: &[f64; CHANNELS]) -> f64 {
+    u.iter()
+        .zip(limits)
+        .map(|(u, l)| RATED_POWER_W * (u.abs() / l).powf(1.5))
+        .sum()
+}
+
+/// The change of the applied command from `previous` to `u`, in channel limits, summed over
+/// channels: one tick's share of `command_variation`.
+pub fn command_step(
+    u: &[f64; CHANNELS],
+    previous: &[f64; CHANNELS],
+    limits: &[f64; CHANNELS],
+) -> f64 {
+    (0..CHANNELS)
+        .map(|i| (u[i] - previous[i]).abs() / limits[i])
+        .sum()
+}
+
+/// Total variation of the applied command over a run, in channel limits (module docs).
+pub fn command_variation(trace: &Trace, limits: &[f64; CHANNELS]) -> f64 {
+    trace
+        .ticks
+        .windows(2)
+        .map(|w| {
+            command_step(
+                &applied_input(&w[1], limits),
+                &applied_input(&w[0], limits),
+                limits,
+            )
+        })
+        .sum()
+}
+
+/// Hold time of each tick, s: the gap to the next tick; the last tick repeats the previous gap.
+fn hold_times_s(ticks: &[Telemetry]) -> Vec<f64> {
+    let mut holds: Vec<f64> = ticks
+        .windows(2)
+        .map(|w| (w[1].sim_time_ns.saturating_sub(w[0].sim_time_ns)) as f64 * 1e-9)
+        .collect();
+    if let Some(&last) = holds.last() {
+        holds.push(last);
+    } else if !ticks.is_empty() {
+        holds.push(0.0);
+    }
+    holds
+}
+
+/// Cumulative energy after each tick, J (for the energy figures).
+pub fn cumulative_energy_j(trace: &Trace, limits: &[f64; CHANNELS]) -> Vec<f64> {
+    let mut energy = 0.0;
+    trace
+        .ticks
+        .iter()
+        .zip(hold_times_s(&trace.ticks))
+        .map(|(tick, h)| {
+            energy += mechanical_power_w(&applied_input(tick, limits), &tick.qd_true) * h;
+            energy
+        })
+        .collect()
+}
+
+/// Euclidean norm of the tracking errors of `channels` in one tick.
+fn norm<const N: usize>(tick: &Telemetry, channels: [usize; N]) -> f64 {
+    channels
+        .iter()
+        .map(|&i| tracking_error(tick, i).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// End-effector position error of one tick, m: forward kinematics of the true `q` minus that of
+/// the reference.
+pub fn end_effector_error(tick: &Telemetry, fk: EndEffectorFn) -> [f64; 3] {
+    let actual = fk(&tick.q_true);
+    let wanted = fk(&tick.reference_pos);
+    std::array::from_fn(|i| actual[i] - wanted[i])
+}
+
+/// Euclidean norm of the end-effector error of one tick, m.
+pub fn end_effector_error_norm(tick: &Telemetry, fk: EndEffectorFn) -> f64 {
+    let e = end_effector_error(tick, fk);
+    (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()
+}
+
+/// All metrics of one run; `payload` (the scenario's events) splits it into [`Phase`]s. An
+/// empty trace gives zeros.
+pub fn compute(
+    trace: &Trace,
+    limits: &[f64; CHANNELS],
+    fk: EndEffectorFn,
+    payload: &[PayloadEvent],
+) -> Metrics {
+    let ticks = &trace.ticks;
+    let n = ticks.len().max(1);
+    let (mut pos, mut att, mut joint, mut ee) = (
+        NormStats::default(),
+        NormStats::default(),
+        NormStats::default(),
+        NormStats::default(),
+    );
+    let mut energy_j = 0.0;
+    let mut effort_n2s = 0.0;
+    let mut saturated = 0usize;
+    let mut disturbance_sq = [0.0; CHANNELS];
+    let mut electrical_energy_j = 0.0;
+    let mut variation = 0.0;
+    let mut previous_u: Option<[f64; CHANNELS]> = None;
+    let mut phases: Vec<PhaseStats> = Vec::new();
+    for (tick, h) in ticks.iter().zip(hold_times_s(ticks)) {
+        let (pos_e, joint_e, ee_e) = (
+            norm(tick, [0, 1, 2]),
+            norm(tick, [6, 7, 8]),
+            end_effector_error_norm(tick, fk),
+        );
+        pos.add(pos_e);
+        att.add(norm(tick, [3, 4, 5]));
+        joint.add(joint_e);
+        ee.add(ee_e);
+        let t_s = tick.sim_time_ns as f64 * 1e-9;
+        let phase = phase_at(payload, t_s);
+        if phases.last().is_none_or(|p| p.phase != phase) {
+            phases.push(PhaseStats {
+                phase,
+                start_s: t_s,
+                end_s: t_s,
+                ticks: 0,
+                pos: NormStats::default(),
+                joint: NormStats::default(),
+                ee: NormStats::default(),
+            });
+        }
+        if let Some(p) = phases.last_mut() {
+            p.end_s = t_s + h;
+            p.ticks += 1;
+            p.pos.add(pos_e);
+            p.joint.add(joint_e);
+            p.ee.add(ee_e);
+        }
+
+        let u = applied_input(tick, limits);
+        energy_j += mechanical_power_w(&u, &tick.qd_true) * h;
+        effort_n2s += u.iter().map(|v| v * v).sum::<f64>() * h;
+        electrical_energy_j += electrical_power_w(&u, limits) * h;
+        if let Some(previous) = &previous_u {
+            variation += command_step(&u, previous, limits);
+        }
+        previous_u = Some(u);
+        if (0..CHANNELS).any(|i| tick.u[i].abs() >= limits[i]) {
+            saturated += 1;
+        }
+        for (i, sq) in disturbance_sq.iter_mut().enumerate() {
+            *sq += (tick.z3[i] - tick.disturbance_true[i]).powi(2);
+        }
+    }
+    Metrics {
+        rms_pos_error_m: pos.rms(n),
+        max_pos_error_m: pos.max,
+        rms_att_error_rad: att.rms(n),
+        rms_joint_error_rad: joint.rms(n),
+        max_joint_error_rad: joint.max,
+        rms_ee_error_m: ee.rms(n),
+        energy_j,
+        effort_n2s,
+        saturated_fraction: saturated as f64 / n as f64,
+        electrical_energy_j,
+        command_variation: variation,
+        tracking_cost: tracking_part(&rms_channel_errors(trace)),
+        phases: phases.iter().map(PhaseStats::finish).collect(),
+        rms_disturbance_error: disturbance_sq.map(|s| (s / n as f64).sqrt()),
+    }
+}
+
+/// Per-channel rms tracking error over a run (m or rad; angles wrapped).
+pub fn rms_channel_errors(trace: &Trace) -> [f64; CHANNELS] {
+    let n = trace.ticks.len().max(1) as f64;
+    std::array::from_fn(|i| {
+        (trace
+            .ticks
+            .iter()
+            .map(|t| tracking_error(t, i).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TICK_NS: u64 = 1_000_000;
+    const LIMITS: [f64; CHANNELS] = [1000.0; CHANNELS];
+
+    fn trace_of(n: usize, fill: impl Fn(usize, &mut Telemetry)) -> Trace {
+        let ticks = (0..n)
+            .map(|k| {
+                let mut t = crate::trace::blank_telemetry();
+                t.sim_time_ns = k as u64 * TICK_NS;
+                fill(k, &mut t);
+                t
+            })
+            .collect();
+        Trace::new("test", ticks)
+    }
+
+    fn origin(_: &[f64; CHANNELS]) -> [f64; 3] {
+        [0.0; 3]
+    }
+
+    #[test]
+    fn energy_of_a_force_against_a_sinusoidal_rate_is_four_amplitudes_per_period() {
+        // u = F, q' = V sin(w t) over one period 2 pi / w: integral of |F V sin| = 4 F V / w.
+        const FORCE_N: f64 = 50.0;
+        const SPEED_M_S: f64 = 0.8;
+        const OMEGA: f64 = std::f64::consts::PI; // period 2 s
+        let n = 2000;
+        let trace = trace_of(n, |k, t| {
+            t.u[0] = FORCE_N;
+            t.qd_true[0] = SPEED_M_S * (OMEGA * k as f64 * 1e-3).sin();
+        });
+        let expected = 4.0 * FORCE_N * SPEED_M_S / OMEGA;
+        let metrics = compute(&trace, &LIMITS, &origin, &[]);
+        assert!(
+            (metrics.energy_j - expected).abs() < 1e-3 * expected,
+            "energy {} J, expected {expected} J",
+            metrics.energy_j
+        );
+    }
+
+    #[test]
+    fn effort_of_a_constant_force_is_its_square_times_duration() {
+        let trace = trace_of(1001, |_, t| t.u[2] = 10.0);
+        let metrics = compute(&trace, &LIMITS, &origin, &[]);
+        // 1001 ticks held 1 ms each.
+        assert!((metrics.effort_n2s - 100.0 * 1.001).abs() < 1e-9);
+    }
+
+    #[test]
+    fn energy_counts_only_the_applied_saturated_input() {
+        let limits = [10.0; CHANNELS];
+        let trace = trace_of(1000, |_, t| {
+            t.u[0] = 40.0;
+            t.qd_true[0] = 1.0;
+        });
+        let metrics = compute(&trace, &limits, &origin, &[]);
+        assert!((metrics.energy_j - 10.0).abs() < 1e-9);
+        assert_eq!(metrics.saturated_fraction, 1.0);
+    }
+
+    #[test]
+    fn errors_and_energy_are_those_of_the_true_state_not_of_the_measurement() {
+        let trace = trace_of(100, |_, t| {
+            // The sensors saw an error and a motion that the plant did not have.
+            t.q[0] = 0.5;
+            t.qd[0] = 2.0;
+            t.u[0] = 10.0;
+        });
+        let metrics = compute(&trace, &LIMITS, &origin, &[]);
+        assert_eq!(metrics.rms_pos_error_m, 0.0);
+        assert_eq!(metrics.energy_j, 0.0);
+    }
+
+    #[test]
+    fn position_error_is_the_norm_over_the_three_axes() {
+        let trace = trace_of(10, |_, t| {
+            t.q_true[0] = 3.0;
+            t.q_true[1] = 4.0;
+        });
+        let metrics = compute(&trace, &LIMITS, &origin, &[]);
+        assert!((metrics.rms_pos_error_m - 5.0).abs() < 1e-12);
+        assert!((metrics.max_pos_error_m - 5.0).abs() < 1e-12);
+        assert_eq!(metrics.rms_joint_error_rad, 0.0);
+    }
+
+    fn payload(attach_s: f64, detach_s: Option<f64>) -> PayloadEvent {
+        PayloadEvent {
+            mass_kg: 1.0,
+            density_kg_m3: 2000.0,
+            attach_s,
+            detach_s,
+        }
+    }
+
+    #[test]
+    fn full_command_on_one_channel_costs_the_rated_power() {
+        let limits = [200.0; CHANNELS];
+        // 1 s of full command on x, 1 s of a quarter command on th1: (1/4)^1.5 = 1/8.
+        let trace = trace_of(1000, |_, t| {
+            t.u[0] = 200.0;
+            t.u[6] = -50.0;
+        });
+        let metrics = compute(&trace, &limits, &origin, &[]);
+        let expected = RATED_POWER_W * (1.0 + 0.125);
+        assert!(
+            (metrics.electrical_energy_j - expected).abs() < 1e-9 * expected,
+            "{} J, expected {expected} J",
+            metrics.electrical_energy_j
+        );
+    }
+
+    #[test]
+    fn a_command_switching_between_its_limits_varies_by_two_limits_per_tick() {
+        let limits = [10.0; CHANNELS];
+        let chatter = trace_of(101, |k, t| t.u[3] = if k % 2 == 0 { 10.0 } else { -10.0 });
+        assert!((compute(&chatter, &limits, &origin, &[]).command_variation - 200.0).abs() < 1e-9);
+        // A ramp from 0 to the limit varies by one limit however it gets there; beyond the
+        // limit the applied command stays put.
+        let ramp = trace_of(201, |k, t| t.u[0] = 0.1 * k as f64);
+        assert!((command_variation(&ramp, &limits) - 1.0).abs() < 1e-9);
+        assert_eq!(
+            compute(&ramp, &limits, &origin, &[]).command_variation,
+            command_variation(&ramp, &limits)
+        );
+    }
+
+    #[test]
+    fn phases_split_at_the_pick_up_and_the_drop_off() {
+        // 3 s: error 1 m before the pick-up at 1 s, 2 m while held, 3 m after the drop-off at 2 s.
+        let trace = trace_of(3000, |k, t| {
+            t.q[0] = 1.0 + (k / 1000) as f64;
+            t.q_true[0] = t.q[0];
+        });
+        let metrics = compute(&trace, &LIMITS, &origin, &[payload(1.0, Some(2.0))]);
+        let names: Vec<PhaseName> = metrics.phases.iter().map(|p| p.phase).collect();
+        assert_eq!(
+            names,
+            [
+                PhaseName::BeforePickup,
+                PhaseName::Held,
+                PhaseName::AfterDropoff
+            ]
+        );
+        for (phase, expected) in metrics.phases.iter().zip([1.0, 2.0, 3.0]) {
+            assert!(
+                (phase.rms_pos_error_m - expected).abs() < 1e-12,
+                "{phase:?}"
+            );
+            assert!(
+                (phase.end_s - phase.start_s - 1.0).abs() < 1e-9,
+                "{phase:?}"
+            );
+        }
+        // A payload kept to the end has no after-drop-off phase; no payload, one phase.
+        let kept = compute(&trace, &LIMITS, &origin, &[payload(1.0, None)]);
+        assert_eq!(kept.phases.len(), 2);
+        let none = compute(&trace, &LIMITS, &origin, &[]);
+        assert_eq!(none.phases.len(), 1);
+        assert_eq!(none.phases[0].phase, PhaseName::NoPayload);
+        assert!((none.phases[0].rms_pos_error_m - none.rms_pos_error_m).abs() < 1e-12);
+    }
+
+    #[test]
+    fn metrics_read_back_from_json_exactly() {
+        let trace = trace_of(3000, |k, t| {
+            t.q[0] = 0.1 * (k as f64 * 1e-3).sin();
+            t.u[0] = 300.0 * (k as f64 * 1e-2).cos();
+        });
+        let metrics = compute(&trace, &LIMITS, &origin, &[payload(1.0, Some(2.0))]);
+        let text = serde_json::to_string(&metrics).unwrap();
+        let back: Metrics = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, metrics);
+    }
+}

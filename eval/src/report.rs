@@ -1,0 +1,286 @@
+//! The comparison report of one `auvms run`: `report.json` (the schema of the project's docs),
+//! `report.md`, and the table printed to the terminal.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use auvms_scenario::Scenario;
+use serde::ser::SerializeMap;
+use serde::{Serialize, Serializer};
+
+use crate::metrics::{self, EndEffectorFn, Metrics};
+use crate::timing::{missed_deadlines, Mode, Percentiles, TimingHistograms, TimingReport};
+use crate::trace::Trace;
+
+/// One controller's block of the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ControllerReport {
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    /// Wall time of the simulation alone (figures, files and process start-up excluded), s.
+    pub sim_wall_s: f64,
+    /// Simulated time over `sim_wall_s`: how many times faster than real time the run was.
+    pub real_time_factor: f64,
+    pub timing: TimingReport,
+}
+
+/// The whole report, controllers in the order they ran.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    pub task: String,
+    pub mode: Mode,
+    pub seed: u64,
+    #[serde(serialize_with = "as_map")]
+    pub controllers: Vec<(String, ControllerReport)>,
+}
+
+fn as_map<S: Serializer>(
+    controllers: &[(String, ControllerReport)],
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    let mut map = serializer.serialize_map(Some(controllers.len()))?;
+    for (name, report) in controllers {
+        map.serialize_entry(name, report)?;
+    }
+    map.end()
+}
+
+/// A value in a table with four significant-looking figures whatever its magnitude: plain
+/// with four decimals between 1e-3 and 1e4, scientific outside.
+pub fn short(v: f64) -> String {
+    if v != 0.0 && (v.abs() >= 1e4 || v.abs() < 1e-3) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+fn us(p: Option<Percentiles>, pick: fn(&Percentiles) -> u64) -> String {
+    p.map_or_else(|| "-".into(), |p| format!("{:.1}", pick(&p) as f64 / 1e3))
+}
+
+impl Report {
+    /// The report of a set of runs on one scenario: each trace's metrics (on the scenario's
+    /// actuator limits and payload phases) and timing (those `mode` measures).
+    pub fn of_runs(
+        scenario: &Scenario,
+        mode: Mode,
+        seed: u64,
+        traces: &[Trace],
+        end_effector: EndEffectorFn,
+    ) -> Self {
+        let controllers = traces
+            .iter()
+            .map(|trace| {
+                let metrics = metrics::compute(
+                    trace,
+                    &scenario.actuator_limits,
+                    end_effector,
+                    &scenario.payload,
+                );
+                let timing =
+                    TimingHistograms::from_trace(trace).report(mode, missed_deadlines(trace));
+                let simulated_s = trace
+                    .ticks
+                    .last()
+                    .map_or(0.0, |t| t.sim_time_ns as f64 * 1e-9);
+                let real_time_factor = if trace.sim_wall_s > 0.0 {
+                    simulated_s / trace.sim_wall_s
+                } else {
+                    0.0
+                };
+                (
+                    trace.controller.clone(),
+                    ControllerReport {
+                        metrics,
+                        sim_wall_s: trace.sim_wall_s,
+                        real_time_factor,
+                        timing,
+                    },
+                )
+            })
+            .collect();
+        Self {
+            task: scenario.name.clone(),
+            mode,
+            seed,
+            controllers,
+        }
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("plain data serialises")
+    }
+
+    /// The comparison table in Markdown (also readable as plain text in a terminal).
+    pub fn table(&self) -> String {
+        let mut out = String::new();
+        out.push_str(
+            "| controller | rms pos (m) | max pos (m) | rms att (rad) | rms joint (rad) \
+             | max joint (rad) | rms ee (m) | tracking cost | energy (J) | electrical (J) \
+             | effort (N^2 s) | command variation | saturated (%) \
+             | compute p99 (us) | round trip p99 (us) | wake p99 (us) | sim wall (s) |\n",
+        );
+        out.push_str(
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        );
+        for (name, r) in &self.controllers {
+            let m = &r.metrics;
+            let _ = writeln!(
+                out,
+                "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.1} | {:.3e} | {:.1} | {:.1} | {} | {} | {} | {:.3} ({:.0}x) |",
+                m.rms_pos_error_m,
+                m.max_pos_error_m,
+                m.rms_att_error_rad,
+                m.rms_joint_error_rad,
+                m.max_joint_error_rad,
+                m.rms_ee_error_m,
+                m.tracking_cost,
+                m.energy_j,
+                m.electrical_energy_j,
+                m.effort_n2s,
+                m.command_variation,
+                100.0 * m.saturated_fraction,
+                us(r.timing.compute_ns, |p| p.p99),
+                us(r.timing.round_trip_ns, |p| p.p99),
+                us(r.timing.wake_latency_ns, |p| p.p99),
+                r.sim_wall_s,
+                r.real_time_factor,
+            );
+        }
+        out
+    }
+
+    /// The rms errors per payload phase: one row per controller and phase.
+    pub fn phase_table(&self) -> String {
+        let mut out = String::from(
+            "| controller | phase | from (s) | to (s) | rms pos (m) | rms joint (rad) | rms ee (m) |\n\
+             |---|---|---:|---:|---:|---:|---:|\n",
+        );
+        for (name, r) in &self.controllers {
+            for p in &r.metrics.phases {
+                let _ = writeln!(
+                    out,
+                    "| {name} | {} | {:.3} | {:.3} | {} | {} | {} |",
+                    p.phase.name(),
+                    p.start_s,
+                    p.end_s,
+                    short(p.rms_pos_error_m),
+                    short(p.rms_joint_error_rad),
+                    short(p.rms_ee_error_m)
+                );
+            }
+        }
+        out
+    }
+
+    /// One line naming the task, the mode and the seed.
+    pub fn markdown_title(&self) -> String {
+        format!(
+            "# {} ({} mode, seed {})",
+            self.task,
+            self.mode.name(),
+            self.seed
+        )
+    }
+
+    /// `report.md`: the table, then the figures found in the output folder (`figures` are file
+    /// names relative to it, PNG).
+    pub fn markdown(&self, figures: &[(String, String)]) -> String {
+        let mut out = format!(
+            "{}\n\n{}\n{}\n",
+            self.markdown_title(),
+            self.table(),
+            self.phase_table()
+        );
+        out.push_str(
+            "Errors are rms / max over ticks of the Euclidean norm of the position, attitude, \
+             joint and end-effector error vectors; the tracking cost is the tuning cost's \
+             tracking part, (1/9) sum_i rms(e_i) / s_i; energy is the integral of sum |u_i q_i'|, \
+             electrical the integral of sum_i 4 kW (|u_i| / limit_i)^1.5 (thruster-like, \
+             momentum theory), effort the integral of |u|^2; command variation is sum over ticks \
+             and channels of |u_i[k] - u_i[k-1]| / limit_i. Phases split the run at the payload's \
+             pick-up and drop-off (docs/results.md).\n\n",
+        );
+        for (title, file) in figures {
+            let _ = writeln!(out, "## {title}\n\n![{title}]({file})\n");
+        }
+        out
+    }
+
+    /// Writes `report.json` and `report.md` into `dir`.
+    pub fn write(&self, dir: &Path, figures: &[(String, String)]) -> std::io::Result<()> {
+        std::fs::write(dir.join("report.json"), self.to_json() + "\n")?;
+        std::fs::write(dir.join("report.md"), self.markdown(figures))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{compute, PhaseName};
+    use crate::trace::{blank_telemetry, Trace};
+    use auvms_scenario::PayloadEvent;
+
+    #[test]
+    fn the_phase_table_has_a_row_per_phase_and_the_json_every_new_metric() {
+        let ticks = (0..3000u64)
+            .map(|k| {
+                let mut t = blank_telemetry();
+                t.sim_time_ns = k * 1_000_000;
+                t.q[6] = 1e-5 * (k / 1000 + 1) as f64;
+                t.q_true[6] = t.q[6];
+                t
+            })
+            .collect();
+        let payload = [PayloadEvent {
+            mass_kg: 1.0,
+            density_kg_m3: 2000.0,
+            attach_s: 1.0,
+            detach_s: Some(2.0),
+        }];
+        let metrics = compute(
+            &Trace::new("t", ticks),
+            &[1.0; ipc_types::CHANNELS],
+            &|_| [0.0; 3],
+            &payload,
+        );
+        let report = Report {
+            task: "t".into(),
+            mode: Mode::Inprocess,
+            seed: 1,
+            controllers: vec![(
+                "fsmadrc (paper gains)".into(),
+                ControllerReport {
+                    metrics,
+                    sim_wall_s: 1.0,
+                    real_time_factor: 3.0,
+                    timing: TimingReport {
+                        wake_latency_ns: None,
+                        round_trip_ns: None,
+                        compute_ns: None,
+                        missed_deadlines: 0,
+                    },
+                },
+            )],
+        };
+        let table = report.phase_table();
+        for (phase, error) in [
+            (PhaseName::BeforePickup, "1.000e-5"),
+            (PhaseName::Held, "2.000e-5"),
+            (PhaseName::AfterDropoff, "3.000e-5"),
+        ] {
+            assert!(
+                table.contains(&format!("| fsmadrc (paper gains) | {} |", phase.name())),
+                "{table}"
+            );
+            assert!(table.contains(error), "{error} in {table}");
+        }
+        let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
+        let row = &json["controllers"]["fsmadrc (paper gains)"];
+        for key in ["tracking_cost", "command_variation", "electrical_energy_j"] {
+            assert!(row[key].is_f64(), "{key}: {row}");
+        }
+        assert_eq!(row["phases"][1]["phase"], "held");
+    }
+}

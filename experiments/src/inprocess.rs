@@ -1,0 +1,48 @@
+//! In-process runs as traces (`auvms_inprocess`: the plant and the daemon's own tick in this
+//! thread, no IPC, the same order of operations as lockstep over IPC); their record is already
+//! the daemon's telemetry, so it is the [`Trace`] as it stands. The runs behind
+//! `auvms run --mode inprocess`, `auvms tune`, `auvms sweep` and the bench's speed step.
+
+use auvms_control::config::ControllerConfig;
+use auvms_control::sensing::SensingPolicy;
+use auvms_eval::trace::Trace;
+use auvms_scenario::Scenario;
+use plant_sim::ModelParams;
+
+/// An in-process run that could not be made (the controller or the plant refused to start).
+#[derive(Debug, thiserror::Error)]
+#[error("{controller} run: {reason}")]
+pub struct RunFailed {
+    pub controller: String,
+    pub reason: String,
+}
+
+/// One in-process run of `config` on `scenario`.
+pub fn run(
+    model: &ModelParams,
+    scenario: &Scenario,
+    config: &ControllerConfig,
+) -> Result<Trace, RunFailed> {
+    run_with_sensing_policy(model, scenario, config, &SensingPolicy::default())
+}
+
+/// [`run`] with the laws adapted to the scenario's sensors by `policy` (for comparing
+/// policies; without `[sensors]` it has no effect).
+pub fn run_with_sensing_policy(
+    model: &ModelParams,
+    scenario: &Scenario,
+    config: &ControllerConfig,
+    policy: &SensingPolicy,
+) -> Result<Trace, RunFailed> {
+    let started = std::time::Instant::now();
+    let ticks =
+        auvms_inprocess::run_with_sensing_policy(model, scenario, config, policy).map_err(|e| {
+            RunFailed {
+                controller: config.kind.name().into(),
+                reason: e.to_string(),
+            }
+        })?;
+    let mut trace = Trace::new(config.kind.name(), ticks);
+    trace.sim_wall_s = started.elapsed().as_secs_f64();
+    Ok(trace)
+}
