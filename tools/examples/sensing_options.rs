@@ -18,8 +18,9 @@
 
 use auvms_control::config::ControllerKind;
 use auvms_control::sensing::SensingPolicy;
-use auvms_tools::kinematics::EndEffector;
-use auvms_tools::{configs, metrics, trace::Trace};
+use auvms_eval::kinematics::EndEffector;
+use auvms_eval::{metrics, trace::Trace};
+use auvms_experiments::configs;
 use ipc_types::CHANNELS;
 
 fn main() -> anyhow::Result<()> {
@@ -165,7 +166,7 @@ fn sweep_row(
     policy: &SensingPolicy,
 ) -> anyhow::Result<()> {
     let scenario = auvms_scenario::load_scenario(name)?;
-    let samples = auvms_tools::sweep::samples(draws, scenario.seed);
+    let samples = auvms_experiments::sweep::samples(draws, scenario.seed);
     let indexed: Vec<_> = samples.iter().enumerate().collect();
     let mut per_law = Vec::new();
     for kind in ControllerKind::ALL {
@@ -174,7 +175,7 @@ fn sweep_row(
             auvms_inprocess::run_with_sensing_policy(model, scenario, config, policy)
                 .map(|ticks| Trace::new(config.kind.name(), ticks))
         };
-        let results = auvms_tools::sweep::run_draws_with(model, &scenario, &config, &indexed, run);
+        let results = auvms_experiments::sweep::run_draws_with(model, &scenario, &config, &indexed, run);
         let by_draw: Vec<Option<metrics::Metrics>> = results.into_iter().map(|(_, m)| m).collect();
         per_law.push((kind, by_draw));
     }
