@@ -164,3 +164,74 @@ fn every_declared_dependency_is_used_by_its_crate() {
     }
     assert!(unused.is_empty(), "unused dependencies:\n{}", unused.join("\n"));
 }
+
+/// The `[[test]]` targets of every workspace member: (crate folder, source files).
+fn test_targets() -> Vec<(PathBuf, Vec<PathBuf>)> {
+    let output = cargo()
+        .args(["metadata", "--offline", "--locked", "--no-deps", "--format-version", "1"])
+        .output()
+        .expect("cargo metadata runs");
+    assert!(output.status.success(), "cargo metadata failed");
+    let metadata: serde_json::Value =
+        serde_json::from_slice(&output.stdout).expect("cargo metadata prints JSON");
+    metadata["packages"]
+        .as_array()
+        .expect("packages")
+        .iter()
+        .map(|package| {
+            let manifest = PathBuf::from(package["manifest_path"].as_str().expect("manifest"));
+            let sources = package["targets"]
+                .as_array()
+                .expect("targets")
+                .iter()
+                .filter(|t| t["kind"].as_array().is_some_and(|k| k.contains(&"test".into())))
+                .map(|t| PathBuf::from(t["src_path"].as_str().expect("src_path")))
+                .collect();
+            (manifest.parent().expect("folder").to_owned(), sources)
+        })
+        .collect()
+}
+
+/// Each crate links its integration tests once: `tests/main.rs` declares them as modules, and
+/// only a test that needs a process of its own (a counting global allocator) is a binary of its
+/// own. With `autotests = false`, a file under `tests/` that neither is a target nor is declared
+/// in `main.rs` would silently never run: this test catches it.
+#[test]
+fn every_integration_test_file_runs_in_one_binary_per_crate() {
+    let mut stray = Vec::new();
+    for (dir, targets) in test_targets() {
+        let tests = dir.join("tests");
+        let Ok(entries) = std::fs::read_dir(&tests) else {
+            continue;
+        };
+        let main = std::fs::read_to_string(tests.join("main.rs")).unwrap_or_default();
+        for entry in entries.flatten() {
+            let path = entry.path();
+            let Some(stem) = path.file_stem().and_then(|s| s.to_str()) else {
+                continue;
+            };
+            if path.extension().is_none_or(|e| e != "rs") || stem == "main" {
+                continue;
+            }
+            let declared = main.lines().any(|l| l.trim() == format!("mod {stem};"));
+            if !declared && !targets.contains(&path) {
+                stray.push(path.display().to_string());
+            }
+        }
+        let separate = targets.iter().filter(|t| !t.ends_with("tests/main.rs")).count();
+        let allocator_tests = targets
+            .iter()
+            .filter(|t| {
+                std::fs::read_to_string(t).is_ok_and(|s| s.contains("#[global_allocator]"))
+            })
+            .count();
+        if separate > allocator_tests {
+            stray.push(format!(
+                "{}: {separate} test binaries besides tests/main.rs, only {allocator_tests} of \
+                 them with a global allocator of their own",
+                dir.display()
+            ));
+        }
+    }
+    assert!(stray.is_empty(), "integration tests outside one binary per crate:\n{}", stray.join("\n"));
+}
