@@ -7,12 +7,12 @@
 //! span decades) as one scale factor per gain and group, starting from the controller's shipped
 //! defaults, with Nelder-Mead.
 //!
-//! Every law is tuned alike: the same cost ([`auvms_eval::cost::tuning_cost`]), the same
-//! budget, the same training scenarios (Task I and Task II, the mean of their costs, each on its
-//! own seed), so that no law's gains fit one task while another's fit the family. For FSMADRC that is the
-//! surface slope `c`, the tuner's input ranges `e_max` and `e_dot_max` (in the channel's own
-//! unit) and its output ranges `[k_min, k_max]`, `[w_o_min, w_o_max]`; points that would break
-//! their constraints are repaired ([`repair`]) before they run.
+//! Every law is tuned alike: the same cost ([`auvms_eval::cost::tuning_cost`]), the same budget,
+//! the same training scenarios (Task I and Task II, the mean of their costs, each on its own seed),
+//! so that no law's gains fit one task while another's fit the family. For FSMADRC that is the
+//! surface slope `c`, the tuner's input ranges `e_max` and `e_dot_max` (in the channel's own unit)
+//! and its output ranges `[k_min, k_max]`, `[w_o_min, w_o_max]`; points that would break their
+//! constraints are repaired ([`repair`]) before they run.
 
 use auvms_control::config::{ControllerConfig, ControllerKind};
 use ipc_types::CHANNELS;
