@@ -338,7 +338,22 @@ impl LatencySteps<'_> {
         self.ipc_steps(repetition, &round_label, totals, warnings)
     }
 
-    /// Where the daemon step of `round` runs, as `name` (`daemon`, `bridge`, ...).
+    /// The work folder and the service prefix of step `name` (`daemon`, `bridge`, ...) in
+    /// `round`, each its own.
+    fn step_folder_and_prefix(
+        &self,
+        round: u32,
+        repetition: Repetition,
+        name: &str,
+    ) -> (std::path::PathBuf, String) {
+        let id = repetition.id(name);
+        (
+            self.out.join(&id).join(format!("round-{round}")),
+            format!("auvms-bench-{}-{id}-{round}", std::process::id()),
+        )
+    }
+
+    /// Where a daemon step runs: the controller on the measuring core, the plant on the other.
     fn daemon_placement<'p>(
         &self,
         work_dir: &'p std::path::Path,
@@ -369,15 +384,7 @@ impl LatencySteps<'_> {
             (Some(daemon_run::Spin::BENCH), "daemon_spin"),
         ] {
             tracing::info!("{round_label}: {name}, {segment:?} realtime run");
-            let work_dir = self
-                .out
-                .join(repetition.id(name))
-                .join(format!("round-{round}"));
-            let prefix = format!(
-                "auvms-bench-{}-{}-{round}",
-                std::process::id(),
-                repetition.id(name)
-            );
+            let (work_dir, prefix) = self.step_folder_and_prefix(round, repetition, name);
             let daemon =
                 daemon_run::run(&self.daemon_placement(&work_dir, &prefix, spin), segment)?;
             tracing::info!(
@@ -408,15 +415,7 @@ impl LatencySteps<'_> {
     ) -> Result<(), BenchError> {
         let segment = self.duration / self.rounds;
         tracing::info!("{round_label}: daemon across two bridges, {segment:?}");
-        let work_dir = self
-            .out
-            .join(repetition.id("bridge"))
-            .join(format!("round-{round}"));
-        let prefix = format!(
-            "auvms-bench-{}-{}-{round}",
-            std::process::id(),
-            repetition.id("bridge")
-        );
+        let (work_dir, prefix) = self.step_folder_and_prefix(round, repetition, "bridge");
         let bridged = bridge::run(&self.daemon_placement(&work_dir, &prefix, None), segment)?;
         merge(&mut totals.bridge_round_trip, &bridged.daemon.round_trip);
         for counts in bridged.counts {

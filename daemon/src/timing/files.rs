@@ -216,8 +216,8 @@ mod tests {
                     .unwrap();
             }
         }
-        let dir = Scratch::new("reads-back");
-        let path = dir.0.join("wake.hlog");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("wake.hlog");
         std::fs::write(&path, text).unwrap();
         let total = read_interval_log(&path).unwrap();
         assert_eq!(total.len(), 4);
@@ -226,29 +226,10 @@ mod tests {
 
     #[test]
     fn a_file_that_is_not_an_interval_log_is_refused_with_its_name() {
-        let dir = Scratch::new("garbage");
-        let path = dir.0.join("garbage.hlog");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("garbage.hlog");
         std::fs::write(&path, "0.0,1.0,2.0,not-base64!\n").unwrap();
         let error = read_interval_log(&path).unwrap_err();
         assert!(error.to_string().contains("garbage.hlog"), "{error}");
-    }
-
-    /// A scratch folder, removed when dropped.
-    struct Scratch(PathBuf);
-
-    impl Scratch {
-        fn new(test: &str) -> Self {
-            let path = std::env::temp_dir()
-                .join(format!("auvms-daemon-hlog-{test}-{}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&path);
-            std::fs::create_dir_all(&path).unwrap();
-            Self(path)
-        }
-    }
-
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
     }
 }
