@@ -703,15 +703,11 @@ mod tests {
 
     #[test]
     fn the_compensation_share_is_the_filtered_steps_spread() {
+        use rand::{RngExt, SeedableRng};
         // White steps of unit spread, one per interval, through `y += alpha (z - y)`.
         let alpha = 0.06;
-        let mut rng = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut uniform = move || {
-            rng ^= rng << 13;
-            rng ^= rng >> 7;
-            rng ^= rng << 17;
-            (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x9e37_79b9_7f4a_7c15);
+        let mut uniform = move || rng.random_range(-0.5..0.5);
         let (mut z, mut y, mut sum_sq) = (0.0, 0.0, 0.0);
         let n = 200_000;
         for _ in 0..n {

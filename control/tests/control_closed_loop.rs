@@ -11,7 +11,9 @@ use auvms_control::config::DEFAULT_B0;
 use auvms_control::reference::ReferenceSample;
 use auvms_control::CHANNELS;
 use auvms_control::{AnyController, Controller, ControllerConfig, ControllerKind};
-use control_support::{hold, run, DoubleIntegrator, Rng, H};
+use control_support::{hold, run, DoubleIntegrator, H};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
 use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, PI};
 
 /// The shipped scenarios' actuator limits (N for x, y, z; N m for the rest).
@@ -355,13 +357,15 @@ fn a_non_finite_input_is_refused_and_leaves_the_state_unchanged() {
 
 #[test]
 fn extreme_finite_inputs_never_give_a_non_finite_output() {
-    let mut rng = Rng(0xBAD_1257);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0xBAD_1257);
     for kind in ControllerKind::ALL {
         let mut c = controller(kind);
         let plant = DoubleIntegrator::at_rest(true_gain(), START, LIMITS);
         c.reset(&plant.measure(), &[0.0; CHANNELS]);
         for _ in 0..2000 {
-            let huge = |rng: &mut Rng| rng.uniform(-1.0, 1.0) * 10f64.powf(rng.uniform(0.0, 308.0));
+            let huge = |rng: &mut Xoshiro256PlusPlus| {
+                rng.random_range(-1.0..1.0) * 10f64.powf(rng.random_range(0.0..308.0))
+            };
             let mut m = plant.measure();
             let mut r = hold(START);
             let mut u = [0.0; CHANNELS];

@@ -6,7 +6,8 @@ mod control_support;
 use auvms_control::cflc::{fuzzy_surface, fuzzy_surface_sampled, RULES};
 use auvms_control::tuner::{TunerRanges, INPUT_SETS};
 use auvms_control::FuzzyTuner;
-use control_support::Rng;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// MATLAB's evalfis-style sampled centroid uses this many points in the reference.
 const REFERENCE_POINTS: usize = 1001;
@@ -97,12 +98,12 @@ fn exact_tuner_agrees_with_the_1001_point_reference_on_100000_random_inputs() {
     let ranges = TunerRanges::default();
     let k_span = ranges.k_max - ranges.k_min;
     let w_span = ranges.w_o_max - ranges.w_o_min;
-    let mut rng = Rng(0x5EED_0003);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x5EED_0003);
     let (mut worst_k, mut worst_w) = (0.0_f64, 0.0_f64);
     for _ in 0..RANDOM_INPUTS {
         // A third of the draws fall outside the input ranges, to exercise the clamping.
-        let e = rng.uniform(-1.5 * ranges.e_max, 1.5 * ranges.e_max);
-        let e_dot = rng.uniform(-1.5 * ranges.e_dot_max, 1.5 * ranges.e_dot_max);
+        let e = rng.random_range(-1.5 * ranges.e_max..1.5 * ranges.e_max);
+        let e_dot = rng.random_range(-1.5 * ranges.e_dot_max..1.5 * ranges.e_dot_max);
         let exact = tuner.tune(e, e_dot);
         let sampled = tuner.tune_sampled(e, e_dot, REFERENCE_POINTS);
         worst_k = worst_k.max((exact.k - sampled.k).abs() / k_span);
@@ -146,9 +147,9 @@ fn exact_tuner_matches_a_finely_sampled_centroid_far_closer_than_the_reference_d
     const FINE_POINTS: usize = 400_001;
     const FINE_AGREEMENT: f64 = 1e-5;
     let tuner = FuzzyTuner::default();
-    let mut rng = Rng(7);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     for _ in 0..50 {
-        let (e, e_dot) = (rng.uniform(-0.3, 0.3), rng.uniform(-3.0, 3.0));
+        let (e, e_dot) = (rng.random_range(-0.3..0.3), rng.random_range(-3.0..3.0));
         let exact = tuner.tune(e, e_dot);
         let fine = tuner.tune_sampled(e, e_dot, FINE_POINTS);
         assert!(
@@ -194,9 +195,9 @@ fn cflc_rule_base_is_error_plus_error_rate_saturated() {
 
 #[test]
 fn cflc_surface_agrees_with_the_sampled_reference_and_is_odd() {
-    let mut rng = Rng(0xCF1C);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0xCF1C);
     for _ in 0..RANDOM_INPUTS / 10 {
-        let (e, e_dot) = (rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3));
+        let (e, e_dot) = (rng.random_range(-1.3..1.3), rng.random_range(-1.3..1.3));
         let exact = fuzzy_surface(e, e_dot);
         let sampled = fuzzy_surface_sampled(e, e_dot, REFERENCE_POINTS);
         // Output range [-1, 1] spans 2.

@@ -309,14 +309,10 @@ mod tests {
     fn the_block_congruence_equals_the_dense_products_bit_for_bit() {
         let model = AuvmsModel::new(&crate::default_model());
         let payload = model.payload(3.25, 2700.0);
-        // A deterministic spread of configurations, attitudes up to +-1.2 rad.
-        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        use rand::{RngExt, SeedableRng};
+        // A seeded spread of configurations, attitudes up to +-1.2 rad.
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.random_range(-1.0..1.0);
         for k in 0..2000 {
             let q: [f64; DOF] = std::array::from_fn(|i| match i {
                 0..=2 => 5.0 * next(),

@@ -13,10 +13,11 @@
 //! `V [cos(el) cos(hd), cos(el) sin(hd), sin(el)]`, heading the direction the water flows
 //! towards, clockwise from north, elevation positive down.
 
+use auvms_scenario::random::{self, Stream};
 use auvms_scenario::{CurrentSpec, GaussMarkov};
 use nalgebra::Vector3;
-
-use crate::rng::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// One bounded Gauss-Markov state, pre-discretised for a fixed step.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,9 +43,9 @@ impl GaussMarkovState {
         }
     }
 
-    fn advance(&mut self, rng: &mut Rng) {
-        let next =
-            self.mean + self.decay * (self.value - self.mean) + self.noise_gain * rng.normal();
+    fn advance(&mut self, rng: &mut Xoshiro256PlusPlus) {
+        let normal: f64 = StandardNormal.sample(rng);
+        let next = self.mean + self.decay * (self.value - self.mean) + self.noise_gain * normal;
         self.value = next.clamp(self.lower, self.upper);
     }
 }
@@ -68,11 +69,12 @@ pub struct OceanCurrent {
     /// The Gauss-Markov velocity before the lag, NED, m/s.
     raw_velocity_ned_m_s: Vector3<f64>,
     random: Option<[GaussMarkovState; 3]>,
-    rng: Rng,
+    rng: Xoshiro256PlusPlus,
 }
 
 impl OceanCurrent {
-    /// Starts at the means; `step_s` is the control period.
+    /// Starts at the means; `step_s` is the control period, `seed` the run's (drawn on its
+    /// [`Stream::Current`]).
     pub fn new(spec: &CurrentSpec, step_s: f64, seed: u64) -> Self {
         let random = spec.gauss_markov.as_ref().map(|gm| {
             [
@@ -96,7 +98,7 @@ impl OceanCurrent {
             smoothing_gain,
             raw_velocity_ned_m_s: velocity,
             random,
-            rng: Rng::new(seed),
+            rng: random::stream(seed, Stream::Current),
         };
         current.draw_next();
         current

@@ -3,10 +3,12 @@
 //! a first-order low-pass per channel (advanced once per period, exact discretisation
 //! `x <- a x + std sqrt(1 - a^2) N(0, 1)`, `a = exp(-2 pi f_c h)`, so `std` is stationary).
 
+use auvms_scenario::random::{self, Stream};
 use auvms_scenario::{DisturbanceSpec, Sinusoid};
+use rand_distr::{Distribution, StandardNormal};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::dynamics::{Vector9, DOF};
-use crate::rng::Rng;
 
 /// `tau_o` over a run.
 #[derive(Debug, Clone, PartialEq)]
@@ -15,10 +17,11 @@ pub struct OtherDisturbance {
     noise: Vector9,
     noise_decay: f64,
     noise_gain: [f64; DOF],
-    rng: Rng,
+    rng: Xoshiro256PlusPlus,
 }
 
 impl OtherDisturbance {
+    /// `step_s` is the control period, `seed` the run's (drawn on its [`Stream::Disturbance`]).
     pub fn new(spec: &DisturbanceSpec, step_s: f64, seed: u64) -> Self {
         let (decay, gain) = match &spec.noise {
             Some(n) => {
@@ -32,7 +35,7 @@ impl OtherDisturbance {
             noise: Vector9::zeros(),
             noise_decay: decay,
             noise_gain: gain,
-            rng: Rng::new(seed),
+            rng: random::stream(seed, Stream::Disturbance),
         }
     }
 
@@ -40,8 +43,8 @@ impl OtherDisturbance {
     pub fn advance(&mut self) {
         for i in 0..DOF {
             if self.noise_gain[i] != 0.0 {
-                self.noise[i] =
-                    self.noise_decay * self.noise[i] + self.noise_gain[i] * self.rng.normal();
+                let normal: f64 = StandardNormal.sample(&mut self.rng);
+                self.noise[i] = self.noise_decay * self.noise[i] + self.noise_gain[i] * normal;
             }
         }
     }

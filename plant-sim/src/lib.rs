@@ -17,7 +17,6 @@ pub mod disturbance;
 pub mod dynamics;
 pub mod hydro;
 pub mod integrator;
-mod rng;
 pub mod simulate;
 pub mod simulator;
 

@@ -83,9 +83,6 @@ pub struct Simulator {
     first_stage: Option<(StateVector, Vector9, InputResponse)>,
 }
 
-/// Salt that keeps the disturbance's random stream apart from the current's.
-const DISTURBANCE_SEED_SALT: u64 = 0xD15C_0A11_5EED_0001;
-
 impl Simulator {
     pub fn new(model: &ModelParams, scenario: &Scenario) -> Result<Self, SimError> {
         model.validate().map_err(SimError::Model)?;
@@ -123,11 +120,7 @@ impl Simulator {
             limits: scenario.actuator_limits,
             b0,
             current: OceanCurrent::new(&scenario.current, period_s, scenario.seed),
-            disturbance: OtherDisturbance::new(
-                &scenario.disturbance,
-                period_s,
-                scenario.seed ^ DISTURBANCE_SEED_SALT,
-            ),
+            disturbance: OtherDisturbance::new(&scenario.disturbance, period_s, scenario.seed),
             payloads,
             attached: None,
             snapshot: PlantSnapshot {

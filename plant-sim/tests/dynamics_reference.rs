@@ -14,6 +14,8 @@ use plant_sim::model::payload::PayloadModel;
 use plant_sim::model::LINKS;
 use plant_sim::spatial::{ang, cross_force, cross_motion, join, lin, rot_z, Placement};
 use plant_sim::AuvmsModel;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 type Matrix9 = SMatrix<f64, 9, 9>;
 type Vector9 = SVector<f64, 9>;
@@ -21,18 +23,6 @@ type Vector9 = SVector<f64, 9>;
 const STATES: usize = 2000;
 /// Agreement required, relative to the largest entry of the compared quantity.
 const RELATIVE: f64 = 1e-12;
-
-/// A small LCG so the states are the same on every run.
-struct Lcg(u64);
-impl Lcg {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
 
 struct Reference<'a> {
     model: &'a AuvmsModel,
@@ -257,34 +247,35 @@ fn mass_matrix_bias_and_accelerations_match_the_plain_reference_on_random_states
     let params = plant_sim::default_model();
     let model = AuvmsModel::new(&params);
     let payload = model.payload(3.25, 2700.0);
-    let mut rng = Lcg(0xD1_5EA5E);
+    // Seeded, so the states are the same on every run.
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0xD1_5EA5E);
     let pi = std::f64::consts::PI;
     let (mut worst_m, mut worst_b, mut worst_zd, mut worst_qdd) =
         (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
     for n in 0..STATES {
         let mut x = StateVector::zeros();
         for k in 0..3 {
-            x[index::ETA + k] = rng.uniform(-20.0, 20.0);
-            x[index::ETA + 3 + k] = rng.uniform(-pi, pi);
-            x[index::JOINT + k] = rng.uniform(-pi, pi);
-            x[index::PHASE + k] = rng.uniform(-10.0, 10.0);
+            x[index::ETA + k] = rng.random_range(-20.0..20.0);
+            x[index::ETA + 3 + k] = rng.random_range(-pi..pi);
+            x[index::JOINT + k] = rng.random_range(-pi..pi);
+            x[index::PHASE + k] = rng.random_range(-10.0..10.0);
         }
-        x[index::ETA + 4] = rng.uniform(-1.3, 1.3);
+        x[index::ETA + 4] = rng.random_range(-1.3..1.3);
         // Every fourth state fast enough for the links' strips to reach the critical and
         // transcritical Reynolds numbers.
         let speed = if n % 4 == 0 { 12.0 } else { 1.5 };
         for k in 0..6 {
-            x[index::NU + k] = rng.uniform(-speed, speed);
+            x[index::NU + k] = rng.random_range(-speed..speed);
         }
         for k in 0..3 {
-            x[index::JOINT_RATE + k] = rng.uniform(-2.0 * speed, 2.0 * speed);
+            x[index::JOINT_RATE + k] = rng.random_range(-2.0 * speed..2.0 * speed);
         }
         let current = Vector3::new(
-            rng.uniform(-1.0, 1.0),
-            rng.uniform(-1.0, 1.0),
-            rng.uniform(-0.3, 0.3),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-0.3..0.3),
         );
-        let u = Vector9::from_fn(|_, _| rng.uniform(-100.0, 100.0));
+        let u = Vector9::from_fn(|_, _| rng.random_range(-100.0..100.0));
         let held = (n % 2 == 1).then_some(&payload);
         let env = Environment {
             current_ned_m_s: current,

@@ -2,41 +2,32 @@
 
 use nalgebra::SymmetricEigen;
 use plant_sim::AuvmsModel;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 const CONFIGURATIONS: usize = 1000;
 /// Pitch stays away from the Euler-angle singularity at +-90 degrees.
 const MAX_PITCH_RAD: f64 = 1.3;
-
-/// A small LCG so the configurations are the same on every run.
-struct Lcg(u64);
-impl Lcg {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
 
 #[test]
 fn mass_matrix_is_symmetric_positive_definite_on_random_configurations() {
     let params = plant_sim::default_model();
     let model = AuvmsModel::new(&params);
     let payload = model.payload(3.25, 2700.0);
-    let mut rng = Lcg(7);
+    // Seeded, so the configurations are the same on every run.
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     let pi = std::f64::consts::PI;
     for n in 0..CONFIGURATIONS {
         let q = [
-            rng.uniform(-50.0, 50.0),
-            rng.uniform(-50.0, 50.0),
-            rng.uniform(-50.0, 50.0),
-            rng.uniform(-pi, pi),
-            rng.uniform(-MAX_PITCH_RAD, MAX_PITCH_RAD),
-            rng.uniform(-pi, pi),
-            rng.uniform(-pi, pi),
-            rng.uniform(-pi, pi),
-            rng.uniform(-pi, pi),
+            rng.random_range(-50.0..50.0),
+            rng.random_range(-50.0..50.0),
+            rng.random_range(-50.0..50.0),
+            rng.random_range(-pi..pi),
+            rng.random_range(-MAX_PITCH_RAD..MAX_PITCH_RAD),
+            rng.random_range(-pi..pi),
+            rng.random_range(-pi..pi),
+            rng.random_range(-pi..pi),
+            rng.random_range(-pi..pi),
         ];
         let with_payload = n % 2 == 1;
         let m = model.mass_matrix(&q, with_payload.then_some(&payload));

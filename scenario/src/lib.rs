@@ -11,6 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use auvms_config::{check_count, check_positive, check_range, ConfigError};
 
+pub mod random;
+
 pub use auvms_control::reference::ChannelTrajectory;
 pub use auvms_control::CHANNELS;
 
@@ -25,7 +27,8 @@ pub struct Scenario {
     pub description: String,
     /// Length of the run, s. Allowed: (0, 86400].
     pub duration_s: f64,
-    /// Seed of the current's and the disturbance's random processes.
+    /// Seed of the current's, the disturbance's and the sensors' random processes, each on
+    /// its own stream ([`random::stream`]).
     #[serde(default)]
     pub seed: u64,
     pub initial: InitialState,

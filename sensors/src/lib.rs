@@ -20,7 +20,7 @@
 //! ```
 //!
 //! Tick 0 is always a sample, so the controller starts from a measurement. Each channel draws
-//! from its own generator (seeded from the scenario's seed and the channel), and draws the same
+//! from its own stream of the scenario's seed (`auvms_scenario::random`), and draws the same
 //! deviates whatever its standard deviations are, so suites that differ in noise levels see the
 //! same noise sequences, scaled. Without a `[sensors]` section the model is the identity
 //! ([`SensorModel::perfect`]): measured equals true bit for bit, every channel fresh every tick.
@@ -28,7 +28,10 @@
 //! After construction nothing allocates: the delay line is a ring sized from the longest latency,
 //! the dropouts are tick intervals computed once.
 
+use auvms_scenario::random::{self, Stream};
 use auvms_scenario::{SensorSpec, CHANNELS};
+use rand_distr::{Distribution, StandardNormal};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// Every channel fresh: bit `i` for channel `i`.
 pub const ALL_FRESH: u32 = (1 << CHANNELS) - 1;
@@ -58,69 +61,10 @@ impl Measured {
     }
 }
 
-/// A seeded, allocation-free random source: xoshiro256++ (Blackman and Vigna 2019) seeded
-/// through SplitMix64, with Box-Muller normal deviates; the same generator the simulator uses
-/// for the current (`plant-sim`'s `rng.rs`), kept here so the sensors do not need the physics.
-#[derive(Debug, Clone, PartialEq)]
-struct Rng {
-    s: [u64; 4],
-    spare_normal: Option<f64>,
-}
-
-impl Rng {
-    fn new(seed: u64) -> Self {
-        let mut z = seed;
-        let mut next = || {
-            z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut x = z;
-            x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            x ^ (x >> 31)
-        };
-        Self {
-            s: [next(), next(), next(), next()],
-            spare_normal: None,
-        }
-    }
-
-    fn next_u64(&mut self) -> u64 {
-        let s = &mut self.s;
-        let result = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        result
-    }
-
-    /// Uniform in (0, 1].
-    fn uniform_open_closed(&mut self) -> f64 {
-        ((self.next_u64() >> 11) as f64 + 1.0) * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// A standard normal deviate.
-    fn normal(&mut self) -> f64 {
-        if let Some(z) = self.spare_normal.take() {
-            return z;
-        }
-        let radius = (-2.0 * self.uniform_open_closed().ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * self.uniform_open_closed()).sin_cos();
-        self.spare_normal = Some(radius * s);
-        radius * c
-    }
-}
-
-/// Mixed into the scenario seed so that the sensors' streams are not the current's (the
-/// simulator seeds its generator with the bare seed).
-const SENSOR_STREAM: u64 = 0x5E45_0125_D1CE_0000;
-
 /// One channel's sensor.
 #[derive(Debug, Clone, PartialEq)]
 struct ChannelSensor {
-    rng: Rng,
+    rng: Xoshiro256PlusPlus,
     noise_std: f64,
     /// `bias_walk_std sqrt(h)`: the bias's step per tick.
     bias_step_std: f64,
@@ -136,8 +80,8 @@ struct ChannelSensor {
 
 impl ChannelSensor {
     fn sample(&mut self, q_true: f64, qd_true: f64, rates_measured: bool) {
-        let noise = self.rng.normal();
-        let rate_noise = self.rng.normal();
+        let noise: f64 = StandardNormal.sample(&mut self.rng);
+        let rate_noise: f64 = StandardNormal.sample(&mut self.rng);
         let q = q_true + self.bias + self.noise_std * noise;
         self.held_q = if self.quantization > 0.0 {
             self.quantization * (q / self.quantization).round()
@@ -208,9 +152,7 @@ impl SensorModel {
                 ((loop_rate_hz / rate).round() as u64).max(1)
             };
             ChannelSensor {
-                rng: Rng::new(
-                    (seed ^ SENSOR_STREAM).wrapping_add((i as u64).wrapping_mul(0x1000_0001)),
-                ),
+                rng: random::stream(seed, Stream::Sensor(i)),
                 noise_std: spec.noise_std[i],
                 bias_step_std: spec.bias_walk_std[i] * period_s.sqrt(),
                 quantization: spec.quantization[i],
@@ -275,7 +217,8 @@ impl SensorModel {
             fresh_mask: 0,
         };
         for (i, sensor) in suite.channels.iter_mut().enumerate() {
-            sensor.bias += sensor.bias_step_std * sensor.rng.normal();
+            let bias_step: f64 = StandardNormal.sample(&mut sensor.rng);
+            sensor.bias += sensor.bias_step_std * bias_step;
             let on_grid = seq.is_multiple_of(sensor.interval_ticks);
             let dropped = suite
                 .dropouts

@@ -8,9 +8,10 @@
 //!
 //! The mass and b0 factors come from a Halton sequence (one prime base per dimension) rather
 //! than a random generator: the same samples every time, and they cover the box more evenly
-//! than random draws of the same count. The model factors come from a hash of the draw
-//! (SplitMix64): Halton points in the higher prime bases needed for nine more dimensions are
-//! nearly collinear over a few dozen draws, which would move those factors together.
+//! than random draws of the same count. The model and sensor factors are random draws, each
+//! on its own stream of the sample's seed (`auvms_scenario::random`): Halton points in the
+//! higher prime bases needed for nine more dimensions are nearly collinear over a few dozen
+//! draws, which would move those factors together.
 //!
 //! The controller's config (its b0 in particular) is computed from the nominal model; only
 //! the plant runs the perturbed one, as a real vehicle differs from its model.
@@ -23,9 +24,11 @@
 
 use auvms_control::config::ControllerConfig;
 use auvms_control::sensing::SensingPolicy;
+use auvms_scenario::random::{self, Stream};
 use auvms_scenario::Scenario;
 use ipc_types::CHANNELS;
 use plant_sim::params::ModelParams;
+use rand_distr::{Distribution, StandardUniform};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -116,7 +119,7 @@ pub fn run_draws_with_sensing_policy(
 /// One Monte Carlo sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Sample {
-    /// Seed of the current's and the disturbance's random processes.
+    /// Seed of the run's random processes and of this sample's model and sensor factors.
     pub seed: u64,
     /// Scale of every payload's mass.
     pub payload_mass_factor: f64,
@@ -157,10 +160,13 @@ impl SensorFactors {
         s
     }
 
-    /// Draw `draw`'s factors from `seed`, a stream apart from the model's.
-    fn draw(seed: u64, draw: u64) -> Self {
-        let mut state = (seed ^ 0x5e45_0a5d_0000_0001) ^ draw.wrapping_mul(0xd1b5_4a32_d192_ed03);
-        let mut next = || SENSOR_SPREAD.powf(2.0 * splitmix(&mut state) - 1.0);
+    /// The factors of the sample of `seed`, on its [`Stream::DrawSensors`].
+    fn draw(seed: u64) -> Self {
+        let mut rng = random::stream(seed, Stream::DrawSensors);
+        let mut next = || {
+            let unit: f64 = StandardUniform.sample(&mut rng);
+            SENSOR_SPREAD.powf(2.0 * unit - 1.0)
+        };
         Self {
             noise: next(),
             rate: next(),
@@ -214,10 +220,14 @@ impl ModelFactors {
         m
     }
 
-    /// Draw `draw`'s factors from `seed`: each uniform in its range.
-    fn draw(seed: u64, draw: u64) -> Self {
-        let mut state = seed ^ draw.wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        let mut next = |range: f64| 1.0 + range * (2.0 * splitmix(&mut state) - 1.0);
+    /// The factors of the sample of `seed`, on its [`Stream::DrawModel`]: each uniform in its
+    /// range.
+    fn draw(seed: u64) -> Self {
+        let mut rng = random::stream(seed, Stream::DrawModel);
+        let mut next = |range: f64| {
+            let unit: f64 = StandardUniform.sample(&mut rng);
+            1.0 + range * (2.0 * unit - 1.0)
+        };
         Self {
             vehicle_mass: next(VEHICLE_MASS_SPREAD),
             link_mass: [
@@ -232,16 +242,6 @@ impl ModelFactors {
             link_added_mass: next(MODEL_COEFFICIENT_SPREAD),
         }
     }
-}
-
-/// SplitMix64 (Steele, Lea and Flood 2014): the next number in [0, 1) from `state`.
-fn splitmix(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    (z >> 11) as f64 / (1u64 << 53) as f64
 }
 
 /// Radical inverse of `index` in `base`, in [0, 1).
@@ -263,12 +263,13 @@ pub fn samples(count: usize, base_seed: u64) -> Vec<Sample> {
         .map(|j| {
             let spread =
                 |dim: usize, range: f64| 1.0 + range * (2.0 * halton(j + 1, PRIMES[dim]) - 1.0);
+            let seed = base_seed.wrapping_add(j);
             Sample {
-                seed: base_seed.wrapping_add(j),
+                seed,
                 payload_mass_factor: spread(0, PAYLOAD_MASS_SPREAD),
                 b0_factor: std::array::from_fn(|i| spread(i + 1, B0_SPREAD)),
-                model: ModelFactors::draw(base_seed, j),
-                sensors: SensorFactors::draw(base_seed, j),
+                model: ModelFactors::draw(seed),
+                sensors: SensorFactors::draw(seed),
             }
         })
         .collect()

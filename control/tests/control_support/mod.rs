@@ -1,5 +1,5 @@
-//! Shared pieces of the control tests: a nine-channel double-integrator plant, a closed-loop
-//! runner and a small seeded random source.
+//! Shared pieces of the control tests: a nine-channel double-integrator plant and a closed-loop
+//! runner.
 #![allow(dead_code)]
 
 use auvms_control::reference::ReferenceSample;
@@ -79,23 +79,4 @@ pub fn run(
         observe(k, plant, &out);
     }
     Ok(())
-}
-
-/// SplitMix64: a tiny seeded generator, enough for test inputs.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        let unit = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * unit
-    }
 }
