@@ -12,7 +12,7 @@
 //! |---|---|
 //! | [`leso`], [`sliding`], [`fuzzy`], [`tuner`] | the paper's blocks, from [`fsmadrc`]: the observer (eq. 26-29), the sliding surface (eq. 30-33), Mamdani inference and the tuner of Tables 2 and 3 |
 //! | [`kalman`] | the Kalman-corrected observer under a sensor suite, a second [`Estimator`] |
-//! | [`observer`] | [`Observer`], either of the two per channel, and the nine-channel observation stage |
+//! | `observer` | each channel's observer (the LESO, or the Kalman one under a suite) and the nine-channel observation stage |
 //! | `adrc` | the ADRC family's shaping stage around the paper's blocks, in its order: decoupling through `M(q)` ([`InputCoupling`]), jump smoothing, compensation filter, command filter |
 //! | [`smadrc`] | [`Fsmadrc`] (the paper's wiring on nine channels) and the fixed-gain [`Smadrc`] |
 //! | [`ladrc`], [`pid`], [`cflc`] | the ablation and the two baselines (eq. 55) |
@@ -47,7 +47,7 @@ pub mod config;
 pub mod input_gain;
 pub mod kalman;
 pub mod ladrc;
-pub mod observer;
+mod observer;
 pub mod pid;
 mod prefilter;
 pub mod reference;
@@ -65,7 +65,6 @@ pub use fsmadrc::{TunedGains, TunerRanges};
 pub use input_gain::{HeldPayload, InputGainModel};
 pub use kalman::KalmanObserver;
 pub use ladrc::Ladrc;
-pub use observer::Observer;
 pub use pid::Pid;
 pub use smadrc::{Fsmadrc, Smadrc};
 

@@ -12,6 +12,9 @@ use crate::kalman::KalmanObserver;
 use crate::{Measurement, CHANNELS};
 
 /// One channel's observer.
+// Held by value in the real-time state (and copied to undo a refused step): boxing the
+// larger variant would put it behind a pointer and allocate at set-up.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Observer {
     /// The paper's LESO (perfect sensing).

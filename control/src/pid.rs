@@ -7,7 +7,7 @@ use super::{
     check_inputs, check_result, ControlOutput, Controller, FilteredDerivative, Measurement,
     NonFiniteInput, OutputLimits,
 };
-use crate::prefilter::Prefilter;
+use crate::prefilter::{self, Prefilter};
 use crate::reference::ReferenceSample;
 use crate::sensing::BaselineSuite;
 
@@ -152,13 +152,8 @@ impl Controller for Pid {
         let mut integral = self.integral;
         let mut rate = self.rate;
         let saved = self.filter;
-        let (q, observed_rate) = match &mut self.filter {
-            Some(filter) => {
-                let (z1, z2) = filter.step(measurement, reference, u_applied);
-                (z1, Some(z2))
-            }
-            None => (measurement.q, None),
-        };
+        let (q, observed_rate) =
+            prefilter::read(&mut self.filter, measurement, reference, u_applied);
         let mut u = [0.0; CHANNELS];
         let mut rates = [0.0; CHANNELS];
         for i in 0..CHANNELS {

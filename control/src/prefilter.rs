@@ -49,3 +49,20 @@ impl Prefilter {
         (seen.map(|z| z[0]), seen.map(|z| z[1]))
     }
 }
+
+/// What a law with the measurement filter `filter` reads after `measurement`: the filter's
+/// position and rate estimates under a sensor suite, the measured `q` (and no rate) without.
+pub(crate) fn read(
+    filter: &mut Option<Prefilter>,
+    measurement: &Measurement,
+    reference: &ReferenceSample,
+    u_applied: &[f64; CHANNELS],
+) -> ([f64; CHANNELS], Option<[f64; CHANNELS]>) {
+    match filter {
+        Some(filter) => {
+            let (z1, z2) = filter.step(measurement, reference, u_applied);
+            (z1, Some(z2))
+        }
+        None => (measurement.q, None),
+    }
+}

@@ -30,56 +30,53 @@ fn main() -> anyhow::Result<()> {
         scenarios
     };
     let model = plant_sim::default_model();
-    let ee = EndEffector::new(&model);
-    let fk = |q: &[f64; CHANNELS]| ee.position_ned_m(q);
+    let policies = policies();
+    if let Some(draws) = env("SWEEP") {
+        let (_, shipped) = policies[policies.len() - 1];
+        for name in &scenarios {
+            sweep_row(&model, name, draws as usize, &shipped)?;
+        }
+        return Ok(());
+    }
+    for name in &scenarios {
+        table(&model, name, &policies)?;
+    }
+    Ok(())
+}
+
+/// The environment variable `name` as a number.
+fn env(name: &str) -> Option<f64> {
+    std::env::var(name).ok().and_then(|v| v.parse::<f64>().ok())
+}
+
+/// The rows: the shipped policy with each part off, then the shipped one, all with the
+/// environment's overrides.
+fn policies() -> [(&'static str, SensingPolicy); 7] {
     let shipped = SensingPolicy::default();
+    let off = |change: fn(&mut SensingPolicy)| {
+        let mut policy = shipped;
+        change(&mut policy);
+        policy
+    };
     let policies = [
         (
             "no command budget",
-            SensingPolicy {
-                command_variation_budget_per_s: 0.0,
-                ..shipped
-            },
+            off(|p| p.command_variation_budget_per_s = 0.0),
         ),
         (
             "unfiltered compensation",
-            SensingPolicy {
-                compensation_bandwidth_rad_s: 0.0,
-                ..shipped
-            },
+            off(|p| p.compensation_bandwidth_rad_s = 0.0),
         ),
-        (
-            "no jump smoothing",
-            SensingPolicy {
-                jump_time_s: 0.0,
-                ..shipped
-            },
-        ),
+        ("no jump smoothing", off(|p| p.jump_time_s = 0.0)),
         (
             "no command filter",
-            SensingPolicy {
-                command_bandwidth_factor: 0.0,
-                ..shipped
-            },
+            off(|p| p.command_bandwidth_factor = 0.0),
         ),
-        (
-            "CFLC undamped",
-            SensingPolicy {
-                cflc_min_damping: 0.0,
-                ..shipped
-            },
-        ),
-        (
-            "no Nyquist bound",
-            SensingPolicy {
-                nyquist_bound: false,
-                ..shipped
-            },
-        ),
+        ("CFLC undamped", off(|p| p.cflc_min_damping = 0.0)),
+        ("no Nyquist bound", off(|p| p.nyquist_bound = false)),
         ("shipped", shipped),
     ];
-    let env = |name: &str| std::env::var(name).ok().and_then(|v| v.parse::<f64>().ok());
-    let policies = policies.map(|(label, mut p)| {
+    policies.map(|(label, mut p)| {
         if let Some(tau) = env("TAU") {
             p.disturbance_time_s = tau;
         }
@@ -96,58 +93,59 @@ fn main() -> anyhow::Result<()> {
             p.nyquist_bound = false;
         }
         (label, p)
-    });
-    if let Some(draws) = env("SWEEP") {
-        let (_, shipped) = policies[policies.len() - 1];
-        for name in &scenarios {
-            sweep_row(&model, name, draws as usize, &shipped)?;
-        }
-        return Ok(());
-    }
-    for name in &scenarios {
-        let scenario = auvms_scenario::load_scenario(name)?;
-        println!("# {name}");
-        println!("| law | policy | rms pos (m) | rms att (rad) | rms joint (rad) | tracking cost | command variation | saturated (%) | chatter (1/s) | safe |");
-        println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---|");
-        for kind in ControllerKind::ALL {
-            for (label, policy) in &policies {
-                let config = configs::for_run(kind, &model, &scenario)?;
-                let ticks =
-                    auvms_inprocess::run_with_sensing_policy(&model, &scenario, &config, policy)?;
-                let trace = Trace::new(kind.name(), ticks);
-                let m = metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload);
-                // The command's total variation per second of run, in channel limits.
-                let chatter = m.command_variation / scenario.duration_s;
-                if std::env::var_os("PER_CHANNEL").is_some() {
-                    let per: Vec<String> = (0..CHANNELS)
-                        .map(|i| {
-                            let n = trace
-                                .ticks
-                                .iter()
-                                .filter(|t| t.u[i].abs() >= scenario.actuator_limits[i])
-                                .count();
-                            format!("{:.1}", 100.0 * n as f64 / trace.ticks.len() as f64)
-                        })
-                        .collect();
-                    eprintln!(
-                        "{} {label}: saturated % per channel {}",
-                        kind.name(),
-                        per.join(" ")
-                    );
-                }
-                println!(
-                    "| {} | {label} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.2} | {:.1} | {} |",
+    })
+}
+
+/// The table of scenario `name`: every law under every policy.
+fn table(
+    model: &plant_sim::params::ModelParams,
+    name: &str,
+    policies: &[(&str, SensingPolicy)],
+) -> anyhow::Result<()> {
+    let scenario = auvms_scenario::load_scenario(name)?;
+    let ee = EndEffector::new(model);
+    let fk = |q: &[f64; CHANNELS]| ee.position_ned_m(q);
+    println!("# {name}");
+    println!("| law | policy | rms pos (m) | rms att (rad) | rms joint (rad) | tracking cost | command variation | saturated (%) | chatter (1/s) | safe |");
+    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---|");
+    for kind in ControllerKind::ALL {
+        for (label, policy) in policies {
+            let config = configs::for_run(kind, model, &scenario)?;
+            let ticks =
+                auvms_inprocess::run_with_sensing_policy(model, &scenario, &config, policy)?;
+            let trace = Trace::new(kind.name(), ticks);
+            let m = metrics::compute(&trace, &scenario.actuator_limits, &fk, &scenario.payload);
+            // The command's total variation per second of run, in channel limits.
+            let chatter = m.command_variation / scenario.duration_s;
+            if std::env::var_os("PER_CHANNEL").is_some() {
+                let per: Vec<String> = (0..CHANNELS)
+                    .map(|i| {
+                        let n = trace
+                            .ticks
+                            .iter()
+                            .filter(|t| t.u[i].abs() >= scenario.actuator_limits[i])
+                            .count();
+                        format!("{:.1}", 100.0 * n as f64 / trace.ticks.len() as f64)
+                    })
+                    .collect();
+                eprintln!(
+                    "{} {label}: saturated % per channel {}",
                     kind.name(),
-                    m.rms_pos_error_m,
-                    m.rms_att_error_rad,
-                    m.rms_joint_error_rad,
-                    m.tracking_cost,
-                    m.command_variation,
-                    100.0 * m.saturated_fraction,
-                    chatter,
-                    if trace.went_safe() { "yes" } else { "no" },
+                    per.join(" ")
                 );
             }
+            println!(
+                "| {} | {label} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.2} | {:.1} | {} |",
+                kind.name(),
+                m.rms_pos_error_m,
+                m.rms_att_error_rad,
+                m.rms_joint_error_rad,
+                m.tracking_cost,
+                m.command_variation,
+                100.0 * m.saturated_fraction,
+                chatter,
+                if trace.went_safe() { "yes" } else { "no" },
+            );
         }
     }
     Ok(())
