@@ -20,7 +20,7 @@
 //! | [`sensing`] | the sensor-suite design: set-up code that returns each law's observers and gains |
 //! | [`config`] | [`ControllerConfig`]: kind, gains, `b0`, limits, validation |
 //! | [`input_gain`] | [`InputGainModel`]: `b0` and `M(q)` from the nominal model each tick |
-//! | [`reference`] | the scenario's reference trajectories |
+//! | [`reference`](mod@reference) | the scenario's reference trajectories |
 //! | `any` | [`AnyController`], what the real-time loop holds, and its set-up from a config |
 //!
 //! Contract shared by every law:

@@ -29,8 +29,8 @@
 //!   [`SensingPolicy::command_variation_budget_per_s`]), counting for decoupled laws what an
 //!   acceleration moves in every channel ([`Sensing::acceleration_cost`]).
 //!
-//! [`adrc_suite`] designs an ADRC law's observers, shaping gains and bandwidth factors,
-//! [`baseline_suite`] PID's and CFLC's measurement filter and bandwidth factors.
+//! `adrc_suite` designs an ADRC law's observers, shaping gains and bandwidth factors,
+//! `baseline_suite` PID's and CFLC's measurement filter and bandwidth factors.
 
 use fsmadrc::Leso;
 

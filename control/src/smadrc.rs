@@ -1,5 +1,5 @@
 //! FSMADRC on the vehicle's nine channels: the paper's blocks ([`fsmadrc::Fsmadrc`]) inside the
-//! ADRC family's shaping stage ([`crate::adrc`]); and SMADRC (eq. 26-33), the same law with
+//! ADRC family's shaping stage (`adrc`); and SMADRC (eq. 26-33), the same law with
 //! fixed `k` and `w_o`.
 
 use fsmadrc::{ChannelReference, Estimator, FuzzyTuner, Leso, SlidingSurface};

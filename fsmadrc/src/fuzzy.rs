@@ -136,7 +136,7 @@ pub fn partition_centroid<const N: usize>(alpha: &[f64; N]) -> f64 {
 /// [`partition_centroid`] of two three-set outputs at once, `[t(alpha), t(beta)]`, with the
 /// same operations in the same order (so the same bits): the four neighbouring pairs
 /// `(alpha_0, alpha_1)`, `(alpha_1, alpha_2)`, `(beta_0, beta_1)`, `(beta_1, beta_2)` go
-/// through [`clipped_pair_integrals`] as four lanes of straight-line code, which the compiler
+/// through `clipped_pair_integrals` as four lanes of straight-line code, which the compiler
 /// turns into vector instructions, instead of four scalar calls with a branch each.
 #[inline(always)]
 pub fn three_set_centroids(alpha: &[f64; 3], beta: &[f64; 3]) -> [f64; 2] {
