@@ -45,7 +45,6 @@ pub mod kalman;
 pub mod ladrc;
 pub mod leso;
 pub mod pid;
-pub mod reference;
 pub mod sensing;
 pub mod sliding;
 pub mod smadrc;
@@ -63,11 +62,11 @@ pub use sliding::SlidingSurface;
 pub use smadrc::{Fsmadrc, Smadrc};
 pub use tuner::{FuzzyTuner, TunedGains, TunerRanges};
 
-/// The nine channels, in the order `q = [x, y, z, phi, theta, psi, th1, th2, th3]`.
-pub const CHANNELS: usize = 9;
-
-/// [`Measurement::fresh`] with every channel a new sample.
-pub const ALL_FRESH: u32 = (1 << CHANNELS) - 1;
+/// The channels and the references every law steps on are the reference crate's, which the
+/// scenario files share without linking the laws.
+pub use auvms_reference as reference;
+/// The nine channels; [`ALL_FRESH`] is [`Measurement::fresh`] with every channel a new sample.
+pub use auvms_reference::{ALL_FRESH, CHANNELS};
 
 /// What the controller measures each tick.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -12,8 +12,9 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Number of controlled channels: 6 vehicle DOF plus 3 joints.
-pub const CHANNELS: usize = 9;
+/// The channel count and the all-fresh mask are the reference crate's, which every side of
+/// the wire shares; the messages carry one array entry or mask bit per channel.
+pub use auvms_reference::{ALL_FRESH, CHANNELS};
 
 /// Bumped whenever a message's fields change meaning or layout.
 pub const PROTOCOL_VERSION: u32 = 3;
@@ -105,9 +106,6 @@ impl StateFlags {
         self.0 & bit != 0
     }
 }
-
-/// [`PlantState::fresh_mask`] with every channel fresh: bit `i` for channel `i`.
-pub const ALL_FRESH: u32 = (1 << CHANNELS) - 1;
 
 /// The plant's state after a 1 ms period, published every tick on `{prefix}/plant/state`.
 ///

@@ -11,8 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use auvms_config::{check_count, check_positive, check_range, ConfigError};
 
-pub use auvms_control::reference::ChannelTrajectory;
-pub use auvms_control::CHANNELS;
+pub use auvms_reference::{ChannelTrajectory, CHANNELS};
 
 /// One run: where it starts, what to follow, what happens to the vehicle on the way.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

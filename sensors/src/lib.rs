@@ -28,10 +28,8 @@
 //! After construction nothing allocates: the delay line is a ring sized from the longest latency,
 //! the dropouts are tick intervals computed once.
 
-use auvms_scenario::{SensorSpec, CHANNELS};
-
-/// Every channel fresh: bit `i` for channel `i`.
-pub const ALL_FRESH: u32 = (1 << CHANNELS) - 1;
+use auvms_reference::{ALL_FRESH, CHANNELS};
+use auvms_scenario::SensorSpec;
 
 /// What the sensors report at one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]

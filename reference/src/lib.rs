@@ -1,13 +1,31 @@
-//! Reference trajectories: position, velocity and acceleration per channel at a run time.
+//! The AUVMS's channels and their reference trajectories.
 //!
-//! Evaluated analytically from the scenario's [`ChannelTrajectory`] (no numerical
-//! differentiation, no allocation), so the controllers get consistent `y_d`, `y_d'`, `y_d''`
-//! (paper eq. 32-33).
+//! * [`CHANNELS`] and [`ALL_FRESH`]: the nine channels `q = [x, y, z, phi, theta, psi, th1,
+//!   th2, th3]` (earth-frame NED position in m, ZYX Euler angles in rad, joint angles in rad),
+//!   and the mask with every one of them set.
+//! * [`ChannelTrajectory`], [`Reference`]: what a scenario asks each channel to follow,
+//!   evaluated analytically (no numerical differentiation, no allocation), so that the
+//!   controllers get consistent `y_d`, `y_d'`, `y_d''` (paper eq. 32-33).
+//!
+//! Both live here, in the lowest crate with domain content, because every layer needs them
+//! and none may reach the others: the wire contract (`ipc-types`) sizes its messages by
+//! [`CHANNELS`], the nominal model (`auvms-model`) calls it `DOF`, the laws (`auvms-control`)
+//! step on [`ReferenceSample`]s, the scenario files (`auvms-scenario`) hold
+//! [`ChannelTrajectory`]s and the sensors (`auvms-sensors`) set [`ALL_FRESH`]. The crate needs
+//! only `auvms-config` (for its errors) and serde, so none of them links IPC, linear algebra,
+//! the physics or the laws through it; every other crate imports or re-exports these
+//! definitions instead of repeating them.
 
 use auvms_config::ConfigError;
 use serde::{Deserialize, Serialize};
 
-use crate::CHANNELS;
+/// Number of channels: the vehicle's 6 degrees of freedom plus the arm's 3 joints, in the order
+/// `q = [x, y, z, phi, theta, psi, th1, th2, th3]`.
+pub const CHANNELS: usize = 9;
+
+/// A per-channel bit mask with every channel set (bit `i` for channel `i`): every channel a
+/// fresh sensor sample.
+pub const ALL_FRESH: u32 = (1 << CHANNELS) - 1;
 
 /// A reference trajectory for one channel. Each kind gives position, velocity and
 /// acceleration analytically (no numerical differentiation).
