@@ -11,10 +11,11 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector6};
 use crate::bodies::payload::PayloadModel;
 use crate::bodies::{AuvmsModel, LINKS};
 use crate::kinematics::Attitude;
+use crate::params::ModelParams;
 use crate::spatial::{rot_z, Placement};
 
-/// Degrees of freedom.
-pub const DOF: usize = 9;
+/// Degrees of freedom: one per channel (the reference crate's channel count).
+pub use auvms_reference::CHANNELS as DOF;
 pub type Matrix9 = SMatrix<f64, DOF, DOF>;
 pub type Vector9 = SVector<f64, DOF>;
 
@@ -148,6 +149,41 @@ impl AuvmsModel {
     ) -> Option<[f64; DOF]> {
         MassFactor::new(&self.mass_matrix(q, payload)).map(|m| m.inverse_diagonal())
     }
+
+    /// The nominal input gains `b0_i = (M(q)^-1)_ii` at `q` with no payload (eq. 24 read on
+    /// the coupled plant): the one computation of `b0` that the simulator's disturbance
+    /// telemetry, the controller's fixed gains and the tools' per-task gains all use. Where
+    /// `M` is not positive definite (a non-finite `q`), the paper's `1 / M_ii`.
+    ///
+    /// The paper takes `b_1 = 1 / a_11` (eq. 24) and lumps the other channels' accelerations
+    /// into the disturbance, but those accelerations answer `u_1` within the same instant
+    /// (`q'' = M^-1 (u + ...)`), so the gain an observer actually sees on channel i is
+    /// `(M^-1)_ii`. For the vehicle the two differ by a few percent; for the light, strongly
+    /// coupled joints 2 and 3 `(M^-1)_ii` is 4 to 5 times `1 / M_ii`, and an ADRC loop whose
+    /// true gain exceeds twice its assumed `b0` goes unstable (docs/model.md, docs/results.md).
+    pub fn nominal_b0(&self, q: &[f64; DOF]) -> [f64; DOF] {
+        self.input_gains(q, None).unwrap_or_else(|| {
+            let m = self.mass_matrix(q, None);
+            std::array::from_fn(|i| 1.0 / m[(i, i)])
+        })
+    }
+}
+
+/// [`AuvmsModel::nominal_b0`] of the model file `params` at configuration `q`.
+pub fn nominal_b0(params: &ModelParams, q: &[f64; DOF]) -> [f64; DOF] {
+    AuvmsModel::new(params).nominal_b0(q)
+}
+
+/// Per channel, the largest [`AuvmsModel::nominal_b0`] of `params` over `configurations`.
+pub fn largest_b0(
+    params: &ModelParams,
+    configurations: impl IntoIterator<Item = [f64; DOF]>,
+) -> [f64; DOF] {
+    let model = AuvmsModel::new(params);
+    configurations.into_iter().fold([0.0; DOF], |largest, q| {
+        let b0 = model.nominal_b0(&q);
+        std::array::from_fn(|i| largest[i].max(b0[i]))
+    })
 }
 
 /// `T^-1`: q-coordinate rates to quasi-velocities, `diag(R^T, T_Theta^-1, 1)`.

@@ -110,7 +110,7 @@ impl Simulator {
         let zeta = q_to_quasi(&frames) * Vector9::from(scenario.initial.qd);
         x.fixed_rows_mut::<9>(index::NU).copy_from(&zeta);
 
-        let b0 = b0_of(&derived, &scenario.initial.q);
+        let b0 = derived.nominal_b0(&scenario.initial.q);
         let mut sim = Self {
             model: derived,
             params: model.clone(),
@@ -346,35 +346,5 @@ impl Simulator {
     }
 }
 
-/// The input gain of each channel with the other inputs held: `b0_i = (M^-1)_ii`.
-///
-/// The paper takes `b_1 = 1 / a_11` (eq. 24) and lumps the other channels' accelerations into
-/// the disturbance, but those accelerations answer `u_1` within the same instant
-/// (`q'' = M^-1 (u + ...)`), so the gain an observer actually sees on channel i is `(M^-1)_ii`.
-/// For the vehicle the two differ by a few percent; for the light, strongly coupled joints 2
-/// and 3 `(M^-1)_ii` is 4 to 5 times `1 / M_ii`, and an ADRC loop whose true gain exceeds
-/// twice its assumed `b0` goes unstable (docs/model.md, docs/results.md).
-fn b0_of(model: &AuvmsModel, q: &[f64; DOF]) -> [f64; DOF] {
-    let m = model.mass_matrix(q, None);
-    model
-        .input_gains(q, None)
-        .unwrap_or_else(|| std::array::from_fn(|i| 1.0 / m[(i, i)]))
-}
-
-/// The nominal input gains `b0_i = (M(q)^-1)_ii` for the model at configuration `q` (no
-/// payload); see `b0_of` for why not the paper's `1 / M_ii`.
-pub fn nominal_b0(model: &ModelParams, q: &[f64; DOF]) -> [f64; DOF] {
-    b0_of(&AuvmsModel::new(model), q)
-}
-
-/// Per channel, the largest `(M(q)^-1)_ii` over `configurations` (no payload).
-pub fn largest_b0(
-    model: &ModelParams,
-    configurations: impl IntoIterator<Item = [f64; DOF]>,
-) -> [f64; DOF] {
-    let derived = AuvmsModel::new(model);
-    configurations.into_iter().fold([0.0; DOF], |largest, q| {
-        let b0 = b0_of(&derived, &q);
-        std::array::from_fn(|i| largest[i].max(b0[i]))
-    })
-}
+/// `b0` is the nominal model's, computed in one place for the plant and the controller alike.
+pub use auvms_model::mass::{largest_b0, nominal_b0};
