@@ -101,12 +101,19 @@ fn one_line(text: &str, error: &toml::de::Error) -> String {
 }
 
 /// The dotted key whose `key = value` line holds byte `offset` (inside the nearest `[table]`
-/// above it), for errors toml reports by position only (wrong type, bad value, syntax).
+/// above it), or the table whose `[table]` or `[[table]]` header line does (an array of
+/// tables given the wrong number of times, a table missing a key), for errors toml reports by
+/// position only (wrong type, bad value, wrong length, syntax).
 fn key_at(text: &str, offset: usize) -> Option<String> {
     let offset = offset.min(text.len());
     let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
     let line_end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
-    let (key, _) = text[line_start..line_end].split_once('=')?;
+    let line = text[line_start..line_end].trim();
+    if let Some(header) = line.strip_prefix('[') {
+        let name = header.trim_start_matches('[').split(']').next()?.trim();
+        return (!name.is_empty()).then(|| name.to_owned());
+    }
+    let (key, _) = line.split_once('=')?;
     let key = key.trim();
     if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
         return None;
@@ -216,6 +223,28 @@ mod tests {
     fn a_wrong_type_inside_a_table_names_the_dotted_key() {
         let error = error_of("rate_hz = 1.0\n[rt]\nfifo_priority = \"high\"\n");
         assert!(error.contains("key `rt.fifo_priority`"), "{error}");
+    }
+
+    #[test]
+    fn an_array_of_tables_of_the_wrong_length_names_its_key() {
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct Point {
+            x: f64,
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct Points {
+            point: [Point; 3],
+        }
+        let text = "[[point]]\nx = 1.0\n\n[[point]]\nx = 2.0\n";
+        let error = parse_toml::<Points>(text, Path::new("p.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("line 1") && error.contains("key `point`") && error.contains("length 3"),
+            "{error}"
+        );
     }
 
     #[test]

@@ -51,3 +51,20 @@ fn a_missing_file_names_the_path() {
         .to_string();
     assert!(err.contains("/nonexistent/scenario.toml"), "{err}");
 }
+
+#[test]
+fn a_reference_with_one_channel_missing_is_refused_by_key() {
+    // The last channel's `[[reference]]` table left out: eight trajectories for nine channels.
+    let last = builtin::TASK1_TOML.rfind("[[reference]]").unwrap();
+    let end = last + builtin::TASK1_TOML[last..].find("\n\n").unwrap();
+    let text = format!(
+        "{}{}",
+        &builtin::TASK1_TOML[..last],
+        &builtin::TASK1_TOML[end..]
+    );
+    let err = parse(&text).unwrap_err().to_string();
+    assert!(
+        err.contains("key `reference`") && err.contains("8"),
+        "{err}"
+    );
+}
