@@ -1,8 +1,10 @@
 //! The controller config: which law runs and every law's gains, per channel.
 //!
 //! One file may carry the gains of every kind; `kind` picks the one that runs, so that runs
-//! comparing the laws differ in one key. Sections left out take the defaults below, and every
-//! section present is checked, whether or not its kind runs.
+//! comparing the laws differ in one key. The gains are data: a gains file ([`LawGains`], the
+//! shipped `gains/tuned.toml` built in) gives every law's, and a config's sections name only
+//! the keys that differ from it. Every section present is checked, whether or not its kind
+//! runs.
 //!
 //! ```toml
 //! kind = "fsmadrc"              # fsmadrc | smadrc | ladrc | pid | cflc
@@ -19,6 +21,7 @@
 
 use crate::CHANNELS;
 use auvms_config::ConfigFile;
+use std::path::Path;
 use std::sync::OnceLock;
 
 use auvms_config::{check_range, ConfigError};
@@ -169,15 +172,15 @@ pub struct ControllerConfig {
     /// cautious first run. Allowed: each in (0, 1e9].
     #[serde(default)]
     pub output_limits: Option<[f64; CHANNELS]>,
-    #[serde(default = "shipped_fsmadrc", deserialize_with = "fsmadrc_over_shipped")]
+    #[serde(default = "builtin_fsmadrc", deserialize_with = "fsmadrc_over_builtin")]
     pub fsmadrc: FsmadrcGains,
-    #[serde(default = "shipped_smadrc", deserialize_with = "smadrc_over_shipped")]
+    #[serde(default = "builtin_smadrc", deserialize_with = "smadrc_over_builtin")]
     pub smadrc: SmadrcGains,
-    #[serde(default = "shipped_ladrc", deserialize_with = "ladrc_over_shipped")]
+    #[serde(default = "builtin_ladrc", deserialize_with = "ladrc_over_builtin")]
     pub ladrc: LadrcGains,
-    #[serde(default = "shipped_pid", deserialize_with = "pid_over_shipped")]
+    #[serde(default = "builtin_pid", deserialize_with = "pid_over_builtin")]
     pub pid: PidGains,
-    #[serde(default = "shipped_cflc", deserialize_with = "cflc_over_shipped")]
+    #[serde(default = "builtin_cflc", deserialize_with = "cflc_over_builtin")]
     pub cflc: CflcGains,
 }
 
@@ -189,90 +192,144 @@ fn default_b0() -> [f64; CHANNELS] {
     DEFAULT_B0
 }
 
-/// The gains `auvms tune` found (`tuned.toml` beside this file; docs/results.md records the
-/// commands, budgets and costs). They are the shipped defaults of the sections the file has;
-/// a section it lacks takes its gain type's `Default`: the untuned starting point the optimiser
-/// begins from, the paper's settings for FSMADRC, SMADRC and LADRC (their `paper()`).
-pub const TUNED_TOML: &str = include_str!("tuned.toml");
+/// The shipped gains file, `gains/tuned.toml` (what `auvms tune` found; docs/results.md
+/// records the commands, budgets and costs), built in so that an installed binary always has
+/// it: the gains of every config's sections and keys the config leaves out, unless a gains file
+/// is read in its place ([`ControllerConfig::over_gains`]).
+pub const BUILTIN_GAINS_TOML: &str = include_str!("../../gains/tuned.toml");
+/// The name under which errors in [`BUILTIN_GAINS_TOML`] are reported.
+pub const BUILTIN_GAINS_NAME: &str = "gains/tuned.toml";
 
-/// The sections of [`TUNED_TOML`]. A separate type (not a `ControllerConfig`) so that reading
-/// it never asks for the shipped defaults it defines.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TunedSections {
-    /// The kind `auvms tune --write` last wrote; informative only.
-    #[serde(default)]
-    pub kind: Option<ControllerKind>,
-    pub fsmadrc: Option<FsmadrcGains>,
-    pub smadrc: Option<SmadrcGains>,
-    pub ladrc: Option<LadrcGains>,
-    pub pid: Option<PidGains>,
-    pub cflc: Option<CflcGains>,
+/// The paper's settings as a gains file, `gains/paper.toml` (FSMADRC written out; the other
+/// sections at their untuned starting points).
+pub const PAPER_GAINS_TOML: &str = include_str!("../../gains/paper.toml");
+
+/// Every law's gains, as a gains file holds them (`gains/tuned.toml`): one section per law.
+/// A section or key the file leaves out takes its untuned starting point (the gain type's
+/// `Default`: the paper's settings for FSMADRC, SMADRC and LADRC, pole placement for PID and
+/// CFLC); unknown sections and keys are refused.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LawGains {
+    pub fsmadrc: FsmadrcGains,
+    pub smadrc: SmadrcGains,
+    pub ladrc: LadrcGains,
+    pub pid: PidGains,
+    pub cflc: CflcGains,
 }
 
-impl TunedSections {
-    /// The embedded tuned gains. A malformed file (which `the_tuned_gains_file_parses` rules
-    /// out) leaves every section at its untuned default rather than failing at start-up.
-    pub fn shipped() -> &'static Self {
-        static TUNED: OnceLock<TunedSections> = OnceLock::new();
-        TUNED.get_or_init(|| toml::from_str(TUNED_TOML).unwrap_or_default())
+impl LawGains {
+    /// The built-in gains ([`BUILTIN_GAINS_TOML`]), read once. A test
+    /// (`the_built_in_gains_file_is_valid_and_supplies_the_shipped_gains`) keeps the file
+    /// valid, so that reading it cannot fail in a built binary.
+    pub fn builtin() -> &'static Self {
+        static BUILTIN: OnceLock<LawGains> = OnceLock::new();
+        BUILTIN.get_or_init(|| {
+            Self::from_toml_str(BUILTIN_GAINS_TOML, Path::new(BUILTIN_GAINS_NAME))
+                .unwrap_or_else(|e| panic!("the built-in gains are invalid: {e}"))
+        })
+    }
+
+    /// The paper's settings ([`PAPER_GAINS_TOML`]).
+    pub fn paper() -> Self {
+        Self::from_toml_str(PAPER_GAINS_TOML, Path::new("gains/paper.toml"))
+            .unwrap_or_else(|e| panic!("the built-in paper gains are invalid: {e}"))
+    }
+
+    /// The gains file as `auvms tune --write` writes it: `notes` as comment lines (how the
+    /// gains were found), then every section.
+    pub fn to_file_text(&self, notes: &[String]) -> Result<String, toml::ser::Error> {
+        let mut text: String = notes.iter().map(|note| format!("# {note}\n")).collect();
+        if !text.is_empty() {
+            text.push('\n');
+        }
+        text.push_str(&toml::to_string(self)?);
+        Ok(text)
+    }
+
+    /// `config`'s section of the law it runs, in place of this set's.
+    pub fn set_section_of(&mut self, config: &ControllerConfig) {
+        match config.kind {
+            ControllerKind::Fsmadrc => self.fsmadrc = config.fsmadrc.clone(),
+            ControllerKind::Smadrc => self.smadrc = config.smadrc.clone(),
+            ControllerKind::Ladrc => self.ladrc = config.ladrc.clone(),
+            ControllerKind::Pid => self.pid = config.pid.clone(),
+            ControllerKind::Cflc => self.cflc = config.cflc.clone(),
+        }
     }
 }
 
-fn shipped_fsmadrc() -> FsmadrcGains {
-    TunedSections::shipped().fsmadrc.clone().unwrap_or_default()
+impl ConfigFile for LawGains {
+    fn validate(&self) -> Result<(), ConfigError> {
+        self.fsmadrc.validate()?;
+        self.smadrc.validate()?;
+        self.ladrc.validate()?;
+        self.pid.validate()?;
+        self.cflc.validate()
+    }
 }
 
-fn shipped_smadrc() -> SmadrcGains {
-    TunedSections::shipped().smadrc.clone().unwrap_or_default()
+/// A gains section as a config gives it, `given` (the keys it names), over `base` for the
+/// keys it leaves out (so `[pid] kp = [...]` keeps the base's `ki` and `kd`).
+fn over<T>(base: &T, given: toml::Table) -> Result<T, String>
+where
+    T: Serialize + serde::de::DeserializeOwned,
+{
+    let mut merged = toml::Table::try_from(base).map_err(|e| e.to_string())?;
+    merged.extend(given);
+    toml::Value::Table(merged)
+        .try_into()
+        .map_err(|e: toml::de::Error| e.to_string())
 }
 
-fn shipped_ladrc() -> LadrcGains {
-    TunedSections::shipped().ladrc.clone().unwrap_or_default()
-}
-
-fn shipped_pid() -> PidGains {
-    TunedSections::shipped().pid.clone().unwrap_or_default()
-}
-
-fn shipped_cflc() -> CflcGains {
-    TunedSections::shipped().cflc.clone().unwrap_or_default()
-}
-
-/// A gains section as a config file gives it: the keys it names, over the shipped section for
-/// the keys it leaves out (so `[pid] kp = [...]` keeps the shipped `ki` and `kd`).
-fn over_shipped<'de, D, T>(deserializer: D, shipped: T) -> Result<T, D::Error>
+/// A config's gains section over the built-in one's.
+fn over_builtin<'de, D, T>(deserializer: D, builtin: &T) -> Result<T, D::Error>
 where
     D: serde::Deserializer<'de>,
     T: Serialize + serde::de::DeserializeOwned,
 {
-    use serde::de::Error;
     let given = toml::Table::deserialize(deserializer)?;
-    let mut merged = toml::Table::try_from(&shipped).map_err(D::Error::custom)?;
-    merged.extend(given);
-    toml::Value::Table(merged)
-        .try_into()
-        .map_err(D::Error::custom)
+    over(builtin, given).map_err(serde::de::Error::custom)
 }
 
-fn fsmadrc_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<FsmadrcGains, D::Error> {
-    over_shipped(d, shipped_fsmadrc())
+fn builtin_fsmadrc() -> FsmadrcGains {
+    LawGains::builtin().fsmadrc.clone()
 }
 
-fn smadrc_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<SmadrcGains, D::Error> {
-    over_shipped(d, shipped_smadrc())
+fn builtin_smadrc() -> SmadrcGains {
+    LawGains::builtin().smadrc.clone()
 }
 
-fn ladrc_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<LadrcGains, D::Error> {
-    over_shipped(d, shipped_ladrc())
+fn builtin_ladrc() -> LadrcGains {
+    LawGains::builtin().ladrc.clone()
 }
 
-fn pid_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<PidGains, D::Error> {
-    over_shipped(d, shipped_pid())
+fn builtin_pid() -> PidGains {
+    LawGains::builtin().pid.clone()
 }
 
-fn cflc_over_shipped<'de, D: serde::Deserializer<'de>>(d: D) -> Result<CflcGains, D::Error> {
-    over_shipped(d, shipped_cflc())
+fn builtin_cflc() -> CflcGains {
+    LawGains::builtin().cflc.clone()
+}
+
+fn fsmadrc_over_builtin<'de, D: serde::Deserializer<'de>>(d: D) -> Result<FsmadrcGains, D::Error> {
+    over_builtin(d, &LawGains::builtin().fsmadrc)
+}
+
+fn smadrc_over_builtin<'de, D: serde::Deserializer<'de>>(d: D) -> Result<SmadrcGains, D::Error> {
+    over_builtin(d, &LawGains::builtin().smadrc)
+}
+
+fn ladrc_over_builtin<'de, D: serde::Deserializer<'de>>(d: D) -> Result<LadrcGains, D::Error> {
+    over_builtin(d, &LawGains::builtin().ladrc)
+}
+
+fn pid_over_builtin<'de, D: serde::Deserializer<'de>>(d: D) -> Result<PidGains, D::Error> {
+    over_builtin(d, &LawGains::builtin().pid)
+}
+
+fn cflc_over_builtin<'de, D: serde::Deserializer<'de>>(d: D) -> Result<CflcGains, D::Error> {
+    over_builtin(d, &LawGains::builtin().cflc)
 }
 
 /// FSMADRC: the sliding surface and the tuner's ranges per channel (paper sections 3.2, 5).
@@ -314,8 +371,8 @@ impl Default for FsmadrcGains {
 
 impl FsmadrcGains {
     /// The paper's settings (section 5): `c = 10`, `e` in [-0.3, 0.3], `e_dot` in [-3, 3],
-    /// `k` in [1, 15], `w_o` in [400, 1200] rad/s on every channel, untuned. The shipped
-    /// gains are `tuned.toml`'s section when it has one, these otherwise.
+    /// `k` in [1, 15], `w_o` in [400, 1200] rad/s on every channel, untuned (also written out
+    /// in `gains/paper.toml`). The shipped gains are `gains/tuned.toml`'s.
     pub fn paper() -> Self {
         Self::default()
     }
@@ -468,7 +525,7 @@ impl Default for ControllerConfig {
 }
 
 impl ControllerConfig {
-    /// The shipped config running `kind`.
+    /// The shipped config running `kind`, with the built-in gains ([`LawGains::builtin`]).
     pub fn default_for(kind: ControllerKind) -> Self {
         Self {
             kind,
@@ -477,12 +534,71 @@ impl ControllerConfig {
             b0_mode: InputGainMode::default(),
             nominal_model: None,
             output_limits: None,
-            fsmadrc: shipped_fsmadrc(),
-            smadrc: shipped_smadrc(),
-            ladrc: shipped_ladrc(),
-            pid: shipped_pid(),
-            cflc: shipped_cflc(),
+            fsmadrc: builtin_fsmadrc(),
+            smadrc: builtin_smadrc(),
+            ladrc: builtin_ladrc(),
+            pid: builtin_pid(),
+            cflc: builtin_cflc(),
         }
+    }
+
+    /// Every law's gains of this config, as a gains file holds them.
+    pub fn gains(&self) -> LawGains {
+        LawGains {
+            fsmadrc: self.fsmadrc.clone(),
+            smadrc: self.smadrc.clone(),
+            ladrc: self.ladrc.clone(),
+            pid: self.pid.clone(),
+            cflc: self.cflc.clone(),
+        }
+    }
+
+    /// This config with every law's gains from `gains`.
+    pub fn with_gains(self, gains: &LawGains) -> Self {
+        Self {
+            fsmadrc: gains.fsmadrc.clone(),
+            smadrc: gains.smadrc.clone(),
+            ladrc: gains.ladrc.clone(),
+            pid: gains.pid.clone(),
+            cflc: gains.cflc.clone(),
+            ..self
+        }
+    }
+
+    /// This config, read from a file whose controller table is `given`, with `gains` beneath
+    /// it in place of the built-in gains: every section is `gains`' with the keys `given`
+    /// names on top (`[pid] kp = [...]` keeps the gains file's `ki` and `kd`). The keys given
+    /// were checked when the file was read; validate the result, whose ranges may now mix the
+    /// two files.
+    pub fn over_gains(
+        self,
+        gains: &LawGains,
+        given: Option<&toml::Table>,
+    ) -> Result<Self, ConfigError> {
+        let given = |name: &str| {
+            given
+                .and_then(|table| table.get(name))
+                .and_then(toml::Value::as_table)
+                .cloned()
+                .unwrap_or_default()
+        };
+        fn section<T>(name: &str, base: &T, given: toml::Table) -> Result<T, ConfigError>
+        where
+            T: Serialize + serde::de::DeserializeOwned,
+        {
+            over(base, given).map_err(|message| ConfigError::Parse {
+                path: std::path::PathBuf::new(),
+                message: format!("key `{name}`: {message}"),
+            })
+        }
+        Ok(Self {
+            fsmadrc: section("fsmadrc", &gains.fsmadrc, given("fsmadrc"))?,
+            smadrc: section("smadrc", &gains.smadrc, given("smadrc"))?,
+            ladrc: section("ladrc", &gains.ladrc, given("ladrc"))?,
+            pid: section("pid", &gains.pid, given("pid"))?,
+            cflc: section("cflc", &gains.cflc, given("cflc"))?,
+            ..self
+        })
     }
 
     /// This config with the untuned (paper) gains of FSMADRC, SMADRC and LADRC in place of the
@@ -559,7 +675,19 @@ impl ConfigFile for ControllerConfig {
             each("output_limits", limits, f64::MIN_POSITIVE, 1e9)?;
         }
 
-        let f = &self.fsmadrc;
+        self.fsmadrc.validate()?;
+        self.smadrc.validate()?;
+        self.ladrc.validate()?;
+        self.pid.validate()?;
+        self.cflc.validate()?;
+        Ok(())
+    }
+}
+
+impl FsmadrcGains {
+    /// Checks every gain against its allowed range; keys are named `fsmadrc.c[3]`.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let f = self;
         each("fsmadrc.c", &f.c, f64::MIN_POSITIVE, 1e4)?;
         each("fsmadrc.e_max", &f.e_max, f64::MIN_POSITIVE, 1e6)?;
         each("fsmadrc.e_dot_max", &f.e_dot_max, f64::MIN_POSITIVE, 1e6)?;
@@ -568,33 +696,53 @@ impl ConfigFile for ControllerConfig {
         increasing("fsmadrc.k_min", &f.k_min, "fsmadrc.k_max", &f.k_max)?;
         each("fsmadrc.w_o_min", &f.w_o_min, f64::MIN_POSITIVE, 1e5)?;
         each("fsmadrc.w_o_max", &f.w_o_max, f64::MIN_POSITIVE, 1e5)?;
-        increasing("fsmadrc.w_o_min", &f.w_o_min, "fsmadrc.w_o_max", &f.w_o_max)?;
+        increasing("fsmadrc.w_o_min", &f.w_o_min, "fsmadrc.w_o_max", &f.w_o_max)
+    }
+}
 
-        let s = &self.smadrc;
-        each("smadrc.c", &s.c, f64::MIN_POSITIVE, 1e4)?;
-        theorem_1("smadrc.k", &s.k)?;
-        each("smadrc.w_o", &s.w_o, f64::MIN_POSITIVE, 1e5)?;
+impl SmadrcGains {
+    /// Checks every gain against its allowed range; keys are named `smadrc.k[3]`.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        each("smadrc.c", &self.c, f64::MIN_POSITIVE, 1e4)?;
+        theorem_1("smadrc.k", &self.k)?;
+        each("smadrc.w_o", &self.w_o, f64::MIN_POSITIVE, 1e5)
+    }
+}
 
-        let l = &self.ladrc;
-        each("ladrc.w_c", &l.w_c, f64::MIN_POSITIVE, 1e4)?;
-        each("ladrc.w_o", &l.w_o, f64::MIN_POSITIVE, 1e5)?;
+impl LadrcGains {
+    /// Checks every gain against its allowed range; keys are named `ladrc.w_c[3]`.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        each("ladrc.w_c", &self.w_c, f64::MIN_POSITIVE, 1e4)?;
+        each("ladrc.w_o", &self.w_o, f64::MIN_POSITIVE, 1e5)
+    }
+}
 
-        let p = &self.pid;
-        each("pid.kp", &p.kp, 0.0, 1e9)?;
-        each("pid.ki", &p.ki, 0.0, 1e9)?;
-        each("pid.kd", &p.kd, 0.0, 1e9)?;
-        each("pid.derivative_filter_s", &p.derivative_filter_s, 0.0, 10.0)?;
-
-        let c = &self.cflc;
-        each("cflc.e_max", &c.e_max, f64::MIN_POSITIVE, 1e6)?;
-        each("cflc.e_dot_max", &c.e_dot_max, f64::MIN_POSITIVE, 1e6)?;
-        each("cflc.k_c", &c.k_c, f64::MIN_POSITIVE, 1e9)?;
+impl PidGains {
+    /// Checks every gain against its allowed range; keys are named `pid.kp[3]`.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        each("pid.kp", &self.kp, 0.0, 1e9)?;
+        each("pid.ki", &self.ki, 0.0, 1e9)?;
+        each("pid.kd", &self.kd, 0.0, 1e9)?;
         each(
-            "cflc.derivative_filter_s",
-            &c.derivative_filter_s,
+            "pid.derivative_filter_s",
+            &self.derivative_filter_s,
             0.0,
             10.0,
-        )?;
-        Ok(())
+        )
+    }
+}
+
+impl CflcGains {
+    /// Checks every gain against its allowed range; keys are named `cflc.k_c[3]`.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        each("cflc.e_max", &self.e_max, f64::MIN_POSITIVE, 1e6)?;
+        each("cflc.e_dot_max", &self.e_dot_max, f64::MIN_POSITIVE, 1e6)?;
+        each("cflc.k_c", &self.k_c, f64::MIN_POSITIVE, 1e9)?;
+        each(
+            "cflc.derivative_filter_s",
+            &self.derivative_filter_s,
+            0.0,
+            10.0,
+        )
     }
 }

@@ -304,30 +304,112 @@ fn output_limits_built_directly_must_be_finite_and_positive() {
 }
 
 #[test]
-fn the_tuned_gains_file_parses_and_supplies_the_shipped_gains() {
+fn the_built_in_gains_file_is_valid_and_supplies_the_shipped_gains() {
     use auvms_control::config::{
-        CflcGains, FsmadrcGains, LadrcGains, PidGains, SmadrcGains, TunedSections, TUNED_TOML,
+        CflcGains, LawGains, PidGains, BUILTIN_GAINS_NAME, BUILTIN_GAINS_TOML,
     };
-    let parsed: TunedSections = toml::from_str(TUNED_TOML).expect("tuned.toml parses");
-    let shipped = ControllerConfig::default_for(ControllerKind::Pid);
-    assert_eq!(Some(&shipped.pid), parsed.pid.as_ref());
-    assert_eq!(Some(&shipped.cflc), parsed.cflc.as_ref());
-    // A section the file has is the shipped one; a section it lacks leaves the paper's gains.
-    assert_eq!(
-        shipped.fsmadrc,
-        parsed.fsmadrc.clone().unwrap_or_else(FsmadrcGains::paper)
-    );
-    assert_eq!(
-        shipped.smadrc,
-        parsed.smadrc.clone().unwrap_or_else(SmadrcGains::paper)
-    );
-    assert_eq!(
-        shipped.ladrc,
-        parsed.ladrc.clone().unwrap_or_else(LadrcGains::paper)
-    );
+    let parsed = LawGains::from_toml_str(BUILTIN_GAINS_TOML, Path::new(BUILTIN_GAINS_NAME))
+        .expect("gains/tuned.toml is valid");
+    assert_eq!(&parsed, LawGains::builtin());
+    for kind in ControllerKind::ALL {
+        assert_eq!(ControllerConfig::default_for(kind).gains(), parsed);
+    }
     // The baselines' are not the optimiser's starting points.
-    assert_ne!(shipped.pid, PidGains::default());
-    assert_ne!(shipped.cflc, CflcGains::default());
+    assert_ne!(parsed.pid, PidGains::default());
+    assert_ne!(parsed.cflc, CflcGains::default());
+}
+
+#[test]
+fn the_paper_gains_file_holds_the_papers_settings() {
+    use auvms_control::config::{FsmadrcGains, LadrcGains, LawGains, SmadrcGains};
+    let paper = LawGains::paper();
+    assert_eq!(paper.fsmadrc, FsmadrcGains::paper());
+    assert_eq!(paper.smadrc, SmadrcGains::paper());
+    assert_eq!(paper.ladrc, LadrcGains::paper());
+    let adrc = ControllerConfig::default().with_paper_gains();
+    assert_eq!(
+        (adrc.fsmadrc, adrc.smadrc, adrc.ladrc),
+        (paper.fsmadrc, paper.smadrc, paper.ladrc)
+    );
+}
+
+#[test]
+fn a_malformed_gains_file_is_refused_naming_the_file_and_the_key() {
+    use auvms_control::config::LawGains;
+    let cases = [
+        (
+            "[pid]
+kq = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+",
+            "pid.kq",
+        ),
+        (
+            "[lqr]
+q = 1.0
+",
+            "lqr",
+        ),
+        (
+            "[pid]
+kp = [1.0, 1.0]
+",
+            "pid.kp",
+        ),
+        (
+            "[smadrc]
+k = [0.4, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+",
+            "smadrc.k[0]",
+        ),
+    ];
+    for (text, key) in cases {
+        let error = LawGains::from_toml_str(text, Path::new("gains.toml"))
+            .expect_err("refused")
+            .to_string();
+        assert!(
+            error.contains("gains.toml") && error.contains(key),
+            "{key}: {error}"
+        );
+    }
+}
+
+#[test]
+fn a_config_read_over_a_gains_file_keeps_its_own_keys_and_takes_the_rest_from_the_file() {
+    use auvms_control::config::LawGains;
+    let text = "kind = \"pid\"\n[pid]\nkp = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]\n";
+    let given: toml::Table = toml::from_str(text).unwrap();
+    let mut gains = LawGains::default();
+    gains.pid.ki = [0.5; CHANNELS];
+    let config = ControllerConfig::from_toml_str(text, Path::new(FILE))
+        .unwrap()
+        .over_gains(&gains, Some(&given))
+        .expect("rebased");
+    assert_eq!(config.pid.kp[8], 9.0);
+    assert_eq!(config.pid.ki, [0.5; CHANNELS]);
+    assert_eq!(config.fsmadrc, gains.fsmadrc);
+    assert_eq!(config.cflc, gains.cflc);
+    // With no keys of its own, a config takes the gains file whole.
+    let plain = ControllerConfig::default()
+        .over_gains(&gains, None)
+        .unwrap();
+    assert_eq!(plain.gains(), gains);
+}
+
+#[test]
+fn a_written_gains_file_reads_back_bit_for_bit() {
+    use auvms_control::config::LawGains;
+    let mut gains = LawGains::builtin().clone();
+    gains.pid.kp[3] = std::f64::consts::PI * 1e3;
+    gains.fsmadrc.w_o_min[0] = 1.0 / 3.0;
+    let text = gains
+        .to_file_text(&["auvms tune --controller pid: a note".to_owned()])
+        .unwrap();
+    assert!(
+        text.starts_with("# auvms tune --controller pid: a note\n"),
+        "{text}"
+    );
+    let back = LawGains::from_toml_str(&text, Path::new("written.toml")).unwrap();
+    assert_eq!(back, gains);
 }
 
 #[test]

@@ -1,8 +1,10 @@
-//! The controller daemon's config file (`--config`, `--print-config`).
+//! The controller daemon's config file (`--config`, `--print-config`) and its gains file
+//! (`--gains-file`, `gains_file`).
 //!
 //! The defaults are the embedded `auvms-controller.toml`; a config file names only the keys it
-//! changes. Unknown keys are refused, and every error names the file, the key and what is
-//! allowed.
+//! changes. The laws' gains come from a gains file (`gains/tuned.toml`, built in, unless one
+//! is named), with the config's `[controller.*]` keys on top. Unknown keys are refused, and
+//! every error names the file, the key and what is allowed.
 
 use auvms_config::ConfigFile;
 use std::path::{Path, PathBuf};
@@ -14,10 +16,12 @@ use ipc_types::ServiceNames;
 use serde::{Deserialize, Serialize};
 
 use crate::rt::boundary::StateBounds;
-use auvms_control::config::ControllerConfig;
+use auvms_control::config::{ControllerConfig, LawGains, BUILTIN_GAINS_NAME};
 
 /// The embedded default config, as shipped.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../auvms-controller.toml");
+/// The name under which errors in [`DEFAULT_CONFIG_TOML`] are reported.
+const EMBEDDED_CONFIG_NAME: &str = "<embedded auvms-controller.toml>";
 
 /// Everything `auvms-controller` reads.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,6 +33,11 @@ pub struct DaemonConfig {
     pub scenario: String,
     pub rate_hz: f64,
     pub output_dir: PathBuf,
+    /// The gains file the laws' gains come from (the form of `gains/tuned.toml`), beneath the
+    /// `[controller.*]` keys of this config; a relative path is read from the working
+    /// directory. Left out: the built-in `gains/tuned.toml`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gains_file: Option<PathBuf>,
     pub timing: TimingConfig,
     pub thresholds: Thresholds,
     /// How the loop waits for a state: bounded spins before the event wait.
@@ -91,6 +100,7 @@ impl Default for DaemonConfig {
             scenario: "task1".to_owned(),
             rate_hz: 1000.0,
             output_dir: PathBuf::from("timing"),
+            gains_file: None,
             timing: TimingConfig::default(),
             thresholds: Thresholds::default(),
             wait: WaitConfig::default(),
@@ -121,10 +131,53 @@ impl Default for Thresholds {
 impl DaemonConfig {
     /// The embedded default.
     pub fn embedded() -> Result<Self, ConfigError> {
-        Self::from_toml_str(
-            DEFAULT_CONFIG_TOML,
-            Path::new("<embedded auvms-controller.toml>"),
-        )
+        Self::from_toml_str(DEFAULT_CONFIG_TOML, Path::new(EMBEDDED_CONFIG_NAME))
+    }
+
+    /// Reads the config file at `path` (the embedded default when `None`) over the gains file
+    /// `gains_file`, or else the config's own `gains_file`, or else the built-in gains: each
+    /// law's gains are the gains file's with the keys of the config's `[controller.*]` tables
+    /// on top. Errors name the file (config or gains) and the key.
+    pub fn load_with_gains(
+        path: Option<&Path>,
+        gains_file: Option<&Path>,
+    ) -> Result<Self, ConfigError> {
+        let (text, label) = match path {
+            Some(path) => (
+                std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+                    path: path.to_owned(),
+                    source,
+                })?,
+                path,
+            ),
+            None => (
+                DEFAULT_CONFIG_TOML.to_owned(),
+                Path::new(EMBEDDED_CONFIG_NAME),
+            ),
+        };
+        let mut config: Self = auvms_config::parse_toml(&text, label)?;
+        if let Some(gains_file) = gains_file {
+            config.gains_file = Some(gains_file.to_owned());
+        }
+        if let Some(gains_file) = &config.gains_file {
+            let gains = LawGains::load(gains_file)?;
+            let table: toml::Table = auvms_config::parse_toml(&text, label)?;
+            let given = table.get("controller").and_then(toml::Value::as_table);
+            config.controller = config
+                .controller
+                .over_gains(&gains, given)
+                .map_err(|e| e.in_file(label))?;
+        }
+        config.validate().map_err(|e| e.in_file(label))?;
+        Ok(config)
+    }
+
+    /// Where the laws' gains come from, for logs and `--print-config`.
+    pub fn gains_source(&self) -> String {
+        match &self.gains_file {
+            Some(path) => path.display().to_string(),
+            None => format!("{BUILTIN_GAINS_NAME} (built in)"),
+        }
     }
 
     /// The RT set-up the loop applies: `rt`, except that a lockstep loop that spins
@@ -257,6 +310,79 @@ mod tests {
     #[test]
     fn the_embedded_config_file_says_what_the_defaults_are() {
         assert_eq!(DaemonConfig::embedded().unwrap(), DaemonConfig::default());
+    }
+
+    /// A scratch file for one test, removed when dropped.
+    struct Scratch(PathBuf);
+
+    impl Scratch {
+        fn new(name: &str, text: &str) -> Self {
+            let path = std::env::temp_dir()
+                .join(format!("auvms-daemon-config-{}-{name}", std::process::id()));
+            std::fs::write(&path, text).unwrap();
+            Self(path)
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_file(&self.0);
+        }
+    }
+
+    #[test]
+    fn without_a_gains_file_the_built_in_gains_are_in_use() {
+        let config = DaemonConfig::load_with_gains(None, None).unwrap();
+        assert_eq!(config, DaemonConfig::default());
+        assert_eq!(&config.controller.gains(), LawGains::builtin());
+        assert!(config.gains_source().contains(BUILTIN_GAINS_NAME));
+    }
+
+    #[test]
+    fn a_gains_file_lies_beneath_the_configs_own_gain_keys() {
+        let gains = Scratch::new(
+            "beneath-gains.toml",
+            "[pid]\nki = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]\n",
+        );
+        let config = Scratch::new(
+            "beneath-config.toml",
+            "[controller]\nkind = \"pid\"\n[controller.pid]\nkp = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n",
+        );
+        let read = DaemonConfig::load_with_gains(Some(&config.0), Some(&gains.0)).unwrap();
+        let pid = &read.controller.pid;
+        assert_eq!((pid.kp[0], pid.ki[0]), (1.0, 2.0));
+        // What the gains file leaves out is the untuned starting point, not the built-in set.
+        assert_eq!(pid.kd, auvms_control::config::PidGains::default().kd);
+        assert_eq!(read.gains_file.as_deref(), Some(gains.0.as_path()));
+        // The config's key names the same file; the printed config reads back unchanged.
+        let keyed = Scratch::new(
+            "beneath-keyed.toml",
+            &format!("gains_file = {:?}\n", gains.0.display().to_string()),
+        );
+        let by_key = DaemonConfig::load_with_gains(Some(&keyed.0), None).unwrap();
+        assert_eq!(by_key.controller.pid.ki, pid.ki);
+        let printed = Scratch::new("beneath-printed.toml", &by_key.to_toml());
+        let back = DaemonConfig::load_with_gains(Some(&printed.0), None).unwrap();
+        assert_eq!(back, by_key);
+    }
+
+    #[test]
+    fn a_malformed_gains_file_is_refused_naming_the_file_and_the_key() {
+        let gains = Scratch::new(
+            "malformed-gains.toml",
+            "[smadrc]\nw_0 = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n",
+        );
+        let error = DaemonConfig::load_with_gains(None, Some(&gains.0))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("malformed-gains.toml") && error.contains("smadrc.w_0"),
+            "{error}"
+        );
+        let missing = DaemonConfig::load_with_gains(None, Some(Path::new("/nonexistent/g.toml")))
+            .unwrap_err()
+            .to_string();
+        assert!(missing.contains("/nonexistent/g.toml"), "{missing}");
     }
 
     #[test]

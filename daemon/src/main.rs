@@ -24,13 +24,23 @@ static ALLOCATOR: auvms_runtime::alloc::RecyclingAllocator =
 #[command(
     name = "auvms-controller",
     version,
-    about = "The AUVMS 1 kHz controller daemon"
+    about = "The AUVMS 1 kHz controller daemon",
+    after_help = "Gains: every law's gains come from a gains file, gains/tuned.toml of the \
+                  source tree, built into this binary; --gains-file (or the config key \
+                  gains_file) reads another file of that form in its place, and the \
+                  config's [controller.*] keys apply on top. --print-config shows the gains \
+                  in use."
 )]
 struct Cli {
     /// Config file (TOML); keys left out keep the embedded defaults.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Print the effective config (after --config and the overrides below) and exit.
+    /// Gains file (TOML, the form of gains/tuned.toml) in place of the built-in gains;
+    /// overrides the config's `gains_file`. Default: the built-in gains/tuned.toml.
+    #[arg(long, value_name = "FILE")]
+    gains_file: Option<PathBuf>,
+    /// Print the effective config (after --config, the gains file and the overrides below),
+    /// gains included, and exit.
     #[arg(long)]
     print_config: bool,
     /// Fail instead of warning when a real-time set-up step is not possible.
@@ -99,10 +109,8 @@ fn error_line(error: &anyhow::Error) -> String {
 fn run(cli: Cli) -> anyhow::Result<()> {
     // First, so that a SIGTERM during start-up (a slow mlockall) still ends in a clean exit.
     shutdown::install_handler().context("installing the SIGTERM handler")?;
-    let mut config = match &cli.config {
-        Some(path) => DaemonConfig::load(path)?,
-        None => DaemonConfig::embedded()?,
-    };
+    let mut config =
+        DaemonConfig::load_with_gains(cli.config.as_deref(), cli.gains_file.as_deref())?;
     if let Some(mode) = cli.mode {
         config.mode = mode;
     }
@@ -119,7 +127,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         .validate()
         .map_err(|e| e.in_file(std::path::Path::new("<command line>")))?;
     if cli.print_config {
-        print!("{}", config.to_toml());
+        print!(
+            "# gains: {}, under the config's [controller.*] keys\n{}",
+            config.gains_source(),
+            config.to_toml()
+        );
         return Ok(());
     }
     auvms_runtime::logging::init("RUST_LOG", "info");

@@ -34,3 +34,42 @@ fn a_bad_service_prefix_exits_2_naming_the_key() {
     let err = String::from_utf8_lossy(&output.stderr);
     assert!(err.contains("prefix"), "{err}");
 }
+
+#[test]
+fn print_config_shows_the_gains_of_the_gains_file() {
+    let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/../gains/paper.toml");
+    let output = Command::new(CONTROLLER)
+        .args(["--print-config", "--gains-file", paper])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let text = String::from_utf8(output.stdout).unwrap();
+    assert!(text.starts_with("# gains: "), "{text}");
+    let config: auvms_daemon::config::DaemonConfig = toml::from_str(&text).unwrap();
+    assert_eq!(config.controller.fsmadrc.c, [10.0; 9]);
+    assert_eq!(config.controller.fsmadrc.w_o_max, [1200.0; 9]);
+    assert!(config.gains_file.is_some());
+}
+
+#[test]
+fn a_malformed_gains_file_exits_2_naming_the_file_and_the_key() {
+    let path = std::env::temp_dir().join(format!("auvms-cli-gains-{}.toml", std::process::id()));
+    std::fs::write(&path, "[pid]\nkp = [1.0, 1.0]\n").unwrap();
+    let output = Command::new(CONTROLLER)
+        .arg("--print-config")
+        .arg("--gains-file")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(output.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        err.contains(&*path.to_string_lossy()) && err.contains("pid.kp"),
+        "{err}"
+    );
+}

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use auvms_control::config::ControllerKind;
+use auvms_config::ConfigFile;
+use auvms_control::config::{ControllerKind, LawGains, BUILTIN_GAINS_NAME};
 use auvms_scenario::{load_scenario, Scenario};
 use plant_sim::ModelParams;
 use rayon::prelude::*;
@@ -148,8 +149,12 @@ pub struct TuneArgs {
     /// Cost evaluations allowed per law (each evaluation runs every training scenario once).
     #[arg(long, default_value_t = 150)]
     pub budget: usize,
-    /// Write every tuned section into this tuned-gains file (normally control/src/tuned.toml).
-    #[arg(long)]
+    /// Start from this gains file (the form of gains/tuned.toml) instead of the built-in gains.
+    #[arg(long, value_name = "FILE")]
+    pub gains_file: Option<PathBuf>,
+    /// Write the gains as a gains file (a .toml file, e.g. gains/tuned.toml): the starting
+    /// gains with every section tuned by this command in place, after each law.
+    #[arg(long, value_name = "FILE")]
     pub write: Option<PathBuf>,
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -188,6 +193,9 @@ impl Training {
 
 /// `auvms tune`.
 pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
+    if let Some(path) = &args.write {
+        crate::tune::check_gains_path(path)?;
+    }
     let model = model(&args.model)?;
     let mut tasks = Vec::new();
     for name in &args.tasks {
@@ -197,14 +205,32 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
     }
     let training = Training { model, tasks };
     let task_list = args.tasks.join(" + ");
+    let (start, source, start_name) = match &args.gains_file {
+        Some(path) => {
+            let name = path.display().to_string();
+            (
+                LawGains::load(path)?,
+                name.clone(),
+                format!("the gains of {name}"),
+            )
+        }
+        None => (
+            LawGains::builtin().clone(),
+            BUILTIN_GAINS_NAME.to_owned(),
+            "the shipped gains".to_owned(),
+        ),
+    };
+    let mut written = start.clone();
+    let mut notes = vec![format!(
+        "Gains found by auvms tune, starting from {source}."
+    )];
     for name in args.controller.names() {
-        let base = auvms_control::config::ControllerConfig::default_for(kind(name)?);
+        let base =
+            auvms_control::config::ControllerConfig::default_for(kind(name)?).with_gains(&start);
         let started = Instant::now();
         let start_cost = training.cost(&base);
         if args.budget == 0 {
-            println!(
-                "# {name} on {task_list}: cost {start_cost:.5} with the shipped gains (not tuned)"
-            );
+            println!("# {name} on {task_list}: cost {start_cost:.5} with {start_name} (not tuned)");
             continue;
         }
         let (tuned, minimum) = crate::tune::tune(&base, args.budget, |c| training.cost(c));
@@ -215,11 +241,12 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
         println!(
             "# {note} ({:.1} s)\n{}",
             started.elapsed().as_secs_f64(),
-            crate::tune::gains_toml(&tuned)
+            crate::tune::section_toml(&tuned)?
         );
         if let Some(path) = &args.write {
-            crate::tune::write_section(path, &tuned, &note)
-                .with_context(|| format!("{}: cannot write", path.display()))?;
+            written.set_section_of(&tuned);
+            notes.push(note);
+            crate::tune::write_gains(path, &written, &notes)?;
         }
     }
     Ok(())

@@ -1,6 +1,6 @@
-//! The controller config each run uses: the shipped defaults (which carry the gains found by
-//! `auvms tune`, `control/src/tuned.toml`), and b0 computed from the plant model over
-//! the configurations the scenario asks for ([`b0_for_task`], docs/model.md).
+//! The controller config each run uses: the shipped defaults (with the built-in gains found by
+//! `auvms tune`, `gains/tuned.toml`), and b0 computed from the plant model over the
+//! configurations the scenario asks for ([`b0_for_task`], docs/model.md).
 
 use auvms_config::ConfigError;
 use auvms_control::config::{ControllerConfig, ControllerKind};
@@ -8,9 +8,6 @@ use auvms_control::reference::Reference;
 use auvms_scenario::Scenario;
 use ipc_types::CHANNELS;
 use plant_sim::ModelParams;
-
-/// The tuned-gains file's path in the source tree, for `auvms tune --write` and error messages.
-pub const TUNED_PATH: &str = "control/src/tuned.toml";
 
 /// The controller kind called `name`.
 pub fn kind_of(name: &str) -> Option<ControllerKind> {

@@ -16,7 +16,7 @@ pub enum GainSet {
     /// [1, 15], w_o in [400, 1200]) and the untuned defaults of SMADRC and LADRC; PID and CFLC
     /// have only their tuned gains.
     Paper,
-    /// The shipped gains (`control/src/tuned.toml` over the defaults).
+    /// The shipped gains (the built-in `gains/tuned.toml`).
     Tuned,
 }
 

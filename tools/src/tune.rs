@@ -14,7 +14,10 @@
 //! unit) and its output ranges `[k_min, k_max]`, `[w_o_min, w_o_max]`; points that would break
 //! their constraints are repaired ([`repair`]) before they run.
 
-use auvms_control::config::{ControllerConfig, ControllerKind};
+use std::path::Path;
+
+use anyhow::Context;
+use auvms_control::config::{ControllerConfig, ControllerKind, LawGains};
 use ipc_types::CHANNELS;
 
 use crate::nelder_mead::{minimise, Minimum};
@@ -150,53 +153,35 @@ pub fn tune(
     (from_point(kind, base, &minimum.x), minimum)
 }
 
-/// The tuned gains of `config` as the TOML section of its kind (`[pid]` with `kp = [...]`),
-/// the format of the shipped tuned-gains file.
-pub fn gains_toml(config: &ControllerConfig) -> String {
-    let kind = config.kind;
-    let mut out = format!("[{}]\n", kind.name());
-    for (name, get, _) in tuned_gains(kind) {
-        let values = get(config).map(|v| format!("{v:.6e}"));
-        out.push_str(&format!("{name} = [{}]\n", values.join(", ")));
+/// `config`'s gains section of its kind (`[pid]` with every key), as a gains file holds it.
+pub fn section_toml(config: &ControllerConfig) -> Result<String, toml::ser::Error> {
+    let name = config.kind.name();
+    let mut sections = toml::Table::try_from(config.gains())?;
+    let mut out = toml::Table::new();
+    if let Some(section) = sections.remove(name) {
+        out.insert(name.to_owned(), section);
     }
-    out
+    toml::to_string(&out)
 }
 
-/// Replaces (or adds) `config`'s section in the tuned-gains file at `path`, with a comment
-/// line `note` above it saying how it was found.
-pub fn write_section(
-    path: &std::path::Path,
-    config: &ControllerConfig,
-    note: &str,
-) -> std::io::Result<()> {
-    let text = std::fs::read_to_string(path)?;
-    let header = format!("[{}]", config.kind.name());
-    let mut kept = Vec::new();
-    let mut skipping = false;
-    let lines: Vec<&str> = text.lines().collect();
-    for (i, line) in lines.iter().enumerate() {
-        let trimmed = line.trim();
-        // A section starts at its header; the comment line right above belongs to it.
-        let next_is_header = lines.get(i + 1).is_some_and(|l| l.trim() == header);
-        if trimmed == header || (trimmed.starts_with("# auvms tune") && next_is_header) {
-            skipping = true;
-            continue;
-        }
-        // The skipped section ends at the next header, or at the comment line right above it.
-        let next_starts_section = lines.get(i + 1).is_some_and(|l| l.trim().starts_with('['));
-        if skipping
-            && (trimmed.starts_with('[')
-                || (trimmed.starts_with("# auvms tune") && next_starts_section))
-        {
-            skipping = false;
-        }
-        if !skipping {
-            kept.push(*line);
-        }
-    }
-    let mut out = kept.join("\n").trim_end().to_string();
-    out.push_str(&format!("\n\n# {note}\n{}", gains_toml(config)));
-    std::fs::write(path, out)
+/// Refuses a gains file path that is not a `.toml` file: a gains file is data, never source.
+pub fn check_gains_path(path: &Path) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        path.extension().is_some_and(|e| e == "toml"),
+        "--write {}: allowed: a .toml file (a gains file)",
+        path.display()
+    );
+    Ok(())
+}
+
+/// Writes `gains` as a gains file (the form of `gains/tuned.toml`) to `path`, a `.toml` file
+/// ([`check_gains_path`]), with `notes` as its comment lines.
+pub fn write_gains(path: &Path, gains: &LawGains, notes: &[String]) -> anyhow::Result<()> {
+    check_gains_path(path)?;
+    let text = gains
+        .to_file_text(notes)
+        .with_context(|| format!("{}: cannot serialise the gains", path.display()))?;
+    std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
 }
 
 #[cfg(test)]
@@ -221,12 +206,12 @@ mod tests {
     }
 
     #[test]
-    fn the_gains_toml_parses_as_a_controller_config() {
+    fn a_section_parses_as_a_controller_config() {
         let config = ControllerConfig::default_for(ControllerKind::Cflc);
-        let text = format!("kind = \"cflc\"\n{}", gains_toml(&config));
+        let text = format!("kind = \"cflc\"\n{}", section_toml(&config).unwrap());
         let parsed =
             ControllerConfig::from_toml_str(&text, std::path::Path::new("t.toml")).unwrap();
-        assert!((parsed.cflc.k_c[0] / config.cflc.k_c[0] - 1.0).abs() < 1e-5);
+        assert_eq!(parsed, config);
     }
 
     #[test]
@@ -262,40 +247,32 @@ mod tests {
     }
 
     #[test]
-    fn a_written_fsmadrc_section_is_read_back_as_the_shipped_sections_read_it() {
+    fn a_written_gains_file_is_read_back_as_the_daemon_reads_it() {
         let base = ControllerConfig::default_for(ControllerKind::Fsmadrc).with_paper_gains();
         let mut x = [0.0; 21];
         x[3] = 0.3;
         let tuned = from_point(ControllerKind::Fsmadrc, &base, &x);
+        let mut gains = LawGains::builtin().clone();
+        gains.set_section_of(&tuned);
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("tuned.toml");
-        std::fs::write(&path, auvms_control::config::TUNED_TOML).unwrap();
-        write_section(&path, &tuned, "auvms tune test").unwrap();
-        write_section(&path, &tuned, "auvms tune test, again").unwrap();
+        let path = dir.path().join("gains.toml");
+        let notes = ["auvms tune test".to_owned()];
+        write_gains(&path, &gains, &notes).unwrap();
+        let read = LawGains::load(&path).unwrap();
+        assert_eq!(read.fsmadrc, tuned.fsmadrc);
+        assert_eq!(read.pid, LawGains::builtin().pid, "the others kept");
         let text = std::fs::read_to_string(&path).unwrap();
-        assert_eq!(text.matches("[fsmadrc]").count(), 1, "{text}");
-        let sections: auvms_control::config::TunedSections = toml::from_str(&text).unwrap();
-        let read = sections.fsmadrc.expect("fsmadrc section");
-        for i in 0..CHANNELS {
-            assert!((read.e_max[i] / tuned.fsmadrc.e_max[i] - 1.0).abs() < 1e-6);
-        }
-        assert!(
-            sections.pid.is_some() && sections.cflc.is_some(),
-            "others kept"
-        );
+        assert!(text.starts_with("# auvms tune test\n"), "{text}");
     }
 
     #[test]
-    fn rewriting_a_section_keeps_the_note_of_the_section_after_it() {
+    fn only_a_toml_file_is_written() {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("tuned.toml");
-        let text = "# header\n\n# auvms tune pid note\n[pid]\nkp = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n\n# auvms tune cflc note\n[cflc]\nk_c = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n";
-        std::fs::write(&path, text).unwrap();
-        let pid = ControllerConfig::default_for(ControllerKind::Pid);
-        write_section(&path, &pid, "auvms tune pid, again").unwrap();
-        let text = std::fs::read_to_string(&path).unwrap();
-        assert!(text.contains("# auvms tune cflc note\n[cflc]"), "{text}");
-        assert!(!text.contains("auvms tune pid note"), "{text}");
-        assert_eq!(text.matches("[pid]").count(), 1, "{text}");
+        for name in ["config.rs", "gains"] {
+            let path = dir.path().join(name);
+            let error = write_gains(&path, LawGains::builtin(), &[]).unwrap_err();
+            assert!(error.to_string().contains(".toml"), "{error}");
+            assert!(!path.exists());
+        }
     }
 }
