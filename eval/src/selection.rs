@@ -19,7 +19,7 @@ pub enum GainSet {
     /// shipped `b0_mode` (`"decoupled"`, through the nominal `M(q)`), not the paper's fixed
     /// b0, so the rows say `(paper gains)`.
     Paper,
-    /// The shipped gains (the tuned-gains file over the defaults).
+    /// The shipped gains (the built-in `gains/tuned.toml`).
     Tuned,
 }
 

@@ -28,13 +28,11 @@
 //! After construction nothing allocates: the delay line is a ring sized from the longest latency,
 //! the dropouts are tick intervals computed once.
 
+use auvms_reference::{ALL_FRESH, CHANNELS};
 use auvms_scenario::random::{self, Stream};
-use auvms_scenario::{SensorSpec, CHANNELS};
+use auvms_scenario::SensorSpec;
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
-
-/// Every channel fresh: bit `i` for channel `i`.
-pub const ALL_FRESH: u32 = (1 << CHANNELS) - 1;
 
 /// What the sensors report at one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]

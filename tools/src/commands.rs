@@ -8,7 +8,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use auvms_control::config::{ControllerConfig, ControllerKind};
+use auvms_config::ConfigFile;
+use auvms_control::config::{ControllerConfig, ControllerKind, LawGains, BUILTIN_GAINS_NAME};
 use auvms_eval::kinematics::EndEffector;
 use auvms_eval::selection::{ControllerChoice, GainSet};
 use auvms_eval::timing::Mode;
@@ -148,8 +149,12 @@ pub struct TuneArgs {
     /// Cost evaluations allowed per law (each evaluation runs every training scenario once).
     #[arg(long, default_value_t = 150)]
     pub budget: usize,
-    /// Write every tuned section into this tuned-gains file (normally control/src/tuned.toml).
-    #[arg(long)]
+    /// Start from this gains file (the form of gains/tuned.toml) instead of the built-in gains.
+    #[arg(long, value_name = "FILE")]
+    pub gains_file: Option<PathBuf>,
+    /// Write the gains as a gains file (a .toml file, e.g. gains/tuned.toml): the starting
+    /// gains with every section tuned by this command in place, after each law.
+    #[arg(long, value_name = "FILE")]
     pub write: Option<PathBuf>,
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -157,6 +162,9 @@ pub struct TuneArgs {
 
 /// `auvms tune`.
 pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
+    if let Some(path) = &args.write {
+        auvms_experiments::tune::check_gains_path(path)?;
+    }
     let model = model(&args.model)?;
     let scenarios = args
         .tasks
@@ -165,14 +173,31 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
         .collect::<anyhow::Result<Vec<_>>>()?;
     let training = Training::new(model, scenarios)?;
     let task_list = args.tasks.join(" + ");
+    let (start, source, start_name) = match &args.gains_file {
+        Some(path) => {
+            let name = path.display().to_string();
+            (
+                LawGains::load(path)?,
+                name.clone(),
+                format!("the gains of {name}"),
+            )
+        }
+        None => (
+            LawGains::builtin().clone(),
+            BUILTIN_GAINS_NAME.to_owned(),
+            "the shipped gains".to_owned(),
+        ),
+    };
+    let mut written = start.clone();
+    let mut notes = vec![format!(
+        "Gains found by auvms tune, starting from {source}."
+    )];
     for name in args.controller.names() {
-        let base = ControllerConfig::default_for(kind(name)?);
+        let base = ControllerConfig::default_for(kind(name)?).with_gains(&start);
         let started = Instant::now();
         let start_cost = training.cost(&base);
         if args.budget == 0 {
-            println!(
-                "# {name} on {task_list}: cost {start_cost:.5} with the shipped gains (not tuned)"
-            );
+            println!("# {name} on {task_list}: cost {start_cost:.5} with {start_name} (not tuned)");
             continue;
         }
         let (tuned, minimum) =
@@ -184,11 +209,12 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
         println!(
             "# {note} ({:.1} s)\n{}",
             started.elapsed().as_secs_f64(),
-            auvms_experiments::tune::gains_toml(&tuned)
+            auvms_experiments::tune::section_toml(&tuned)?
         );
         if let Some(path) = &args.write {
-            auvms_experiments::tune::write_section(path, &tuned, &note)
-                .with_context(|| format!("{}: cannot write", path.display()))?;
+            written.set_section_of(&tuned);
+            notes.push(note);
+            auvms_experiments::tune::write_gains(path, &written, &notes)?;
         }
     }
     Ok(())
