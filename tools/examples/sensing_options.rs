@@ -175,7 +175,8 @@ fn sweep_row(
             auvms_inprocess::run_with_sensing_policy(model, scenario, config, policy)
                 .map(|ticks| Trace::new(config.kind.name(), ticks))
         };
-        let results = auvms_experiments::sweep::run_draws_with(model, &scenario, &config, &indexed, run);
+        let results =
+            auvms_experiments::sweep::run_draws_with(model, &scenario, &config, &indexed, run);
         let by_draw: Vec<Option<metrics::Metrics>> = results.into_iter().map(|(_, m)| m).collect();
         per_law.push((kind, by_draw));
     }
