@@ -1,5 +1,6 @@
-//! The `auvms-controller` binary at its edges: `--print-config` prints the effective config as
-//! TOML that reads back, and a bad value is refused with exit code 2 naming the key.
+//! The `auvms-controller` binary at its edges: `--print-config` prints the effective config,
+//! gains included, as TOML that reads back, and a bad value or gains file is refused with exit
+//! code 2 naming the key.
 //!
 //! Being an integration test of this package, it also makes `cargo test` build the binary that
 //! the end-to-end tests in `tests/` start.
@@ -8,10 +9,11 @@ use std::process::Command;
 
 const CONTROLLER: &str = env!("CARGO_BIN_EXE_auvms-controller");
 
-#[test]
-fn print_config_prints_toml_that_reads_back_as_the_daemon_config() {
+/// What `auvms-controller --print-config ARGS` prints, as text and read back.
+fn print_config(args: &[&str]) -> (String, auvms_daemon::config::DaemonConfig) {
     let output = Command::new(CONTROLLER)
-        .args(["--print-config", "--mode", "lockstep"])
+        .arg("--print-config")
+        .args(args)
         .output()
         .unwrap();
     assert!(
@@ -20,7 +22,13 @@ fn print_config_prints_toml_that_reads_back_as_the_daemon_config() {
         String::from_utf8_lossy(&output.stderr)
     );
     let text = String::from_utf8(output.stdout).unwrap();
-    let config: auvms_daemon::config::DaemonConfig = toml::from_str(&text).unwrap();
+    let config = toml::from_str(&text).unwrap();
+    (text, config)
+}
+
+#[test]
+fn print_config_prints_toml_that_reads_back_as_the_daemon_config() {
+    let (_, config) = print_config(&["--mode", "lockstep"]);
     assert_eq!(config.mode, auvms_runtime::LoopMode::Lockstep);
 }
 
@@ -38,18 +46,8 @@ fn a_bad_service_prefix_exits_2_naming_the_key() {
 #[test]
 fn print_config_shows_the_gains_of_the_gains_file() {
     let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/../gains/paper.toml");
-    let output = Command::new(CONTROLLER)
-        .args(["--print-config", "--gains-file", paper])
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let text = String::from_utf8(output.stdout).unwrap();
+    let (text, config) = print_config(&["--gains-file", paper]);
     assert!(text.starts_with("# gains: "), "{text}");
-    let config: auvms_daemon::config::DaemonConfig = toml::from_str(&text).unwrap();
     assert_eq!(config.controller.fsmadrc.c, [10.0; 9]);
     assert_eq!(config.controller.fsmadrc.w_o_max, [1200.0; 9]);
     assert!(config.gains_file.is_some());
