@@ -4,14 +4,12 @@
 // Channel loops index several arrays in step; an index reads best.
 #![allow(clippy::needless_range_loop)]
 
-mod control_support;
-
+use crate::control_support::{hold, run, DoubleIntegrator, H};
 use auvms_control::cflc::fuzzy_surface;
 use auvms_control::config::DEFAULT_B0;
 use auvms_control::reference::ReferenceSample;
 use auvms_control::CHANNELS;
 use auvms_control::{AnyController, Controller, ControllerConfig, ControllerKind};
-use control_support::{hold, run, DoubleIntegrator, H};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, PI};

@@ -1,8 +1,6 @@
 //! The fuzzy tuner (section 3.2, Tables 2 and 3) and the CFLC's fuzzy surface: the exact
 //! evaluation against the plain sampled one, and the paper's tables at the set centres.
 
-mod control_support;
-
 use auvms_control::cflc::{fuzzy_surface, fuzzy_surface_sampled, RULES};
 use auvms_control::tuner::{TunerRanges, INPUT_SETS};
 use auvms_control::FuzzyTuner;

@@ -7,13 +7,11 @@
 //! are normalised by the channel's actuator limit and taken as the maximum over channels.
 #![allow(clippy::needless_range_loop)]
 
-mod control_support;
-
+use crate::control_support::{DoubleIntegrator, H};
 use auvms_control::config::DEFAULT_B0;
 use auvms_control::reference::ReferenceSample;
 use auvms_control::CHANNELS;
 use auvms_control::{AnyController, Controller, ControllerConfig, ControllerKind};
-use control_support::{DoubleIntegrator, H};
 
 const LIMITS: [f64; CHANNELS] = [
     1000.0, 1000.0, 1000.0, 300.0, 300.0, 300.0, 150.0, 150.0, 150.0,

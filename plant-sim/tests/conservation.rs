@@ -3,11 +3,9 @@
 // Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
 use std::f64::consts::{FRAC_PI_4, FRAC_PI_6};
 
-use common::{conservative_model, run_for, still_scenario, ZERO};
+use crate::common::{conservative_model, run_for, still_scenario, ZERO};
 use plant_sim::Simulator;
 
 const SWING_SECONDS: f64 = 10.0;

@@ -1,10 +1,9 @@
 //! The ocean current: the vehicle drifts with it; the Gauss-Markov states are seeded and
 //! bounded.
 
-mod common;
-
+use crate::common;
+use crate::common::{run_for, ZERO};
 use auvms_scenario::{CurrentGaussMarkov, GaussMarkov};
-use common::{run_for, ZERO};
 use plant_sim::simulate::OpenLoopRun;
 use plant_sim::Simulator;
 

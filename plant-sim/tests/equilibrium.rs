@@ -2,9 +2,8 @@
 // Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::{run_for, still_scenario, ZERO};
+use crate::common;
+use crate::common::{run_for, still_scenario, ZERO};
 use plant_sim::Simulator;
 use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 

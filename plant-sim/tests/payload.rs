@@ -3,10 +3,8 @@
 // Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
+use crate::common::{run_for, still_scenario, ZERO};
 use auvms_scenario::PayloadEvent;
-use common::{run_for, still_scenario, ZERO};
 use plant_sim::dynamics::Dynamics;
 use plant_sim::{AuvmsModel, Simulator};
 use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};

@@ -2,9 +2,7 @@
 // Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::{run_for, still_scenario, ZERO};
+use crate::common::{run_for, still_scenario, ZERO};
 use plant_sim::{AuvmsModel, Simulator};
 
 const LIMIT: f64 = 50.0;

@@ -2,9 +2,7 @@
 // Channels are indexed in parallel arrays (q, qd, b0, limits): index loops read best.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::{still_scenario, ZERO};
+use crate::common::{still_scenario, ZERO};
 use plant_sim::{AuvmsModel, Simulator};
 
 const SURGE_FORCE_N: f64 = 20.0;

@@ -4,6 +4,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::time::{Duration, Instant};
 
 use auvms_ipc::ObserverPorts;
@@ -15,9 +17,38 @@ pub fn binary(name: &str) -> PathBuf {
     sibling_binary(name).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// A number no other call in this test binary returns: every test of a crate shares one
+/// process (one `tests/main.rs`), so the process id alone does not tell two tests apart.
+fn next_serial() -> u32 {
+    static SERIAL: AtomicU32 = AtomicU32::new(0);
+    SERIAL.fetch_add(1, Ordering::Relaxed)
+}
+
 /// A service prefix no other test (or test run) uses.
 pub fn unique_prefix(test: &str) -> String {
-    format!("test-{test}-{}", std::process::id())
+    format!("test-{test}-{}-{}", std::process::id(), next_serial())
+}
+
+/// The machine, as the tests share it. A realtime pair pins its loops to the cores under
+/// SCHED_FIFO and asserts on its own timing and tracking; on two cores, another test's processes
+/// running beside it would be what it measures. So a test that starts a realtime pair holds the
+/// machine alone ([`machine_alone`]), and every other test that starts processes shares it
+/// ([`machine_shared`]) with its like, as the test harness runs them in parallel.
+static MACHINE: RwLock<()> = RwLock::new(());
+
+/// Held for the whole of a test that starts a realtime pair.
+pub fn machine_alone() -> RwLockWriteGuard<'static, ()> {
+    // A test that panicked while holding the lock poisons it; the machine is still fine.
+    MACHINE
+        .write()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Held for the whole of a test that starts processes but no realtime pair.
+pub fn machine_shared() -> RwLockReadGuard<'static, ()> {
+    MACHINE
+        .read()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 /// A scratch folder, removed when dropped.
@@ -25,7 +56,11 @@ pub struct ScratchDir(PathBuf);
 
 impl ScratchDir {
     pub fn new(test: &str) -> Self {
-        let path = std::env::temp_dir().join(format!("auvms-{test}-{}", std::process::id()));
+        let path = std::env::temp_dir().join(format!(
+            "auvms-{test}-{}-{}",
+            std::process::id(),
+            next_serial()
+        ));
         let _ = std::fs::remove_dir_all(&path);
         std::fs::create_dir_all(&path).expect("temp dir is writable");
         Self(path)

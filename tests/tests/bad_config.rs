@@ -119,6 +119,7 @@ fn run_with_config(program: &str, text: &str, dir: &ScratchDir, case: usize) -> 
 
 #[test]
 fn every_malformed_config_gives_one_error_line_naming_file_and_key_and_exit_code_2() {
+    let _machine = auvms_tests::machine_shared();
     let dir = ScratchDir::new("bad-config");
     let mut failures = Vec::new();
     for (case, &(program, text, key)) in MALFORMED.iter().enumerate() {
@@ -140,6 +141,7 @@ fn every_malformed_config_gives_one_error_line_naming_file_and_key_and_exit_code
 
 #[test]
 fn a_missing_config_file_is_named_with_exit_code_2() {
+    let _machine = auvms_tests::machine_shared();
     let dir = ScratchDir::new("missing-config");
     for program in [CONTROLLER, PLANT] {
         let mut args = vec!["--config", "/nonexistent/auvms.toml"];
@@ -171,6 +173,7 @@ fn scenario_with(dir: &ScratchDir, name: &str, key: &str, line: &str) -> String 
 
 #[test]
 fn a_bad_sensor_value_in_the_scenario_exits_2_naming_file_key_value_and_range() {
+    let _machine = auvms_tests::machine_shared();
     let dir = ScratchDir::new("bad-sensors");
     let cases = [
         (

@@ -148,6 +148,7 @@ fn is_safe(t: &Telemetry) -> bool {
 
 #[test]
 fn lockstep_task1_across_two_bridges_is_bit_identical_to_the_in_process_run() {
+    let _machine = auvms_tests::machine_shared();
     let hosts = TwoHosts::new("bridge-lockstep");
     let mut on_controller_host = TelemetryRecorder::new(&hosts.controller_prefix);
     let mut on_plant_host = TelemetryRecorder::new(&hosts.plant_prefix);
@@ -227,6 +228,7 @@ fn lockstep_task1_across_two_bridges_is_bit_identical_to_the_in_process_run() {
 
 #[test]
 fn a_realtime_run_across_two_bridges_completes_and_reports_its_round_trip() {
+    let _machine = auvms_tests::machine_alone();
     const RUN_ID: u64 = 7007;
     const TICKS: u64 = 3_000;
     let hosts = TwoHosts::new("bridge-realtime");
@@ -274,6 +276,7 @@ fn a_realtime_run_across_two_bridges_completes_and_reports_its_round_trip() {
 
 #[test]
 fn a_killed_bridge_sends_the_controller_safe_within_its_stale_threshold_and_the_run_recovers() {
+    let _machine = auvms_tests::machine_alone();
     const RUN_ID: u64 = 8008;
     const SERVED_TICKS: usize = 500;
     let hosts = TwoHosts::new("bridge-kill");
@@ -403,6 +406,7 @@ fn python_client() -> PathBuf {
 
 #[test]
 fn a_python_zenoh_client_decodes_the_state_layout_on_the_link() {
+    let _machine = auvms_tests::machine_shared();
     const RUN_ID: u64 = 0x00C0_FFEE_0000_0001;
     if !python_zenoh_available() {
         assert!(

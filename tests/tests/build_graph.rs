@@ -92,3 +92,178 @@ fn the_main_command_and_the_test_command_build_every_dependency_alike() {
         drift.join("\n")
     );
 }
+
+/// `cargo metadata` of the workspace's own packages.
+fn workspace_packages() -> Vec<serde_json::Value> {
+    let output = cargo()
+        .args([
+            "metadata",
+            "--offline",
+            "--locked",
+            "--no-deps",
+            "--format-version",
+            "1",
+        ])
+        .output()
+        .expect("cargo metadata runs");
+    assert!(
+        output.status.success(),
+        "cargo metadata failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let metadata: serde_json::Value =
+        serde_json::from_slice(&output.stdout).expect("cargo metadata prints JSON");
+    metadata["packages"]
+        .as_array()
+        .expect("metadata lists packages")
+        .clone()
+}
+
+fn package_dir(package: &serde_json::Value) -> PathBuf {
+    Path::new(package["manifest_path"].as_str().expect("a manifest path"))
+        .parent()
+        .expect("a manifest sits in its package's folder")
+        .to_owned()
+}
+
+/// Every `.rs` file under `dir`, recursively.
+fn rust_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return files;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            files.extend(rust_files(&path));
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            files.push(path);
+        }
+    }
+    files
+}
+
+/// Integration tests link once per crate: each crate's `tests/main.rs` declares its test files
+/// as modules (`autotests = false`), and only tests that need a process of their own (a counting
+/// global allocator) are test targets apart. With `autotests` off, a file nobody declares would
+/// never be built, so this fails on one.
+#[test]
+fn every_integration_test_file_is_built() {
+    let mut orphans = Vec::new();
+    for package in workspace_packages() {
+        let tests_dir = package_dir(&package).join("tests");
+        let Ok(entries) = std::fs::read_dir(&tests_dir) else {
+            continue;
+        };
+        let targets: Vec<PathBuf> = package["targets"]
+            .as_array()
+            .expect("a package has targets")
+            .iter()
+            .filter(|t| {
+                t["kind"]
+                    .as_array()
+                    .is_some_and(|k| k.iter().any(|k| k == "test"))
+            })
+            .map(|t| PathBuf::from(t["src_path"].as_str().expect("a target has a source")))
+            .collect();
+        let declared: String = targets
+            .iter()
+            .filter_map(|t| std::fs::read_to_string(t).ok())
+            .collect();
+        for entry in entries.flatten() {
+            let path = entry.path();
+            let Some(stem) = path.file_stem().and_then(|s| s.to_str()) else {
+                continue;
+            };
+            let is_module = path.is_dir() && path.join("mod.rs").is_file();
+            let is_file = path.extension().is_some_and(|e| e == "rs");
+            if !(is_module || is_file) || targets.contains(&path) {
+                continue;
+            }
+            if !declared.contains(&format!("mod {stem};")) {
+                orphans.push(path.display().to_string());
+            }
+        }
+    }
+    assert!(
+        orphans.is_empty(),
+        "integration test files no test target builds (declare them in tests/main.rs):\n{}",
+        orphans.join("\n")
+    );
+}
+
+/// Whether `source` names the crate `name` as a path (`name::`, `use name`, `extern crate name`).
+fn mentions_crate(source: &str, name: &str) -> bool {
+    source.match_indices(name).any(|(at, _)| {
+        let before = source[..at].chars().next_back();
+        let after = &source[at + name.len()..];
+        let starts_word = before.is_none_or(|c| !(c.is_alphanumeric() || c == '_' || c == ':'));
+        starts_word
+            && (after.starts_with("::")
+                || after.starts_with(';')
+                || after.starts_with(" as ")
+                || source[..at].ends_with("use ")
+                || source[..at].ends_with("extern crate "))
+    })
+}
+
+/// The `cargo machete` check: every dependency a manifest declares is named by the package's
+/// code, normal dependencies by its library or binaries, dev-dependencies by any of its code.
+/// The workspace-hack is exempt: it is depended on for the features it unifies, never named (and
+/// its own dependencies are there for their features alone).
+#[test]
+fn every_declared_dependency_is_used() {
+    let mut unused = Vec::new();
+    for package in workspace_packages() {
+        if package["name"] == "auvms-workspace-hack" {
+            continue;
+        }
+        let dir = package_dir(&package);
+        let read = |files: Vec<PathBuf>| -> String {
+            files
+                .iter()
+                .filter_map(|f| std::fs::read_to_string(f).ok())
+                .collect()
+        };
+        let library = read([rust_files(&dir.join("src")), vec![dir.join("build.rs")]].concat());
+        let everything = read(
+            ["tests", "examples", "benches"]
+                .iter()
+                .flat_map(|d| rust_files(&dir.join(d)))
+                .collect(),
+        ) + &library;
+        for dependency in package["dependencies"]
+            .as_array()
+            .expect("a package lists its dependencies")
+        {
+            let name = dependency["rename"]
+                .as_str()
+                .or(dependency["name"].as_str())
+                .expect("a dependency has a name");
+            if name == "auvms-workspace-hack" {
+                continue;
+            }
+            let crate_name = name.replace('-', "_");
+            let dev = dependency["kind"] == "dev";
+            // An optional dependency may serve an example behind a feature.
+            let optional = dependency["optional"] == true;
+            let source = if dev || optional {
+                &everything
+            } else {
+                &library
+            };
+            if !mentions_crate(source, &crate_name) {
+                unused.push(format!(
+                    "{}: {}{name}",
+                    package["name"].as_str().unwrap_or("?"),
+                    if dev { "dev-dependency " } else { "" }
+                ));
+            }
+        }
+    }
+    assert!(
+        unused.is_empty(),
+        "dependencies declared but never named by the code (remove them):\n{}",
+        unused.join("\n")
+    );
+}

@@ -123,6 +123,7 @@ fn safe_entries(run: &[Telemetry]) -> Vec<u64> {
 
 #[test]
 fn ctl_switches_fsmadrc_to_pid_and_back_bumpless_on_a_realtime_run() {
+    let _machine = auvms_tests::machine_alone();
     let prefix = unique_prefix("ctl");
     let dir = ScratchDir::new("ctl");
     let mut controller = ChildGuard::spawn(

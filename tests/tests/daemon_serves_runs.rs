@@ -9,6 +9,7 @@ const TICKS_PER_RUN: u64 = 2_001;
 
 #[test]
 fn a_second_run_against_the_same_daemon_works_without_restarting_it() {
+    let _machine = auvms_tests::machine_shared();
     let prefix = unique_prefix("second-run");
     let dir = ScratchDir::new("second-run");
     let out = dir.path().join("timing");

@@ -12,11 +12,13 @@ const TASK2_TICKS: usize = 5_001;
 
 #[test]
 fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
+    let _machine = auvms_tests::machine_shared();
     lockstep_matches_inprocess("task1", TASK1_TICKS, "lockstep-bits");
 }
 
 #[test]
 fn lockstep_under_sensors_over_ipc_is_bit_identical_to_the_in_process_run() {
+    let _machine = auvms_tests::machine_shared();
     let over_ipc = lockstep_matches_inprocess("task2_sensors", TASK2_TICKS, "lockstep-sensors");
     // The sensors were at work: measured and true differ, and some states held a channel.
     assert!(over_ipc.iter().any(|t| t.q != t.q_true));

@@ -51,6 +51,7 @@ w_o_max = [1200.0, 1200.0, 1200.0, 1200.0, 1200.0, 1200.0, 1200.0, 1200.0, 1200.
 
 #[test]
 fn the_controller_tracks_task1_on_the_loopback_plant_within_the_load_bound() {
+    let _machine = auvms_tests::machine_shared();
     let prefix = unique_prefix("loopback-lockstep");
     let dir = ScratchDir::new("loopback-lockstep");
     let out = dir.path().join("timing");

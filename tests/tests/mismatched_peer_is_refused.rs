@@ -20,6 +20,7 @@ const FOREIGN_VERSION: u32 = PROTOCOL_VERSION + 98;
 
 #[test]
 fn a_state_service_of_another_message_layout_is_refused_at_start_up() {
+    let _machine = auvms_tests::machine_shared();
     let prefix = unique_prefix("layout-mismatch");
     let dir = ScratchDir::new("layout-mismatch");
     let names = ServiceNames::new(&prefix).unwrap();
@@ -59,6 +60,7 @@ fn a_state_service_of_another_message_layout_is_refused_at_start_up() {
 
 #[test]
 fn a_state_stamped_with_another_protocol_version_is_refused_with_that_version_named() {
+    let _machine = auvms_tests::machine_shared();
     let prefix = unique_prefix("version-mismatch");
     let dir = ScratchDir::new("version-mismatch");
     let names = ServiceNames::new(&prefix).unwrap();
@@ -85,6 +87,7 @@ fn a_state_stamped_with_another_protocol_version_is_refused_with_that_version_na
 
 #[test]
 fn a_plant_on_another_period_is_refused_and_the_controller_goes_safe_saying_why() {
+    let _machine = auvms_tests::machine_alone();
     let prefix = unique_prefix("period-mismatch");
     let dir = ScratchDir::new("period-mismatch");
     // The default model at 2 ms instead of the controller's 1 ms.

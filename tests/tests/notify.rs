@@ -24,6 +24,7 @@ fn receive(socket: &UnixDatagram) -> Option<String> {
 
 #[test]
 fn the_controller_is_ready_pings_while_its_loop_advances_and_stops_pinging_when_it_stalls() {
+    let _machine = auvms_tests::machine_alone();
     let prefix = unique_prefix("notify");
     let dir = ScratchDir::new("notify");
     let socket_path = dir.path().join("notify.sock");
@@ -93,6 +94,7 @@ const PLANT_FREEZE: &str = "freeze@0.5:1.5";
 
 #[test]
 fn the_plant_is_ready_pings_while_it_runs_and_falls_silent_while_frozen() {
+    let _machine = auvms_tests::machine_shared();
     let prefix = unique_prefix("notify-plant");
     let dir = ScratchDir::new("notify-plant");
     let socket_path = dir.path().join("notify.sock");

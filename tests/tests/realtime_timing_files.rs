@@ -15,6 +15,7 @@ const COUNT_TOLERANCE: u64 = 100;
 
 #[test]
 fn a_5_s_realtime_run_writes_hlog_hgrm_and_timing_json_with_matching_counts() {
+    let _machine = auvms_tests::machine_alone();
     let prefix = unique_prefix("realtime-files");
     let dir = ScratchDir::new("realtime-files");
     let out = dir.path().join("timing");

@@ -20,6 +20,7 @@ const MIN_WAKE_UPS: u64 = 7_200;
 
 #[test]
 fn a_controller_sigkilled_10_s_into_a_run_leaves_9_s_of_decodable_intervals() {
+    let _machine = auvms_tests::machine_alone();
     let prefix = unique_prefix("sigkill-files");
     let dir = ScratchDir::new("sigkill-files");
     let out = dir.path().join("timing");

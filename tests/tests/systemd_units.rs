@@ -950,6 +950,7 @@ fn shipped_iceoryx2_config_roots_iceoryx2_in_the_units_runtime_directory() {
 
 #[test]
 fn both_units_start_as_shipped_send_ready_and_ping_their_watchdogs() {
+    let _machine = auvms_tests::machine_alone();
     const TEST: &str = "units";
     if !running_as_root_or_skip(TEST) {
         return;

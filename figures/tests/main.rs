@@ -1,0 +1,3 @@
+//! Integration tests of `auvms-figures`, one binary (one link) for all of them.
+
+mod figures;

@@ -1,0 +1,3 @@
+//! Integration tests of `ipc-types`, one binary (one link) for all of them.
+
+mod layout;

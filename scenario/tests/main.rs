@@ -1,0 +1,3 @@
+//! Integration tests of `auvms-scenario`, one binary (one link) for all of them.
+
+mod scenario;

@@ -1,0 +1,21 @@
+//! Integration tests of `auvms-tests`, one binary (one link) for all of them.
+//! Apart, each in a binary of its own: `steady_state_loop_allocations.rs` (counting global allocator).
+//!
+//! The harness runs these tests in parallel threads of one process. A test that asserts on a
+//! realtime run's timing or tracking holds the machine alone (`auvms_tests::machine_alone`);
+//! every other test that starts processes shares it (`auvms_tests::machine_shared`).
+
+mod architecture;
+mod bad_config;
+mod bridge_two_hosts;
+mod build_graph;
+mod ctl;
+mod daemon_serves_runs;
+mod faults;
+mod lockstep_matches_inprocess;
+mod loopback_plant_lockstep;
+mod mismatched_peer_is_refused;
+mod notify;
+mod realtime_timing_files;
+mod sigkilled_controller_keeps_timing;
+mod systemd_units;
