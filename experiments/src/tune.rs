@@ -14,9 +14,8 @@
 //! and its output ranges `[k_min, k_max]`, `[w_o_min, w_o_max]`; points that would break their
 //! constraints are repaired ([`repair`]) before they run.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use auvms_control::config::{ControllerConfig, ControllerKind, LawGains};
 use ipc_types::CHANNELS;
 
@@ -164,24 +163,48 @@ pub fn section_toml(config: &ControllerConfig) -> Result<String, toml::ser::Erro
     toml::to_string(&out)
 }
 
+/// Why a gains file could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum GainsFileError {
+    #[error("--write {path}: allowed: a .toml file (a gains file)")]
+    NotToml { path: PathBuf },
+    #[error("{path}: cannot serialise the gains: {source}")]
+    Serialise {
+        path: PathBuf,
+        source: toml::ser::Error,
+    },
+    #[error("{path}: cannot write: {source}")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
 /// Refuses a gains file path that is not a `.toml` file: a gains file is data, never source.
-pub fn check_gains_path(path: &Path) -> anyhow::Result<()> {
-    anyhow::ensure!(
-        path.extension().is_some_and(|e| e == "toml"),
-        "--write {}: allowed: a .toml file (a gains file)",
-        path.display()
-    );
-    Ok(())
+pub fn check_gains_path(path: &Path) -> Result<(), GainsFileError> {
+    if path.extension().is_some_and(|e| e == "toml") {
+        Ok(())
+    } else {
+        Err(GainsFileError::NotToml {
+            path: path.to_owned(),
+        })
+    }
 }
 
 /// Writes `gains` as a gains file (the form of `gains/tuned.toml`) to `path`, a `.toml` file
 /// ([`check_gains_path`]), with `notes` as its comment lines.
-pub fn write_gains(path: &Path, gains: &LawGains, notes: &[String]) -> anyhow::Result<()> {
+pub fn write_gains(path: &Path, gains: &LawGains, notes: &[String]) -> Result<(), GainsFileError> {
     check_gains_path(path)?;
     let text = gains
         .to_file_text(notes)
-        .with_context(|| format!("{}: cannot serialise the gains", path.display()))?;
-    std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
+        .map_err(|source| GainsFileError::Serialise {
+            path: path.to_owned(),
+            source,
+        })?;
+    std::fs::write(path, text).map_err(|source| GainsFileError::Write {
+        path: path.to_owned(),
+        source,
+    })
 }
 
 #[cfg(test)]
