@@ -2,7 +2,7 @@
 //!
 //! **A message on the wire is its `ipc-types` struct as laid out in memory on a little-endian
 //! host**: the fields in declaration order, each integer and `f64` little-endian, no padding
-//! (none of the structs has any), nothing before or after. `PlantState` is 568 bytes,
+//! (none of the structs has any), nothing before or after. `PlantState` is 624 bytes,
 //! `ControlCommand` 128, `Telemetry` 1128. Any client can decode it with a fixed format string;
 //! Python's `struct` module reads the [`Header`] with `"<IIQQQ"` and a state's `q` with `"<9d"`
 //! at byte 40 (after the header and `sim_time_ns`).
@@ -18,7 +18,9 @@
 //! The three messages have three different sizes, so `header.message_size` is also the
 //! message's type: the bytes of a command on the state key are refused.
 
-use ipc_types::{ControlCommand, Header, HeaderError, PlantState, Telemetry, TickTiming};
+use ipc_types::{
+    ControlCommand, Header, HeaderError, PlantAnnouncement, PlantState, Telemetry, TickTiming,
+};
 
 /// Why received bytes are not a message of the kind expected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -156,6 +158,15 @@ impl<const N: usize> Field for [f64; N] {
     }
 }
 
+impl<const N: usize> Field for [u8; N] {
+    fn put(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(self);
+    }
+    fn take(reader: &mut Reader<'_>) -> Self {
+        reader.chunk()
+    }
+}
+
 /// The wire layout of a struct: its fields, in declaration order. Generates the encoding
 /// (`put`), the decoding (a struct literal, whose fields Rust evaluates in the order written)
 /// and, for the tests, the list of in-memory offsets and sizes in that same order.
@@ -200,6 +211,13 @@ wire_layout!(TickTiming {
     stale_ticks,
 });
 
+wire_layout!(PlantAnnouncement {
+    scenario_digest,
+    model_digest,
+    period_ns,
+    scenario_name,
+});
+
 wire_layout!(PlantState {
     header,
     sim_time_ns,
@@ -214,6 +232,7 @@ wire_layout!(PlantState {
     fresh_mask,
     q_true,
     qd_true,
+    announced,
 });
 
 wire_layout!(ControlCommand {
@@ -371,6 +390,7 @@ mod tests {
     fn every_struct_is_listed_in_its_memory_order_without_gaps() {
         assert_listed_in_memory_order::<Header>("Header");
         assert_listed_in_memory_order::<TickTiming>("TickTiming");
+        assert_listed_in_memory_order::<PlantAnnouncement>("PlantAnnouncement");
         assert_listed_in_memory_order::<PlantState>("PlantState");
         assert_listed_in_memory_order::<ControlCommand>("ControlCommand");
         assert_listed_in_memory_order::<Telemetry>("Telemetry");
@@ -378,7 +398,7 @@ mod tests {
 
     #[test]
     fn the_sizes_are_the_documented_ones_and_tell_the_messages_apart() {
-        assert_eq!(size_of::<PlantState>(), 568);
+        assert_eq!(size_of::<PlantState>(), 624);
         assert_eq!(size_of::<ControlCommand>(), 128);
         assert_eq!(size_of::<Telemetry>(), 1128);
     }
@@ -403,9 +423,9 @@ mod tests {
     #[test]
     fn a_state_reads_as_documented_header_then_sim_time_then_q_little_endian() {
         let bytes = encoded(&state());
-        assert_eq!(bytes.len(), 568);
+        assert_eq!(bytes.len(), 624);
         assert_eq!(&bytes[0..4], &PROTOCOL_VERSION.to_le_bytes());
-        assert_eq!(&bytes[4..8], &568_u32.to_le_bytes());
+        assert_eq!(&bytes[4..8], &624_u32.to_le_bytes());
         assert_eq!(&bytes[8..16], &RUN_ID.to_le_bytes());
         assert_eq!(&bytes[16..24], &42_u64.to_le_bytes());
         assert_eq!(&bytes[32..40], &(42 * PERIOD_NS).to_le_bytes());
@@ -423,7 +443,7 @@ mod tests {
         encode(&telemetry(), &mut out);
         let capacity = out.capacity();
         encode(&state(), &mut out);
-        assert_eq!(out.len(), 568);
+        assert_eq!(out.len(), 624);
         assert_eq!(out.capacity(), capacity);
     }
 
@@ -435,7 +455,7 @@ mod tests {
             error,
             WireError::Length {
                 kind: "state",
-                expected: 568,
+                expected: 624,
                 received: 100
             }
         );
@@ -463,7 +483,7 @@ mod tests {
     #[test]
     fn a_header_naming_another_message_size_is_refused() {
         let mut bytes = encoded(&command());
-        bytes[4..8].copy_from_slice(&568_u32.to_le_bytes());
+        bytes[4..8].copy_from_slice(&624_u32.to_le_bytes());
         assert!(matches!(
             decode::<ControlCommand>(&bytes),
             Err(WireError::Header {

@@ -15,15 +15,24 @@ pub enum ConfigError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{path}: {message}")]
+    #[error("{}{message}", file_prefix(.path))]
     Parse { path: PathBuf, message: String },
-    #[error("{path}: key `{key}` = {value}: {allowed}")]
+    #[error("{}key `{key}` = {value}: {allowed}", file_prefix(.path))]
     Invalid {
         path: PathBuf,
         key: String,
         value: String,
         allowed: String,
     },
+}
+
+/// `"{path}: "`, or nothing for an error not yet attributed to a file.
+fn file_prefix(path: &Path) -> String {
+    if path.as_os_str().is_empty() {
+        String::new()
+    } else {
+        format!("{}: ", path.display())
+    }
 }
 
 impl ConfigError {
@@ -41,21 +50,22 @@ impl ConfigError {
         }
     }
 
-    /// The same error, attributed to `path`.
+    /// The same error, attributed to `path` unless it already names its file (an error in a
+    /// file that `path` refers to, such as a scenario a config names, keeps that file).
     pub fn in_file(self, path: &Path) -> Self {
         match self {
             Self::Invalid {
+                path: own,
                 key,
                 value,
                 allowed,
-                ..
-            } => Self::Invalid {
+            } if own.as_os_str().is_empty() => Self::Invalid {
                 path: path.to_owned(),
                 key,
                 value,
                 allowed,
             },
-            Self::Parse { message, .. } => Self::Parse {
+            Self::Parse { path: own, message } if own.as_os_str().is_empty() => Self::Parse {
                 path: path.to_owned(),
                 message,
             },
@@ -71,6 +81,21 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, Con
         path: path.to_owned(),
         message: one_line(text, &e),
     })
+}
+
+/// A digest that two processes compare to tell whether they read the same file: FNV-1a (64
+/// bit) of the value's TOML form, so a built-in name and a file of the same content agree and
+/// comments, key order and number spelling do not count. Never 0 (0 means "none" on the
+/// wire). Not a security hash: it catches mistakes, not forgeries.
+pub fn digest<T: serde::Serialize>(value: &T, path: &Path) -> Result<u64, ConfigError> {
+    use std::hash::Hasher;
+    let text = toml::to_string(value).map_err(|e| ConfigError::Parse {
+        path: path.to_owned(),
+        message: format!("cannot be written as TOML for its digest: {e}"),
+    })?;
+    let mut hasher = fnv::FnvHasher::default();
+    hasher.write(text.as_bytes());
+    Ok(hasher.finish().max(1))
 }
 
 /// Reads and parses the TOML file at `path`.

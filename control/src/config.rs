@@ -72,6 +72,11 @@ impl ControllerKind {
             Self::Cflc => "cflc",
         }
     }
+
+    /// The law of that [`Self::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|kind| kind.name() == name)
+    }
 }
 
 impl std::fmt::Display for ControllerKind {
@@ -200,6 +205,11 @@ pub const BUILTIN_GAINS_TOML: &str = include_str!("../../gains/tuned.toml");
 /// The name under which errors in [`BUILTIN_GAINS_TOML`] are reported.
 pub const BUILTIN_GAINS_NAME: &str = "gains/tuned.toml";
 
+/// The name of the built-in [`BUILTIN_GAINS_TOML`] where a gains file's path may stand.
+pub const TUNED_GAINS: &str = "tuned";
+/// The name of the built-in [`PAPER_GAINS_TOML`] where a gains file's path may stand.
+pub const PAPER_GAINS: &str = "paper";
+
 /// The paper's settings as a gains file, `gains/paper.toml` (FSMADRC written out; the other
 /// sections at their untuned starting points).
 pub const PAPER_GAINS_TOML: &str = include_str!("../../gains/paper.toml");
@@ -234,6 +244,16 @@ impl LawGains {
     pub fn paper() -> Self {
         Self::from_toml_str(PAPER_GAINS_TOML, Path::new("gains/paper.toml"))
             .unwrap_or_else(|e| panic!("the built-in paper gains are invalid: {e}"))
+    }
+
+    /// The built-in sets by name, `tuned` ([`Self::builtin`]) and `paper` ([`Self::paper`]);
+    /// any other name is a gains file's path.
+    pub fn named_or_load(name_or_path: &Path) -> Result<Self, ConfigError> {
+        match name_or_path.to_str() {
+            Some(TUNED_GAINS) => Ok(Self::builtin().clone()),
+            Some(PAPER_GAINS) => Ok(Self::paper()),
+            _ => Self::load(name_or_path),
+        }
     }
 
     /// The gains file as `auvms tune --write` writes it: `notes` as comment lines (how the

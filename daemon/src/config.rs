@@ -16,7 +16,9 @@ use ipc_types::ServiceNames;
 use serde::{Deserialize, Serialize};
 
 use crate::rt::boundary::StateBounds;
-use auvms_control::config::{ControllerConfig, LawGains, BUILTIN_GAINS_NAME};
+use auvms_control::config::{
+    ControllerConfig, LawGains, BUILTIN_GAINS_NAME, PAPER_GAINS, TUNED_GAINS,
+};
 
 /// The embedded default config, as shipped.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../auvms-controller.toml");
@@ -29,13 +31,18 @@ const EMBEDDED_CONFIG_NAME: &str = "<embedded auvms-controller.toml>";
 pub struct DaemonConfig {
     pub mode: LoopMode,
     pub service_prefix: String,
-    /// `task1`, `task2`, `task1_sensors`, `task2_sensors` or a scenario file.
+    /// A built-in scenario (`task1`, `task2`, `task1_sensors`, `task2_sensors`, `family`,
+    /// `holdout`) or a scenario file.
     pub scenario: String,
+    /// Whether the plant must announce this same scenario (`shared_scenario`), or the
+    /// controller tracks its own scenario for a plant that announces none (`own_scenario`).
+    pub reference_source: ReferenceSource,
     pub rate_hz: f64,
     pub output_dir: PathBuf,
     /// The gains file the laws' gains come from (the form of `gains/tuned.toml`), beneath the
-    /// `[controller.*]` keys of this config; a relative path is read from the working
-    /// directory. Left out: the built-in `gains/tuned.toml`.
+    /// `[controller.*]` keys of this config: `tuned` or `paper` for a built-in set, else a
+    /// path (a relative one is read from the working directory). Left out: the built-in
+    /// `tuned` set.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gains_file: Option<PathBuf>,
     pub timing: TimingConfig,
@@ -46,6 +53,31 @@ pub struct DaemonConfig {
     pub state_bounds: StateBounds,
     pub rt: RtConfig,
     pub controller: ControllerConfig,
+}
+
+/// Where the reference the controller tracks comes from, and so what it asks of the plant's
+/// announcement (`crate::rt::peer`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum ReferenceSource {
+    /// The controller's `scenario`, which the plant must announce too (a simulated plant);
+    /// a plant that announces another scenario, or none, is refused.
+    #[default]
+    #[value(name = "shared_scenario")]
+    SharedScenario,
+    /// The controller's own `scenario`, for a plant that announces none (hardware); a plant
+    /// that announces another scenario is still refused.
+    #[value(name = "own_scenario")]
+    OwnScenario,
+}
+
+impl std::fmt::Display for ReferenceSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::SharedScenario => "shared_scenario",
+            Self::OwnScenario => "own_scenario",
+        })
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -98,6 +130,7 @@ impl Default for DaemonConfig {
             mode: LoopMode::Realtime,
             service_prefix: ipc_types::service::DEFAULT_PREFIX.to_owned(),
             scenario: "task1".to_owned(),
+            reference_source: ReferenceSource::SharedScenario,
             rate_hz: 1000.0,
             output_dir: PathBuf::from("timing"),
             gains_file: None,
@@ -160,7 +193,7 @@ impl DaemonConfig {
             config.gains_file = Some(gains_file.to_owned());
         }
         if let Some(gains_file) = &config.gains_file {
-            let gains = LawGains::load(gains_file)?;
+            let gains = LawGains::named_or_load(gains_file)?;
             let table: toml::Table = auvms_config::parse_toml(&text, label)?;
             let given = table.get("controller").and_then(toml::Value::as_table);
             config.controller = config
@@ -175,8 +208,14 @@ impl DaemonConfig {
     /// Where the laws' gains come from, for logs and `--print-config`.
     pub fn gains_source(&self) -> String {
         match &self.gains_file {
+            Some(path) if path.as_os_str() == PAPER_GAINS => {
+                "paper (the built-in gains/paper.toml)".to_owned()
+            }
+            Some(path) if path.as_os_str() == TUNED_GAINS => {
+                format!("tuned (the built-in {BUILTIN_GAINS_NAME})")
+            }
             Some(path) => path.display().to_string(),
-            None => format!("{BUILTIN_GAINS_NAME} (built in)"),
+            None => format!("tuned (the built-in {BUILTIN_GAINS_NAME})"),
         }
     }
 
@@ -296,9 +335,14 @@ impl ConfigFile for DaemonConfig {
             return Err(ConfigError::invalid(
                 "scenario",
                 "\"\"",
-                "allowed: task1, task2, task1_sensors, task2_sensors or a scenario file path",
+                format!(
+                    "allowed: {} or a scenario file path",
+                    auvms_scenario::builtin::NAMES.join(", ")
+                ),
             ));
         }
+        // The scenario is read here, so that --print-config refuses what serving would.
+        auvms_scenario::load_scenario(&self.scenario)?;
         Ok(())
     }
 }

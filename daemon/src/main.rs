@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use auvms_daemon::config::DaemonConfig;
+use auvms_control::config::ControllerKind;
+use auvms_daemon::config::{DaemonConfig, ReferenceSource};
 use auvms_daemon::rt::baseline;
 use auvms_daemon::rt::control_loop::{self, ServeOptions};
 use auvms_daemon::timing::{report, HistogramSummary};
@@ -25,20 +26,32 @@ static ALLOCATOR: auvms_runtime::alloc::RecyclingAllocator =
     name = "auvms-controller",
     version,
     about = "The AUVMS 1 kHz controller daemon",
-    after_help = "Gains: every law's gains come from a gains file, gains/tuned.toml of the \
-                  source tree, built into this binary; --gains-file (or the config key \
-                  gains_file) reads another file of that form in its place, and the \
-                  config's [controller.*] keys apply on top. --print-config shows the gains \
-                  in use."
+    after_help = "Gains: every law's gains come from a gains set: `tuned` (gains/tuned.toml of \
+                  the source tree, built into this binary, the default), `paper` (the \
+                  paper's settings, gains/paper.toml, built in) or a gains file of that \
+                  form; --gains (or the config key gains_file) picks it, and the config's \
+                  [controller.*] keys apply on top. --print-config shows the law and the \
+                  gains in use.\n\nExit status: 0 when served, 2 on bad input (command \
+                  line, config, gains or scenario file) and when a plant of another \
+                  scenario, mode or period is refused.\n\nEnvironment: RUST_LOG (tracing \
+                  filter, default info)."
 )]
 struct Cli {
     /// Config file (TOML); keys left out keep the embedded defaults.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Gains file (TOML, the form of gains/tuned.toml) in place of the built-in gains;
-    /// overrides the config's `gains_file`. Default: the built-in gains/tuned.toml.
-    #[arg(long, value_name = "FILE")]
-    gains_file: Option<PathBuf>,
+    /// The laws' gains: `tuned` (built in, gains/tuned.toml), `paper` (built in,
+    /// gains/paper.toml) or a gains file in that form; overrides the config's `gains_file`.
+    /// Default: `tuned`.
+    #[arg(long, value_name = "paper|tuned|FILE", alias = "gains-file")]
+    gains: Option<PathBuf>,
+    /// Overrides `controller.kind`, the law that runs.
+    #[arg(long, value_parser = law_name)]
+    law: Option<ControllerKind>,
+    /// Overrides `reference_source`: `shared_scenario` (the plant must announce this same
+    /// scenario) or `own_scenario` (track --scenario also for a plant that announces none).
+    #[arg(long, value_enum)]
+    reference_source: Option<ReferenceSource>,
     /// Print the effective config (after --config, the gains file and the overrides below),
     /// gains included, and exit.
     #[arg(long)]
@@ -52,7 +65,8 @@ struct Cli {
     /// Overrides `service_prefix`.
     #[arg(long)]
     prefix: Option<String>,
-    /// Overrides `scenario` (task1, task2, task1_sensors, task2_sensors or a file).
+    /// Overrides `scenario` (task1, task2, task1_sensors, task2_sensors, family, holdout or a
+    /// file); the plant must serve the same one.
     #[arg(long)]
     scenario: Option<String>,
     /// Overrides `output_dir`.
@@ -68,6 +82,14 @@ struct Cli {
     /// Test hook: stop advancing the loop after this many ticks (the watchdog pings stop).
     #[arg(long, hide = true)]
     test_stall_after_ticks: Option<u64>,
+}
+
+/// A law by its config name, for `--law`.
+fn law_name(name: &str) -> Result<ControllerKind, String> {
+    ControllerKind::from_name(name).ok_or_else(|| {
+        let names: Vec<_> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
+        format!("unknown law {name:?} (allowed: {})", names.join(", "))
+    })
 }
 
 fn main() -> ExitCode {
@@ -109,8 +131,13 @@ fn error_line(error: &anyhow::Error) -> String {
 fn run(cli: Cli) -> anyhow::Result<()> {
     // First, so that a SIGTERM during start-up (a slow mlockall) still ends in a clean exit.
     shutdown::install_handler().context("installing the SIGTERM handler")?;
-    let mut config =
-        DaemonConfig::load_with_gains(cli.config.as_deref(), cli.gains_file.as_deref())?;
+    let mut config = DaemonConfig::load_with_gains(cli.config.as_deref(), cli.gains.as_deref())?;
+    if let Some(law) = cli.law {
+        config.controller.kind = law;
+    }
+    if let Some(source) = cli.reference_source {
+        config.reference_source = source;
+    }
     if let Some(mode) = cli.mode {
         config.mode = mode;
     }
@@ -128,7 +155,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         .map_err(|e| e.in_file(std::path::Path::new("<command line>")))?;
     if cli.print_config {
         print!(
-            "# gains: {}, under the config's [controller.*] keys\n{}",
+            "# law: {}; gains: {}, under the config's [controller.*] keys\n{}",
+            config.controller.kind,
             config.gains_source(),
             config.to_toml()
         );

@@ -117,6 +117,8 @@ fn run_law(
             last_round_trip_ns: 0,
             last_command_age_ns: u64::MAX,
             flags: 0,
+            // The tick reads no announcement: the set-up is one by construction here.
+            announced: ipc_types::PlantAnnouncement::default(),
         };
         let state = state_message(&sim.snapshot().into(), &stamp, &mut sensors);
         let started = clock.now_ns();

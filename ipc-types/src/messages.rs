@@ -17,11 +17,11 @@ use iceoryx2::prelude::ZeroCopySend;
 pub use auvms_reference::{ALL_FRESH, CHANNELS};
 
 /// Bumped whenever a message's fields change meaning or layout.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// What starts every message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
-#[type_name("auvms::Header.v3")]
+#[type_name("auvms::Header.v4")]
 #[repr(C)]
 pub struct Header {
     /// [`PROTOCOL_VERSION`] of the sender.
@@ -113,7 +113,7 @@ impl StateFlags {
 /// perfect sensing: they equal `q_true` and `qd_true` bit for bit). The controller reads only
 /// the measured values and `fresh_mask`; the true ones are for telemetry and scoring.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::PlantState.v3")]
+#[type_name("auvms::PlantState.v4")]
 #[repr(C)]
 pub struct PlantState {
     pub header: Header,
@@ -150,6 +150,51 @@ pub struct PlantState {
     pub q_true: [f64; CHANNELS],
     /// True rates `q'` (m/s, rad/s), simulation only, as `q_true`.
     pub qd_true: [f64; CHANNELS],
+    /// What the plant serves, the same in every state of a run: the controller compares it
+    /// with its own set-up before it answers the run's first state.
+    pub announced: PlantAnnouncement,
+}
+
+/// Longest scenario name a [`PlantAnnouncement`] carries (a longer one is cut).
+pub const SCENARIO_NAME_LEN: usize = 32;
+
+/// What a plant serves, repeated in every state so that a controller set up for another
+/// scenario or rate refuses the run before its first command, whichever side started first
+/// (a service attribute would be fixed by whichever side created the service). The mode is
+/// the state's [`StateFlags::LOCKSTEP`] bit, the protocol the [`Header`]'s version.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("auvms::PlantAnnouncement.v4")]
+#[repr(C)]
+pub struct PlantAnnouncement {
+    /// Digest of the scenario the plant runs, as read from its file or built-in name, before
+    /// the plant's own `seed` and `duration_s` overrides; [`Self::NO_SCENARIO`] for a plant
+    /// that runs none (hardware).
+    pub scenario_digest: u64,
+    /// Digest of the plant's model file ([`Self::NO_MODEL`] for hardware): logged by the
+    /// controller, not compared (a plant may differ from the controller's nominal model on
+    /// purpose).
+    pub model_digest: u64,
+    /// The plant's period, ns.
+    pub period_ns: u64,
+    /// The scenario's name, zero-padded UTF-8 (empty with no scenario).
+    pub scenario_name: [u8; SCENARIO_NAME_LEN],
+}
+
+impl PlantAnnouncement {
+    /// The scenario digest of a plant that runs no scenario.
+    pub const NO_SCENARIO: u64 = 0;
+    /// The model digest of a plant without a model file.
+    pub const NO_MODEL: u64 = 0;
+
+    /// The scenario's name (empty with no scenario).
+    pub fn scenario_name(&self) -> &str {
+        crate::control::text_of(&self.scenario_name)
+    }
+
+    /// Whether the plant runs a scenario.
+    pub fn has_scenario(&self) -> bool {
+        self.scenario_digest != Self::NO_SCENARIO
+    }
 }
 
 impl PlantState {
@@ -172,6 +217,10 @@ impl PlantState {
             fresh_mask: ALL_FRESH,
             q_true: zero,
             qd_true: zero,
+            announced: PlantAnnouncement {
+                period_ns,
+                ..PlantAnnouncement::default()
+            },
         }
     }
 
@@ -208,7 +257,7 @@ impl CommandMode {
 
 /// The controller's answer to a state, published on `{prefix}/controller/command`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::ControlCommand.v3")]
+#[type_name("auvms::ControlCommand.v4")]
 #[repr(C)]
 pub struct ControlCommand {
     /// `run_id` is the run of the state answered; `seq` counts the controller's ticks.
@@ -227,7 +276,7 @@ pub struct ControlCommand {
 
 /// Timing of one controller tick, ns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
-#[type_name("auvms::TickTiming.v3")]
+#[type_name("auvms::TickTiming.v4")]
 #[repr(C)]
 pub struct TickTiming {
     /// Actual wake-up minus deadline (negative only if the clock misbehaves).
@@ -247,7 +296,7 @@ pub struct TickTiming {
 
 /// Everything about one controller tick, published on `{prefix}/controller/telemetry`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::Telemetry.v3")]
+#[type_name("auvms::Telemetry.v4")]
 #[repr(C)]
 pub struct Telemetry {
     /// `run_id` of the run; `seq` is the controller's tick.

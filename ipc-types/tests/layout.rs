@@ -15,7 +15,7 @@ fn header_layout_is_pinned() {
 
 #[test]
 fn plant_state_layout_is_pinned() {
-    assert_eq!(size_of::<PlantState>(), 568);
+    assert_eq!(size_of::<PlantState>(), 624);
     assert_eq!(align_of::<PlantState>(), 8);
     assert_eq!(std::mem::offset_of!(PlantState, q), 40);
     assert_eq!(std::mem::offset_of!(PlantState, u_applied), 328);
@@ -23,6 +23,8 @@ fn plant_state_layout_is_pinned() {
     assert_eq!(std::mem::offset_of!(PlantState, fresh_mask), 420);
     assert_eq!(std::mem::offset_of!(PlantState, q_true), 424);
     assert_eq!(std::mem::offset_of!(PlantState, qd_true), 496);
+    assert_eq!(std::mem::offset_of!(PlantState, announced), 568);
+    assert_eq!(size_of::<ipc_types::PlantAnnouncement>(), 56);
 }
 
 #[test]

@@ -138,7 +138,15 @@ impl PlantConfig {
 
     /// The scenario with this config's overrides applied.
     pub fn scenario(&self) -> Result<Scenario, ConfigError> {
+        Ok(self.served_scenario()?.0)
+    }
+
+    /// The scenario with this config's overrides applied, and the digest of the scenario as
+    /// read (before the overrides, which are this plant's and not the mission's), which the
+    /// plant announces.
+    pub fn served_scenario(&self) -> Result<(Scenario, u64), ConfigError> {
         let mut scenario = auvms_scenario::load_scenario(&self.scenario)?;
+        let digest = scenario.digest()?;
         if let Some(seed) = self.seed {
             scenario.seed = seed;
         }
@@ -150,7 +158,7 @@ impl PlantConfig {
         scenario
             .validate()
             .map_err(|e| e.in_file(Path::new(&self.scenario)))?;
-        Ok(scenario)
+        Ok((scenario, digest))
     }
 
     /// The RT set-up the loop applies: `rt`, except that a lockstep loop that spins
@@ -172,6 +180,18 @@ impl PlantConfig {
             Some(path) => plant_sim::load_model(path),
             None => Ok(plant_sim::default_model()),
         }
+    }
+
+    /// The model parameters and their digest, which the plant announces.
+    #[cfg(feature = "simulator")]
+    pub fn model_with_digest(&self) -> Result<(plant_sim::ModelParams, u64), ConfigError> {
+        let model = self.model()?;
+        let path = self
+            .model
+            .clone()
+            .unwrap_or_else(|| "<embedded model>".into());
+        let digest = auvms_config::digest(&model, &path)?;
+        Ok((model, digest))
     }
 }
 

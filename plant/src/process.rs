@@ -28,7 +28,10 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
-use ipc_types::{CommandMode, ControlCommand, HeaderError, ServiceNames, StateFlags, CHANNELS};
+use ipc_types::control::fixed_text;
+use ipc_types::{
+    CommandMode, ControlCommand, HeaderError, PlantAnnouncement, ServiceNames, StateFlags, CHANNELS,
+};
 
 use crate::config::{PlantConfig, PlantKind};
 use crate::inject::{Fault, FaultyPlant};
@@ -100,6 +103,8 @@ pub struct ServeSettings {
     pub command_spin_ns: u64,
     /// lockstep: how long to poll for the command before blocking, ns (0: no spin).
     pub lockstep_spin_ns: u64,
+    /// Stamped on every state: what this plant serves.
+    pub announced: PlantAnnouncement,
 }
 
 /// Polls per microsecond of spin at most: the bound of a spin whose clock does not move (a
@@ -107,7 +112,7 @@ pub struct ServeSettings {
 const SPIN_POLLS_PER_US: u64 = 100;
 
 impl ServeSettings {
-    pub fn from_config(config: &PlantConfig, run_id: u64) -> Self {
+    pub fn from_config(config: &PlantConfig, run_id: u64, announced: PlantAnnouncement) -> Self {
         Self {
             mode: config.mode,
             run_id,
@@ -116,6 +121,7 @@ impl ServeSettings {
             start_delay_ns: config.start_delay_ms * 1_000_000,
             command_spin_ns: config.wait.command_spin_us * 1_000,
             lockstep_spin_ns: config.wait.lockstep_spin_us * 1_000,
+            announced,
         }
     }
 }
@@ -138,36 +144,42 @@ pub fn serve(
     match config.plant {
         #[cfg(feature = "simulator")]
         PlantKind::Simulator => {
-            let model = config.model()?;
-            let scenario = config.scenario()?;
+            let (model, model_digest) = config.model_with_digest()?;
+            let (scenario, scenario_digest) = config.served_scenario()?;
             let plant = crate::simulated::SimulatedPlant::new(&model, &scenario)?;
             let sensors = sensors_of(&scenario, plant.period_ns());
-            serve_plant(
-                plant,
-                sensors,
-                &scenario.name,
-                config,
-                require_rt,
-                faults,
-                stop,
-            )
+            let announced = announcement(&scenario.name, scenario_digest, model_digest, &plant);
+            serve_plant(plant, sensors, announced, config, require_rt, faults, stop)
         }
         #[cfg(not(feature = "simulator"))]
         PlantKind::Simulator => Err(ServeError::NoSimulator),
         PlantKind::Loopback => {
-            let scenario = config.scenario()?;
+            let (scenario, scenario_digest) = config.served_scenario()?;
             let plant = LoopbackPlant::new(&scenario);
             let sensors = sensors_of(&scenario, plant.period_ns());
-            serve_plant(
-                plant,
-                sensors,
+            let announced = announcement(
                 &scenario.name,
-                config,
-                require_rt,
-                faults,
-                stop,
-            )
+                scenario_digest,
+                PlantAnnouncement::NO_MODEL,
+                &plant,
+            );
+            serve_plant(plant, sensors, announced, config, require_rt, faults, stop)
         }
+    }
+}
+
+/// What a plant of `scenario` announces in every state.
+pub fn announcement(
+    scenario_name: &str,
+    scenario_digest: u64,
+    model_digest: u64,
+    plant: &impl Plant,
+) -> PlantAnnouncement {
+    PlantAnnouncement {
+        scenario_digest,
+        model_digest,
+        period_ns: plant.period_ns(),
+        scenario_name: fixed_text(scenario_name),
     }
 }
 
@@ -183,7 +195,7 @@ fn sensors_of(scenario: &auvms_scenario::Scenario, period_ns: u64) -> SensorMode
 fn serve_plant<P: Plant>(
     plant: P,
     mut sensors: SensorModel,
-    scenario_name: &str,
+    announced: PlantAnnouncement,
     config: &PlantConfig,
     require_rt: bool,
     faults: &[Fault],
@@ -207,15 +219,17 @@ fn serve_plant<P: Plant>(
     let progress = Arc::new(AtomicU64::new(0));
     let _watchdog = notify::announce_ready(&progress);
 
-    let settings = ServeSettings::from_config(config, run_id);
+    let settings = ServeSettings::from_config(config, run_id, announced);
     let states = match plant.run_periods() {
         Some(n) => format!("{} states", n + 1),
         None => "states until stopped".to_owned(),
     };
     tracing::info!(
-        "run {run_id}: {} mode, {} plant, scenario {scenario_name}, {states} at {} ns on {}",
+        "run {run_id}: {} mode, {} plant, scenario {} (digest {:#018x}), {states} at {} ns on {}",
         config.mode,
         config.plant,
+        announced.scenario_name(),
+        announced.scenario_digest,
         plant.period_ns(),
         names.prefix()
     );
@@ -501,6 +515,7 @@ impl<P: Plant, C: Clock> Server<'_, P, C> {
             last_round_trip_ns: self.inbox.last_round_trip_ns,
             last_command_age_ns: self.last_command_age_ns,
             flags,
+            announced: self.settings.announced,
         };
         match self
             .ports

@@ -6,7 +6,7 @@
 //! goes on in `q_true`, `qd_true`; `q`, `qd` and `fresh_mask` are what the sensors make of it.
 
 use auvms_sensors::SensorModel;
-use ipc_types::{Header, PlantState, StateFlags};
+use ipc_types::{Header, PlantAnnouncement, PlantState, StateFlags};
 
 use crate::plant::PlantReading;
 
@@ -21,6 +21,8 @@ pub struct StateStamp {
     /// [`StateFlags`] bits other than `PAYLOAD_ATTACHED`, `FAULT_INJECTED` and
     /// `RATES_NOT_MEASURED`, which come from the reading and the sensors.
     pub flags: u32,
+    /// What the plant serves.
+    pub announced: PlantAnnouncement,
 }
 
 /// The message for `reading` at `stamp.seq`, measured by `sensors` (called once per state, in
@@ -55,6 +57,7 @@ pub fn state_message(
         fresh_mask: measured.fresh_mask,
         q_true: reading.q,
         qd_true: reading.qd,
+        announced: stamp.announced,
     }
 }
 
@@ -85,6 +88,7 @@ mod tests {
             last_round_trip_ns: 0,
             last_command_age_ns: u64::MAX,
             flags: 0,
+            announced: PlantAnnouncement::default(),
         }
     }
 

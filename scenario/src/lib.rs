@@ -424,8 +424,21 @@ pub mod builtin {
     /// Task II with the same sensor suite (`scenarios/task2_sensors.toml`).
     pub const TASK2_SENSORS_TOML: &str = include_str!("../../scenarios/task2_sensors.toml");
 
+    /// The training scenario the shipped gains are tuned on besides the two tasks
+    /// (`scenarios/family.toml`).
+    pub const FAMILY_TOML: &str = include_str!("../../scenarios/family.toml");
+    /// The held-out scenario no gains were tuned on (`scenarios/holdout.toml`).
+    pub const HOLDOUT_TOML: &str = include_str!("../../scenarios/holdout.toml");
+
     /// The names of the embedded scenarios.
-    pub const NAMES: [&str; 4] = ["task1", "task2", "task1_sensors", "task2_sensors"];
+    pub const NAMES: [&str; 6] = [
+        "task1",
+        "task2",
+        "task1_sensors",
+        "task2_sensors",
+        "family",
+        "holdout",
+    ];
 
     /// The embedded scenario called `name`, as TOML text.
     pub fn toml(name: &str) -> Option<&'static str> {
@@ -434,17 +447,38 @@ pub mod builtin {
             "task2" => Some(TASK2_TOML),
             "task1_sensors" => Some(TASK1_SENSORS_TOML),
             "task2_sensors" => Some(TASK2_SENSORS_TOML),
+            "family" => Some(FAMILY_TOML),
+            "holdout" => Some(HOLDOUT_TOML),
             _ => None,
         }
     }
 }
 
-/// Reads a scenario: `task1`, `task2`, `task1_sensors`, `task2_sensors` name an embedded one,
-/// anything else is a file path.
+impl Scenario {
+    /// The digest plant and controller compare to tell that they run the same scenario
+    /// ([`auvms_config::digest`] of every key, as read).
+    pub fn digest(&self) -> Result<u64, ConfigError> {
+        auvms_config::digest(self, std::path::Path::new(&self.name))
+    }
+}
+
+/// Reads a scenario: a name of [`builtin::NAMES`] is an embedded one, anything else a file
+/// path. A name that is neither is refused as key `scenario`, with the file the name came
+/// from left for the caller to fill in ([`ConfigError::in_file`]).
 pub fn load_scenario(name_or_path: &str) -> Result<Scenario, ConfigError> {
     let path = std::path::Path::new(name_or_path);
     let scenario: Scenario = match builtin::toml(name_or_path) {
         Some(text) => auvms_config::parse_toml(text, path)?,
+        None if !path.exists() => {
+            return Err(ConfigError::invalid(
+                "scenario",
+                format!("{name_or_path:?}"),
+                format!(
+                    "neither a built-in scenario ({}) nor an existing file",
+                    builtin::NAMES.join(", ")
+                ),
+            ))
+        }
         None => auvms_config::load_toml(path)?,
     };
     scenario.validate().map_err(|e| e.in_file(path))?;

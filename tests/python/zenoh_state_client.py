@@ -20,7 +20,7 @@ Q = struct.Struct("<9d")  # q (measured), m and rad
 FLAGS = struct.Struct("<II")  # flags, fresh_mask
 FLAGS_OFFSET = 416
 Q_TRUE_OFFSET = 424  # q_true, m and rad, then qd_true
-STATE_SIZE = 568
+STATE_SIZE = 624
 
 
 def main():

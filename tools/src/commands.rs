@@ -32,15 +32,9 @@ fn print_out(text: &str) -> anyhow::Result<()> {
     }
 }
 
-/// A scenario by built-in name or path, with an error that says which names exist.
+/// A scenario by built-in name or path, given on the command line.
 fn scenario(name: &str) -> anyhow::Result<Scenario> {
-    if auvms_scenario::builtin::toml(name).is_none() && !std::path::Path::new(name).exists() {
-        bail!(
-            "scenario {name:?}: neither a built-in scenario ({}) nor an existing file",
-            auvms_scenario::builtin::NAMES.join(", ")
-        );
-    }
-    Ok(load_scenario(name)?)
+    Ok(load_scenario(name).map_err(|e| e.in_file(std::path::Path::new("<command line>")))?)
 }
 
 /// The model every command uses: a file, or the embedded default.

@@ -51,6 +51,7 @@ use super::boundary::{CommandCheck, StateChecks, StateRejection};
 use super::control::{self, Change, Standing};
 use super::events::{EventLog, LoopEvent, SafeCause};
 use super::io::ControllerIo;
+use super::peer::{ExpectedPlant, PeerMismatch};
 use super::tick::{self, CheckedState, ControllerTick};
 use crate::config::DaemonConfig;
 use crate::timing::summary::{EndedRun, RunEnd, RunReport};
@@ -69,6 +70,12 @@ pub enum ServeError {
     Ipc(#[from] IpcError),
     #[error("cannot start a helper thread (timing writer, event log): {0}")]
     Thread(std::io::Error),
+    #[error("refusing run {run_id} of the plant on {prefix}: {mismatch}")]
+    Peer {
+        run_id: u64,
+        prefix: String,
+        mismatch: PeerMismatch,
+    },
 }
 
 /// A hook called after every tick, outside the deadline-critical part (tests count
@@ -124,8 +131,10 @@ pub fn serve(
     let _watchdog = notify::announce_ready(&progress);
     let events = EventLog::start().map_err(ServeError::Thread)?;
 
+    let mut settings = LoopSettings::of(config);
+    settings.expected = Some(ExpectedPlant::of(config, &scenario)?);
     let mut loop_state = Loop {
-        settings: LoopSettings::of(config),
+        settings,
         io: &ports,
         clock: &clock,
         stop,
@@ -258,6 +267,9 @@ struct LoopSettings {
     /// How long a wait polls for the state before it blocks on the event (`[wait]`
     /// `state_spin_us` in realtime, `lockstep_spin_us` in lockstep); 0 never spins.
     spin_ns: u64,
+    /// What a run's first state must announce; `None` takes any plant (the loop's own tests,
+    /// whose scripted states announce nothing).
+    expected: Option<ExpectedPlant>,
 }
 
 impl LoopSettings {
@@ -274,6 +286,7 @@ impl LoopSettings {
                 LoopMode::Realtime => config.wait.state_spin_us * 1_000,
                 LoopMode::Lockstep => config.wait.lockstep_spin_us * 1_000,
             },
+            expected: None,
         }
     }
 }
@@ -364,14 +377,23 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             };
             let mut timing = RunTiming::new(interval_ns, files).map_err(ServeError::Thread)?;
             let first = match pending.take() {
-                Some(state) => state,
-                None => match self.wait_for_new_run(last_run_id) {
+                Some(state) => {
+                    self.check_peer(state.state(), &config.service_prefix)?;
+                    state
+                }
+                None => match self.wait_for_new_run(last_run_id, &config.service_prefix)? {
                     Some(state) => state,
                     None => break,
                 },
             };
             let run_id = first.state().header.run_id;
-            tracing::info!("run {run_id} started");
+            let announced = first.state().announced;
+            tracing::info!(
+                "run {run_id} started: the plant serves scenario {:?} (digest {:#018x}), model digest {:#018x}",
+                announced.scenario_name(),
+                announced.scenario_digest,
+                announced.model_digest
+            );
             let (end, next) = self.run(first, &mut timing, observer);
             pending = next;
             last_run_id = run_id;
@@ -417,40 +439,59 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
         self.latest_rejection = Some(rejection);
     }
 
-    /// Idle until a plant starts a run other than `last_run_id`. Not on the hot path.
-    fn wait_for_new_run(&mut self, last_run_id: u64) -> Option<CheckedState> {
+    /// A plant announcing another scenario, mode or period than this controller's is refused
+    /// before the run's first command.
+    fn check_peer(&self, state: &PlantState, prefix: &str) -> Result<(), ServeError> {
+        match &self.settings.expected {
+            Some(expected) => expected.check(state).map_err(|mismatch| ServeError::Peer {
+                run_id: state.header.run_id,
+                prefix: prefix.to_owned(),
+                mismatch,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Idle until a plant starts a run other than `last_run_id` (`None`: stopped first), or
+    /// refuse the plant that does when it is not the one this controller is set up for. Not
+    /// on the hot path.
+    fn wait_for_new_run(
+        &mut self,
+        last_run_id: u64,
+        prefix: &str,
+    ) -> Result<Option<CheckedState>, ServeError> {
         const IDLE_WAIT_NS: u64 = 100_000_000;
         let silent_ns = self.settings.silent_ns;
         let mut rejected = 0_u64;
         while !self.stopped() {
             self.advanced();
             if let Some(state) = self.io.latest_state() {
+                let age = self
+                    .clock
+                    .now_ns()
+                    .saturating_sub(state.header.publish_time_ns);
+                let new_run = state.header.run_id != 0 && state.header.run_id != last_run_id;
+                let ended = StateFlags(state.flags).contains(StateFlags::RUN_END);
+                // The history sample of a run that ended before this daemon looked is not a
+                // run start.
+                let run_start = new_run && !ended && age < silent_ns;
                 let checked = state
                     .header
                     .check::<PlantState>()
-                    .map_err(StateRejection::from)
-                    .and_then(|()| CheckedState::check(&state, self.tick.checks()));
-                match checked {
+                    .map_err(StateRejection::from);
+                // The announcement is read only from a peer of this protocol and layout.
+                if checked.is_ok() && run_start {
+                    self.check_peer(&state, prefix)?;
+                }
+                match checked.and_then(|()| CheckedState::check(&state, self.tick.checks())) {
                     Err(e) => {
                         rejected += 1;
                         if rejected == 1 {
                             tracing::error!("refusing states on the state service: {e}");
                         }
                     }
-                    Ok(checked) => {
-                        let age = self
-                            .clock
-                            .now_ns()
-                            .saturating_sub(state.header.publish_time_ns);
-                        let new_run =
-                            state.header.run_id != 0 && state.header.run_id != last_run_id;
-                        let ended = StateFlags(state.flags).contains(StateFlags::RUN_END);
-                        // The history sample of a run that ended before this daemon looked is
-                        // not a run start.
-                        if new_run && !ended && age < silent_ns {
-                            return Some(checked);
-                        }
-                    }
+                    Ok(checked) if run_start => return Ok(Some(checked)),
+                    Ok(_) => {}
                 }
             }
             self.serve_control(None, 0, &RunCounters::default());
@@ -459,7 +500,7 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
                 self.io.drain_state_events();
             }
         }
-        None
+        Ok(None)
     }
 
     /// One run, from its first state. Returns how it ended and, when a state of another run

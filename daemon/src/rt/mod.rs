@@ -12,4 +12,5 @@ pub mod control_loop;
 pub mod events;
 pub mod io;
 pub mod law;
+pub mod peer;
 pub mod tick;

@@ -250,7 +250,8 @@ fn serve_one_run_with(config: &DaemonConfig, plant: &ScriptedPlant, clock: &Mock
     };
     clock.advance_to_ns(plant.states[0].header.publish_time_ns);
     let first = control
-        .wait_for_new_run(0)
+        .wait_for_new_run(0, "loop-test")
+        .unwrap()
         .expect("the plant's first state");
     let mut timing = RunTiming::without_files(PERIOD_NS * 1_000).unwrap();
     let (end, _) = control.run(first, &mut timing, &mut ());
