@@ -438,13 +438,13 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
 
 #[derive(Debug, clap::Args)]
 pub struct CtlArgs {
-    /// Service prefix of the deployment.
-    #[arg(long, default_value = ipc_types::service::DEFAULT_PREFIX)]
+    /// Service prefix of the deployment (before or after the verb).
+    #[arg(long, global = true, default_value = ipc_types::service::DEFAULT_PREFIX)]
     pub prefix: String,
-    /// How long to wait for the controller's answer, ms.
-    #[arg(long, default_value_t = 2000)]
+    /// How long to wait for the controller's answer, ms (before or after the verb).
+    #[arg(long, global = true, default_value_t = 2000)]
     pub timeout_ms: u64,
-    /// Print the answer as JSON.
+    /// Print the answer as JSON (before or after the verb).
     #[arg(long, global = true)]
     pub json: bool,
     #[command(subcommand)]
