@@ -47,10 +47,40 @@ fn a_bad_service_prefix_exits_2_naming_the_key() {
 fn print_config_shows_the_gains_of_the_gains_file() {
     let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/../gains/paper.toml");
     let (text, config) = print_config(&["--gains-file", paper]);
-    assert!(text.starts_with("# gains: "), "{text}");
+    assert!(text.starts_with("# law: fsmadrc; gains: "), "{text}");
     assert_eq!(config.controller.fsmadrc.c, [10.0; 9]);
     assert_eq!(config.controller.fsmadrc.w_o_max, [1200.0; 9]);
     assert!(config.gains_file.is_some());
+}
+
+#[test]
+fn law_and_the_built_in_paper_gains_are_picked_on_the_command_line() {
+    let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/../gains/paper.toml");
+    let (_, from_file) = print_config(&["--gains", paper]);
+    let (text, by_name) = print_config(&["--law", "pid", "--gains", "paper"]);
+    assert!(text.starts_with("# law: pid; gains: paper"), "{text}");
+    assert_eq!(by_name.controller.kind.name(), "pid");
+    assert_eq!(by_name.controller.fsmadrc, from_file.controller.fsmadrc);
+    assert_eq!(by_name.controller.pid, from_file.controller.pid);
+    let (_, tuned) = print_config(&["--gains", "tuned"]);
+    assert_eq!(tuned.controller, print_config(&[]).1.controller);
+}
+
+#[test]
+fn an_unknown_scenario_or_law_exits_2_naming_the_key_also_for_print_config() {
+    for (args, needle) in [
+        (["--scenario", "task9"], "key `scenario` = \"task9\""),
+        (["--law", "pd"], "unknown law \"pd\""),
+    ] {
+        let output = Command::new(CONTROLLER)
+            .arg("--print-config")
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{err}");
+        assert!(err.contains(needle), "{err}");
+    }
 }
 
 #[test]

@@ -7,7 +7,6 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context};
 use auvms_config::ConfigFile;
 use auvms_control::config::{ControllerConfig, ControllerKind, LawGains, BUILTIN_GAINS_NAME};
 use auvms_eval::kinematics::EndEffector;
@@ -20,6 +19,11 @@ use auvms_experiments::training::Training;
 use auvms_runner::{self as runner, inprocess, RunPlan};
 use auvms_scenario::{load_scenario, Scenario};
 use plant_sim::ModelParams;
+
+/// A command line the command refuses (exit status 2, as for a refused file).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
 
 /// Writes `text` and a newline to stdout; a closed pipe (`auvms run --json | head`) ends the
 /// output quietly instead of panicking.
@@ -46,12 +50,13 @@ fn model(path: &Option<PathBuf>) -> anyhow::Result<ModelParams> {
 }
 
 fn kind(name: &str) -> anyhow::Result<ControllerKind> {
-    kind_of(name).with_context(|| format!("unknown controller {name:?}"))
+    kind_of(name).ok_or_else(|| BadInput(format!("unknown controller {name:?}")).into())
 }
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// `task1`, `task2`, `task1_sensors`, `task2_sensors` or a scenario file.
+    /// A built-in scenario (task1, task2, task1_sensors, task2_sensors, family, holdout) or a
+    /// scenario file.
     #[arg(default_value = "task1")]
     pub scenario: String,
     /// Controllers to compare; `paper` is fsmadrc, pid and cflc.
@@ -62,6 +67,9 @@ pub struct RunArgs {
     /// laws whatever this says (rows `fsmadrc (paper gains)` and `fsmadrc`).
     #[arg(long, value_enum, default_value = "tuned")]
     pub gains: GainSet,
+    /// How plant and controller run: separate processes over iceoryx2 on their own clocks
+    /// (`realtime`), the same processes stepping in turn (`lockstep`), or one process
+    /// without IPC (`inprocess`; lockstep and inprocess give the same numbers bit for bit).
     #[arg(long, value_enum, default_value = "realtime")]
     pub mode: Mode,
     /// Seed of the current and the disturbance; the scenario's own when omitted.
@@ -73,8 +81,9 @@ pub struct RunArgs {
     /// Print the report JSON to stdout instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Plant model file; the embedded default when omitted.
-    #[arg(long)]
+    /// Plant model file (TOML, the form of model/models/default.toml); the embedded default
+    /// model when omitted.
+    #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
     /// A fault the plant injects into every run (realtime and lockstep; repeatable):
     /// nan@T[:DURATION], freeze@T:DURATION, exit@T, seconds of run time.
@@ -90,9 +99,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     let model = model(&args.model)?;
     if args.mode == Mode::Inprocess && !args.inject.is_empty() {
-        anyhow::bail!(
-            "--inject needs the plant process: --mode realtime or lockstep, not inprocess"
-        );
+        return Err(BadInput(
+            "--inject needs the plant process: --mode realtime or lockstep, not inprocess".into(),
+        )
+        .into());
     }
     let out = args
         .out
@@ -150,7 +160,9 @@ pub struct TuneArgs {
     /// gains with every section tuned by this command in place, after each law.
     #[arg(long, value_name = "FILE")]
     pub write: Option<PathBuf>,
-    #[arg(long)]
+    /// Plant model file (TOML, the form of model/models/default.toml); the embedded default
+    /// model when omitted.
+    #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
 }
 
@@ -219,6 +231,8 @@ pub fn tune(args: &TuneArgs) -> anyhow::Result<()> {
 pub struct SweepArgs {
     #[command(subcommand)]
     pub merge: Option<SweepCommand>,
+    /// The scenario swept: a built-in one (task1, task2, task1_sensors, task2_sensors,
+    /// family, holdout) or a scenario file.
     #[arg(long, default_value = "task1")]
     pub task: String,
     /// Monte Carlo samples per controller.
@@ -226,13 +240,16 @@ pub struct SweepArgs {
     pub seeds: usize,
     #[arg(long, value_enum, default_value = "paper")]
     pub controller: ControllerChoice,
-    /// Gains of FSMADRC, SMADRC and LADRC, as for `auvms run` (`all` sweeps both sets).
+    /// Gains of FSMADRC, SMADRC and LADRC, as for `auvms run`: the shipped tuned set or the
+    /// paper's (`--controller all` sweeps both sets whatever this says).
     #[arg(long, value_enum, default_value = "tuned")]
     pub gains: GainSet,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
-    #[arg(long)]
+    /// Plant model file (TOML, the form of model/models/default.toml); the embedded default
+    /// model when omitted.
+    #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
     /// Run only shard I of N (the draws j with j % N == I) and write them to --out, for
     /// `auvms sweep merge` (batch schedulers: one shard per array task).
@@ -250,6 +267,7 @@ pub enum SweepCommand {
         /// Folders holding shard files, or shard files.
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
+        /// Print the merged summary as JSON instead of the table.
         #[arg(long)]
         json: bool,
     },
@@ -270,7 +288,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<()> {
         return print_summary(&summary, *json);
     }
     if args.seeds == 0 {
-        bail!("--seeds 0: allowed at least 1");
+        return Err(BadInput("--seeds 0: allowed at least 1".into()).into());
     }
     let scenario = scenario(&args.task)?;
     let model = model(&args.model)?;
@@ -312,10 +330,12 @@ fn print_summary(summary: &Summary, json: bool) -> anyhow::Result<()> {
 
 #[derive(Debug, clap::Args)]
 pub struct B0Args {
-    /// Scenario whose initial configuration is used.
+    /// Scenario whose initial configuration is used (a built-in name or a file).
     #[arg(long, default_value = "task1")]
     pub task: String,
-    #[arg(long)]
+    /// Plant model file (TOML, the form of model/models/default.toml); the embedded default
+    /// model when omitted.
+    #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
 }
 

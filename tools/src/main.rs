@@ -61,11 +61,13 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("auvms: error: {}", one_line(&error));
-            // A refused config, model or scenario file exits 2, as the daemon and the plant do.
-            if error
-                .chain()
-                .any(|e| e.downcast_ref::<auvms_config::ConfigError>().is_some())
-            {
+            // Bad input (a refused config, model, gains or scenario file, an unknown name, a
+            // refused command line) exits 2, as the daemon and the plant do.
+            let bad_input = |e: &(dyn std::error::Error + 'static)| {
+                e.downcast_ref::<auvms_config::ConfigError>().is_some()
+                    || e.downcast_ref::<commands::BadInput>().is_some()
+            };
+            if error.chain().any(bad_input) {
                 ExitCode::from(2)
             } else {
                 ExitCode::FAILURE
@@ -100,4 +102,29 @@ fn one_line(error: &anyhow::Error) -> String {
         }
     }
     line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    /// Every option and argument of every subcommand says what it is for in `--help`.
+    #[test]
+    fn every_option_has_help_text() {
+        fn walk(command: &clap::Command, path: &str, missing: &mut Vec<String>) {
+            for arg in command.get_arguments() {
+                let builtin = matches!(arg.get_id().as_str(), "help" | "version");
+                if !builtin && !arg.is_hide_set() && arg.get_help().is_none() {
+                    missing.push(format!("{path} {}", arg.get_id()));
+                }
+            }
+            for sub in command.get_subcommands() {
+                walk(sub, &format!("{path} {}", sub.get_name()), missing);
+            }
+        }
+        let mut missing = Vec::new();
+        walk(&Cli::command(), "auvms", &mut missing);
+        assert!(missing.is_empty(), "options without help: {missing:?}");
+    }
 }
