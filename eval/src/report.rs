@@ -45,14 +45,18 @@ fn as_map<S: Serializer>(
     map.end()
 }
 
-/// A value in a table with four significant-looking figures whatever its magnitude: plain
-/// with four decimals between 1e-3 and 1e4, scientific outside.
+/// A value in a table with four significant figures whatever its magnitude, so that rows of
+/// very different size still compare: plain between 1e-3 and 1e4 (`0.01234`, `12.34`),
+/// scientific outside (`1.234e-5`); zero is `0`.
 pub fn short(v: f64) -> String {
-    if v != 0.0 && (v.abs() >= 1e4 || v.abs() < 1e-3) {
-        format!("{v:.3e}")
-    } else {
-        format!("{v:.4}")
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
     }
+    if v.abs() >= 1e4 || v.abs() < 1e-3 {
+        return format!("{v:.3e}");
+    }
+    let decimals = (3 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.decimals$}")
 }
 
 fn us(p: Option<Percentiles>, pick: fn(&Percentiles) -> u64) -> String {
@@ -128,19 +132,19 @@ impl Report {
             let m = &r.metrics;
             let _ = writeln!(
                 out,
-                "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} | {:.1} | {:.3e} | {:.1} | {:.1} | {} | {} | {} | {:.3} ({:.0}x) |",
-                m.rms_pos_error_m,
-                m.max_pos_error_m,
-                m.rms_att_error_rad,
-                m.rms_joint_error_rad,
-                m.max_joint_error_rad,
-                m.rms_ee_error_m,
-                m.tracking_cost,
-                m.energy_j,
-                m.electrical_energy_j,
-                m.effort_n2s,
-                m.command_variation,
-                100.0 * m.saturated_fraction,
+                "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} ({:.0}x) |",
+                short(m.rms_pos_error_m),
+                short(m.max_pos_error_m),
+                short(m.rms_att_error_rad),
+                short(m.rms_joint_error_rad),
+                short(m.max_joint_error_rad),
+                short(m.rms_ee_error_m),
+                short(m.tracking_cost),
+                short(m.energy_j),
+                short(m.electrical_energy_j),
+                short(m.effort_n2s),
+                short(m.command_variation),
+                short(100.0 * m.saturated_fraction),
                 us(r.timing.compute_ns, |p| p.p99),
                 us(r.timing.round_trip_ns, |p| p.p99),
                 us(r.timing.wake_latency_ns, |p| p.p99),
@@ -219,6 +223,16 @@ impl Report {
 mod tests {
     use super::*;
     use crate::metrics::{compute, PhaseName};
+
+    #[test]
+    fn table_numbers_keep_four_significant_figures_at_every_magnitude() {
+        assert_eq!(short(0.0), "0");
+        assert_eq!(short(0.012345), "0.01235");
+        assert_eq!(short(1.5), "1.500");
+        assert_eq!(short(1234.5), "1234");
+        assert_eq!(short(12345.0), "1.234e4");
+        assert_eq!(short(-0.00012345), "-1.234e-4");
+    }
     use crate::trace::{blank_telemetry, Trace};
     use auvms_scenario::PayloadEvent;
 
