@@ -238,6 +238,7 @@ pub struct SweepArgs {
     /// Monte Carlo samples per controller.
     #[arg(long, default_value_t = 50)]
     pub seeds: usize,
+    /// Controllers to sweep, as for `auvms run`; `paper` is fsmadrc, pid and cflc.
     #[arg(long, value_enum, default_value = "paper")]
     pub controller: ControllerChoice,
     /// Gains of FSMADRC, SMADRC and LADRC, as for `auvms run`: the shipped tuned set or the
@@ -476,7 +477,13 @@ pub enum CtlOp {
     /// The law, the run, the tick, SAFE or not, and the run's counters.
     Status,
     /// Switch the law, bumpless, at the next fresh state: fsmadrc, smadrc, ladrc, pid, cflc.
-    Switch { law: String },
+    Switch {
+        /// The law to switch to.
+        law: String,
+    },
     /// Set a live setting, KEY=VALUE (stale_after_ticks).
-    Set { assignment: String },
+    Set {
+        /// KEY=VALUE, e.g. stale_after_ticks=5.
+        assignment: String,
+    },
 }
