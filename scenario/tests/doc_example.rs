@@ -2,7 +2,6 @@
 
 use std::path::Path;
 
-use auvms_config::ConfigFile;
 use auvms_scenario::Scenario;
 
 #[test]

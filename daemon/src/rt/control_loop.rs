@@ -74,7 +74,8 @@ pub enum ServeError {
     Peer {
         run_id: u64,
         prefix: String,
-        mismatch: PeerMismatch,
+        /// Boxed: the error path only, and small `Result`s elsewhere.
+        mismatch: Box<PeerMismatch>,
     },
 }
 
@@ -446,7 +447,7 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             Some(expected) => expected.check(state).map_err(|mismatch| ServeError::Peer {
                 run_id: state.header.run_id,
                 prefix: prefix.to_owned(),
-                mismatch,
+                mismatch: Box::new(mismatch),
             }),
             None => Ok(()),
         }

@@ -110,8 +110,10 @@ mod tests {
     use super::*;
 
     fn expected(source: ReferenceSource) -> ExpectedPlant {
-        let mut config = DaemonConfig::default();
-        config.reference_source = source;
+        let config = DaemonConfig {
+            reference_source: source,
+            ..DaemonConfig::default()
+        };
         let scenario = auvms_scenario::load_scenario(&config.scenario).unwrap();
         ExpectedPlant::of(&config, &scenario).unwrap()
     }
