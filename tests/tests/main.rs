@@ -16,6 +16,7 @@ mod lockstep_matches_inprocess;
 mod loopback_plant_lockstep;
 mod mismatched_peer_is_refused;
 mod notify;
+mod plant_announcement;
 mod realtime_timing_files;
 mod sigkilled_controller_keeps_timing;
 mod systemd_units;
