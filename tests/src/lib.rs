@@ -30,8 +30,9 @@ pub fn unique_prefix(test: &str) -> String {
 }
 
 /// The machine, as the tests share it. A realtime pair pins its loops to the cores under
-/// SCHED_FIFO and asserts on its own timing and tracking; on two cores, another test's processes
-/// running beside it would be what it measures. So a test that starts a realtime pair holds the
+/// SCHED_FIFO, and its test asserts on what the loop did in time (tracking, SAFE within a
+/// threshold, counts per second); on two cores, another test's processes running beside it
+/// would be what it measures. So a test that starts a realtime pair holds the
 /// machine alone ([`machine_alone`]), and every other test that starts processes shares it
 /// ([`machine_shared`]) with its like, as the test harness runs them in parallel.
 static MACHINE: RwLock<()> = RwLock::new(());

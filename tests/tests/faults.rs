@@ -136,7 +136,7 @@ fn assert_fresh_start(samples: &[Telemetry], run_id: u64) {
 
 #[test]
 fn a_killed_plant_makes_the_controller_safe_and_each_new_plant_gets_a_fresh_run() {
-    let _machine = auvms_tests::machine_shared();
+    let _machine = auvms_tests::machine_alone();
     let d = Deployment::new("plant-killed");
     let mut controller = d.controller("controller.log");
     let mut telemetry = TelemetryRecorder::new(&d.prefix);
@@ -204,7 +204,7 @@ fn applies_a_command(s: &ipc_types::PlantState) -> bool {
 
 #[test]
 fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_takes_over() {
-    let _machine = auvms_tests::machine_shared();
+    let _machine = auvms_tests::machine_alone();
     let d = Deployment::new("controller-killed");
     let mut first = d.controller("controller-1.log");
     let mut plant = d.plant("plant.log", 8_001, &[]);
@@ -276,7 +276,7 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
 
 #[test]
 fn both_killed_and_both_restarted_serve_a_fresh_run() {
-    let _machine = auvms_tests::machine_shared();
+    let _machine = auvms_tests::machine_alone();
     let d = Deployment::new("both-killed");
     for (round, run_id) in [(1, 9_001_u64), (2, 9_002)] {
         let mut controller = d.controller(&format!("controller-{round}.log"));
@@ -326,7 +326,7 @@ fn run_with_fault(
 
 #[test]
 fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
-    let _machine = auvms_tests::machine_shared();
+    let _machine = auvms_tests::machine_alone();
     const RUN: u64 = 9_101;
     let (samples, mut controller, _d) = run_with_fault("inject-nan", RUN, "nan@0.5:0.02");
     every_command_is_finite(&samples);
@@ -346,7 +346,7 @@ fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
 
 #[test]
 fn a_frozen_plant_makes_the_controller_safe_and_the_resumed_plant_is_served_again() {
-    let _machine = auvms_tests::machine_shared();
+    let _machine = auvms_tests::machine_alone();
     const RUN: u64 = 9_201;
     let (samples, mut controller, _d) = run_with_fault("inject-freeze", RUN, "freeze@0.5:0.2");
     every_command_is_finite(&samples);
@@ -369,7 +369,7 @@ fn a_frozen_plant_makes_the_controller_safe_and_the_resumed_plant_is_served_agai
 
 #[test]
 fn sigterm_publishes_safe_writes_the_run_files_and_exits_0() {
-    let _machine = auvms_tests::machine_shared();
+    let _machine = auvms_tests::machine_alone();
     const RUN: u64 = 9_301;
     let d = Deployment::new("sigterm");
     let mut controller = d.controller("controller.log");
@@ -410,7 +410,7 @@ fn sigterm_publishes_safe_writes_the_run_files_and_exits_0() {
 
 #[test]
 fn a_plant_crashing_by_injection_leaves_the_controller_safe_and_running() {
-    let _machine = auvms_tests::machine_shared();
+    let _machine = auvms_tests::machine_alone();
     const RUN: u64 = 9_401;
     let d = Deployment::new("inject-exit");
     let mut controller = d.controller("controller.log");

@@ -1,9 +1,9 @@
 //! Integration tests of `auvms-tests`, one binary (one link) for all of them.
 //! Apart, each in a binary of its own: `steady_state_loop_allocations.rs` (counting global allocator).
 //!
-//! The harness runs these tests in parallel threads of one process. A test that asserts on a
-//! realtime run's timing or tracking holds the machine alone (`auvms_tests::machine_alone`);
-//! every other test that starts processes shares it (`auvms_tests::machine_shared`).
+//! The harness runs these tests in parallel threads of one process. A test that starts a
+//! realtime pair holds the machine alone (`auvms_tests::machine_alone`); every other test that
+//! starts processes shares it (`auvms_tests::machine_shared`).
 
 mod architecture;
 mod bad_config;

@@ -94,7 +94,7 @@ const PLANT_FREEZE: &str = "freeze@0.5:1.5";
 
 #[test]
 fn the_plant_is_ready_pings_while_it_runs_and_falls_silent_while_frozen() {
-    let _machine = auvms_tests::machine_shared();
+    let _machine = auvms_tests::machine_alone();
     let prefix = unique_prefix("notify-plant");
     let dir = ScratchDir::new("notify-plant");
     let socket_path = dir.path().join("notify.sock");
