@@ -1,0 +1,146 @@
+//! A ROS 2 node on a Zenoh session, the way rmw_zenoh makes one: a liveliness token for the
+//! node, and for each publisher a token and a Zenoh publisher on the topic's data key whose
+//! samples carry rmw_zenoh's attachment.
+
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use serde::Serialize;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Publisher;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::Wait;
+
+use crate::attachment::{gid_of, Attachment};
+use crate::msgs;
+use crate::names::{self, NodeName, Qos, TypeInfo};
+use crate::Ros2Error;
+
+/// rmw_zenoh numbers a context's node and its entities from one counter; this process has one
+/// node, id 0.
+const NODE_ID: u32 = 0;
+
+/// The QoS of every topic this node publishes: best effort, keep last 10. A late sample is
+/// worth less than the next one, and the control loop never waits on ROS 2.
+pub const PUBLISH_QOS: Qos = Qos {
+    best_effort: true,
+    depth: 10,
+};
+
+/// A ROS 2 node: its session and its liveliness token.
+pub struct Node {
+    session: zenoh::Session,
+    name: NodeName,
+    zid: String,
+    next_entity_id: u32,
+    _token: LivelinessToken,
+}
+
+fn zenoh_error(what: &'static str, key: &str, error: zenoh::Error) -> Ros2Error {
+    Ros2Error::Zenoh {
+        what,
+        reason: format!("{key}: {error}"),
+    }
+}
+
+fn declare_token(session: &zenoh::Session, key: &str) -> Result<LivelinessToken, Ros2Error> {
+    session
+        .liveliness()
+        .declare_token(key.to_owned())
+        .wait()
+        .map_err(|e| zenoh_error("declaring a liveliness token", key, e))
+}
+
+impl Node {
+    /// Declares the node `name` on `session`.
+    pub fn new(session: zenoh::Session, name: NodeName) -> Result<Self, Ros2Error> {
+        let zid = session.zid().to_string();
+        let token = declare_token(&session, &names::node_token(&name, &zid, NODE_ID))?;
+        Ok(Self {
+            session,
+            name,
+            zid,
+            next_entity_id: NODE_ID + 1,
+            _token: token,
+        })
+    }
+
+    pub fn name(&self) -> &NodeName {
+        &self.name
+    }
+
+    /// A publisher of `ty` on the node's topic `topic` (relative, e.g. `odom`).
+    pub fn publisher(&mut self, topic: &str, ty: TypeInfo) -> Result<TopicPublisher, Ros2Error> {
+        let topic = self.name.topic(topic)?;
+        let key = names::data_key(self.name.domain_id, &topic, &ty);
+        let entity_id = self.next_entity_id;
+        self.next_entity_id += 1;
+        let token_key = names::publisher_token(
+            &self.name,
+            &self.zid,
+            NODE_ID,
+            entity_id,
+            &topic,
+            &ty,
+            &PUBLISH_QOS,
+        );
+        let publisher = self
+            .session
+            .declare_publisher(key.clone())
+            .congestion_control(CongestionControl::Drop)
+            .priority(Priority::Data)
+            .wait()
+            .map_err(|e| zenoh_error("declaring a publisher", &key, e))?;
+        // The data publisher first, its token last: a peer that sees the token can subscribe.
+        let token = declare_token(&self.session, &token_key)?;
+        Ok(TopicPublisher {
+            topic,
+            key,
+            gid: gid_of(&token_key),
+            publisher,
+            sequence_number: 0,
+            buffer: Vec::with_capacity(1024),
+            _token: token,
+        })
+    }
+
+    /// Undeclares everything and closes the session.
+    pub fn close(self) {
+        let _ = self.session.close().wait();
+    }
+}
+
+/// The time now, ns since the Unix epoch (ROS 2 stamps are wall-clock time).
+pub fn unix_now_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+}
+
+/// One topic's publisher: it serialises a message, numbers it and stamps it.
+pub struct TopicPublisher {
+    pub topic: String,
+    pub key: String,
+    gid: [u8; 16],
+    publisher: Publisher<'static>,
+    sequence_number: i64,
+    buffer: Vec<u8>,
+    _token: LivelinessToken,
+}
+
+impl TopicPublisher {
+    /// Publishes `message` with its attachment.
+    pub fn put<T: Serialize>(&mut self, message: &T) -> Result<(), Ros2Error> {
+        msgs::encode(message, &mut self.buffer)?;
+        self.sequence_number += 1;
+        let attachment = Attachment {
+            sequence_number: self.sequence_number,
+            source_timestamp_ns: unix_now_ns(),
+            gid: self.gid,
+        };
+        self.publisher
+            .put(self.buffer.as_slice())
+            .attachment(attachment.to_bytes().as_slice())
+            .wait()
+            .map_err(|e| zenoh_error("publishing", &self.key, e))
+    }
+}
