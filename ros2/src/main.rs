@@ -10,7 +10,6 @@
 //! Exit codes: 0 after SIGTERM / SIGINT, 2 for bad arguments or a failure (the message names
 //! it).
 
-use std::io::IsTerminal;
 use std::process::ExitCode;
 
 use anyhow::Context;
@@ -51,25 +50,9 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("AUVMS_LOG")
-                .unwrap_or_else(|_| "info,zenoh=warn,zenoh_transport=warn".into()),
-        )
-        .with_ansi(std::io::stderr().is_terminal())
-        .with_writer(std::io::stderr)
-        .init();
+    // clap exits 2 on bad arguments, 0 after --help and --version.
+    let cli = Cli::parse();
+    auvms_runtime::logging::init("AUVMS_LOG", "info,zenoh=warn,zenoh_transport=warn");
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

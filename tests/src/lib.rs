@@ -226,3 +226,74 @@ pub fn hlog_intervals(path: &Path) -> Vec<HlogInterval> {
 pub fn hlog_total_count(path: &Path) -> u64 {
     hlog_intervals(path).iter().map(|i| i.count).sum()
 }
+
+/// A loopback TCP port that was free a moment ago, for a Zenoh endpoint of one test.
+pub fn free_port() -> u16 {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("a free loopback port");
+    listener.local_addr().expect("bound").port()
+}
+
+/// Whether `python3` runs `import {modules}`: the Python peers of the interoperability tests.
+/// Under CI (`CI=true`, where `.ci/run` installs them) their absence fails the test instead.
+pub fn python_peers_available(modules: &str, install: &str) -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", &format!("import {modules}")])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI must run this test: python3 cannot import {modules} (.ci/run installs {install})"
+        );
+        eprintln!(
+            "SKIPPED: python3 cannot import {modules}; `python3 -m pip install {install}` to run \
+             this test"
+        );
+    }
+    ok
+}
+
+/// Runs the Python script `tests/python/{script}` with `args`, calling `step` until it exits
+/// (within `timeout`); returns its stdout, after checking it succeeded.
+pub fn run_python_peer(
+    script: &str,
+    args: &[&str],
+    timeout: Duration,
+    mut step: impl FnMut(),
+) -> String {
+    use std::io::Read;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("python")
+        .join(script);
+    let mut client = Command::new("python3")
+        .arg(path)
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("python3 starts");
+    let start = Instant::now();
+    let status = loop {
+        if let Some(status) = client.try_wait().expect("the client's status") {
+            break status;
+        }
+        if start.elapsed() > timeout {
+            let _ = client.kill();
+            panic!("{script} hangs");
+        }
+        step();
+    };
+    let (mut stdout, mut stderr) = (String::new(), String::new());
+    let _ = client
+        .stdout
+        .take()
+        .map(|mut s| s.read_to_string(&mut stdout));
+    let _ = client
+        .stderr
+        .take()
+        .map(|mut s| s.read_to_string(&mut stderr));
+    assert!(status.success(), "{script} failed: {stderr}\n{stdout}");
+    stdout
+}

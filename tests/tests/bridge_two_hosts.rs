@@ -5,16 +5,14 @@
 //! (and the plant to zero force) and the run recovers when the bridge is back, and a Zenoh
 //! client written from the documented layout alone decodes the states on the link.
 
-use std::io::Read;
-use std::net::TcpListener;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use auvms_control::config::ControllerConfig;
 use auvms_ipc::PlantPorts;
 use auvms_tests::{
-    binary, read_timing_json, unique_prefix, ChildGuard, PeerWatcher, ScratchDir, TelemetryRecorder,
+    binary, free_port, python_peers_available, read_timing_json, run_python_peer, unique_prefix,
+    ChildGuard, PeerWatcher, ScratchDir, TelemetryRecorder,
 };
 use ipc_types::{
     CommandMode, PlantState, ServiceNames, StateFlags, Telemetry, CHANNELS, PROTOCOL_VERSION,
@@ -30,11 +28,6 @@ const RELAY_GRACE: Duration = Duration::from_secs(5);
 /// Slack on top of the stale threshold for the wall-clock check: the kill itself, and the
 /// scheduling delays of a shared 2-core machine.
 const SAFE_SLACK_NS: u64 = 100_000_000;
-
-fn free_port() -> u16 {
-    let listener = TcpListener::bind("127.0.0.1:0").expect("a free loopback port");
-    listener.local_addr().expect("bound").port()
-}
 
 /// One deployment on two "hosts": prefix `{name}-a` for the plant, `{name}-b` for the
 /// controller, one deployment name on the link, a loopback port of its own.
@@ -387,32 +380,10 @@ fn a_killed_bridge_sends_the_controller_safe_within_its_stale_threshold_and_the_
     stop_bridge(&mut bridge_b);
 }
 
-/// Whether `python3` can import the `eclipse-zenoh` package.
-fn python_zenoh_available() -> bool {
-    Command::new("python3")
-        .args(["-c", "import zenoh"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-fn python_client() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("python/zenoh_state_client.py")
-}
-
 #[test]
 fn a_python_zenoh_client_decodes_the_state_layout_on_the_link() {
     const RUN_ID: u64 = 0x00C0_FFEE_0000_0001;
-    if !python_zenoh_available() {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI must run this test: python3 cannot import zenoh (.ci/run installs eclipse-zenoh)"
-        );
-        eprintln!(
-            "SKIPPED: python3 cannot import zenoh; `python3 -m pip install eclipse-zenoh` to run \
-             this test"
-        );
+    if !python_peers_available("zenoh", "eclipse-zenoh") {
         return;
     }
     let hosts = TwoHosts::new("bridge-python");
@@ -425,51 +396,26 @@ fn a_python_zenoh_client_decodes_the_state_layout_on_the_link() {
     let q_true: [f64; CHANNELS] = std::array::from_fn(|i| (i as f64 - 4.0) * 0.625 - 1e-7);
     const FRESH_MASK: u32 = 0b1_1100_0001;
 
-    let mut client = Command::new("python3")
-        .arg(python_client())
-        .args([&hosts.endpoint, &hosts.name, "30"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let start = Instant::now();
     let mut seq = 0;
-    let status = loop {
-        if let Some(status) = client.try_wait().unwrap() {
-            break status;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "the client hangs"
-        );
-        let mut state = PlantState::at_rest(
-            RUN_ID,
-            seq,
-            PERIOD_NS,
-            auvms_runtime::clock::monotonic_now_ns(),
-        );
-        state.q = q;
-        state.q_true = q_true;
-        state.fresh_mask = FRESH_MASK;
-        plant.publish_state(&state).unwrap();
-        seq += 1;
-        std::thread::sleep(Duration::from_millis(2));
-    };
-    let mut stdout = String::new();
-    let mut stderr = String::new();
-    client
-        .stdout
-        .take()
-        .unwrap()
-        .read_to_string(&mut stdout)
-        .unwrap();
-    client
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut stderr)
-        .unwrap();
-    assert!(status.success(), "the Python client failed: {stderr}");
+    let stdout = run_python_peer(
+        "zenoh_state_client.py",
+        &[&hosts.endpoint, &hosts.name, "30"],
+        Duration::from_secs(60),
+        || {
+            let mut state = PlantState::at_rest(
+                RUN_ID,
+                seq,
+                PERIOD_NS,
+                auvms_runtime::clock::monotonic_now_ns(),
+            );
+            state.q = q;
+            state.q_true = q_true;
+            state.fresh_mask = FRESH_MASK;
+            plant.publish_state(&state).unwrap();
+            seq += 1;
+            std::thread::sleep(Duration::from_millis(2));
+        },
+    );
     let decoded: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON line");
     eprintln!("the Python client decoded: {decoded}");
 

@@ -4,15 +4,14 @@
 //! the Python `rosbags` package computes) receives the samples and checks their attachments
 //! and the liveliness tokens, and `rosbags` deserialises every payload.
 
-use std::io::Read;
-use std::net::TcpListener;
-use std::path::Path;
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use auvms_ipc::ControllerPorts;
 use auvms_ros2::msgs;
-use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir};
+use auvms_tests::{
+    binary, free_port, python_peers_available, run_python_peer, unique_prefix, ChildGuard,
+    ScratchDir,
+};
 use ipc_types::{CommandMode, Header, LawId, ServiceNames, Telemetry, CHANNELS};
 use serde_json::Value;
 
@@ -21,21 +20,6 @@ const DOMAIN_ID: u32 = 17;
 const NAMESPACE: &str = "/auvms_test";
 /// Samples the client checks per topic.
 const SAMPLES: usize = 5;
-
-fn free_port() -> u16 {
-    let listener = TcpListener::bind("127.0.0.1:0").expect("a free loopback port");
-    listener.local_addr().expect("bound").port()
-}
-
-/// Whether `python3` can import both peers.
-fn python_peers_available() -> bool {
-    Command::new("python3")
-        .args(["-c", "import zenoh, rosbags.typesys"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
 
 /// A controller's tick with a known hull pose, arm state and command.
 fn tick(seq: u64) -> Telemetry {
@@ -70,52 +54,24 @@ fn assert_close(got: &[f64], expected: &[f64], what: &str) {
     }
 }
 
-/// Runs the Python client against the node at `endpoint` while the test publishes ticks.
+/// Runs the Python peers against the node at `endpoint` while the test publishes ticks.
 fn run_client(endpoint: &str, controller: &ControllerPorts) -> Value {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/ros2_topics_client.py");
-    let mut client = Command::new("python3")
-        .arg(script)
-        .args([
+    let mut seq = 0;
+    let stdout = run_python_peer(
+        "ros2_topics_client.py",
+        &[
             endpoint,
             &DOMAIN_ID.to_string(),
             NAMESPACE,
             &SAMPLES.to_string(),
             "40",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let start = Instant::now();
-    let mut seq = 0;
-    let status = loop {
-        if let Some(status) = client.try_wait().unwrap() {
-            break status;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(90),
-            "the client hangs"
-        );
-        controller.publish_telemetry(&tick(seq)).unwrap();
-        seq += 1;
-        std::thread::sleep(Duration::from_millis(1));
-    };
-    let (mut stdout, mut stderr) = (String::new(), String::new());
-    client
-        .stdout
-        .take()
-        .unwrap()
-        .read_to_string(&mut stdout)
-        .unwrap();
-    client
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut stderr)
-        .unwrap();
-    assert!(
-        status.success(),
-        "the Python client failed: {stderr}\n{stdout}"
+        ],
+        Duration::from_secs(90),
+        || {
+            controller.publish_telemetry(&tick(seq)).unwrap();
+            seq += 1;
+            std::thread::sleep(Duration::from_millis(1));
+        },
     );
     serde_json::from_str(stdout.trim()).expect("one JSON line")
 }
@@ -215,16 +171,7 @@ fn check_messages(seen: &Value) {
 
 #[test]
 fn python_peers_decode_every_topic_on_the_exact_rmw_zenoh_keys() {
-    if !python_peers_available() {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI must run this test: python3 cannot import zenoh and rosbags (.ci/run installs \
-             eclipse-zenoh and rosbags)"
-        );
-        eprintln!(
-            "SKIPPED: python3 cannot import zenoh and rosbags; `python3 -m pip install \
-             eclipse-zenoh rosbags` to run this test"
-        );
+    if !python_peers_available("zenoh, rosbags.typesys", "eclipse-zenoh rosbags") {
         return;
     }
     let prefix = unique_prefix("ros2-topics");
