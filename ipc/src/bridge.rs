@@ -19,9 +19,7 @@
 use iceoryx2::prelude::*;
 use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
 
-use crate::services::{
-    create_node, open_services, port_error, LATEST_VALUE_BUFFER, TELEMETRY_BUFFER,
-};
+use crate::services::{create_node, open_services, port_error, LATEST_VALUE_BUFFER};
 use crate::{
     publish, receive_latest, IpcError, Listener, Notifier, PublishError, Publisher, ReceiveFailed,
     Subscriber,
@@ -135,12 +133,7 @@ impl ControllerHostReader {
                 .listener_builder()
                 .create()
                 .map_err(|e| port_error(&names.controller_command_event(), e))?,
-            telemetry: s
-                .telemetry
-                .subscriber_builder()
-                .buffer_size(TELEMETRY_BUFFER)
-                .create()
-                .map_err(|e| port_error(&names.controller_telemetry(), e))?,
+            telemetry: crate::ports::telemetry_subscriber(&s.telemetry, names)?,
             _node: node,
         })
     }

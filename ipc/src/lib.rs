@@ -2,7 +2,8 @@
 //!
 //! * [`services`]: the five services of a deployment and their quality of service, set once.
 //! * [`ports`]: the ports of each role — [`PlantPorts`], [`ControllerPorts`],
-//!   [`ObserverPorts`] — each opened in one call, with the node they live on.
+//!   [`ObserverPorts`], [`TelemetryObserver`] — each opened in one call, with the node they live
+//!   on.
 //! * [`publish`] writes a whole message into a loaned sample and sends it (zero-copy, no
 //!   serialisation, no allocation, no `unsafe`); [`receive_latest`] keeps latest-value
 //!   semantics; [`wait`] blocks for the peer's event to an absolute deadline.
@@ -24,7 +25,7 @@ use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
 
 pub use control::{ControlClient, ControlError, ControlServer};
-pub use ports::{ControllerPorts, ObserverPorts, PlantPorts};
+pub use ports::{ControllerPorts, ObserverPorts, PlantPorts, TelemetryObserver};
 pub use services::{create_node, OBSERVER_BUFFER, TELEMETRY_BUFFER, TELEMETRY_MAX_SUBSCRIBERS};
 pub use wait::{drain_events, wait_for_event_until, wait_for_notification_until, EventWait};
 

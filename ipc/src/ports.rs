@@ -5,6 +5,7 @@
 //! | [`PlantPorts`] | state | command (latest value) | notifies the state event, listens on the command event |
 //! | [`ControllerPorts`] | command, telemetry | state (latest value); control requests (answered) | notifies the command event, listens on the state event |
 //! | [`ObserverPorts`] | nothing | telemetry, state and command (every sample, or the latest) | nothing: it polls |
+//! | [`TelemetryObserver`] | nothing | telemetry (every sample) | nothing: it polls |
 //!
 //! A bridge to another host (`auvms-bridge`) plays the absent peer with the port types of
 //! [`crate::bridge`], one per direction.
@@ -193,12 +194,7 @@ impl ObserverPorts {
         let node = create_node(node_name)?;
         let s = open_services(&node, names)?;
         Ok(Self {
-            telemetry: s
-                .telemetry
-                .subscriber_builder()
-                .buffer_size(TELEMETRY_BUFFER)
-                .create()
-                .map_err(|e| port_error(&names.controller_telemetry(), e))?,
+            telemetry: telemetry_subscriber(&s.telemetry, names)?,
             state: s
                 .state
                 .subscriber_builder()
@@ -256,6 +252,42 @@ impl ObserverPorts {
         self.telemetry_service
             .dynamic_config()
             .number_of_publishers()
+    }
+}
+
+/// A subscriber that sees every telemetry sample (up to [`TELEMETRY_BUFFER`] unread).
+pub(crate) fn telemetry_subscriber(
+    service: &TelemetryService,
+    names: &ServiceNames,
+) -> Result<Subscriber<Telemetry>, IpcError> {
+    service
+        .subscriber_builder()
+        .buffer_size(TELEMETRY_BUFFER)
+        .create()
+        .map_err(|e| port_error(&names.controller_telemetry(), e))
+}
+
+/// A bystander that reads the controller's telemetry only (`auvms-ros2`): unlike
+/// [`ObserverPorts`] it takes none of the few observer slots of the state and command services.
+pub struct TelemetryObserver {
+    telemetry: Subscriber<Telemetry>,
+    _node: Node<ipc::Service>,
+}
+
+impl TelemetryObserver {
+    /// Opens the deployment `names`' telemetry; `node_name` names this process's node.
+    pub fn open(names: &ServiceNames, node_name: &str) -> Result<Self, IpcError> {
+        let node = create_node(node_name)?;
+        let s = open_services(&node, names)?;
+        Ok(Self {
+            telemetry: telemetry_subscriber(&s.telemetry, names)?,
+            _node: node,
+        })
+    }
+
+    /// Hands every telemetry sample waiting to `take`, oldest first; returns how many.
+    pub fn drain_telemetry(&self, take: impl FnMut(&Telemetry)) -> Result<usize, ReceiveFailed> {
+        drain(&self.telemetry, take)
     }
 }
 

@@ -14,8 +14,8 @@
 //! * [`node`]: a node on a Zenoh session, its publishers and their tokens.
 //! * [`topics`]: the messages built from the controller's telemetry.
 //!
-//! The node reads the deployment's telemetry over iceoryx2 as an observer (like the recorder)
-//! and publishes at a configurable rate decimated from the 1 kHz loop; it is never on the
+//! The node reads the deployment's telemetry over iceoryx2 (a [`TelemetryObserver`]: no slot on
+//! the state and command services) and publishes at a configurable rate decimated from the 1 kHz loop; it is never on the
 //! loop's path: a slow or absent ROS 2 side costs the controller nothing.
 
 pub mod attachment;
@@ -28,7 +28,7 @@ pub mod topics;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use auvms_ipc::ObserverPorts;
+use auvms_ipc::TelemetryObserver;
 use ipc_types::{ServiceNames, Telemetry};
 
 use crate::node::{Node, TopicPublisher};
@@ -142,7 +142,7 @@ pub fn run(config: &Ros2Config, stop: &AtomicBool) -> Result<Counts, Ros2Error> 
     let names = ServiceNames::new(&config.prefix)?;
     let listen = auvms_bridge::link::parse_endpoints(&config.listen)?;
     let connect = auvms_bridge::link::parse_endpoints(&config.connect)?;
-    let ports = ObserverPorts::open(&names, "auvms-ros2")?;
+    let ports = TelemetryObserver::open(&names, "auvms-ros2")?;
     let session = auvms_bridge::link::open_session(&listen, &connect)?;
     let mut node = Node::new(session, config.node.clone())?;
     let mut topics = Topics::declare(&mut node)?;
