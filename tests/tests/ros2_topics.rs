@@ -240,11 +240,20 @@ fn bad_arguments_exit_2_naming_the_option_and_its_range() {
     let dir = ScratchDir::new("ros2-bad-args");
     let prefix = unique_prefix("ros2-bad-args");
     for (args, needle) in [
-        (vec!["--namespace", "auvms"], "namespace \"auvms\": it must start with '/'"),
+        (
+            vec!["--namespace", "auvms"],
+            "namespace \"auvms\": it must start with '/'",
+        ),
         (vec!["--namespace", "/a//b"], "namespace \"/a//b\""),
         (vec!["--node-name", "9lives"], "node name \"9lives\""),
-        (vec!["--domain-id", "233"], "ROS domain id 233: expected 0 to 232"),
-        (vec!["--rate-hz", "0"], "publish rate 0 Hz: expected (0, 1000]"),
+        (
+            vec!["--domain-id", "233"],
+            "ROS domain id 233: expected 0 to 232",
+        ),
+        (
+            vec!["--rate-hz", "0"],
+            "publish rate 0 Hz: expected (0, 1000]",
+        ),
         (vec!["--connect", "udp/127.0.0.1:7447"], "tcp only"),
     ] {
         let mut all = vec!["--prefix", prefix.as_str()];
@@ -252,6 +261,10 @@ fn bad_arguments_exit_2_naming_the_option_and_its_range() {
         let mut node = ChildGuard::spawn(&binary("auvms-ros2"), &all, &dir.path().join("bad.log"));
         let status = node.wait_exit(Duration::from_secs(20));
         assert_eq!(status.code(), Some(2), "{args:?}: {}", node.stderr());
-        assert!(node.stderr().contains(needle), "{args:?}: {}", node.stderr());
+        assert!(
+            node.stderr().contains(needle),
+            "{args:?}: {}",
+            node.stderr()
+        );
     }
 }
