@@ -102,6 +102,19 @@ impl InputGainModel {
         }
         self.last_coupling.as_ref()
     }
+
+    /// The command that holds the vehicle and arm still at `q`, with the payload held at
+    /// `time_s`: no hull wrench, and on each joint the torque that cancels the nominal
+    /// model's weight and buoyancy about it (the joint entries of `G(q)`, eq. 1). A
+    /// controller's safe command `hold`; zero wherever the model gives no finite value.
+    pub fn holding_command(&self, q: &[f64; DOF], time_s: f64) -> [f64; CHANNELS] {
+        let restoring = self.model.joint_restoring_torques(q, self.held(time_s));
+        let joints = DOF - restoring.len();
+        std::array::from_fn(|i| match i.checked_sub(joints) {
+            Some(j) if restoring[j].is_finite() => -restoring[j],
+            _ => 0.0,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -170,6 +183,19 @@ mod tests {
             let relative = (coupling.m_inv[i][i] - gain).abs() / gain;
             assert!(relative < 1e-12, "channel {i}");
         }
+    }
+
+    #[test]
+    fn the_holding_command_cancels_the_held_payloads_weight_on_the_joints_only() {
+        let gains = with_payload();
+        assert_eq!(gains.holding_command(&Q0, 4.0), [0.0; CHANNELS]);
+        let held = gains.holding_command(&Q0, 6.0);
+        assert_eq!(held[..6], [0.0; 6]);
+        // Joint 2 lifts the payload's net weight, about 20 N, on a lever of the order of 1 m.
+        assert!(held[7].abs() > 1.0, "joint 2: {}", held[7]);
+        let mut bad = Q0;
+        bad[7] = f64::NAN;
+        assert!(gains.holding_command(&bad, 6.0).iter().all(|u| u.is_finite()));
     }
 
     #[test]

@@ -21,6 +21,7 @@ pub mod flow;
 pub mod kinematics;
 pub mod mass;
 pub mod params;
+mod restoring;
 pub mod spatial;
 
 use std::path::Path;

@@ -120,3 +120,29 @@ fn a_payload_held_from_the_start_keeps_the_initial_rates_and_a_later_grab_conser
     // An inelastic grab loses kinetic energy.
     assert!(sim.kinetic_energy() < energy_before - 1e-6);
 }
+
+#[test]
+fn the_nominal_models_joint_restoring_torques_are_the_simulators_generalized_gravity() {
+    let model = AuvmsModel::new(&plant_sim::default_model());
+    let payload = model.payload(PAYLOAD_KG, ALUMINIUM_KG_M3);
+    let tilted = [0.4, -0.2, 1.0, 0.5, -0.4, 0.7, FRAC_PI_3, FRAC_PI_6, 0.3491];
+    for q in [ARM_Q, tilted] {
+        for held in [None, Some(&payload)] {
+            let g = model.generalized_gravity(&q, held);
+            let joints = model.joint_restoring_torques(&q, held);
+            for i in 0..3 {
+                assert!(
+                    (joints[i] - g[6 + i]).abs() < 1e-9 * (1.0 + g[6 + i].abs()),
+                    "joint {i} at {q:?} (payload {}): {} against the simulator's {}",
+                    held.is_some(),
+                    joints[i],
+                    g[6 + i]
+                );
+                // The links are neutrally buoyant: only the payload weighs on the joints.
+                if held.is_some() && (i > 0 || q == tilted) {
+                    assert!(g[6 + i].abs() > 1e-3, "joint {i}: a torque the test can see: {g:?}");
+                }
+            }
+        }
+    }
+}
