@@ -195,7 +195,10 @@ mod tests {
         assert!(held[7].abs() > 1.0, "joint 2: {}", held[7]);
         let mut bad = Q0;
         bad[7] = f64::NAN;
-        assert!(gains.holding_command(&bad, 6.0).iter().all(|u| u.is_finite()));
+        assert!(gains
+            .holding_command(&bad, 6.0)
+            .iter()
+            .all(|u| u.is_finite()));
     }
 
     #[test]

@@ -16,6 +16,7 @@ use ipc_types::ServiceNames;
 use serde::{Deserialize, Serialize};
 
 use crate::rt::boundary::StateBounds;
+use crate::rt::failsafe::{FailSafeSettings, SafeCommand};
 use auvms_control::config::{ControllerConfig, LawGains, BUILTIN_GAINS_NAME};
 
 /// The embedded default config, as shipped.
@@ -40,6 +41,8 @@ pub struct DaemonConfig {
     pub gains_file: Option<PathBuf>,
     pub timing: TimingConfig,
     pub thresholds: Thresholds,
+    /// What the controller does while no fresh state comes: DEGRADED, then SAFE.
+    pub failsafe: FailSafeConfig,
     /// How the loop waits for a state: bounded spins before the event wait.
     pub wait: WaitConfig,
     /// A state beyond these is refused as corrupt.
@@ -63,6 +66,32 @@ pub struct Thresholds {
     pub phase_lead_us: u64,
     pub state_wait_us: u64,
     pub plant_silent_ms: u64,
+}
+
+/// The graded fail-safe after `thresholds.stale_after_ticks` stale ticks (docs/timing.md,
+/// "Riding through stalls", says why these defaults).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FailSafeConfig {
+    /// The longest the law runs on its observers' prediction (DEGRADED) before SAFE, ms; 0
+    /// goes SAFE at once. Default 100; allowed [0, 5000].
+    pub degraded_max_ms: u64,
+    /// SAFE ramps from the last command to the safe command over this long, ms; 0 steps.
+    /// Default 100; allowed [0, 5000].
+    pub safe_ramp_ms: u64,
+    /// What SAFE commands: `hold` (zero hull wrench, the arm's joints holding against the
+    /// nominal model's weight and buoyancy) or `zero`. Default `hold`.
+    pub safe_command: SafeCommand,
+}
+
+impl Default for FailSafeConfig {
+    fn default() -> Self {
+        Self {
+            degraded_max_ms: 100,
+            safe_ramp_ms: 100,
+            safe_command: SafeCommand::Hold,
+        }
+    }
 }
 
 /// How the loop waits for a state before it blocks on the state event.
@@ -103,6 +132,7 @@ impl Default for DaemonConfig {
             gains_file: None,
             timing: TimingConfig::default(),
             thresholds: Thresholds::default(),
+            failsafe: FailSafeConfig::default(),
             wait: WaitConfig::default(),
             state_bounds: StateBounds::default(),
             rt: RtConfig::default(),
@@ -193,6 +223,15 @@ impl DaemonConfig {
         rt
     }
 
+    /// The fail-safe's timing in ns.
+    pub fn failsafe_settings(&self) -> FailSafeSettings {
+        FailSafeSettings {
+            stale_after_ticks: self.thresholds.stale_after_ticks,
+            degraded_max_ns: self.failsafe.degraded_max_ms * 1_000_000,
+            safe_ramp_ns: self.failsafe.safe_ramp_ms * 1_000_000,
+        }
+    }
+
     /// Loop period, ns.
     pub fn period_ns(&self) -> u64 {
         (1e9 / self.rate_hz).round() as u64
@@ -248,6 +287,21 @@ impl ConfigFile for DaemonConfig {
             t.plant_silent_ms as f64,
             10.0,
             600_000.0,
+        )?;
+        let f = &self.failsafe;
+        check_range(
+            "failsafe.degraded_max_ms",
+            f.degraded_max_ms as f64,
+            0.0,
+            5000.0,
+        )?;
+        check_range("failsafe.safe_ramp_ms", f.safe_ramp_ms as f64, 0.0, 5000.0)?;
+        // A plant silent for plant_silent_ms ends the run: the fail-safe must be through by then.
+        check_range(
+            "failsafe.degraded_max_ms + failsafe.safe_ramp_ms",
+            (f.degraded_max_ms + f.safe_ramp_ms) as f64,
+            0.0,
+            t.plant_silent_ms as f64,
         )?;
         // A spin is a fraction of the period: a SCHED_FIFO thread that spins most of a second
         // is throttled by the kernel.
@@ -391,6 +445,53 @@ mod tests {
         let text = config.to_toml();
         let back = DaemonConfig::from_toml_str(&text, Path::new("printed")).unwrap();
         assert_eq!(back, config);
+    }
+
+    #[test]
+    fn the_embedded_fail_safe_is_the_default_one() {
+        let embedded = DaemonConfig::embedded().unwrap();
+        assert_eq!(embedded.failsafe, FailSafeConfig::default());
+        assert_eq!(embedded.failsafe.safe_command, SafeCommand::Hold);
+    }
+
+    #[test]
+    fn fail_safe_keys_out_of_range_are_refused_naming_key_and_range() {
+        for (text, key, range) in [
+            ("[failsafe]\ndegraded_max_ms = 6000\n", "failsafe.degraded_max_ms", "[0, 5000]"),
+            ("[failsafe]\nsafe_ramp_ms = 5001\n", "failsafe.safe_ramp_ms", "[0, 5000]"),
+            (
+                "[thresholds]\nplant_silent_ms = 150\n[failsafe]\ndegraded_max_ms = 100\nsafe_ramp_ms = 100\n",
+                "failsafe.degraded_max_ms + failsafe.safe_ramp_ms",
+                "[0, 150]",
+            ),
+        ] {
+            let error = DaemonConfig::from_toml_str(text, Path::new("c.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                error.contains("c.toml") && error.contains(key) && error.contains(range),
+                "{error}"
+            );
+        }
+    }
+
+    #[test]
+    fn an_unknown_safe_command_or_fail_safe_key_is_refused() {
+        for (text, word) in [
+            ("[failsafe]\nsafe_command = \"drift\"\n", "drift"),
+            ("[failsafe]\nhold_ms = 5\n", "hold_ms"),
+        ] {
+            let error = DaemonConfig::from_toml_str(text, Path::new("c.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(error.contains("c.toml") && error.contains(word), "{error}");
+        }
+        let zero = DaemonConfig::from_toml_str(
+            "[failsafe]\nsafe_command = \"zero\"\n",
+            Path::new("c.toml"),
+        )
+        .unwrap();
+        assert_eq!(zero.failsafe.safe_command, SafeCommand::Zero);
     }
 
     #[test]

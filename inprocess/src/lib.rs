@@ -2,7 +2,7 @@
 //! and sweeps.
 //!
 //! The controller is the daemon's own tick ([`ControllerTick`]: state checks, law, command
-//! guard, SAFE after `stale_after_ticks` refused states), and the plant builds the same
+//! guard, the graded fail-safe after `stale_after_ticks` refused states), and the plant builds the same
 //! [`PlantState`](ipc_types::PlantState) message the plant process publishes, in the order of
 //! lockstep over IPC, so a lockstep run over iceoryx2 gives a bit-identical trajectory:
 //!
@@ -87,7 +87,7 @@ fn run_law(
     let daemon = DaemonConfig::embedded()?;
     let period_ns = (sim.period_s() * 1e9).round() as u64;
     let checks = StateChecks {
-        bounds: daemon.state_bounds,
+        bounds: daemon.state_bounds.clone(),
         period_ns,
     };
     let mut tick = ControllerTick::with_law(
@@ -95,7 +95,8 @@ fn run_law(
         controller,
         scenario,
         checks,
-        daemon.thresholds.stale_after_ticks,
+        daemon.failsafe_settings(),
+        daemon.failsafe.safe_command,
     )?;
     tick.start_run();
     let clock = MonotonicClock::new();
@@ -124,7 +125,9 @@ fn run_law(
             Ok(out) => Some(out.law.output.u),
             Err(_) => {
                 stale_ticks += 1;
-                tick.without_state().map(|out| out.law.output.u)
+                // The tick's time on the simulated clock.
+                tick.without_state(seq * period_ns)
+                    .map(|out| out.law.output.u)
             }
         };
         let compute_ns = clock.now_ns() - started;

@@ -186,14 +186,18 @@ impl PlantState {
     }
 }
 
-/// What a command asks of the plant.
+/// Where the controller's graded fail-safe stands; the plant applies `u` in every mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
 pub enum CommandMode {
-    /// Apply `u`.
+    /// `u` answers a fresh state.
     Normal = 0,
-    /// The controller is in its safe state: `u` is zero.
+    /// No fresh state for `stale_after_ticks` or more: the controller is in its safe state,
+    /// `u` on the ramp to (or at) its safe command (zero, or holding the arm).
     Safe = 1,
+    /// No fresh state for a few ticks: `u` is the law on the observers' prediction, without
+    /// a measurement to correct it (at most `degraded_max_ms`, then SAFE).
+    Degraded = 2,
 }
 
 impl CommandMode {
@@ -201,8 +205,23 @@ impl CommandMode {
         match value {
             0 => Some(Self::Normal),
             1 => Some(Self::Safe),
+            2 => Some(Self::Degraded),
             _ => None,
         }
+    }
+
+    /// The mode's name in telemetry files and logs: `NORMAL`, `DEGRADED`, `SAFE`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Normal => "NORMAL",
+            Self::Degraded => "DEGRADED",
+            Self::Safe => "SAFE",
+        }
+    }
+
+    /// The name of the mode `value` encodes, `UNKNOWN` for none.
+    pub fn name_of(value: u32) -> &'static str {
+        Self::from_u32(value).map_or("UNKNOWN", Self::name)
     }
 }
 

@@ -24,7 +24,8 @@ impl AuvmsModel {
         let frames = self.frames(q);
         let rho = self.water.density_kg_m3;
         // Gravity in the hull's frame (NED z is down).
-        let gravity = frames.body_to_ned.transpose() * Vector3::new(0.0, 0.0, self.water.gravity_m_s2);
+        let gravity =
+            frames.body_to_ned.transpose() * Vector3::new(0.0, 0.0, self.water.gravity_m_s2);
         // Each link frame's origin (on its joint's axis) and rotation, in the hull's frame.
         let mut origin = [Vector3::zeros(); LINKS];
         let mut rotation = [frames.placements[0].rotation; LINKS];

@@ -140,7 +140,10 @@ fn the_nominal_models_joint_restoring_torques_are_the_simulators_generalized_gra
                 );
                 // The links are neutrally buoyant: only the payload weighs on the joints.
                 if held.is_some() && (i > 0 || q == tilted) {
-                    assert!(g[6 + i].abs() > 1e-3, "joint {i}: a torque the test can see: {g:?}");
+                    assert!(
+                        g[6 + i].abs() > 1e-3,
+                        "joint {i}: a torque the test can see: {g:?}"
+                    );
                 }
             }
         }

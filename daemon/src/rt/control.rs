@@ -18,7 +18,7 @@ use crate::timing::RunCounters;
 ///
 /// | key | what | range |
 /// |---|---|---|
-/// | `stale_after_ticks` | ticks without a fresh state before SAFE | 1 to 1000 |
+/// | `stale_after_ticks` | ticks without a fresh state before DEGRADED | 1 to 1000 |
 pub const LIVE_SETTINGS: &str = "stale_after_ticks (1 to 1000)";
 
 /// Where the loop stands, for the status part of an answer.
@@ -177,7 +177,15 @@ mod tests {
             bounds: StateBounds::default(),
             period_ns: 1_000_000,
         };
-        ControllerTick::new(&ControllerConfig::default(), &scenario, checks, 3).unwrap()
+        let config = crate::config::DaemonConfig::default();
+        ControllerTick::new(
+            &ControllerConfig::default(),
+            &scenario,
+            checks,
+            config.failsafe_settings(),
+            config.failsafe.safe_command,
+        )
+        .unwrap()
     }
 
     fn ask(tick: &mut ControllerTick, request: ControlRequest) -> (ControlResponse, Change) {

@@ -15,10 +15,12 @@
 //!               non-finite command; resumed, keeping its disturbance estimates, when the loop
 //!               comes back from SAFE), then the command guard: finite (else zero and SAFE) and
 //!               within the actuator limits (else clamped). After `stale_after_ticks` ticks
-//!               without a fresh state, a zero SAFE command instead
+//!               without a fresh state, the graded fail-safe instead (`failsafe`): the law on
+//!               its prediction (DEGRADED), then the ramp to the safe command (SAFE)
 //!     publish:  command k (zero-copy) and notify the plant
-//!     record:   the tick's timing into the pre-allocated histograms, then telemetry; a SAFE
-//!               transition is counted here and posted, once, to the thread that logs it;
+//!     record:   the tick's timing into the pre-allocated histograms, then telemetry; a mode
+//!               transition (NORMAL, DEGRADED, SAFE) is counted here and posted to the thread
+//!               that logs it (one line a second per kind at most, with counts);
 //!               then the control service is polled without blocking (`auvms ctl`: status,
 //!               a law switch taken bumpless at the next fresh state, a live setting)
 //!     next:     late? count the missed deadlines and skip to the next future one
@@ -156,7 +158,8 @@ fn controller_tick(
         &config.controller,
         &scenario,
         checks,
-        config.thresholds.stale_after_ticks,
+        config.failsafe_settings(),
+        config.failsafe.safe_command,
     )?;
     Ok((tick, scenario))
 }
@@ -318,8 +321,8 @@ struct Stepped {
     fresh: Option<PlantState>,
     /// A command goes out: an answer to the fresh state, or SAFE.
     publish: bool,
-    /// The command before this tick was SAFE.
-    was_safe: bool,
+    /// The fail-safe's mode before this tick.
+    was: CommandMode,
 }
 
 struct Loop<'a, C: Clock, Io: ControllerIo> {
@@ -373,6 +376,14 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             let run_id = first.state().header.run_id;
             tracing::info!("run {run_id} started");
             let (end, next) = self.run(first, &mut timing, observer);
+            // A stall the run ended in is an episode too.
+            let stalled = self.tick.failsafe().stale_in_a_row();
+            if stalled > 0 {
+                timing
+                    .counters_mut()
+                    .stall_episodes
+                    .count(stalled, self.settings.period_ns);
+            }
             pending = next;
             last_run_id = run_id;
             runs += 1;
@@ -687,7 +698,8 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
         state_ns: u64,
         timing: &mut RunTiming,
     ) -> Stepped {
-        let was_safe = self.tick.current().is_safe();
+        let was = self.tick.current().mode;
+        let stale_before = self.tick.failsafe().stale_in_a_row();
         let counters = timing.counters_mut();
         let answered = match fresh {
             Some(checked) => match self.tick.step(checked) {
@@ -705,18 +717,27 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             None => None,
         };
         let mut publish = answered.is_some();
-        if answered.is_none() {
+        if answered.is_some() {
+            if stale_before > 0 {
+                counters
+                    .stall_episodes
+                    .count(stale_before, self.settings.period_ns);
+            }
+        } else {
             counters.stale_ticks += 1;
-            // SAFE: zero force until fresh states come back, then pick up again.
-            if self.tick.without_state().is_some() {
-                counters.safe_ticks += 1;
+            // DEGRADED, then SAFE, until fresh states come back; then pick up again.
+            if let Some(out) = self.tick.without_state(state_ns) {
+                match out.mode {
+                    CommandMode::Degraded => counters.degraded_ticks += 1,
+                    _ => counters.safe_ticks += 1,
+                }
                 publish = true;
             }
         }
         Stepped {
             fresh: answered,
             publish,
-            was_safe,
+            was,
         }
     }
 
@@ -754,8 +775,8 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             CommandCheck::Clamped => timing.counters_mut().clamped_commands += 1,
             CommandCheck::NonFinite => timing.counters_mut().non_finite_commands += 1,
         }
-        if out.is_safe() != stepped.was_safe {
-            self.note_safe_transition(run, out.is_safe(), out.check, timing.counters_mut());
+        if out.mode != stepped.was {
+            self.note_transition(run, stepped.was, out.mode, out.check, timing.counters_mut());
         }
         timing.counters_mut().ticks += 1;
         let mut tick_timing = TickTiming {
@@ -837,35 +858,49 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
         });
     }
 
-    /// Counts a SAFE transition and posts it to the logging thread, once per transition;
-    /// called after the command is published, never before.
-    fn note_safe_transition(
+    /// Counts a transition of the fail-safe and posts it to the logging thread; called after
+    /// the command is published, never before.
+    fn note_transition(
         &mut self,
         run: &RunProgress,
-        entered: bool,
+        from: CommandMode,
+        to: CommandMode,
         check: CommandCheck,
         counters: &mut RunCounters,
     ) {
         let (run_id, tick) = (run.run_id, run.tick);
-        let event = if entered {
-            counters.safe_entries += 1;
-            let cause = if check == CommandCheck::NonFinite {
+        let cause = || {
+            if check == CommandCheck::NonFinite {
                 SafeCause::NonFiniteCommand
             } else {
-                match self.latest_rejection.take() {
+                match self.latest_rejection {
                     Some(rejection) => SafeCause::Refused(rejection),
                     None => SafeCause::NoFreshState {
                         ticks: self.settings.stale_after_ticks,
                     },
                 }
-            };
-            LoopEvent::SafeEntered {
-                run_id,
-                tick,
-                cause,
             }
-        } else {
-            LoopEvent::SafeLeft { run_id, tick }
+        };
+        let event = match to {
+            CommandMode::Degraded => {
+                counters.degraded_entries += 1;
+                LoopEvent::DegradedEntered {
+                    run_id,
+                    tick,
+                    cause: cause(),
+                }
+            }
+            CommandMode::Safe => {
+                counters.safe_entries += 1;
+                let event = LoopEvent::SafeEntered {
+                    run_id,
+                    tick,
+                    cause: cause(),
+                };
+                self.latest_rejection = None;
+                event
+            }
+            CommandMode::Normal => LoopEvent::Recovered { run_id, tick, from },
         };
         self.events.post(event);
     }

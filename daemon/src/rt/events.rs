@@ -1,8 +1,11 @@
-//! What the loop has to say (it went SAFE, it left SAFE), said by another thread
-//! ([`auvms_runtime::events`]): the loop posts a plain `Copy` event and never formats or writes
-//! a log line itself.
+//! What the loop has to say (it went DEGRADED or SAFE, it recovered, a law switched), said by
+//! another thread ([`auvms_runtime::events`]): the loop posts a plain `Copy` event and never
+//! formats or writes a log line itself. The log is rate limited: one line a second per kind
+//! at most, with the count of the events it stands for, so a host that stalls every few
+//! milliseconds does not grow the log by a line per stall.
 
 use auvms_control::config::ControllerKind;
+use ipc_types::CommandMode;
 
 use super::boundary::StateRejection;
 
@@ -12,7 +15,7 @@ pub enum Setting {
     StaleAfterTicks(u32),
 }
 
-/// Why the controller went SAFE.
+/// Why the controller went DEGRADED or SAFE.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SafeCause {
     /// No fresh state for this many ticks in a row.
@@ -25,14 +28,23 @@ pub enum SafeCause {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LoopEvent {
+    /// The law runs on its prediction.
+    DegradedEntered {
+        run_id: u64,
+        tick: u64,
+        cause: SafeCause,
+    },
+    /// The command ramps to the safe command.
     SafeEntered {
         run_id: u64,
         tick: u64,
         cause: SafeCause,
     },
-    SafeLeft {
+    /// Fresh states again: NORMAL from `from`, bumpless.
+    Recovered {
         run_id: u64,
         tick: u64,
+        from: CommandMode,
     },
     /// An operator asked for another law (`auvms ctl switch`).
     LawRequested {
@@ -56,55 +68,87 @@ pub enum LoopEvent {
     },
 }
 
-fn log(event: &LoopEvent) {
+/// The kind of `event`, the unit of the log's rate limit.
+fn kind(event: &LoopEvent) -> &'static str {
+    match event {
+        LoopEvent::DegradedEntered { .. } => "degraded",
+        LoopEvent::SafeEntered { .. } => "safe",
+        LoopEvent::Recovered { .. } => "recovered",
+        LoopEvent::LawRequested { .. } => "law requested",
+        LoopEvent::LawSwitched { .. } => "law switched",
+        LoopEvent::SettingChanged { .. } => "setting",
+    }
+}
+
+fn cause_text(cause: SafeCause) -> String {
+    match cause {
+        SafeCause::NoFreshState { ticks } => format!("no fresh state for {ticks} ticks"),
+        SafeCause::Refused(rejection) => format!("states refused ({rejection})"),
+        SafeCause::NonFiniteCommand => "the law's output was not finite".to_owned(),
+    }
+}
+
+/// `event`'s line; `others` more of its kind came since its kind's last line.
+fn log(event: &LoopEvent, others: u64) {
+    let more = if others > 0 {
+        format!(" (and {others} more like it since the last such line)")
+    } else {
+        String::new()
+    };
     match *event {
+        LoopEvent::DegradedEntered {
+            run_id,
+            tick,
+            cause,
+        } => tracing::warn!(
+            "run {run_id} tick {tick}: DEGRADED (the law on its prediction): {}{more}",
+            cause_text(cause)
+        ),
         LoopEvent::SafeEntered {
             run_id,
             tick,
             cause,
-        } => {
-            match cause {
-                SafeCause::NoFreshState { ticks } => {
-                    tracing::warn!("run {run_id} tick {tick}: SAFE (zero force): no fresh state for {ticks} ticks")
-                }
-                SafeCause::Refused(rejection) => {
-                    tracing::warn!(
-                        "run {run_id} tick {tick}: SAFE (zero force): states refused ({rejection})"
-                    )
-                }
-                SafeCause::NonFiniteCommand => {
-                    tracing::warn!("run {run_id} tick {tick}: SAFE (zero force): the law's output was not finite")
-                }
-            }
-        }
-        LoopEvent::SafeLeft { run_id, tick } => {
-            tracing::info!(
-                "run {run_id} tick {tick}: fresh states again, leaving SAFE (bumpless restart)"
-            )
-        }
+        } => tracing::warn!(
+            "run {run_id} tick {tick}: SAFE (ramping to the safe command): {}{more}",
+            cause_text(cause)
+        ),
+        LoopEvent::Recovered { run_id, tick, from } => tracing::info!(
+            "run {run_id} tick {tick}: fresh states again, leaving {} (bumpless){more}",
+            from.name()
+        ),
+        other => log_operator(&other, &more),
+    }
+}
+
+/// The lines of what an operator did (`auvms ctl`).
+fn log_operator(event: &LoopEvent, more: &str) {
+    match *event {
         LoopEvent::LawRequested {
             run_id,
             tick,
             from,
             to,
         } => {
-            tracing::info!("run {run_id} tick {tick}: law switch {from} -> {to} requested")
+            tracing::info!("run {run_id} tick {tick}: law switch {from} -> {to} requested{more}")
         }
         LoopEvent::LawSwitched {
             run_id,
             tick,
             from,
             to,
-        } => tracing::info!("run {run_id} tick {tick}: law switched {from} -> {to} (bumpless)"),
+        } => {
+            tracing::info!("run {run_id} tick {tick}: law switched {from} -> {to} (bumpless){more}")
+        }
         LoopEvent::SettingChanged {
             run_id,
             tick,
             setting,
         } => match setting {
             Setting::StaleAfterTicks(ticks) => {
-                tracing::info!("run {run_id} tick {tick}: stale_after_ticks set to {ticks}")
+                tracing::info!("run {run_id} tick {tick}: stale_after_ticks set to {ticks}{more}")
             }
         },
+        _ => {}
     }
 }
 
@@ -113,7 +157,7 @@ pub struct EventLog(auvms_runtime::events::EventLog<LoopEvent>);
 
 impl EventLog {
     pub fn start() -> std::io::Result<Self> {
-        auvms_runtime::events::EventLog::start("loop-events", log).map(Self)
+        auvms_runtime::events::EventLog::start_rate_limited("loop-events", kind, log).map(Self)
     }
 
     /// Hands `event` to the logging thread without waiting or allocating (see

@@ -29,6 +29,9 @@ pub struct ControlLaw {
     decoupled: bool,
     /// Sequence number of the state the controller last stepped on (or was reset from).
     last_seq: Option<u64>,
+    /// While DEGRADED: the active law and `last_seq` as they were at the last fresh state,
+    /// put back when a fresh state comes (`ControlLaw::end_prediction`).
+    before_prediction: Option<(AnyController, Option<u64>)>,
 }
 
 /// What a tick computed.
@@ -145,6 +148,7 @@ impl ControlLaw {
             input_gain,
             decoupled,
             last_seq: None,
+            before_prediction: None,
         })
     }
 
@@ -202,9 +206,47 @@ impl ControlLaw {
         self.last_seq = Some(state.header.seq);
     }
 
+    /// The command for the period after `last` plus the predictions already made, without a
+    /// measurement (DEGRADED): the law steps on `last` with no channel fresh, so its observers
+    /// predict over one more period and correct nothing (PID and CFLC, which have none, hold
+    /// the measurement and their derivative filters), on the reference of that period, with
+    /// `u_held` the input the plant holds. The first prediction after a fresh state keeps a
+    /// copy of the law, which [`ControlLaw::end_prediction`] puts back. Allocates nothing: the
+    /// laws hold no heap data.
+    pub fn predict(
+        &mut self,
+        last: &PlantState,
+        u_held: &[f64; CHANNELS],
+        period_ns: u64,
+    ) -> Result<LawOutput, NonFiniteInput> {
+        if self.before_prediction.is_none() {
+            self.before_prediction = Some((self.laws[self.active].clone(), self.last_seq));
+        }
+        let ahead = self
+            .last_seq
+            .map_or(1, |seq| seq.saturating_sub(last.header.seq) + 1);
+        let mut predicted = *last;
+        predicted.header.seq = last.header.seq + ahead;
+        predicted.sim_time_ns = last.sim_time_ns + ahead * period_ns;
+        predicted.fresh_mask = 0;
+        predicted.u_applied = *u_held;
+        self.step(&predicted)
+    }
+
+    /// A fresh state came after predictions: the law as it was at the last fresh state, so
+    /// that its next step predicts and corrects across every period since, exactly as after
+    /// states the loop missed. Nothing to do without predictions.
+    pub fn end_prediction(&mut self) {
+        if let Some((law, seq)) = self.before_prediction.take() {
+            self.laws[self.active] = law;
+            self.last_seq = seq;
+        }
+    }
+
     /// Re-initialises the controller from `state` (bumpless: from the measured state and the
     /// force the plant applied last).
     pub fn reset(&mut self, state: &PlantState) {
+        self.before_prediction = None;
         self.update_input_gains(state);
         self.laws[self.active].reset(&measurement(state, 1), &state.u_applied);
         self.last_seq = Some(state.header.seq);
@@ -247,6 +289,16 @@ fn input_gain_model(
     if config.b0_mode == InputGainMode::Fixed {
         return Ok(None);
     }
+    nominal_model(config, scenario).map(Some)
+}
+
+/// The controller's nominal model (the config's model file, or the embedded default) with
+/// the scenario's payload schedule: the input gains, and the torques the safe command `hold`
+/// holds the arm with.
+pub fn nominal_model(
+    config: &ControllerConfig,
+    scenario: &Scenario,
+) -> Result<InputGainModel, ConfigError> {
     let params = match &config.nominal_model {
         Some(path) => auvms_model::load_model(path)?,
         None => auvms_model::default_model(),
@@ -261,11 +313,7 @@ fn input_gain_model(
             detach_s: event.detach_s.unwrap_or(f64::INFINITY),
         })
         .collect();
-    Ok(Some(InputGainModel::new(
-        &params,
-        &payloads,
-        &scenario.initial.q,
-    )))
+    Ok(InputGainModel::new(&params, &payloads, &scenario.initial.q))
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@ pub mod boundary;
 pub mod control;
 pub mod control_loop;
 pub mod events;
+pub mod failsafe;
 pub mod io;
 pub mod law;
 pub mod tick;

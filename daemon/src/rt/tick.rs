@@ -8,8 +8,11 @@
 //! guard:   the command, right before it leaves (`boundary::guard_command`)
 //! ```
 //!
-//! A tick with no fresh state counts towards SAFE instead: after `stale_after_ticks` in a row the
-//! command is zero and SAFE, and the next fresh state resumes the law.
+//! A tick with no fresh state goes to the graded fail-safe instead ([`super::failsafe`]): after
+//! `stale_after_ticks` in a row the law runs on its observers' prediction (DEGRADED) for at
+//! most `degraded_max_ms`, then the command ramps to the safe command (SAFE). The next fresh
+//! state returns bumpless: after DEGRADED the law as it was at the last fresh state steps
+//! across the whole gap (as after states the loop missed), after SAFE it resumes.
 //!
 //! The daemon and the in-process runner both go through [`ControllerTick`], so an in-process
 //! run is checked and guarded exactly like a lockstep run over IPC, and its record is the same
@@ -17,14 +20,15 @@
 
 use auvms_config::ConfigError;
 use auvms_control::config::{ControllerConfig, ControllerKind};
-use auvms_control::NonFiniteInput;
+use auvms_control::{InputGainModel, NonFiniteInput};
 use auvms_scenario::Scenario;
 use ipc_types::{
     CommandMode, ControlCommand, Header, LawId, PlantState, Telemetry, TickTiming, CHANNELS,
 };
 
 use super::boundary::{self, CommandCheck, StateChecks, StateRejection};
-use super::law::{ControlLaw, LawOutput};
+use super::failsafe::{FailSafe, FailSafeSettings, SafeCommand, Stale};
+use super::law::{self, ControlLaw, LawOutput};
 
 /// A state whose values passed [`boundary::check_state_values`]: the only kind the law is
 /// stepped on. The type makes the order (check, then step) impossible to get wrong.
@@ -57,7 +61,7 @@ pub enum Refusal {
 enum Restart {
     /// It carries on stepping.
     No,
-    /// After an outage within the run (SAFE for want of fresh states): it keeps what it has
+    /// After SAFE for want of fresh states within the run: it keeps what it has
     /// learnt of the disturbance and re-seats on the measurement (`Controller::resume`).
     Resume,
     /// At the run's start, or after a non-finite command (the law's own state is suspect):
@@ -68,7 +72,8 @@ enum Restart {
 /// What the latest tick did: the command it published (or holds) and what telemetry reports.
 ///
 /// After a tick without a fresh state it still describes the last fresh state (the telemetry of
-/// a stale tick repeats it), with the command zeroed once the tick went SAFE.
+/// a stale tick repeats it), with the law's predicted output while DEGRADED and the ramped
+/// command once SAFE.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TickOutput {
     /// The state answered: sequence number and publish time (echoed in the command).
@@ -125,18 +130,20 @@ impl TickOutput {
 }
 
 /// The controller's side of a tick: state checks, restart handling, the law and the command
-/// guard, and the count of ticks without a fresh state that leads to SAFE. No clock, no I/O,
-/// no allocation.
+/// guard, and the graded fail-safe of ticks without a fresh state. No I/O, no allocation; the
+/// time of a tick without a state is the caller's (an explicit clock input).
 #[derive(Debug, Clone)]
 pub struct ControllerTick {
     law: ControlLaw,
     /// Actuator limits the command is clamped onto (N, N m).
     limits: [f64; CHANNELS],
     checks: StateChecks,
-    /// Ticks without a fresh state, in a row, before the command goes SAFE.
-    stale_after: u64,
+    failsafe: FailSafe,
+    /// The nominal model the safe command `hold` is computed on; `None` for `zero`.
+    holding: Option<InputGainModel>,
+    /// The last fresh state, which DEGRADED predicts from.
+    last_state: Option<PlantState>,
     restart: Restart,
-    stale_in_a_row: u64,
     /// A law switch asked for, taken at the next fresh state.
     pending_law: Option<ControllerKind>,
     current: TickOutput,
@@ -144,19 +151,22 @@ pub struct ControllerTick {
 
 impl ControllerTick {
     /// The law `controller` on `scenario`'s reference, guarded by the scenario's actuator
-    /// limits; states must pass `checks`; SAFE after `stale_after_ticks` ticks without one.
+    /// limits; states must pass `checks`; without them the fail-safe `failsafe` acts, SAFE
+    /// ramping to `safe`.
     pub fn new(
         controller: &ControllerConfig,
         scenario: &Scenario,
         checks: StateChecks,
-        stale_after_ticks: u32,
+        failsafe: FailSafeSettings,
+        safe: SafeCommand,
     ) -> Result<Self, ConfigError> {
         Self::with_law(
             ControlLaw::new(controller, scenario)?,
             controller,
             scenario,
             checks,
-            stale_after_ticks,
+            failsafe,
+            safe,
         )
     }
 
@@ -166,15 +176,21 @@ impl ControllerTick {
         controller: &ControllerConfig,
         scenario: &Scenario,
         checks: StateChecks,
-        stale_after_ticks: u32,
+        failsafe: FailSafeSettings,
+        safe: SafeCommand,
     ) -> Result<Self, ConfigError> {
+        let holding = match safe {
+            SafeCommand::Hold => Some(law::nominal_model(controller, scenario)?),
+            SafeCommand::Zero => None,
+        };
         Ok(Self {
             law,
             limits: controller.effective_limits(&scenario.actuator_limits)?,
             checks,
-            stale_after: u64::from(stale_after_ticks),
+            failsafe: FailSafe::new(failsafe),
+            holding,
+            last_state: None,
             restart: Restart::Reset,
-            stale_in_a_row: 0,
             pending_law: None,
             current: TickOutput {
                 kind: controller.kind,
@@ -204,14 +220,19 @@ impl ControllerTick {
         self.pending_law = (kind != self.law.kind()).then_some(kind);
     }
 
-    /// Ticks without a fresh state before SAFE.
+    /// Ticks without a fresh state before DEGRADED.
     pub fn stale_after_ticks(&self) -> u64 {
-        self.stale_after
+        u64::from(self.failsafe.settings().stale_after_ticks)
     }
 
-    /// Sets the ticks without a fresh state before SAFE (the caller checks the range).
+    /// Sets the ticks without a fresh state before DEGRADED (the caller checks the range).
     pub fn set_stale_after_ticks(&mut self, ticks: u32) {
-        self.stale_after = u64::from(ticks);
+        self.failsafe.set_stale_after_ticks(ticks);
+    }
+
+    /// The graded fail-safe: its mode and its count of stale ticks in a row.
+    pub fn failsafe(&self) -> &FailSafe {
+        &self.failsafe
     }
 
     /// The latest tick's output.
@@ -223,7 +244,8 @@ impl ControllerTick {
     /// reported.
     pub fn start_run(&mut self) {
         self.restart = Restart::Reset;
-        self.stale_in_a_row = 0;
+        self.failsafe.fresh();
+        self.last_state = None;
         self.current = TickOutput {
             kind: self.law.kind(),
             ..TickOutput::default()
@@ -247,6 +269,9 @@ impl ControllerTick {
     pub fn step(&mut self, checked: &CheckedState) -> Result<&TickOutput, NonFiniteInput> {
         let state = checked.state();
         let mut law_switches = self.current.law_switches;
+        // After DEGRADED: the law as it was at the last fresh state (its predictions only
+        // made commands); its step on this state predicts and corrects across the whole gap.
+        self.law.end_prediction();
         match (self.restart, self.pending_law.take()) {
             (Restart::Reset, switch) => {
                 if let Some(kind) = switch {
@@ -268,10 +293,12 @@ impl ControllerTick {
         }
         let mut law = self.law.step(state)?;
         self.restart = Restart::No;
-        self.stale_in_a_row = 0;
+        self.failsafe.fresh();
+        self.last_state = Some(*state);
         let check = boundary::guard_command(&mut law.output.u, &self.limits);
         let mode = if check == CommandCheck::NonFinite {
             self.restart = Restart::Reset;
+            self.failsafe.non_finite();
             CommandMode::Safe
         } else {
             CommandMode::Normal
@@ -296,24 +323,55 @@ impl ControllerTick {
         Ok(&self.current)
     }
 
-    /// A tick without a fresh state. After `stale_after_ticks` of them in a row, returns the
-    /// zero SAFE command to publish (every such tick, until a fresh state comes), and the next
-    /// fresh state resumes the law. Before that, `None`: the plant holds the last command,
-    /// unless that was already SAFE (a non-finite output), which is repeated.
-    pub fn without_state(&mut self) -> Option<&TickOutput> {
-        self.stale_in_a_row += 1;
+    /// A tick without a fresh state, at `now_ns` (any clock, the same for every tick of a
+    /// run). Returns the command to publish, or `None` while the plant holds the last one
+    /// (the first `stale_after_ticks - 1` ticks). DEGRADED: the law on its prediction; SAFE:
+    /// the ramp to the safe command; each guarded like every command.
+    pub fn without_state(&mut self, now_ns: u64) -> Option<&TickOutput> {
         self.current.check = CommandCheck::Passed;
-        if self.stale_in_a_row >= self.stale_after {
-            self.restart = self.restart.max(Restart::Resume);
-            self.current.law.output.u = [0.0; CHANNELS];
-            self.current.mode = CommandMode::Safe;
-        }
-        if !self.current.is_safe() {
-            return None;
-        }
-        self.current.check = boundary::guard_command(&mut self.current.law.output.u, &self.limits);
+        let last_u = self.current.law.output.u;
+        let (q, time_s) = (self.current.q, self.current.sim_time_ns as f64 * 1e-9);
+        let holding = self.holding.as_ref();
+        let safe = || safe_command(holding, &q, time_s);
+        let mut u = match self.failsafe.stale(now_ns, &last_u, safe) {
+            Stale::Hold => return None,
+            Stale::Predict => {
+                let predicted = self
+                    .last_state
+                    .map(|last| self.law.predict(&last, &last_u, self.checks.period_ns));
+                match predicted {
+                    Some(Ok(law)) => {
+                        self.current.law = law;
+                        self.current.mode = CommandMode::Degraded;
+                        law.output.u
+                    }
+                    _ => {
+                        self.restart = self.restart.max(Restart::Resume);
+                        self.current.mode = CommandMode::Safe;
+                        self.failsafe.prediction_failed(now_ns, &last_u, safe)
+                    }
+                }
+            }
+            Stale::Command(u) => {
+                self.restart = self.restart.max(Restart::Resume);
+                self.current.mode = CommandMode::Safe;
+                u
+            }
+        };
+        self.current.check = boundary::guard_command(&mut u, &self.limits);
+        self.current.law.output.u = u;
         Some(&self.current)
     }
+}
+
+/// The command SAFE ramps to: `hold` on the nominal model at the last measured `q` (and the
+/// payload held at `time_s`), or zero.
+fn safe_command(
+    holding: Option<&InputGainModel>,
+    q: &[f64; CHANNELS],
+    time_s: f64,
+) -> [f64; CHANNELS] {
+    holding.map_or([0.0; CHANNELS], |model| model.holding_command(q, time_s))
 }
 
 /// The command answering `out`: tick `tick` of run `run_id`, stamped `publish_ns`.
@@ -397,19 +455,59 @@ mod tests {
     const RUN: u64 = 1;
     const PERIOD_NS: u64 = 1_000_000;
     const STALE_AFTER: u32 = 3;
+    const DEGRADED_TICKS: u64 = 4;
+    const RAMP_TICKS: u64 = 4;
 
-    fn controller_tick() -> ControllerTick {
+    fn controller_tick_with(safe: SafeCommand, degraded_ticks: u64) -> ControllerTick {
         let scenario = auvms_scenario::load_scenario("task1").unwrap();
         let checks = StateChecks {
             bounds: StateBounds::default(),
             period_ns: PERIOD_NS,
         };
-        ControllerTick::new(&ControllerConfig::default(), &scenario, checks, STALE_AFTER).unwrap()
+        let failsafe = FailSafeSettings {
+            stale_after_ticks: STALE_AFTER,
+            degraded_max_ns: degraded_ticks * PERIOD_NS,
+            safe_ramp_ns: RAMP_TICKS * PERIOD_NS,
+        };
+        ControllerTick::new(
+            &ControllerConfig::default(),
+            &scenario,
+            checks,
+            failsafe,
+            safe,
+        )
+        .unwrap()
     }
 
-    fn state(seq: u64) -> PlantState {
-        PlantState::at_rest(RUN, seq, PERIOD_NS, 0)
+    fn controller_tick() -> ControllerTick {
+        controller_tick_with(SafeCommand::Zero, DEGRADED_TICKS)
     }
+
+    /// State `seq` of a plant gliding slowly from Task I's start (`u_applied` is what it
+    /// held over the last period: zero unless a test sets it).
+    fn state(seq: u64) -> PlantState {
+        let q0 = auvms_scenario::load_scenario("task1").unwrap().initial.q;
+        let t = seq as f64 * 1e-3;
+        let mut s = PlantState::at_rest(RUN, seq, PERIOD_NS, seq * PERIOD_NS);
+        for i in 0..CHANNELS {
+            s.q[i] = q0[i] + 1e-3 * t * (i + 1) as f64;
+            s.qd[i] = 1e-3 * (i + 1) as f64;
+        }
+        s
+    }
+
+    /// Steps on states `0..n`; returns the command of the last.
+    fn warm_up(tick: &mut ControllerTick, n: u64) -> [f64; CHANNELS] {
+        let mut u = [0.0; CHANNELS];
+        for seq in 0..n {
+            let mut s = state(seq);
+            s.u_applied = u;
+            u = tick.on_state(&s).unwrap().law.output.u;
+        }
+        u
+    }
+
+    const WARM: u64 = 200;
 
     #[test]
     fn a_state_with_a_nan_is_refused_before_the_law_sees_it() {
@@ -424,27 +522,156 @@ mod tests {
     }
 
     #[test]
-    fn the_command_goes_safe_and_zero_on_the_nth_tick_without_a_state() {
+    fn the_first_stale_ticks_publish_nothing() {
         let mut tick = controller_tick();
-        tick.on_state(&state(0)).unwrap();
-        for _ in 1..STALE_AFTER {
-            assert!(tick.without_state().is_none());
+        warm_up(&mut tick, WARM);
+        for k in 1..u64::from(STALE_AFTER) {
+            assert!(tick.without_state((WARM + k) * PERIOD_NS).is_none());
         }
-        let safe = tick.without_state().expect("a SAFE command");
-        assert!(safe.is_safe());
-        assert_eq!(safe.law.output.u, [0.0; CHANNELS]);
+        assert_eq!(tick.current().mode, CommandMode::Normal);
+    }
+
+    #[test]
+    fn degraded_commands_are_the_laws_steps_on_the_prediction() {
+        let mut tick = controller_tick();
+        let last_u = warm_up(&mut tick, WARM);
+        let last = state(WARM - 1);
+        // What the law does on the last state, one and two periods on, nothing fresh.
+        let mut expected = tick.law().clone();
+        let mut held = last;
+        held.fresh_mask = 0;
+        held.u_applied = last_u;
+        let mut predicted = Vec::new();
+        for ahead in 1..=2 {
+            held.header.seq = last.header.seq + ahead;
+            held.sim_time_ns = last.sim_time_ns + ahead * PERIOD_NS;
+            let u = expected.step(&held).unwrap().output.u;
+            held.u_applied = u;
+            predicted.push(u);
+        }
+        for k in 1..u64::from(STALE_AFTER) {
+            tick.without_state((WARM + k) * PERIOD_NS);
+        }
+        let first = *tick.without_state((WARM + 3) * PERIOD_NS).unwrap();
+        assert_eq!(first.mode, CommandMode::Degraded);
+        assert_eq!(first.law.output.u, predicted[0]);
+        let second = *tick.without_state((WARM + 4) * PERIOD_NS).unwrap();
+        assert_eq!(second.law.output.u, predicted[1]);
+        assert_ne!(
+            second.law.output.u, last_u,
+            "the law runs on while DEGRADED"
+        );
+    }
+
+    #[test]
+    fn safe_ramps_from_the_last_degraded_command_to_zero_in_exact_steps() {
+        let mut tick = controller_tick();
+        warm_up(&mut tick, WARM);
+        let stale =
+            |tick: &mut ControllerTick, k: u64| tick.without_state((WARM + k) * PERIOD_NS).copied();
+        for k in 1..u64::from(STALE_AFTER) {
+            stale(&mut tick, k);
+        }
+        // DEGRADED from the 3rd stale tick for 4 ticks, SAFE from the 7th.
+        let mut last_degraded = [0.0; CHANNELS];
+        for k in 3..7 {
+            let out = stale(&mut tick, k).unwrap();
+            assert_eq!(out.mode, CommandMode::Degraded, "stale tick {k}");
+            last_degraded = out.law.output.u;
+        }
+        for (step, k) in (7..=12).enumerate() {
+            let out = stale(&mut tick, k).unwrap();
+            assert_eq!(out.mode, CommandMode::Safe, "stale tick {k}");
+            let fraction = (step as f64 / RAMP_TICKS as f64).min(1.0);
+            let expected: [f64; CHANNELS] = if fraction >= 1.0 {
+                [0.0; CHANNELS]
+            } else {
+                std::array::from_fn(|i| last_degraded[i] + (0.0 - last_degraded[i]) * fraction)
+            };
+            assert_eq!(out.law.output.u, expected, "stale tick {k}");
+        }
+    }
+
+    #[test]
+    fn safe_hold_ramps_to_the_nominal_models_holding_torques() {
+        let mut tick = controller_tick_with(SafeCommand::Hold, 0);
+        let scenario = auvms_scenario::load_scenario("task1").unwrap();
+        let model = law::nominal_model(&ControllerConfig::default(), &scenario).unwrap();
+        // 6 s into Task I: the payload is held.
+        let seq = 6000;
+        let mut s = state(seq);
+        s.q[7] = 0.5;
+        tick.on_state(&s).unwrap();
+        let mut out = *tick.current();
+        for k in 1..=u64::from(STALE_AFTER) + RAMP_TICKS {
+            out = *tick.without_state((seq + k) * PERIOD_NS).unwrap_or(&out);
+        }
+        let hold = model.holding_command(&s.q, 6.0);
+        assert!(hold[7].abs() > 1.0, "a torque to hold: {hold:?}");
+        assert_eq!(out.mode, CommandMode::Safe);
+        assert_eq!(out.law.output.u, hold);
+    }
+
+    #[test]
+    fn a_fresh_state_after_degraded_is_answered_as_if_the_states_had_been_missed() {
+        let mut tick = controller_tick();
+        let last_u = warm_up(&mut tick, WARM);
+        let mut missed = tick.clone();
+        for k in 1..=u64::from(STALE_AFTER) + 2 {
+            tick.without_state((WARM + k) * PERIOD_NS);
+        }
+        assert_eq!(tick.current().mode, CommandMode::Degraded);
+        // The plant held the last command meanwhile; its next state is 6 periods on.
+        let mut next = state(WARM + 5);
+        next.u_applied = last_u;
+        let back = *tick.on_state(&next).unwrap();
+        let expected = *missed.on_state(&next).unwrap();
+        assert_eq!(back.mode, CommandMode::Normal);
+        assert_eq!(back.law.output, expected.law.output);
+        assert_eq!(tick.failsafe().mode(), CommandMode::Normal);
+    }
+
+    #[test]
+    fn a_fresh_state_after_safe_resumes_the_law_bumpless() {
+        let mut tick = controller_tick();
+        warm_up(&mut tick, WARM);
+        let mut resumed = tick.law().clone();
+        let mut k = 1;
+        while tick.current().mode != CommandMode::Safe || k < 20 {
+            tick.without_state((WARM + k) * PERIOD_NS);
+            k += 1;
+        }
+        let mut next = state(WARM + k);
+        next.u_applied = [0.0; CHANNELS];
+        let back = *tick.on_state(&next).unwrap();
+        resumed.resume(&next);
+        let expected = resumed.step(&next).unwrap();
+        assert_eq!(back.mode, CommandMode::Normal);
+        assert_eq!(back.law.output, expected.output);
     }
 
     #[test]
     fn a_fresh_state_after_safe_gives_a_normal_command_again() {
         let mut tick = controller_tick();
         tick.on_state(&state(0)).unwrap();
-        for _ in 0..STALE_AFTER {
-            tick.without_state();
+        for k in 1..=30 {
+            tick.without_state(k * PERIOD_NS);
         }
-        let out = tick.on_state(&state(STALE_AFTER as u64 + 1)).unwrap();
+        assert!(tick.current().is_safe());
+        let out = tick.on_state(&state(31)).unwrap();
         assert_eq!(out.mode, CommandMode::Normal);
-        assert_eq!(out.state_seq, STALE_AFTER as u64 + 1);
+        assert_eq!(out.state_seq, 31);
+    }
+
+    #[test]
+    fn every_command_of_a_long_stall_is_finite() {
+        let mut tick = controller_tick_with(SafeCommand::Hold, DEGRADED_TICKS);
+        warm_up(&mut tick, WARM);
+        for k in 1..2000 {
+            if let Some(out) = tick.without_state((WARM + k) * PERIOD_NS) {
+                assert!(out.law.output.u.iter().all(|u| u.is_finite()), "tick {k}");
+            }
+        }
     }
 
     #[test]

@@ -114,12 +114,19 @@ pub struct RunCounters {
     pub missed_deadlines: u64,
     /// Ticks that found no fresh state in time.
     pub stale_ticks: u64,
+    /// Ticks without a fresh state that published a DEGRADED command (the law on its
+    /// prediction).
+    pub degraded_ticks: u64,
     /// Ticks without a fresh state that published a SAFE command.
     pub safe_ticks: u64,
     /// States refused (wrong header, other run, sequence going backwards, non-finite).
     pub rejected_states: u64,
+    /// Times the controller went DEGRADED (a transition, not a tick).
+    pub degraded_entries: u64,
     /// Times the controller went SAFE (a transition, not a tick).
     pub safe_entries: u64,
+    /// Stretches of stale ticks in a row, by length.
+    pub stall_episodes: StallEpisodes,
     /// Commands whose law output was not finite, published as a zero SAFE command instead.
     pub non_finite_commands: u64,
     /// Commands clamped onto the actuator limits by the check before publishing.
@@ -127,6 +134,49 @@ pub struct RunCounters {
     /// Timing intervals that ran past `timing.interval_s` because the file writer had not yet
     /// given back a spare set of histograms; their values are kept, in a longer interval.
     pub late_intervals: u64,
+}
+
+/// Stretches of ticks without a fresh state, counted by their length: the buckets' upper
+/// bounds are [`StallEpisodes::UPPER_MS`] (the last one open).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StallEpisodes {
+    pub counts: [u64; StallEpisodes::UPPER_MS.len() + 1],
+}
+
+impl StallEpisodes {
+    /// Upper bounds (included) of the buckets, ms.
+    pub const UPPER_MS: [u64; 7] = [1, 2, 5, 10, 50, 100, 1000];
+
+    /// Counts an episode of `ticks` stale ticks on a loop of period `period_ns`.
+    pub fn count(&mut self, ticks: u64, period_ns: u64) {
+        let length_ns = ticks.saturating_mul(period_ns);
+        let bucket = Self::UPPER_MS
+            .iter()
+            .position(|&upper| length_ns <= upper * 1_000_000)
+            .unwrap_or(Self::UPPER_MS.len());
+        self.counts[bucket] += 1;
+    }
+
+    /// The episodes counted.
+    pub fn total(&self) -> u64 {
+        self.counts.iter().sum()
+    }
+
+    /// Each bucket's label (`"<=1ms"`, ..., `">1000ms"`) and count.
+    pub fn labelled(&self) -> impl Iterator<Item = (String, u64)> + '_ {
+        let last = Self::UPPER_MS[Self::UPPER_MS.len() - 1];
+        Self::UPPER_MS
+            .iter()
+            .map(|upper| format!("<={upper}ms"))
+            .chain(std::iter::once(format!(">{last}ms")))
+            .zip(self.counts.iter().copied())
+    }
+}
+
+impl serde::Serialize for StallEpisodes {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_map(self.labelled())
+    }
 }
 
 /// Where a run's files go: `{output_dir}/run-{run_id}/`, and the mode they record.

@@ -16,6 +16,7 @@ use super::{Loop, LoopSettings, RunEnd};
 use crate::config::DaemonConfig;
 use crate::rt::boundary::StateChecks;
 use crate::rt::events::EventLog;
+use crate::rt::failsafe::SafeCommand;
 use crate::rt::io::ControllerIo;
 use crate::rt::tick::ControllerTick;
 use crate::timing::{RunCounters, RunTiming};
@@ -207,18 +208,7 @@ impl Served {
 }
 
 fn controller_tick(config: &DaemonConfig) -> ControllerTick {
-    let scenario = auvms_scenario::load_scenario(&config.scenario).unwrap();
-    let checks = StateChecks {
-        bounds: config.state_bounds.clone(),
-        period_ns: config.period_ns(),
-    };
-    ControllerTick::new(
-        &config.controller,
-        &scenario,
-        checks,
-        config.thresholds.stale_after_ticks,
-    )
-    .unwrap()
+    super::controller_tick(config).unwrap().0
 }
 
 /// Serves the run `plant` publishes, from its first state, the way `serve` does.
@@ -276,12 +266,24 @@ fn plant_with_a_gap() -> Vec<PlantState> {
     )
 }
 
+/// A fail-safe short enough for the gap: DEGRADED for 5 ms, a 2 ms ramp to zero.
+const DEGRADED_MS: u64 = 5;
+const RAMP_MS: u64 = 2;
+
+fn short_failsafe() -> DaemonConfig {
+    let mut config = DaemonConfig::default();
+    config.failsafe.degraded_max_ms = DEGRADED_MS;
+    config.failsafe.safe_ramp_ms = RAMP_MS;
+    config.failsafe.safe_command = SafeCommand::Zero;
+    config
+}
+
 #[test]
-fn the_loop_goes_safe_with_a_zero_command_after_exactly_stale_after_ticks_without_a_state() {
+fn the_loop_goes_degraded_after_exactly_stale_after_ticks_then_safe_ramping_to_zero() {
     let stale_after = u64::from(DaemonConfig::default().thresholds.stale_after_ticks);
     let clock = MockClock::default();
     let plant = ScriptedPlant::new(&clock, plant_with_a_gap());
-    let served = serve_one_run(&plant, &clock);
+    let served = serve_one_run_with(&short_failsafe(), &plant, &clock);
 
     assert_eq!(served.end, RunEnd::Completed);
     // Controller tick k answers plant state k while the plant keeps its ticks.
@@ -291,19 +293,50 @@ fn the_loop_goes_safe_with_a_zero_command_after_exactly_stale_after_ticks_withou
             "tick {tick}: a command before {stale_after} stale ticks"
         );
     }
-    let safe = served
-        .command_of_tick(LAST_BEFORE_GAP + stale_after)
-        .unwrap_or_else(|| panic!("no command at stale tick {stale_after}"));
-    assert_eq!(safe.mode, CommandMode::Safe as u32);
-    assert_eq!(safe.u, [0.0; CHANNELS]);
+    let degraded_from = LAST_BEFORE_GAP + stale_after;
+    let safe_from = degraded_from + DEGRADED_MS;
+    for tick in degraded_from..safe_from {
+        let degraded = served
+            .command_of_tick(tick)
+            .unwrap_or_else(|| panic!("no command at tick {tick}"));
+        assert_eq!(degraded.mode, CommandMode::Degraded as u32, "tick {tick}");
+    }
+    let ramp: Vec<_> = (safe_from..=safe_from + RAMP_MS)
+        .map(|tick| *served.command_of_tick(tick).expect("a SAFE command"))
+        .collect();
+    assert!(ramp.iter().all(|c| c.mode == CommandMode::Safe as u32));
+    let last_degraded = served.command_of_tick(safe_from - 1).unwrap().u;
+    assert_eq!(ramp[0].u, last_degraded);
+    assert_eq!(ramp[1].u, last_degraded.map(|u| u + (0.0 - u) * 0.5));
+    assert_eq!(ramp[2].u, [0.0; CHANNELS]);
+    assert_eq!(served.counters.degraded_entries, 1);
     assert_eq!(served.counters.safe_entries, 1);
+    assert_eq!(served.counters.degraded_ticks, DEGRADED_MS);
+    // One stall of 10 ticks, counted in the bucket up to 10 ms.
+    let mut expected = crate::timing::StallEpisodes::default();
+    expected.count(FIRST_AFTER_GAP - LAST_BEFORE_GAP - 1, PERIOD_NS);
+    assert_eq!(served.counters.stall_episodes, expected);
+    assert_eq!(expected.counts[3], 1);
+}
+
+#[test]
+fn with_the_default_fail_safe_a_10_ms_gap_stays_degraded_and_publishes_finite_commands() {
+    let clock = MockClock::default();
+    let plant = ScriptedPlant::new(&clock, plant_with_a_gap());
+    let served = serve_one_run(&plant, &clock);
+    assert_eq!(served.counters.safe_entries, 0);
+    assert_eq!(served.counters.degraded_entries, 1);
+    assert!(served
+        .commands
+        .iter()
+        .all(|c| c.mode != CommandMode::Safe as u32 && c.u.iter().all(|u| u.is_finite())));
 }
 
 #[test]
 fn the_loop_leaves_safe_at_the_first_fresh_state() {
     let clock = MockClock::default();
     let plant = ScriptedPlant::new(&clock, plant_with_a_gap());
-    let served = serve_one_run(&plant, &clock);
+    let served = serve_one_run_with(&short_failsafe(), &plant, &clock);
 
     let resumed = served
         .command_of_tick(FIRST_AFTER_GAP)
@@ -421,7 +454,7 @@ fn resuming_after_safe_keeps_the_disturbance_estimate_that_a_reset_would_drop() 
     states.last_mut().unwrap().flags |= StateFlags::RUN_END;
     let clock = MockClock::default();
     let plant = ScriptedPlant::new(&clock, states);
-    let served = serve_one_run(&plant, &clock);
+    let served = serve_one_run_with(&short_failsafe(), &plant, &clock);
     assert_eq!(served.counters.safe_entries, 1);
 
     let z3_of_state = |seq: u64| {
