@@ -16,9 +16,9 @@
 //! is the controller (it reads states, publishes commands and telemetry) and the bridge on the
 //! controller's host is the plant (it publishes states, reads commands and telemetry), with the
 //! ports of [`auvms_ipc::bridge`]. A lost link, or a lost bridge, is silence on the far side,
-//! and silence is what the existing fail-safes act on: the controller goes SAFE after
-//! `stale_after_ticks` ticks without a state, the plant applies zero force once its last
-//! command is older than `command_timeout_ms`.
+//! and silence is what the existing fail-safes act on: the controller goes DEGRADED after
+//! `stale_after_ticks` ticks without a state, then SAFE, the plant ramps its last command out once it is
+//! older than `hold_last_ms`.
 //!
 //! * [`wire`]: the bytes of a message on the link (its `ipc-types` layout, little-endian),
 //!   checked on receipt.

@@ -85,8 +85,8 @@ impl Header {
 pub struct StateFlags(pub u32);
 
 impl StateFlags {
-    /// The plant is applying zero force because the last command is older than its
-    /// `command_timeout`.
+    /// The plant has no fresh command: the last one is older than its `hold_last_ms`, and the
+    /// force applied is that command ramping to zero over `safe_ramp_ms`, or zero.
     pub const COMMAND_TIMEOUT: u32 = 1 << 0;
     /// A payload is attached at the end effector.
     pub const PAYLOAD_ATTACHED: u32 = 1 << 1;

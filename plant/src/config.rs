@@ -75,7 +75,11 @@ pub struct PlantConfig {
     pub duration_s: Option<f64>,
     /// 0: a fresh id per start.
     pub run_id: u64,
-    pub command_timeout_ms: f64,
+    /// realtime: how long the last command is held when no fresh one comes, ms (docs/faults.md
+    /// says why 100).
+    pub hold_last_ms: f64,
+    /// realtime: after `hold_last_ms`, the held command ramps to zero over this long, ms.
+    pub safe_ramp_ms: f64,
     pub lockstep_wait_ms: u64,
     pub start_delay_ms: u64,
     /// How the loop waits for commands: bounded spins before the event wait.
@@ -119,7 +123,8 @@ impl Default for PlantConfig {
             seed: None,
             duration_s: None,
             run_id: 0,
-            command_timeout_ms: 5.0,
+            hold_last_ms: 100.0,
+            safe_ramp_ms: 100.0,
             lockstep_wait_ms: 2000,
             start_delay_ms: 10,
             wait: WaitConfig::default(),
@@ -183,8 +188,9 @@ impl ConfigFile for PlantConfig {
         if let Some(duration) = self.duration_s {
             check_range("duration_s", duration, 1e-3, 86_400.0)?;
         }
-        // Below two periods even a command answering the last state would time out.
-        check_range("command_timeout_ms", self.command_timeout_ms, 2.0, 10_000.0)?;
+        // Below two periods even a command answering the last state would not be held.
+        check_range("hold_last_ms", self.hold_last_ms, 2.0, 10_000.0)?;
+        check_range("safe_ramp_ms", self.safe_ramp_ms, 0.0, 10_000.0)?;
         check_range(
             "lockstep_wait_ms",
             self.lockstep_wait_ms as f64,
@@ -232,12 +238,12 @@ mod tests {
     }
 
     #[test]
-    fn a_negative_command_timeout_is_refused_with_its_key() {
-        let error = PlantConfig::from_toml_str("command_timeout_ms = -1.0\n", Path::new("p.toml"))
+    fn a_negative_hold_is_refused_with_its_key() {
+        let error = PlantConfig::from_toml_str("hold_last_ms = -1.0\n", Path::new("p.toml"))
             .unwrap_err()
             .to_string();
         assert!(
-            error.contains("p.toml") && error.contains("command_timeout_ms"),
+            error.contains("p.toml") && error.contains("hold_last_ms"),
             "{error}"
         );
     }

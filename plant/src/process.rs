@@ -8,8 +8,8 @@
 //!     realtime: wait for tick k's absolute deadline, taking commands as they arrive
 //!               (each arrival is timestamped: the round trip of state k-1 ends there)
 //!     lockstep: wait for the command answering state k-1
-//!     k > 0:    write the command held (zero force if it is older than command_timeout)
-//!               and advance the plant one period (zero-order hold)
+//!     k > 0:    write the command held (realtime: once older than hold_last_ms, ramping to
+//!               zero over safe_ramp_ms) and advance the plant one period (zero-order hold)
 //!     read state k, publish it (flag RUN_END at k = N) and notify the controller
 //!     realtime, `[wait] command_spin_us` > 0: poll for command k for at most that long
 //! ```
@@ -68,7 +68,7 @@ pub struct PlantRunSummary {
     pub states_published: u64,
     /// realtime: ticks whose deadline had passed before the plant got to them.
     pub missed_ticks: u64,
-    /// Steps taken with zero force because no command was fresh enough.
+    /// Steps taken without a fresh enough command (the held one ramping to zero, or zero).
     pub command_timeouts: u64,
     pub commands_received: u64,
     /// Commands refused (other protocol or layout, other run, non-finite force, bad mode).
@@ -88,8 +88,10 @@ pub struct ServeSettings {
     pub mode: LoopMode,
     /// Stamped on every state; commands of other runs are refused.
     pub run_id: u64,
-    /// realtime: a command is held over a period only while it stays younger than this, ns.
-    pub command_timeout_ns: u64,
+    /// realtime: a command is held over a period while it stays at most this old, ns.
+    pub hold_last_ns: u64,
+    /// realtime: then it ramps to zero over this long, ns.
+    pub safe_ramp_ns: u64,
     /// lockstep: how long to wait for the command answering a state before stepping with zero
     /// force, ns.
     pub lockstep_wait_ns: u64,
@@ -111,7 +113,8 @@ impl ServeSettings {
         Self {
             mode: config.mode,
             run_id,
-            command_timeout_ns: (config.command_timeout_ms * 1e6).round() as u64,
+            hold_last_ns: (config.hold_last_ms * 1e6).round() as u64,
+            safe_ramp_ns: (config.safe_ramp_ms * 1e6).round() as u64,
             lockstep_wait_ns: config.lockstep_wait_ms * 1_000_000,
             start_delay_ns: config.start_delay_ms * 1_000_000,
             command_spin_ns: config.wait.command_spin_us * 1_000,
@@ -219,7 +222,8 @@ fn serve_plant<P: Plant>(
         plant.period_ns(),
         names.prefix()
     );
-    let events = EventLog::start("plant-events", log_event).map_err(ServeError::Thread)?;
+    let events = EventLog::start_rate_limited("plant-events", event_kind, log_event)
+        .map_err(ServeError::Thread)?;
     let summary = serve_loop(
         &mut plant,
         &mut sensors,
@@ -344,26 +348,42 @@ enum Controller {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PlantEvent {
     /// No fresh command for the period ending at run time `time_s` (realtime: older than
-    /// `command_timeout_ms`; lockstep: none within `lockstep_wait_ms`): zero force from here.
+    /// `hold_last_ms`, ramping to zero from here; lockstep: none within `lockstep_wait_ms`,
+    /// zero force).
     ControllerLost { run_id: u64, seq: u64, time_s: f64 },
     /// Fresh commands again from the period ending at `time_s`.
     ControllerBack { run_id: u64, seq: u64, time_s: f64 },
 }
 
-fn log_event(event: &PlantEvent) {
+/// `event`'s line; `others` more of its kind came since its kind's last line (the log is rate
+/// limited: a host that stalls often must not grow it by a line per stall).
+pub fn log_event(event: &PlantEvent, others: u64) {
+    let more = if others > 0 {
+        format!(" (and {others} more like it since the last such line)")
+    } else {
+        String::new()
+    };
     match *event {
         PlantEvent::ControllerLost {
             run_id,
             seq,
             time_s,
         } => tracing::warn!(
-            "run {run_id} state {seq} (t = {time_s:.3} s): controller lost, holding zero force"
+            "run {run_id} state {seq} (t = {time_s:.3} s): controller lost, ramping to zero force{more}"
         ),
         PlantEvent::ControllerBack {
             run_id,
             seq,
             time_s,
-        } => tracing::info!("run {run_id} state {seq} (t = {time_s:.3} s): controller back"),
+        } => tracing::info!("run {run_id} state {seq} (t = {time_s:.3} s): controller back{more}"),
+    }
+}
+
+/// The kind of `event`, the unit of the log's rate limit.
+pub fn event_kind(event: &PlantEvent) -> &'static str {
+    match event {
+        PlantEvent::ControllerLost { .. } => "controller lost",
+        PlantEvent::ControllerBack { .. } => "controller back",
     }
 }
 
@@ -465,9 +485,11 @@ impl<P: Plant, C: Clock> Server<'_, P, C> {
     /// zero.
     fn advance_holding_the_command(&mut self, seq: u64) -> u32 {
         // Lockstep applies the answer whatever its age (a slow controller must not change
-        // the trajectory); realtime holds the last command for at most command_timeout.
-        let timeout =
-            (self.settings.mode == LoopMode::Realtime).then_some(self.settings.command_timeout_ns);
+        // the trajectory); realtime holds the last command for hold_last, then ramps it out.
+        let timeout = (self.settings.mode == LoopMode::Realtime).then_some(HoldLimits {
+            hold_last_ns: self.settings.hold_last_ns,
+            safe_ramp_ns: self.settings.safe_ramp_ns,
+        });
         let (u, age, timed_out) =
             self.inbox
                 .force_to_apply(self.clock.now_ns(), self.period_ns, timeout);
@@ -552,7 +574,29 @@ struct HeldCommand {
     u: [f64; CHANNELS],
     publish_time_ns: u64,
     state_seq: u64,
-    safe: bool,
+}
+
+/// How long a command is held, and the ramp to zero after.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct HoldLimits {
+    hold_last_ns: u64,
+    safe_ramp_ns: u64,
+}
+
+impl HoldLimits {
+    /// The share of a command `age_ns` old at the end of the period it is held over: 1 up to
+    /// `hold_last`, falling linearly to 0 over `safe_ramp`; `None` past the hold (the
+    /// controller is silent).
+    fn share(&self, age_ns: u64) -> Option<f64> {
+        let over_ns = age_ns
+            .checked_sub(self.hold_last_ns)
+            .filter(|&over| over > 0)?;
+        Some(if over_ns >= self.safe_ramp_ns {
+            0.0
+        } else {
+            1.0 - over_ns as f64 / self.safe_ramp_ns as f64
+        })
+    }
 }
 
 /// Commands as they arrive, and the round trip of the last state published.
@@ -605,36 +649,112 @@ impl CommandInbox {
         if command.state_seq == self.last_state_seq && self.last_round_trip_ns == 0 {
             self.last_round_trip_ns = arrival_ns.saturating_sub(self.last_state_publish_ns);
         }
+        // Every mode's `u` is applied: SAFE's is the controller's ramp to its safe command.
         self.held = Some(HeldCommand {
             u: command.u,
             publish_time_ns: command.header.publish_time_ns,
             state_seq: command.state_seq,
-            safe: mode == Some(CommandMode::Safe),
         });
     }
 
     /// The force to hold over the next period, its command's age, and whether it timed out.
     ///
-    /// A command is held only while it stays within `timeout_ns` for the whole period it would
-    /// be held: no force from a command older than the timeout is ever applied.
+    /// A command is held in full while it stays within `hold_last` for the whole period it
+    /// would be held; after that its share falls linearly to zero over `safe_ramp` (judged at
+    /// the period's end, so the force is zero from `hold_last + safe_ramp` on).
     fn force_to_apply(
         &self,
         now_ns: u64,
         period_ns: u64,
-        timeout_ns: Option<u64>,
+        limits: Option<HoldLimits>,
     ) -> ([f64; CHANNELS], u64, bool) {
         match self.held {
             None => ([0.0; CHANNELS], u64::MAX, true),
             Some(c) => {
                 let age = now_ns.saturating_sub(c.publish_time_ns);
-                if timeout_ns.is_some_and(|limit| age + period_ns > limit) {
-                    ([0.0; CHANNELS], age, true)
-                } else if c.safe {
-                    ([0.0; CHANNELS], age, false)
-                } else {
-                    (c.u, age, false)
+                match limits.and_then(|l| l.share(age + period_ns)) {
+                    None => (c.u, age, false),
+                    Some(share) => (c.u.map(|u| u * share), age, true),
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+    const LIMITS: HoldLimits = HoldLimits {
+        hold_last_ns: 100 * MS,
+        safe_ramp_ns: 4 * MS,
+    };
+    const U: [f64; CHANNELS] = [8.0, -8.0, 4.0, 0.0, 1.0, 2.0, 16.0, -4.0, 8.0];
+
+    fn inbox_holding(u: [f64; CHANNELS]) -> CommandInbox {
+        let mut inbox = CommandInbox::new(1);
+        inbox.held = Some(HeldCommand {
+            u,
+            publish_time_ns: 0,
+            state_seq: 0,
+        });
+        inbox
+    }
+
+    /// The force over the period starting `start_ms` after the command was published.
+    fn force(
+        inbox: &CommandInbox,
+        start_ms: u64,
+        limits: Option<HoldLimits>,
+    ) -> ([f64; CHANNELS], bool) {
+        let (u, _, timed_out) = inbox.force_to_apply(start_ms * MS, MS, limits);
+        (u, timed_out)
+    }
+
+    #[test]
+    fn a_silent_controllers_command_is_held_for_hold_last_then_ramps_to_zero_in_exact_steps() {
+        let inbox = inbox_holding(U);
+        // Periods ending at 1..=100 ms hold it in full.
+        for start in [0, 50, 99] {
+            assert_eq!(
+                force(&inbox, start, Some(LIMITS)),
+                (U, false),
+                "from {start} ms"
+            );
+        }
+        // Ending at 101, 102, 103 ms: 3/4, 1/2, 1/4; from 104 ms on: zero.
+        for (start, share) in [(100, 0.75), (101, 0.5), (102, 0.25)] {
+            assert_eq!(
+                force(&inbox, start, Some(LIMITS)),
+                (U.map(|u| u * share), true)
+            );
+        }
+        for start in [103, 104, 5000] {
+            let (u, timed_out) = force(&inbox, start, Some(LIMITS));
+            assert!(timed_out);
+            assert!(u.iter().all(|&u| u == 0.0), "from {start} ms: {u:?}");
+        }
+    }
+
+    #[test]
+    fn a_zero_ramp_steps_to_zero_after_the_hold() {
+        let inbox = inbox_holding(U);
+        let step = Some(HoldLimits {
+            safe_ramp_ns: 0,
+            ..LIMITS
+        });
+        assert_eq!(force(&inbox, 99, step), (U, false));
+        let (u, timed_out) = force(&inbox, 100, step);
+        assert!(timed_out && u.iter().all(|&u| u == 0.0));
+    }
+
+    #[test]
+    fn lockstep_applies_the_answer_whatever_its_age_and_no_command_is_zero_force() {
+        assert_eq!(force(&inbox_holding(U), 10_000, None), (U, false));
+        assert_eq!(
+            force(&CommandInbox::new(1), 0, Some(LIMITS)),
+            ([0.0; CHANNELS], true)
+        );
     }
 }

@@ -1,4 +1,5 @@
-//! The telemetry CSV of one run: one row per tick, SI units.
+//! The telemetry CSV of one run: one row per tick, SI units, and the controller's mode
+//! (`NORMAL`, `DEGRADED`, `SAFE`) last.
 
 use std::fmt::Write as _;
 use std::io::{self, Write};
@@ -25,6 +26,7 @@ pub fn header() -> String {
             "compute_ns",
             "round_trip_ns",
             "missed_deadlines",
+            "mode",
         ]
         .map(String::from),
     );
@@ -71,6 +73,8 @@ pub fn write(trace: &Trace, out: impl Write) -> io::Result<()> {
         put(&t.compute_ns)?;
         put(&t.round_trip_ns)?;
         put(&t.missed_deadlines)?;
+        // The controller's fail-safe mode: NORMAL, DEGRADED or SAFE.
+        put(&ipc_types::CommandMode::name_of(tick.mode))?;
         writer.write_record(None::<&[u8]>)?;
     }
     writer.flush()
@@ -94,6 +98,7 @@ mod tests {
         tick.u[3] = 1e21;
         tick.timing.wake_latency_ns = -5;
         tick.timing.missed_deadlines = 3;
+        tick.mode = ipc_types::CommandMode::Degraded as u32;
         let mut out = Vec::new();
         write(&Trace::new("pid", vec![tick]), &mut out).unwrap();
         let text = String::from_utf8(out).unwrap();
@@ -105,7 +110,11 @@ mod tests {
         assert_eq!(row[column("u_phi")], "1000000000000000000000");
         assert_eq!(row[column("wake_latency_ns")], "-5");
         assert_eq!(row[column("missed_deadlines")], "3");
-        assert!(text.ends_with("3\n") && !text.contains('\r'), "{text:?}");
+        assert_eq!(row[column("mode")], "DEGRADED");
+        assert!(
+            text.ends_with(",3,DEGRADED\n") && !text.contains('\r'),
+            "{text:?}"
+        );
     }
 
     #[test]
@@ -117,7 +126,7 @@ mod tests {
         let widths: Vec<usize> = text.lines().map(|l| l.split(',').count()).collect();
         assert_eq!(widths.len(), 4);
         assert!(
-            widths.iter().all(|&w| w == 1 + GROUPS.len() * 9 + 4),
+            widths.iter().all(|&w| w == 1 + GROUPS.len() * 9 + 5),
             "{widths:?}"
         );
     }

@@ -296,6 +296,7 @@ pub fn telemetry_json(t: &Telemetry) -> Value {
         "disturbance_true": t.disturbance_true,
         "timing": timing_json(&t.timing),
         "mode": t.mode,
+        "mode_name": ipc_types::CommandMode::name_of(t.mode),
         "state_flags": t.state_flags,
         "law": t.law,
         "law_switches": t.law_switches,

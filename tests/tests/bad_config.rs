@@ -82,7 +82,7 @@ const MALFORMED: &[(&str, &str, &str)] = &[
         "controller.b0",
     ),
     (CONTROLLER, "[controler]\nkind = \"pid\"\n", "controler"),
-    (PLANT, "command_timeout_ms = -5.0\n", "command_timeout_ms"),
+    (PLANT, "hold_last_ms = -5.0\n", "hold_last_ms"),
     (PLANT, "lockstep_wait_ms = 0\n", "lockstep_wait_ms"),
     (PLANT, "duration_s = -1.0\n", "duration_s"),
     (

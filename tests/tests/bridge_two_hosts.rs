@@ -21,8 +21,11 @@ use ipc_types::{
 };
 
 const TASK1_TICKS: usize = 15_001;
-/// The controller's default `thresholds.stale_after_ticks`.
-const STALE_AFTER_TICKS: u64 = 3;
+/// The controller's default `thresholds.stale_after_ticks` plus `failsafe.degraded_max_ms` at
+/// 1 kHz: the ticks from the last fresh state to the first SAFE one.
+const STALE_AFTER_TICKS: u64 = 3 + 100;
+/// The controller's default `failsafe.safe_ramp_ms` at 1 kHz.
+const SAFE_RAMP_TICKS: usize = 100;
 const PERIOD_NS: u64 = 1_000_000;
 const STARTUP: Duration = Duration::from_secs(20);
 /// How long relayed telemetry may trail the original.
@@ -320,7 +323,7 @@ fn a_killed_bridge_sends_the_controller_safe_within_its_stale_threshold_and_the_
     assert_eq!(
         samples[first_safe].header.seq - samples[last_fresh].header.seq,
         STALE_AFTER_TICKS,
-        "SAFE at the {STALE_AFTER_TICKS}rd tick without a state"
+        "SAFE at the {STALE_AFTER_TICKS}th tick without a state"
     );
     let safe_after_ns = samples[first_safe]
         .header
@@ -330,9 +333,13 @@ fn a_killed_bridge_sends_the_controller_safe_within_its_stale_threshold_and_the_
         safe_after_ns <= STALE_AFTER_TICKS * PERIOD_NS + SAFE_SLACK_NS,
         "SAFE {safe_after_ns} ns after the kill"
     );
+    // After the ramp, SAFE holds its safe command.
+    let after_ramp = &samples[(first_safe + SAFE_RAMP_TICKS).min(samples.len())..];
     assert!(
-        samples[first_safe..].iter().all(|t| t.u == [0.0; CHANNELS]),
-        "zero force while SAFE"
+        after_ramp
+            .windows(2)
+            .all(|w| w[0].u == w[1].u && is_safe(&w[1])),
+        "the safe command held after the ramp"
     );
     let last_state_before = samples[last_fresh].state_seq;
 
@@ -340,7 +347,13 @@ fn a_killed_bridge_sends_the_controller_safe_within_its_stale_threshold_and_the_
     let start = Instant::now();
     let zero_force = loop {
         match plant_host.state() {
-            Some(s) if StateFlags(s.flags).contains(StateFlags::COMMAND_TIMEOUT) => break s,
+            // The held command ramps out after hold_last_ms: wait for its end.
+            Some(s)
+                if StateFlags(s.flags).contains(StateFlags::COMMAND_TIMEOUT)
+                    && s.u_applied == [0.0; CHANNELS] =>
+            {
+                break s
+            }
             _ if start.elapsed() > Duration::from_secs(5) => panic!("no command timeout"),
             _ => std::thread::sleep(Duration::from_millis(1)),
         }

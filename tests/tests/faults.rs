@@ -1,17 +1,18 @@
 //! The real binaries survive each other's crashes and the plant's injected faults: the
-//! controller goes SAFE within `stale_after_ticks` + 1 ticks and comes back bumplessly, the plant
-//! applies zero force once the controller's command is older than `command_timeout_ms`, and no
-//! command the controller publishes is ever non-finite.
+//! controller goes SAFE within `stale_after_ticks` + `degraded_max_ms` + 1 ticks and comes back
+//! bumplessly, the plant holds the controller's command for `hold_last_ms` and then ramps it
+//! out, and no command the controller publishes is ever non-finite.
 
 use std::time::{Duration, Instant};
 
 use auvms_tests::{binary, unique_prefix, ChildGuard, PeerWatcher, ScratchDir, TelemetryRecorder};
 use ipc_types::{CommandMode, StateFlags, Telemetry};
 
-/// The controller's default `thresholds.stale_after_ticks`.
-const STALE_AFTER_TICKS: u64 = 3;
-/// The plant's default `command_timeout_ms`, ns.
-const COMMAND_TIMEOUT_NS: u64 = 5_000_000;
+/// The controller's default `thresholds.stale_after_ticks` plus `failsafe.degraded_max_ms` (at
+/// 1 kHz): the ticks from the last fresh state to the first SAFE one.
+const STALE_AFTER_TICKS: u64 = 3 + 100;
+/// The plant's default `hold_last_ms`, ns.
+const HOLD_LAST_NS: u64 = 100_000_000;
 const PLANT_PERIOD_NS: u64 = 1_000_000;
 /// Normal ticks that show a run is served before the next fault.
 const SERVED_TICKS: usize = 300;
@@ -220,8 +221,8 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
     );
     first.kill_hard();
 
-    // Every state the plant publishes holds a command at most command_timeout old, or zero
-    // force with the flag.
+    // Every state the plant publishes holds a command at most hold_last old, or is flagged
+    // (the command ramping out).
     let mut previous: Option<ipc_types::PlantState> = None;
     let mut follows_seen = false;
     let timed_out = watch_states(
@@ -229,16 +230,9 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
         WITHIN,
         |s| {
             let flagged = StateFlags(s.flags).contains(StateFlags::COMMAND_TIMEOUT);
-            if flagged {
-                assert_eq!(
-                    s.u_applied,
-                    [0.0; ipc_types::CHANNELS],
-                    "seq {}",
-                    s.header.seq
-                );
-            } else {
+            if !flagged {
                 assert!(
-                    s.last_command_age_ns <= COMMAND_TIMEOUT_NS,
+                    s.last_command_age_ns <= HOLD_LAST_NS,
                     "seq {} applied a command {} ns old",
                     s.header.seq,
                     s.last_command_age_ns
@@ -258,13 +252,13 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
     // is only known when the watcher saw the state before it).
     if follows_seen {
         assert!(
-            timed_out.last_command_age_ns <= COMMAND_TIMEOUT_NS + PLANT_PERIOD_NS,
-            "zero force only once the command was {} ns old",
+            timed_out.last_command_age_ns <= HOLD_LAST_NS + PLANT_PERIOD_NS,
+            "the ramp began only once the command was {} ns old",
             timed_out.last_command_age_ns
         );
     }
     assert!(plant.is_running(), "{}", plant.stderr());
-    plant.wait_for_log("controller lost, holding zero force", WITHIN);
+    plant.wait_for_log("controller lost, ramping to zero force", WITHIN);
 
     let _second = d.controller("controller-2.log");
     watch_states(&watcher, WITHIN, |_| {}, applies_a_command);
