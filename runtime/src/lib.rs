@@ -8,12 +8,14 @@
 //! * [`shutdown`]: the SIGTERM / SIGINT flag.
 //! * [`notify`]: systemd's `READY=1` and watchdog pings that follow the loop's progress.
 //! * [`events`]: a loop's transitions logged by another thread, off the hot path.
+//! * [`host`]: the host's steal time over a run (`/proc/stat`).
 //! * [`logging`]: the binaries' log set-up (colour only on a terminal).
 //! * [`mode`]: how the two processes pace each other ([`LoopMode`]).
 
 pub mod alloc;
 pub mod clock;
 pub mod events;
+pub mod host;
 pub mod logging;
 pub mod mode;
 pub mod notify;

@@ -1,6 +1,6 @@
 //! The real binaries survive each other's crashes and the plant's injected faults: the
-//! controller goes SAFE within `stale_after_ticks` + `degraded_max_ms` + 1 ticks and comes back
-//! bumplessly, the plant holds the controller's command for `hold_last_ms` and then ramps it
+//! controller's fail-safe acts (DEGRADED, then SAFE) within `stale_after_ticks` + 1 ticks and
+//! it comes back bumplessly, the plant holds the controller's command for `hold_last_ms` and then ramps it
 //! out, and no command the controller publishes is ever non-finite.
 
 use std::time::{Duration, Instant};
@@ -8,9 +8,8 @@ use std::time::{Duration, Instant};
 use auvms_tests::{binary, unique_prefix, ChildGuard, PeerWatcher, ScratchDir, TelemetryRecorder};
 use ipc_types::{CommandMode, StateFlags, Telemetry};
 
-/// The controller's default `thresholds.stale_after_ticks` plus `failsafe.degraded_max_ms` (at
-/// 1 kHz): the ticks from the last fresh state to the first SAFE one.
-const STALE_AFTER_TICKS: u64 = 3 + 100;
+/// The controller's default `thresholds.stale_after_ticks`.
+const STALE_AFTER_TICKS: u64 = 3;
 /// The plant's default `hold_last_ms`, ns.
 const HOLD_LAST_NS: u64 = 100_000_000;
 const PLANT_PERIOD_NS: u64 = 1_000_000;
@@ -25,8 +24,9 @@ const PLANT_RESTARTS: u64 = 5;
 const STARTUP: Duration = Duration::from_secs(10);
 const WITHIN: Duration = Duration::from_secs(5);
 
-fn is_safe(t: &Telemetry) -> bool {
-    t.mode == CommandMode::Safe as u32
+/// The fail-safe acts: DEGRADED or SAFE.
+fn fail_safe_acts(t: &Telemetry) -> bool {
+    t.mode != CommandMode::Normal as u32
 }
 
 /// Test deployment: a scratch folder and a prefix of its own.
@@ -81,7 +81,9 @@ fn of_run(samples: &[Telemetry], run_id: u64) -> impl Iterator<Item = &Telemetry
 }
 
 fn normal_ticks(samples: &[Telemetry], run_id: u64) -> usize {
-    of_run(samples, run_id).filter(|t| !is_safe(t)).count()
+    of_run(samples, run_id)
+        .filter(|t| !fail_safe_acts(t))
+        .count()
 }
 
 fn every_command_is_finite(samples: &[Telemetry]) {
@@ -103,7 +105,7 @@ fn ticks_to_safe(samples: &[Telemetry], run_id: u64, from_tick: u64) -> u64 {
         .collect();
     let first_safe = run
         .iter()
-        .position(|t| is_safe(t))
+        .position(|t| fail_safe_acts(t))
         .unwrap_or_else(|| panic!("run {run_id} never went SAFE"));
     assert!(first_safe > 0, "run {run_id} was SAFE from the start");
     // Stale ticks repeat the sequence number of the last state used.
@@ -160,7 +162,7 @@ fn a_killed_plant_makes_the_controller_safe_and_each_new_plant_gets_a_fresh_run(
         // A SAFE tick may already stand at the run's start (the controller was SAFE when the
         // new plant appeared); wait for one after the kill.
         telemetry.record_until(WITHIN, |s| {
-            of_run(s, run_id).any(|t| t.header.seq > last_normal_tick && is_safe(t))
+            of_run(s, run_id).any(|t| t.header.seq > last_normal_tick && fail_safe_acts(t))
         });
         let ticks = ticks_to_safe(
             &telemetry.samples,
@@ -307,9 +309,9 @@ fn run_with_fault(
             assert!(command.u.iter().all(|u| u.is_finite()), "{command:?}");
         }
         let s = &telemetry.samples;
-        let first_safe = s.iter().position(is_safe);
+        let first_safe = s.iter().position(fail_safe_acts);
         recovered = first_safe
-            .is_some_and(|i| s[i..].iter().filter(|t| !is_safe(t)).count() >= SERVED_TICKS);
+            .is_some_and(|i| s[i..].iter().filter(|t| !fail_safe_acts(t)).count() >= SERVED_TICKS);
         std::thread::sleep(Duration::from_micros(200));
     }
     (telemetry.samples, controller, d)
@@ -320,10 +322,13 @@ fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
     const RUN: u64 = 9_101;
     let (samples, mut controller, _d) = run_with_fault("inject-nan", RUN, "nan@0.5:0.02");
     every_command_is_finite(&samples);
-    let first_safe = samples.iter().position(is_safe).unwrap_or_else(|| {
+    let first_safe = samples.iter().position(fail_safe_acts).unwrap_or_else(|| {
         panic!("never SAFE:\n{}", controller.stderr());
     });
-    let after = samples[first_safe..].iter().filter(|t| !is_safe(t)).count();
+    let after = samples[first_safe..]
+        .iter()
+        .filter(|t| !fail_safe_acts(t))
+        .count();
     assert!(
         after >= SERVED_TICKS,
         "no recovery:\n{}",
@@ -339,7 +344,7 @@ fn a_frozen_plant_makes_the_controller_safe_and_the_resumed_plant_is_served_agai
     const RUN: u64 = 9_201;
     let (samples, mut controller, _d) = run_with_fault("inject-freeze", RUN, "freeze@0.5:0.2");
     every_command_is_finite(&samples);
-    let first_safe = samples.iter().position(is_safe).unwrap_or_else(|| {
+    let first_safe = samples.iter().position(fail_safe_acts).unwrap_or_else(|| {
         panic!("never SAFE:\n{}", controller.stderr());
     });
     let ticks = ticks_to_safe(&samples, RUN, 0);
@@ -347,7 +352,10 @@ fn a_frozen_plant_makes_the_controller_safe_and_the_resumed_plant_is_served_agai
         ticks <= STALE_AFTER_TICKS + 1,
         "SAFE {ticks} ticks after the last command"
     );
-    let after = samples[first_safe..].iter().filter(|t| !is_safe(t)).count();
+    let after = samples[first_safe..]
+        .iter()
+        .filter(|t| !fail_safe_acts(t))
+        .count();
     assert!(
         after >= SERVED_TICKS,
         "no recovery:\n{}",
@@ -405,7 +413,7 @@ fn a_plant_crashing_by_injection_leaves_the_controller_safe_and_running() {
     let mut plant = d.plant("plant.log", RUN, &["--inject", "exit@0.4"]);
     let status = plant.wait_exit(WITHIN);
     assert_eq!(status.code(), Some(auvms_plant::inject::CRASH_EXIT_CODE));
-    telemetry.record_until(WITHIN, |s| of_run(s, RUN).any(is_safe));
+    telemetry.record_until(WITHIN, |s| of_run(s, RUN).any(fail_safe_acts));
     let ticks = ticks_to_safe(&telemetry.samples, RUN, 0);
     assert!(
         ticks <= STALE_AFTER_TICKS + 1,

@@ -375,6 +375,7 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             };
             let run_id = first.state().header.run_id;
             tracing::info!("run {run_id} started");
+            let cpu_at_start = auvms_runtime::host::CpuTimes::now();
             let (end, next) = self.run(first, &mut timing, observer);
             // A stall the run ended in is an episode too.
             let stalled = self.tick.failsafe().stale_in_a_row();
@@ -395,6 +396,8 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
                 end_ns: self.clock.now_ns(),
                 first_rejection: self.first_rejection.take().map(|e| e.to_string()),
                 output_dir: config.output_dir.clone(),
+                cpu_at_start,
+                period_ns: self.settings.period_ns,
             };
             if let Some(previous) = writer.take() {
                 report_run(previous, &mut on_run);

@@ -136,6 +136,56 @@ pub struct RunCounters {
     pub late_intervals: u64,
 }
 
+/// Loop periods (wake-up to wake-up) counted by how far they ran past the nominal period:
+/// under [`LoopGaps::LATE_MS`]`[0]`, between consecutive bounds, and beyond the last.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LoopGaps {
+    pub counts: [u64; LoopGaps::LATE_MS.len() + 1],
+}
+
+impl LoopGaps {
+    /// Bounds of the buckets: a period this many ms or more past the nominal one, ms.
+    pub const LATE_MS: [u64; 5] = [1, 2, 5, 10, 50];
+
+    /// Counts a loop period of `gap_ns` on a loop of period `period_ns`.
+    pub fn count(&mut self, gap_ns: u64, period_ns: u64) {
+        self.count_many(gap_ns, period_ns, 1);
+    }
+
+    fn count_many(&mut self, gap_ns: u64, period_ns: u64, n: u64) {
+        let late_ns = gap_ns.saturating_sub(period_ns);
+        let bucket = Self::LATE_MS
+            .iter()
+            .position(|&bound| late_ns < bound * 1_000_000)
+            .unwrap_or(Self::LATE_MS.len());
+        self.counts[bucket] += n;
+    }
+
+    /// The gaps of a loop-period histogram (its values' bucket resolution is far below 1 ms).
+    pub fn of_histogram(periods: &Histogram<u64>, period_ns: u64) -> Self {
+        let mut gaps = Self::default();
+        for v in periods.iter_recorded() {
+            gaps.count_many(v.value_iterated_to(), period_ns, v.count_at_value());
+        }
+        gaps
+    }
+
+    /// Each bucket's label (`"<1ms"`, `"1-2ms"`, ..., `">=50ms"` late) and count.
+    pub fn labelled(&self) -> impl Iterator<Item = (String, u64)> + '_ {
+        const B: [u64; 5] = LoopGaps::LATE_MS;
+        std::iter::once(format!("<{}ms", B[0]))
+            .chain(B.windows(2).map(|w| format!("{}-{}ms", w[0], w[1])))
+            .chain(std::iter::once(format!(">={}ms", B[B.len() - 1])))
+            .zip(self.counts.iter().copied())
+    }
+}
+
+impl serde::Serialize for LoopGaps {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_map(self.labelled())
+    }
+}
+
 /// Stretches of ticks without a fresh state, counted by their length: the buckets' upper
 /// bounds are [`StallEpisodes::UPPER_MS`] (the last one open).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -317,6 +367,49 @@ pub struct FinishedTiming {
     pub run_dir: Option<PathBuf>,
     /// Intervals the writer received (each one `.hlog` line per metric).
     pub intervals: u64,
+}
+
+#[cfg(test)]
+mod stall_tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn loop_periods_are_counted_by_how_late_they_ran_from_a_histogram() {
+        let mut periods = new_histogram();
+        for (gap_ms, n) in [
+            (1.0, 900),
+            (1.5, 50),
+            (2.2, 20),
+            (4.0, 10),
+            (9.0, 5),
+            (30.0, 2),
+            (103.0, 1),
+        ] {
+            periods.record_n((gap_ms * MS as f64) as u64, n).unwrap();
+        }
+        let gaps = LoopGaps::of_histogram(&periods, MS);
+        assert_eq!(gaps.counts, [950, 20, 10, 5, 2, 1]);
+        let labels: Vec<String> = gaps.labelled().map(|(l, _)| l).collect();
+        assert_eq!(
+            labels,
+            ["<1ms", "1-2ms", "2-5ms", "5-10ms", "10-50ms", ">=50ms"]
+        );
+    }
+
+    #[test]
+    fn stall_episodes_are_counted_by_their_length() {
+        let mut e = StallEpisodes::default();
+        for ticks in [1, 1, 2, 3, 10, 11, 100, 101, 5000] {
+            e.count(ticks, MS);
+        }
+        assert_eq!(e.counts, [2, 1, 1, 1, 1, 1, 1, 1]);
+        assert_eq!(e.total(), 9);
+        let json = serde_json::to_value(e).unwrap();
+        assert_eq!(json["<=1ms"], 2);
+        assert_eq!(json[">1000ms"], 1);
+    }
 }
 
 #[cfg(test)]

@@ -9,10 +9,11 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use auvms_runtime::host::{self, CpuTimes, HostSteal};
 use auvms_runtime::LoopMode;
 
 use super::report::{self, Durability};
-use super::{Metric, RunCounters, RunTiming};
+use super::{LoopGaps, Metric, RunCounters, RunTiming};
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -39,6 +40,10 @@ pub struct RunReport {
     pub timing_dir: Option<PathBuf>,
     /// The first state refused in the run, as text.
     pub first_rejection: Option<String>,
+    /// The host's steal time over the run (`None` where `/proc/stat` cannot be read).
+    pub host_steal: Option<HostSteal>,
+    /// The loop's periods by how late they were (realtime; empty in lockstep).
+    pub loop_gaps: LoopGaps,
 }
 
 /// A run that has ended, before its files are written.
@@ -49,6 +54,9 @@ pub struct EndedRun {
     pub end_ns: u64,
     pub first_rejection: Option<String>,
     pub output_dir: PathBuf,
+    /// The host's CPU counters when the run started.
+    pub cpu_at_start: Option<CpuTimes>,
+    pub period_ns: u64,
 }
 
 impl EndedRun {
@@ -57,7 +65,12 @@ impl EndedRun {
     /// the loop's path.
     pub fn write_files(self, timing: RunTiming) -> RunReport {
         let run_id = self.run_id;
+        let host_steal = host::steal_since(self.cpu_at_start);
         let finished = timing.finish(self.end_ns);
+        let loop_gaps = LoopGaps::of_histogram(
+            &finished.totals[Metric::LoopPeriod as usize],
+            self.period_ns,
+        );
         let dir = finished
             .run_dir
             .clone()
@@ -93,6 +106,8 @@ impl EndedRun {
             summary: finished.summary.clone(),
             timing_dir,
             first_rejection: self.first_rejection,
+            host_steal,
+            loop_gaps,
         };
         if let Some(dir) = &run.timing_dir {
             if let Err(e) = write(dir, &run) {
@@ -110,6 +125,25 @@ impl EndedRun {
 fn log_run(run: &RunReport) {
     let c = &run.counters;
     let h = |m: Metric| run.summary.histogram(m);
+    let steal = run.host_steal.map_or("unknown".to_owned(), |s| {
+        format!("{:.1} % ({:.2} CPU-s)", s.steal_percent, s.steal_s)
+    });
+    let join = |items: Vec<(String, u64)>| {
+        items
+            .iter()
+            .filter(|(_, n)| *n > 0)
+            .map(|(label, n)| format!("{label} {n}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    tracing::info!(
+        "run {}: {} DEGRADED entries, {} DEGRADED ticks; stalls by length: [{}]; loop periods by lateness: [{}]; host steal {steal}",
+        run.run_id,
+        c.degraded_entries,
+        c.degraded_ticks,
+        join(c.stall_episodes.labelled().collect()),
+        join(run.loop_gaps.labelled().collect()),
+    );
     tracing::info!(
         "run {} ended ({:?}): {} ticks, {} missed deadlines, {} stale ticks, {} SAFE ticks, \
          {} refused states, {} SAFE entries, {} non-finite commands blocked, {} clamped; wake-up p99 {} ns, round trip p50 {} ns / p99 {} ns; files in {}",
@@ -142,6 +176,11 @@ struct SummaryFile<'a> {
     counters: &'a RunCounters,
     /// The first state refused in the run, if any (known at the end).
     first_rejection: Option<&'a str>,
+    /// The host's steal over the run, and the loop's periods by lateness (known at the end).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    host_steal: Option<HostSteal>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    loop_gaps: Option<LoopGaps>,
 }
 
 impl SummaryFile<'_> {
@@ -161,6 +200,8 @@ pub fn write(dir: &Path, run: &RunReport) -> std::io::Result<PathBuf> {
         end: Some(run.end),
         counters: &run.counters,
         first_rejection: run.first_rejection.as_deref(),
+        host_steal: run.host_steal,
+        loop_gaps: Some(run.loop_gaps),
     }
     .write(dir, Durability::PowerLoss)
 }
@@ -178,6 +219,8 @@ pub fn write_in_progress(
         end: None,
         counters,
         first_rejection: None,
+        host_steal: None,
+        loop_gaps: None,
     }
     .write(dir, Durability::ProcessCrash)
     .map(|_| ())

@@ -14,7 +14,6 @@ use ipc_types::{
 
 use super::{Loop, LoopSettings, RunEnd};
 use crate::config::DaemonConfig;
-use crate::rt::boundary::StateChecks;
 use crate::rt::events::EventLog;
 use crate::rt::failsafe::SafeCommand;
 use crate::rt::io::ControllerIo;
