@@ -93,6 +93,42 @@ pub struct DaemonRun {
     pub plant_cpu: CpuUse,
     /// Deadlines the controller missed (`timing.json`).
     pub missed_deadlines: u64,
+    /// The run's stalls as its `summary.json` records them: loop periods by lateness, the
+    /// stretches without a fresh state by length, the host's steal over the run, percent.
+    pub stalls: RunStalls,
+}
+
+/// A run's stalls, from its `summary.json` (empty where it could not be read).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunStalls {
+    pub loop_gaps: std::collections::BTreeMap<String, u64>,
+    pub stall_episodes: std::collections::BTreeMap<String, u64>,
+    pub host_steal_percent: Option<f64>,
+}
+
+impl RunStalls {
+    /// Read from `summary.json` in `timing_dir`.
+    pub fn read(timing_dir: &Path) -> Self {
+        let json = std::fs::read_to_string(timing_dir.join("summary.json"))
+            .ok()
+            .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+            .unwrap_or_default();
+        let counts = |key: &str| {
+            json[key]
+                .as_object()
+                .map(|m| {
+                    m.iter()
+                        .filter_map(|(k, v)| Some((k.clone(), v.as_u64()?)))
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        Self {
+            loop_gaps: counts("loop_gaps"),
+            stall_episodes: counts("stall_episodes"),
+            host_steal_percent: json["host_steal"]["steal_percent"].as_f64(),
+        }
+    }
 }
 
 /// Where the step runs: cores, priority, files.
@@ -168,6 +204,7 @@ pub fn run_with_plant_on(
         wake_latency: read_interval_log(&timing_dir.join(hlog_name(Metric::WakeLatency)))?,
         round_trip: read_interval_log(&timing_dir.join(hlog_name(Metric::RoundTrip)))?,
         missed_deadlines: missed_deadlines(&timing_dir),
+        stalls: RunStalls::read(&timing_dir),
         timing_dir,
         controller_cpu,
         plant_cpu,

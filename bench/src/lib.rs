@@ -479,6 +479,10 @@ struct CpuTotals {
     controller_cpu_s: f64,
     plant_cpu_s: f64,
     missed_deadlines: u64,
+    loop_gaps: std::collections::BTreeMap<String, u64>,
+    stall_episodes: std::collections::BTreeMap<String, u64>,
+    /// The rounds' host steal, percent, where measured.
+    steal_percent: Vec<f64>,
 }
 
 impl CpuTotals {
@@ -487,6 +491,15 @@ impl CpuTotals {
         self.controller_cpu_s += run.controller_cpu.cpu_s;
         self.plant_cpu_s += run.plant_cpu.cpu_s;
         self.missed_deadlines += run.missed_deadlines;
+        let sum = |into: &mut std::collections::BTreeMap<String, u64>,
+                   from: &std::collections::BTreeMap<String, u64>| {
+            for (k, n) in from {
+                *into.entry(k.clone()).or_default() += n;
+            }
+        };
+        sum(&mut self.loop_gaps, &run.stalls.loop_gaps);
+        sum(&mut self.stall_episodes, &run.stalls.stall_episodes);
+        self.steal_percent.extend(run.stalls.host_steal_percent);
     }
 
     fn record(&self, id: String, spin: Option<daemon_run::Spin>) -> report::CpuRecord {
@@ -500,6 +513,10 @@ impl CpuTotals {
             plant_cpu_s: self.plant_cpu_s,
             plant_percent: percent(self.plant_cpu_s),
             missed_deadlines: self.missed_deadlines,
+            loop_gaps: self.loop_gaps.clone(),
+            stall_episodes: self.stall_episodes.clone(),
+            host_steal_percent: (!self.steal_percent.is_empty())
+                .then(|| self.steal_percent.iter().sum::<f64>() / self.steal_percent.len() as f64),
         }
     }
 }

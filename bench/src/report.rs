@@ -89,6 +89,14 @@ pub struct CpuRecord {
     pub plant_percent: f64,
     /// Deadlines the controller missed over the rounds.
     pub missed_deadlines: u64,
+    /// The controller's loop periods by how late they ran, and its stretches without a fresh
+    /// state by length, over the rounds (each run's `summary.json`).
+    pub loop_gaps: std::collections::BTreeMap<String, u64>,
+    pub stall_episodes: std::collections::BTreeMap<String, u64>,
+    /// The host's steal over the rounds' runs, mean percent of all CPU time (`/proc/stat`),
+    /// so that lateness can be told the host's or the stack's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub host_steal_percent: Option<f64>,
 }
 
 /// `(compute figure id, label, limit on its p50 in us)`.
@@ -211,6 +219,20 @@ impl BenchReport {
                 out,
                 "cpu {} ({spin}): controller {:.1} %, plant {:.1} % of {:.0} s; {} missed deadlines",
                 c.id, c.controller_percent, c.plant_percent, c.run_s, c.missed_deadlines
+            );
+            let counts = |m: &std::collections::BTreeMap<String, u64>| {
+                m.iter()
+                    .map(|(k, n)| format!("{k} {n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let _ = writeln!(
+                out,
+                "  loop periods by lateness: {}; stalls by length: {}; host steal {}",
+                counts(&c.loop_gaps),
+                counts(&c.stall_episodes),
+                c.host_steal_percent
+                    .map_or("unknown".to_owned(), |p| format!("{p:.1} %"))
             );
         }
         for f in &self.speed {

@@ -9,7 +9,9 @@ use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
 use crate::metrics::{self, EndEffectorFn, Metrics};
-use crate::timing::{missed_deadlines, Mode, Percentiles, TimingHistograms, TimingReport};
+use crate::timing::{
+    missed_deadlines, Mode, Percentiles, StallReport, TimingHistograms, TimingReport,
+};
 use crate::trace::Trace;
 
 /// One controller's block of the report.
@@ -78,8 +80,11 @@ impl Report {
                     end_effector,
                     &scenario.payload,
                 );
-                let timing =
+                let mut timing =
                     TimingHistograms::from_trace(trace).report(mode, missed_deadlines(trace));
+                if mode == Mode::Realtime {
+                    timing.stalls = Some(StallReport::of_trace(trace));
+                }
                 let simulated_s = trace
                     .ticks
                     .last()
@@ -151,6 +156,36 @@ impl Report {
         out
     }
 
+    /// realtime: each controller's stalls beside the host's steal (`None` in other modes).
+    pub fn stall_table(&self) -> Option<String> {
+        let mut out = String::from(
+            "| controller | stalls | DEGRADED ticks | SAFE ticks | stalls by length | periods 1 ms+ late | host steal (%) |\n\
+             |---|---:|---:|---:|---|---|---:|\n",
+        );
+        let nonzero = |m: &std::collections::BTreeMap<String, u64>, skip: &str| {
+            m.iter()
+                .filter(|(k, &n)| n > 0 && k.as_str() != skip)
+                .map(|(k, n)| format!("{k}: {n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        for (name, r) in &self.controllers {
+            let s = r.timing.stalls.as_ref()?;
+            let _ = writeln!(
+                out,
+                "| {name} | {} | {} | {} | {} | {} | {} |",
+                s.episode_count(),
+                s.degraded_ticks,
+                s.safe_ticks,
+                nonzero(&s.episodes, ""),
+                nonzero(&s.loop_gaps, "<1ms"),
+                s.host_steal_percent
+                    .map_or("-".to_owned(), |p| format!("{p:.1}")),
+            );
+        }
+        Some(out)
+    }
+
     /// The rms errors per payload phase: one row per controller and phase.
     pub fn phase_table(&self) -> String {
         let mut out = String::from(
@@ -193,6 +228,10 @@ impl Report {
             self.table(),
             self.phase_table()
         );
+        if let Some(stalls) = self.stall_table() {
+            out.push_str(&stalls);
+            out.push('\n');
+        }
         out.push_str(
             "Errors are rms / max over ticks of the Euclidean norm of the position, attitude, \
              joint and end-effector error vectors; the tracking cost is the tuning cost's \
@@ -260,6 +299,7 @@ mod tests {
                         round_trip_ns: None,
                         compute_ns: None,
                         missed_deadlines: 0,
+                        stalls: None,
                     },
                 },
             )],

@@ -1,7 +1,11 @@
 //! Timing summaries for `report.json`: percentiles of the per-tick timing the controller
 //! publishes in its telemetry, recorded into HdrHistograms of the daemon's own shape.
 
+use std::collections::BTreeMap;
+
+use auvms_daemon::timing::{LoopGaps, StallEpisodes};
 use hdrhistogram::Histogram;
+use ipc_types::CommandMode;
 use serde::{Deserialize, Serialize};
 
 use crate::trace::Trace;
@@ -64,6 +68,71 @@ pub struct TimingReport {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub compute_ns: Option<Percentiles>,
     pub missed_deadlines: u64,
+    /// realtime: how much of the run was stalled, and how much of that the host took.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stalls: Option<StallReport>,
+}
+
+/// The stalls of a realtime run, so that a reader can tell lateness of the run's own from the
+/// host's: the controller's ticks without a fresh state (in stretches, by length), its
+/// fail-safe's ticks, the loop's periods by lateness, and the host's steal over the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StallReport {
+    /// Stretches of ticks without a fresh state, by length (`"<=1ms"` ... `">1000ms"`).
+    pub episodes: BTreeMap<String, u64>,
+    pub degraded_ticks: u64,
+    pub safe_ticks: u64,
+    /// Loop periods (telemetry publish to publish) by how far past the nominal period they
+    /// ran (`"<1ms"`, `"1-2ms"`, `"2-5ms"`, `"5-10ms"`, `"10-50ms"`, `">=50ms"`).
+    pub loop_gaps: BTreeMap<String, u64>,
+    /// The host's steal over the run, percent of all CPU time (`None`: not measured).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub host_steal_percent: Option<f64>,
+}
+
+impl StallReport {
+    /// From the run's telemetry: a tick that repeats the last state answered had none fresh.
+    pub fn of_trace(trace: &Trace) -> Self {
+        let ticks = trace.ticks.as_slice();
+        let period_ns = match ticks {
+            [a, b, ..] if b.sim_time_ns > a.sim_time_ns => b.sim_time_ns - a.sim_time_ns,
+            _ => 1_000_000,
+        };
+        let mut episodes = StallEpisodes::default();
+        let mut gaps = LoopGaps::default();
+        let mut stale = 0;
+        for w in ticks.windows(2) {
+            gaps.count(
+                w[1].header
+                    .publish_time_ns
+                    .saturating_sub(w[0].header.publish_time_ns),
+                period_ns,
+            );
+            if w[1].state_seq == w[0].state_seq {
+                stale += 1;
+            } else if stale > 0 {
+                episodes.count(stale, period_ns);
+                stale = 0;
+            }
+        }
+        if stale > 0 {
+            episodes.count(stale, period_ns);
+        }
+        let in_mode = |mode: CommandMode| ticks.iter().filter(|t| t.mode == mode as u32).count();
+        Self {
+            episodes: episodes.labelled().collect(),
+            degraded_ticks: in_mode(CommandMode::Degraded) as u64,
+            safe_ticks: in_mode(CommandMode::Safe) as u64,
+            loop_gaps: gaps.labelled().collect(),
+            host_steal_percent: trace.host_steal.map(|s| s.steal_percent),
+        }
+    }
+
+    /// The stretches without a fresh state.
+    pub fn episode_count(&self) -> u64 {
+        self.episodes.values().sum()
+    }
 }
 
 /// The three histograms of one run, kept for the latency figure.
@@ -115,6 +184,7 @@ impl TimingHistograms {
             },
             compute_ns: nonempty(&self.compute_ns),
             missed_deadlines,
+            stalls: None,
         }
     }
 }

@@ -30,6 +30,8 @@ pub struct Trace {
     /// first tick's telemetry to the last one's (no start-up, recording or figures). 0 when
     /// the source does not know it.
     pub sim_wall_s: f64,
+    /// The host's steal time over the run, where the source measured it (over IPC).
+    pub host_steal: Option<auvms_daemon::timing::HostSteal>,
 }
 
 impl Trace {
@@ -40,6 +42,7 @@ impl Trace {
             states: Vec::new(),
             commands: Vec::new(),
             sim_wall_s: 0.0,
+            host_steal: None,
         }
     }
 

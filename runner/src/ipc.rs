@@ -121,6 +121,7 @@ impl TraceSource for Source<'_> {
             ServiceNames::new(&format!("{}-{controller}", self.prefix)).map_err(ipc_error)?;
         let configs = self.write_configs(entry, scenario, &names, &controller)?;
         let recorder = subscribe(&names)?;
+        let cpu_at_start = auvms_runtime::host::CpuTimes::now();
         let mut daemon = self.start_daemon(&configs, &controller, &recorder)?;
         let mut plant = self.start_plant(&configs, &controller)?;
         let recorded = record(&recorder, &mut plant, &mut daemon, scenario, progress)?;
@@ -130,7 +131,9 @@ impl TraceSource for Source<'_> {
         if daemon.wait_exit(DAEMON_EXIT_TIMEOUT).is_err() {
             daemon.stop()?;
         }
-        recorded.into_trace(label, &controller, &daemon)
+        let mut trace = recorded.into_trace(label, &controller, &daemon)?;
+        trace.host_steal = auvms_runtime::host::steal_since(cpu_at_start);
+        Ok(trace)
     }
 }
 

@@ -289,7 +289,8 @@ fn both_killed_and_both_restarted_serve_a_fresh_run() {
     }
 }
 
-/// Runs a plant with `fault` against a fresh controller; the telemetry of the run.
+/// Runs a plant with `fault` (from `FAULT_AT_S` on) against a fresh controller; the telemetry
+/// of the run, from the fault on, once the controller has served the run again after it.
 fn run_with_fault(
     test: &str,
     run_id: u64,
@@ -308,14 +309,28 @@ fn run_with_fault(
         if let Some(command) = watcher.command() {
             assert!(command.u.iter().all(|u| u.is_finite()), "{command:?}");
         }
-        let s = &telemetry.samples;
+        // The host's own stalls may engage the fail-safe before the fault: look from the fault on.
+        let s: Vec<Telemetry> = telemetry
+            .samples
+            .iter()
+            .filter(|t| t.sim_time_ns >= FAULT_AT_NS)
+            .copied()
+            .collect();
         let first_safe = s.iter().position(fail_safe_acts);
         recovered = first_safe
             .is_some_and(|i| s[i..].iter().filter(|t| !fail_safe_acts(t)).count() >= SERVED_TICKS);
         std::thread::sleep(Duration::from_micros(200));
     }
-    (telemetry.samples, controller, d)
+    let from_fault = telemetry
+        .samples
+        .into_iter()
+        .filter(|t| t.sim_time_ns >= FAULT_AT_NS)
+        .collect();
+    (from_fault, controller, d)
 }
+
+/// When the injected faults begin (`@0.5`), ns of run time.
+const FAULT_AT_NS: u64 = 500_000_000;
 
 #[test]
 fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
@@ -347,7 +362,7 @@ fn a_frozen_plant_makes_the_controller_safe_and_the_resumed_plant_is_served_agai
     let first_safe = samples.iter().position(fail_safe_acts).unwrap_or_else(|| {
         panic!("never SAFE:\n{}", controller.stderr());
     });
-    let ticks = ticks_to_safe(&samples, RUN, 0);
+    let ticks = ticks_to_safe(&samples, RUN, samples[0].header.seq);
     assert!(
         ticks <= STALE_AFTER_TICKS + 1,
         "SAFE {ticks} ticks after the last command"
@@ -358,7 +373,8 @@ fn a_frozen_plant_makes_the_controller_safe_and_the_resumed_plant_is_served_agai
         .count();
     assert!(
         after >= SERVED_TICKS,
-        "no recovery:\n{}",
+        "no recovery: {} samples from the fault on, the first fail-safe one at {first_safe}, {after} normal after it:\n{}",
+        samples.len(),
         controller.stderr()
     );
     controller.wait_for_log("leaving SAFE", WITHIN);

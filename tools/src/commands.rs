@@ -127,10 +127,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         print_out(&report.to_json())
     } else {
         print_out(&format!(
-            "{}\n{}\n{}\noutputs in {}",
+            "{}\n{}\n{}\n{}outputs in {}",
             report.markdown_title(),
             report.table(),
             report.phase_table(),
+            report
+                .stall_table()
+                .map_or(String::new(), |table| table + "\n"),
             plan.out.display()
         ))
     }

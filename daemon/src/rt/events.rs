@@ -68,12 +68,31 @@ pub enum LoopEvent {
     },
 }
 
-/// The kind of `event`, the unit of the log's rate limit.
+/// The kind of `event`, the unit of the log's rate limit: a transition with its cause, so
+/// that a rare cause is not hidden behind a frequent one.
 fn kind(event: &LoopEvent) -> &'static str {
+    let by_cause = |cause: &SafeCause, kinds: [&'static str; 3]| match cause {
+        SafeCause::NoFreshState { .. } => kinds[0],
+        SafeCause::Refused(_) => kinds[1],
+        SafeCause::NonFiniteCommand => kinds[2],
+    };
     match event {
-        LoopEvent::DegradedEntered { .. } => "degraded",
-        LoopEvent::SafeEntered { .. } => "safe",
-        LoopEvent::Recovered { .. } => "recovered",
+        LoopEvent::DegradedEntered { cause, .. } => by_cause(
+            cause,
+            [
+                "degraded: no state",
+                "degraded: refused",
+                "degraded: non-finite",
+            ],
+        ),
+        LoopEvent::SafeEntered { cause, .. } => by_cause(
+            cause,
+            ["safe: no state", "safe: refused", "safe: non-finite"],
+        ),
+        LoopEvent::Recovered { from, .. } => match from {
+            CommandMode::Safe => "recovered from safe",
+            _ => "recovered from degraded",
+        },
         LoopEvent::LawRequested { .. } => "law requested",
         LoopEvent::LawSwitched { .. } => "law switched",
         LoopEvent::SettingChanged { .. } => "setting",

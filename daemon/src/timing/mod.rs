@@ -23,6 +23,7 @@ use std::time::SystemTime;
 use auvms_runtime::LoopMode;
 use hdrhistogram::Histogram;
 
+pub use auvms_runtime::host::HostSteal;
 pub use report::{HistogramSummary, TimingSummary};
 
 /// Highest recordable value, ns (10 s); larger values saturate rather than fail.
