@@ -99,25 +99,10 @@ pub struct EventLog<E: Send + 'static> {
 impl<E: Send + 'static> EventLog<E> {
     /// Starts the logging thread `name`, which hands every event to `log`.
     pub fn start(name: &str, log: fn(&E)) -> std::io::Result<Self> {
-        let (sender, receiver): (SyncSender<E>, Receiver<E>) = mpsc::sync_channel(QUEUE);
-        let dropped = Arc::new(AtomicU64::new(0));
-        let lost = Arc::clone(&dropped);
-        let thread = std::thread::Builder::new()
-            .name(name.into())
-            .spawn(move || {
-                crate::rt_setup::demote_current_thread();
-                for event in receiver {
-                    log(&event);
-                }
-                let lost = lost.load(Ordering::Relaxed);
-                if lost > 0 {
-                    tracing::warn!("{lost} loop events were not logged (queue full)");
-                }
-            })?;
-        Ok(Self {
-            sender: Some(sender),
-            dropped,
-            thread: Some(thread),
+        Self::spawn(name, move |receiver| {
+            for event in receiver {
+                log(&event);
+            }
         })
     }
 
@@ -133,6 +118,33 @@ impl<E: Send + 'static> EventLog<E> {
     where
         E: Copy,
     {
+        Self::spawn(name, move |receiver| {
+            let mut limiter = RateLimiter::new(LINE_INTERVAL);
+            loop {
+                let received = receiver.recv_timeout(LINE_INTERVAL);
+                let now = Instant::now();
+                if let Ok(event) = received {
+                    if let Some((event, others)) = limiter.offer(kind(&event), event, now) {
+                        log(&event, others);
+                    }
+                }
+                let ended = matches!(received, Err(RecvTimeoutError::Disconnected));
+                for (event, others) in limiter.due(now, ended) {
+                    log(&event, others);
+                }
+                if ended {
+                    break;
+                }
+            }
+        })
+    }
+
+    /// The queue, and the thread `name` (at normal priority) that runs `drain` on its
+    /// receiving end and then says how many events the queue dropped.
+    fn spawn(
+        name: &str,
+        drain: impl FnOnce(Receiver<E>) + Send + 'static,
+    ) -> std::io::Result<Self> {
         let (sender, receiver): (SyncSender<E>, Receiver<E>) = mpsc::sync_channel(QUEUE);
         let dropped = Arc::new(AtomicU64::new(0));
         let lost = Arc::clone(&dropped);
@@ -140,23 +152,7 @@ impl<E: Send + 'static> EventLog<E> {
             .name(name.into())
             .spawn(move || {
                 crate::rt_setup::demote_current_thread();
-                let mut limiter = RateLimiter::new(LINE_INTERVAL);
-                loop {
-                    let received = receiver.recv_timeout(LINE_INTERVAL);
-                    let now = Instant::now();
-                    if let Ok(event) = received {
-                        if let Some((event, others)) = limiter.offer(kind(&event), event, now) {
-                            log(&event, others);
-                        }
-                    }
-                    let ended = matches!(received, Err(RecvTimeoutError::Disconnected));
-                    for (event, others) in limiter.due(now, ended) {
-                        log(&event, others);
-                    }
-                    if ended {
-                        break;
-                    }
-                }
+                drain(receiver);
                 let lost = lost.load(Ordering::Relaxed);
                 if lost > 0 {
                     tracing::warn!("{lost} loop events were not logged (queue full)");

@@ -121,6 +121,64 @@ impl Drop for ChildGuard {
     }
 }
 
+/// A test's deployment of the real binaries: a scratch folder and a service prefix of its own.
+pub struct Deployment {
+    pub dir: ScratchDir,
+    pub prefix: String,
+    /// The plants' `--duration-s`.
+    plant_duration_s: u32,
+}
+
+impl Deployment {
+    /// Plants of 30 s.
+    pub fn new(test: &str) -> Self {
+        Self::with_plant_duration(test, 30)
+    }
+
+    pub fn with_plant_duration(test: &str, plant_duration_s: u32) -> Self {
+        Self {
+            dir: ScratchDir::new(test),
+            prefix: unique_prefix(test),
+            plant_duration_s,
+        }
+    }
+
+    /// A realtime controller with its timing files in the scratch folder, once it serves.
+    pub fn controller(&self, log: &str) -> ChildGuard {
+        let out = self.dir.path().join("timing");
+        let args = [
+            "--prefix",
+            &self.prefix,
+            "--output-dir",
+            out.to_str().unwrap(),
+        ];
+        let mut c = ChildGuard::spawn(
+            &binary("auvms-controller"),
+            &args,
+            &self.dir.path().join(log),
+        );
+        c.wait_for_log("serving realtime", Duration::from_secs(10));
+        c
+    }
+
+    /// A plant serving run `run_id`, with `extra` arguments (`--inject ...`).
+    pub fn plant(&self, log: &str, run_id: u64, extra: &[&str]) -> ChildGuard {
+        let run_id = run_id.to_string();
+        let duration = self.plant_duration_s.to_string();
+        let mut args = vec![
+            "serve",
+            "--prefix",
+            &self.prefix,
+            "--duration-s",
+            &duration,
+            "--run-id",
+            &run_id,
+        ];
+        args.extend_from_slice(extra);
+        ChildGuard::spawn(&binary("auvms-plant"), &args, &self.dir.path().join(log))
+    }
+}
+
 /// Subscribes to a deployment's telemetry and keeps every sample.
 pub struct TelemetryRecorder {
     ports: ObserverPorts,

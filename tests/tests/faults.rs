@@ -5,7 +5,7 @@
 
 use std::time::{Duration, Instant};
 
-use auvms_tests::{binary, unique_prefix, ChildGuard, PeerWatcher, ScratchDir, TelemetryRecorder};
+use auvms_tests::{ChildGuard, Deployment, PeerWatcher, TelemetryRecorder};
 use ipc_types::{CommandMode, StateFlags, Telemetry};
 
 /// The controller's default `thresholds.stale_after_ticks`.
@@ -21,58 +21,11 @@ const FRESH_RUN_FIRST_STATES: u64 = 10;
 /// previous run left.
 const BUMPLESS_START: f64 = 1e-3;
 const PLANT_RESTARTS: u64 = 5;
-const STARTUP: Duration = Duration::from_secs(10);
 const WITHIN: Duration = Duration::from_secs(5);
 
 /// The fail-safe acts: DEGRADED or SAFE.
 fn fail_safe_acts(t: &Telemetry) -> bool {
     t.mode != CommandMode::Normal as u32
-}
-
-/// Test deployment: a scratch folder and a prefix of its own.
-struct Deployment {
-    dir: ScratchDir,
-    prefix: String,
-}
-
-impl Deployment {
-    fn new(test: &str) -> Self {
-        Self {
-            dir: ScratchDir::new(test),
-            prefix: unique_prefix(test),
-        }
-    }
-
-    fn controller(&self, log: &str) -> ChildGuard {
-        let out = self.dir.path().join("timing");
-        let mut c = ChildGuard::spawn(
-            &binary("auvms-controller"),
-            &[
-                "--prefix",
-                &self.prefix,
-                "--output-dir",
-                out.to_str().unwrap(),
-            ],
-            &self.dir.path().join(log),
-        );
-        c.wait_for_log("serving realtime", STARTUP);
-        c
-    }
-
-    fn plant(&self, log: &str, run_id: u64, extra: &[&str]) -> ChildGuard {
-        let run_id = run_id.to_string();
-        let mut args = vec![
-            "serve",
-            "--prefix",
-            &self.prefix,
-            "--duration-s",
-            "30",
-            "--run-id",
-            &run_id,
-        ];
-        args.extend_from_slice(extra);
-        ChildGuard::spawn(&binary("auvms-plant"), &args, &self.dir.path().join(log))
-    }
 }
 
 /// The telemetry of run `run_id` in `samples`.

@@ -9,7 +9,7 @@
 
 use std::time::{Duration, Instant};
 
-use auvms_tests::{binary, unique_prefix, ChildGuard, PeerWatcher, ScratchDir, TelemetryRecorder};
+use auvms_tests::{Deployment, PeerWatcher, TelemetryRecorder};
 use ipc_types::{CommandMode, PlantState, StateFlags, Telemetry, CHANNELS};
 
 const PERIOD_NS: u64 = 1_000_000;
@@ -21,7 +21,8 @@ const STALE_AFTER_TICKS: u64 = 3;
 const DEGRADED_MAX_NS: u64 = 100_000_000;
 const SAFE_RAMP_NS: u64 = 100_000_000;
 const SERVED: usize = 300;
-const STARTUP: Duration = Duration::from_secs(10);
+/// Long enough for 20 rounds against one plant.
+const PLANT_DURATION_S: u32 = 600;
 const WITHIN: Duration = Duration::from_secs(5);
 
 fn repeats() -> u64 {
@@ -29,51 +30,6 @@ fn repeats() -> u64 {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(3)
-}
-
-struct Deployment {
-    dir: ScratchDir,
-    prefix: String,
-}
-
-impl Deployment {
-    fn new(test: &str) -> Self {
-        Self {
-            dir: ScratchDir::new(test),
-            prefix: unique_prefix(test),
-        }
-    }
-
-    fn controller(&self, log: &str) -> ChildGuard {
-        let out = self.dir.path().join("timing");
-        let args = [
-            "--prefix",
-            &self.prefix,
-            "--output-dir",
-            out.to_str().unwrap(),
-        ];
-        let mut c = ChildGuard::spawn(
-            &binary("auvms-controller"),
-            &args,
-            &self.dir.path().join(log),
-        );
-        c.wait_for_log("serving realtime", STARTUP);
-        c
-    }
-
-    fn plant(&self, log: &str, run_id: u64) -> ChildGuard {
-        let run_id = run_id.to_string();
-        let args = [
-            "serve",
-            "--prefix",
-            &self.prefix,
-            "--duration-s",
-            "600",
-            "--run-id",
-            &run_id,
-        ];
-        ChildGuard::spawn(&binary("auvms-plant"), &args, &self.dir.path().join(log))
-    }
 }
 
 fn applies_a_fresh_command(s: &PlantState) -> bool {
@@ -103,8 +59,8 @@ fn watch_states(
 #[test]
 fn a_sigkilled_controller_leaves_the_plant_at_zero_force_within_hold_and_ramp_and_the_next_is_served(
 ) {
-    let d = Deployment::new("stall-controller-killed");
-    let mut plant = d.plant("plant.log", 26_001);
+    let d = Deployment::with_plant_duration("stall-controller-killed", PLANT_DURATION_S);
+    let mut plant = d.plant("plant.log", 26_001, &[]);
     let watcher = PeerWatcher::new(&d.prefix);
     let mut controller = d.controller("controller-0.log");
     // The bound on the age of a command still applied: the hold, the ramp and one tick.
@@ -220,12 +176,12 @@ fn fail_safe_times(run: &[Telemetry]) -> (u64, u64, usize) {
 #[test]
 fn a_sigkilled_or_sigstopped_plant_puts_the_controller_at_its_safe_command_within_degraded_and_ramp(
 ) {
-    let d = Deployment::new("stall-plant-lost");
+    let d = Deployment::with_plant_duration("stall-plant-lost", PLANT_DURATION_S);
     let mut controller = d.controller("controller.log");
     let mut telemetry = TelemetryRecorder::new(&d.prefix);
     for round in 0..2 * repeats() {
         let run_id = 26_100 + round;
-        let mut plant = d.plant(&format!("plant-{run_id}.log"), run_id);
+        let mut plant = d.plant(&format!("plant-{run_id}.log"), run_id, &[]);
         let normal = |s: &[Telemetry]| {
             s.iter()
                 .filter(|t| t.header.run_id == run_id && t.mode == CommandMode::Normal as u32)
@@ -289,7 +245,7 @@ fn a_sigkilled_or_sigstopped_plant_puts_the_controller_at_its_safe_command_withi
     }
     // The next plant is served.
     let run_id = 26_199;
-    let _plant = d.plant("plant-last.log", run_id);
+    let _plant = d.plant("plant-last.log", run_id, &[]);
     telemetry.record_until(WITHIN, |s| {
         s.iter()
             .filter(|t| t.header.run_id == run_id && t.mode == CommandMode::Normal as u32)
