@@ -489,9 +489,9 @@ mod tests {
         let q0 = auvms_scenario::load_scenario("task1").unwrap().initial.q;
         let t = seq as f64 * 1e-3;
         let mut s = PlantState::at_rest(RUN, seq, PERIOD_NS, seq * PERIOD_NS);
-        for i in 0..CHANNELS {
-            s.q[i] = q0[i] + 1e-3 * t * (i + 1) as f64;
-            s.qd[i] = 1e-3 * (i + 1) as f64;
+        for (i, (q, qd)) in s.q.iter_mut().zip(s.qd.iter_mut()).enumerate() {
+            *q = q0[i] + 1e-3 * t * (i + 1) as f64;
+            *qd = 1e-3 * (i + 1) as f64;
         }
         s
     }
