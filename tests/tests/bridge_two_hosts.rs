@@ -320,10 +320,16 @@ fn a_killed_bridge_sends_the_controller_safe_within_its_stale_threshold_and_the_
         .rev()
         .find(|&i| samples[i].state_seq != samples[i - 1].state_seq)
         .expect("fresh states before the loss");
+    // DEGRADED for degraded_max_ms of time first: as many ticks, fewer when the loop was late.
+    let ticks_to_safe = samples[first_safe].header.seq - samples[last_fresh].header.seq;
+    assert!(
+        ticks_to_safe <= STALE_AFTER_TICKS + 1 && ticks_to_safe > 3,
+        "SAFE at the {ticks_to_safe}th tick without a state"
+    );
     assert_eq!(
-        samples[first_safe].header.seq - samples[last_fresh].header.seq,
-        STALE_AFTER_TICKS,
-        "SAFE at the {STALE_AFTER_TICKS}th tick without a state"
+        samples[last_fresh + 3].mode,
+        CommandMode::Degraded as u32,
+        "DEGRADED at the 3rd tick without a state"
     );
     let safe_after_ns = samples[first_safe]
         .header

@@ -138,7 +138,7 @@ fn a_plant_on_another_period_is_refused_and_the_controller_goes_safe_saying_why(
     let log = controller.stderr();
     assert!(status.success(), "{log}");
     assert!(
-        log.contains("SAFE (zero force): states refused (state ")
+        log.contains("SAFE (ramping to the safe command): states refused (state ")
             && log.contains("the plant does not run at this controller's period of 1000000 ns"),
         "{log}"
     );

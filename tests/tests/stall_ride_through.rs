@@ -1,11 +1,12 @@
 //! The graded fail-safes of both real binaries over real iceoryx2, with their shipped
 //! defaults: a SIGKILLed controller leaves the plant at zero force within `hold_last_ms +
 //! safe_ramp_ms` (plus one tick) of its last command; a SIGKILLed or SIGSTOPped plant puts the
-//! controller at its safe command within `degraded_max_ms + safe_ramp_ms` of the
-//! `stale_after_ticks`-th stale tick; each time the next peer is served.
+//! controller at its safe command within `degraded_max_ms + safe_ramp_ms` (plus two ticks: each
+//! transition is seen at the first tick after its time) of the `stale_after_ticks`-th stale
+//! tick, DEGRADED's first; each time the next peer is served.
 //!
-//! Each test repeats its fault `AUVMS_STALL_REPEATS` times (default 3; the closing note of the
-//! fail-safe ran 20).
+//! Each test repeats its fault `AUVMS_STALL_REPEATS` times (default 3) and prints what each
+//! round measured (`--nocapture`).
 
 use std::time::{Duration, Instant};
 
@@ -106,6 +107,10 @@ fn a_sigkilled_controller_leaves_the_plant_at_zero_force_within_hold_and_ramp_an
         assert!(
             ramping > 0,
             "round {round}: the plant stepped to zero instead of ramping"
+        );
+        eprintln!(
+            "round {round}: plant at zero force, {ramping} ramping states seen, none from a command over {} ms old",
+            (zero_by_ns - PERIOD_NS) / 1_000_000
         );
         assert!(plant.is_running(), "{}", plant.stderr());
         controller = d.controller(&format!("controller-{}.log", round + 1));
@@ -216,12 +221,18 @@ fn a_sigkilled_or_sigstopped_plant_puts_the_controller_at_its_safe_command_withi
         });
         let run = of_run(&telemetry.samples, run_id);
         let (degraded_ns, safe_ns, ramp_ticks) = fail_safe_times(&run);
-        let within_ns = DEGRADED_MAX_NS + SAFE_RAMP_NS + PERIOD_NS;
+        // The two transitions are seen at the first tick after their time: two ticks more.
+        let within_ns = DEGRADED_MAX_NS + SAFE_RAMP_NS + 2 * PERIOD_NS;
         assert!(
             safe_ns - degraded_ns <= within_ns,
             "run {run_id} ({}): at the safe command {} ns after DEGRADED began",
             if stop { "SIGSTOP" } else { "SIGKILL" },
             safe_ns - degraded_ns
+        );
+        eprintln!(
+            "run {run_id} ({}): at the safe command {:.3} ms after DEGRADED began, ramp of {ramp_ticks} ticks",
+            if stop { "SIGSTOP" } else { "SIGKILL" },
+            (safe_ns - degraded_ns) as f64 / 1e6
         );
         // A ramp, not a step (unless the last command was the safe one already).
         let before = run

@@ -5,7 +5,9 @@
 //!                                                                   prediction, no correction)
 //! DEGRADED --degraded_max_ms since it began-------->    SAFE      (a ramp over safe_ramp_ms from
 //!                                                                   the last command to the
-//!                                                                   safe command, then held)
+//!                                                                   safe command, then held;
+//!                                                                   it starts when DEGRADED
+//!                                                                   ran out)
 //! DEGRADED, SAFE --a fresh state-->                     NORMAL    (bumpless: see `tick`)
 //! ```
 //!
@@ -156,7 +158,12 @@ impl FailSafe {
             {
                 return Stale::Predict;
             }
-            CommandMode::Degraded => self.begin_safe(now_ns, last_u, safe_command),
+            // The ramp starts when DEGRADED ran out, not at the tick that noticed: a stall of
+            // the controller itself does not stretch it.
+            CommandMode::Degraded => {
+                let ran_out_ns = self.degraded_since_ns + s.degraded_max_ns;
+                self.begin_safe(ran_out_ns.min(now_ns), last_u, safe_command);
+            }
             CommandMode::Safe => {}
         }
         Stale::Command(self.ramp_at(now_ns))
@@ -277,6 +284,17 @@ mod tests {
         assert_eq!(ramp[4], HOLD);
         assert_eq!(ramp[5], HOLD);
         assert_eq!(ramp[6], HOLD);
+    }
+
+    #[test]
+    fn a_late_tick_at_the_end_of_degraded_finds_the_ramp_already_under_way() {
+        let mut f = fail_safe(DEGRADED_MS, RAMP_MS);
+        run(&mut f, 1, 7);
+        // DEGRADED ran out at 8 ms; the loop stalled until 10 ms: half way down the ramp.
+        let Stale::Command(u) = f.stale(10 * MS, &LAST, || HOLD) else {
+            panic!("SAFE publishes a command");
+        };
+        assert_eq!(u[6], 10.0);
     }
 
     #[test]
