@@ -95,10 +95,14 @@ impl StallReport {
     /// From the run's telemetry: a tick that repeats the last state answered had none fresh.
     pub fn of_trace(trace: &Trace) -> Self {
         let ticks = trace.ticks.as_slice();
-        let period_ns = match ticks {
-            [a, b, ..] if b.sim_time_ns > a.sim_time_ns => b.sim_time_ns - a.sim_time_ns,
-            _ => 1_000_000,
-        };
+        // The period: the smallest step of simulated time between ticks (a late tick answers
+        // a state more than one period on).
+        let period_ns = ticks
+            .windows(2)
+            .map(|w| w[1].sim_time_ns.saturating_sub(w[0].sim_time_ns))
+            .filter(|&step| step > 0)
+            .min()
+            .unwrap_or(1_000_000);
         let mut episodes = StallEpisodes::default();
         let mut gaps = LoopGaps::default();
         let mut stale = 0;
@@ -192,4 +196,41 @@ impl TimingHistograms {
 /// Missed deadlines of a run: the controller's running count at its last tick.
 pub fn missed_deadlines(trace: &Trace) -> u64 {
     trace.ticks.last().map_or(0, |t| t.timing.missed_deadlines)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stalls_of_a_trace_are_stretches_of_a_repeated_state_and_late_publishes() {
+        // Ticks 1 ms apart answering states 0, 2 (one missed), 3, 3, 3 (two stale ticks), 6,
+        // the last published 7 ms after the one before.
+        let published_ms = [0, 1, 2, 3, 4, 11];
+        let states = [0, 2, 3, 3, 3, 6];
+        let ticks = published_ms
+            .iter()
+            .zip(states)
+            .enumerate()
+            .map(|(i, (&ms, state))| {
+                let mut t = crate::trace::blank_telemetry();
+                t.header.seq = i as u64;
+                t.header.publish_time_ns = ms * 1_000_000;
+                t.state_seq = state;
+                t.sim_time_ns = state * 1_000_000;
+                t.mode = if i == 4 {
+                    CommandMode::Degraded as u32
+                } else {
+                    0
+                };
+                t
+            })
+            .collect();
+        let report = StallReport::of_trace(&Trace::new("fsmadrc", ticks));
+        assert_eq!(report.episodes["<=2ms"], 1);
+        assert_eq!(report.episode_count(), 1);
+        assert_eq!(report.degraded_ticks, 1);
+        assert_eq!(report.loop_gaps["<1ms"], 4);
+        assert_eq!(report.loop_gaps["5-10ms"], 1);
+    }
 }
