@@ -162,12 +162,26 @@ impl Report {
             "| controller | stalls | DEGRADED ticks | SAFE ticks | stalls by length | periods 1 ms+ late | host steal (%) |\n\
              |---|---:|---:|---:|---|---|---:|\n",
         );
-        let nonzero = |m: &std::collections::BTreeMap<String, u64>, skip: &str| {
-            m.iter()
-                .filter(|(k, &n)| n > 0 && k.as_str() != skip)
-                .map(|(k, n)| format!("{k}: {n}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+        // The buckets in their own order (the maps sort their labels as text).
+        let nonzero =
+            |m: &std::collections::BTreeMap<String, u64>, order: Vec<(String, u64)>, skip: &str| {
+                order
+                    .into_iter()
+                    .filter_map(|(k, _)| Some((m.get(&k).copied()?, k)))
+                    .filter(|(n, k)| *n > 0 && k.as_str() != skip)
+                    .map(|(n, k)| format!("{k}: {n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+        let episodes = || {
+            auvms_daemon::timing::StallEpisodes::default()
+                .labelled()
+                .collect()
+        };
+        let gaps = || {
+            auvms_daemon::timing::LoopGaps::default()
+                .labelled()
+                .collect()
         };
         for (name, r) in &self.controllers {
             let s = r.timing.stalls.as_ref()?;
@@ -177,8 +191,8 @@ impl Report {
                 s.episode_count(),
                 s.degraded_ticks,
                 s.safe_ticks,
-                nonzero(&s.episodes, ""),
-                nonzero(&s.loop_gaps, "<1ms"),
+                nonzero(&s.episodes, episodes(), ""),
+                nonzero(&s.loop_gaps, gaps(), "<1ms"),
                 s.host_steal_percent
                     .map_or("-".to_owned(), |p| format!("{p:.1}")),
             );
