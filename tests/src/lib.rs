@@ -234,6 +234,27 @@ impl PeerWatcher {
     }
 }
 
+/// Polls `watcher`'s states until one satisfies `done`; every state seen goes through `each`
+/// first. Panics after `timeout`.
+pub fn watch_states(
+    watcher: &PeerWatcher,
+    timeout: Duration,
+    mut each: impl FnMut(&PlantState),
+    mut done: impl FnMut(&PlantState) -> bool,
+) -> PlantState {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if let Some(state) = watcher.state() {
+            each(&state);
+            if done(&state) {
+                return state;
+            }
+        }
+        std::thread::sleep(Duration::from_micros(100));
+    }
+    panic!("no such state within {timeout:?}");
+}
+
 /// Reads `timing.json` of a run folder.
 pub fn read_timing_json(run_dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(run_dir.join("timing.json"))

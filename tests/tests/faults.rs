@@ -5,7 +5,7 @@
 
 use std::time::{Duration, Instant};
 
-use auvms_tests::{ChildGuard, Deployment, PeerWatcher, TelemetryRecorder};
+use auvms_tests::{watch_states, ChildGuard, Deployment, PeerWatcher, TelemetryRecorder};
 use ipc_types::{CommandMode, StateFlags, Telemetry};
 
 /// The controller's default `thresholds.stale_after_ticks`.
@@ -130,26 +130,6 @@ fn a_killed_plant_makes_the_controller_safe_and_each_new_plant_gets_a_fresh_run(
     }
     every_command_is_finite(&telemetry.samples);
     assert!(controller.is_running(), "{}", controller.stderr());
-}
-
-/// Waits until a state satisfies `done`; every state seen goes through `each` first.
-fn watch_states(
-    watcher: &PeerWatcher,
-    timeout: Duration,
-    mut each: impl FnMut(&ipc_types::PlantState),
-    mut done: impl FnMut(&ipc_types::PlantState) -> bool,
-) -> ipc_types::PlantState {
-    let start = Instant::now();
-    while start.elapsed() < timeout {
-        if let Some(state) = watcher.state() {
-            each(&state);
-            if done(&state) {
-                return state;
-            }
-        }
-        std::thread::sleep(Duration::from_micros(100));
-    }
-    panic!("no such state within {timeout:?}");
 }
 
 fn applies_a_command(s: &ipc_types::PlantState) -> bool {

@@ -8,9 +8,9 @@
 //! Each test repeats its fault `AUVMS_STALL_REPEATS` times (default 3) and prints what each
 //! round measured (`--nocapture`).
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use auvms_tests::{Deployment, PeerWatcher, TelemetryRecorder};
+use auvms_tests::{watch_states, Deployment, PeerWatcher, TelemetryRecorder};
 use ipc_types::{CommandMode, PlantState, StateFlags, Telemetry, CHANNELS};
 
 const PERIOD_NS: u64 = 1_000_000;
@@ -38,25 +38,6 @@ fn applies_a_fresh_command(s: &PlantState) -> bool {
         && s.u_applied.iter().any(|&u| u != 0.0)
 }
 
-/// Polls the plant's states until `done`; every state seen goes through `each` first.
-fn watch_states(
-    watcher: &PeerWatcher,
-    mut each: impl FnMut(&PlantState),
-    mut done: impl FnMut(&PlantState) -> bool,
-) -> PlantState {
-    let start = Instant::now();
-    while start.elapsed() < WITHIN {
-        if let Some(state) = watcher.state() {
-            each(&state);
-            if done(&state) {
-                return state;
-            }
-        }
-        std::thread::sleep(Duration::from_micros(100));
-    }
-    panic!("no such state within {WITHIN:?}");
-}
-
 #[test]
 fn a_sigkilled_controller_leaves_the_plant_at_zero_force_within_hold_and_ramp_and_the_next_is_served(
 ) {
@@ -70,6 +51,7 @@ fn a_sigkilled_controller_leaves_the_plant_at_zero_force_within_hold_and_ramp_an
         let mut served = 0;
         watch_states(
             &watcher,
+            WITHIN,
             |_| {},
             |s| {
                 served += usize::from(applies_a_fresh_command(s));
@@ -80,6 +62,7 @@ fn a_sigkilled_controller_leaves_the_plant_at_zero_force_within_hold_and_ramp_an
         let mut ramping = 0;
         let zero = watch_states(
             &watcher,
+            WITHIN,
             |s| {
                 let flagged = StateFlags(s.flags).contains(StateFlags::COMMAND_TIMEOUT);
                 let age = s.last_command_age_ns;
@@ -114,7 +97,7 @@ fn a_sigkilled_controller_leaves_the_plant_at_zero_force_within_hold_and_ramp_an
         );
         assert!(plant.is_running(), "{}", plant.stderr());
         controller = d.controller(&format!("controller-{}.log", round + 1));
-        watch_states(&watcher, |_| {}, applies_a_fresh_command);
+        watch_states(&watcher, WITHIN, |_| {}, applies_a_fresh_command);
     }
     assert!(plant.is_running(), "{}", plant.stderr());
     plant.wait_for_log("controller back", WITHIN);
