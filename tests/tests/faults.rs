@@ -262,8 +262,9 @@ fn run_with_fault(
     (from_fault, controller, d)
 }
 
-/// When the injected faults begin (`@0.5`), ns of run time.
-const FAULT_AT_NS: u64 = 500_000_000;
+/// A little before the injected faults begin (`@0.5`), ns of run time: the ticks without a
+/// fresh state repeat the simulated time of the last state answered, just before the fault.
+const FAULT_AT_NS: u64 = 490_000_000;
 
 #[test]
 fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
