@@ -1,7 +1,11 @@
 //! Timing summaries for `report.json`: percentiles of the per-tick timing the controller
 //! publishes in its telemetry, recorded into HdrHistograms of the daemon's own shape.
 
+use std::collections::BTreeMap;
+
+use auvms_daemon::timing::{LoopGaps, StallEpisodes};
 use hdrhistogram::Histogram;
+use ipc_types::CommandMode;
 use serde::{Deserialize, Serialize};
 
 use crate::trace::Trace;
@@ -64,6 +68,75 @@ pub struct TimingReport {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub compute_ns: Option<Percentiles>,
     pub missed_deadlines: u64,
+    /// realtime: how much of the run was stalled, and how much of that the host took.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stalls: Option<StallReport>,
+}
+
+/// The stalls of a realtime run, so that a reader can tell lateness of the run's own from the
+/// host's: the controller's ticks without a fresh state (in stretches, by length), its
+/// fail-safe's ticks, the loop's periods by lateness, and the host's steal over the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StallReport {
+    /// Stretches of ticks without a fresh state, by length (`"<=1ms"` ... `">1000ms"`).
+    pub episodes: BTreeMap<String, u64>,
+    pub degraded_ticks: u64,
+    pub safe_ticks: u64,
+    /// Loop periods (telemetry publish to publish) by how far past the nominal period they
+    /// ran (`"<1ms"`, `"1-2ms"`, `"2-5ms"`, `"5-10ms"`, `"10-50ms"`, `">=50ms"`).
+    pub loop_gaps: BTreeMap<String, u64>,
+    /// The host's steal over the run, percent of all CPU time (`None`: not measured).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub host_steal_percent: Option<f64>,
+}
+
+impl StallReport {
+    /// From the run's telemetry: a tick that repeats the last state answered had none fresh.
+    pub fn of_trace(trace: &Trace) -> Self {
+        let ticks = trace.ticks.as_slice();
+        // The period: the smallest step of simulated time between ticks (a late tick answers
+        // a state more than one period on).
+        let period_ns = ticks
+            .windows(2)
+            .map(|w| w[1].sim_time_ns.saturating_sub(w[0].sim_time_ns))
+            .filter(|&step| step > 0)
+            .min()
+            .unwrap_or(1_000_000);
+        let mut episodes = StallEpisodes::default();
+        let mut gaps = LoopGaps::default();
+        let mut stale = 0;
+        for w in ticks.windows(2) {
+            gaps.count(
+                w[1].header
+                    .publish_time_ns
+                    .saturating_sub(w[0].header.publish_time_ns),
+                period_ns,
+            );
+            if w[1].state_seq == w[0].state_seq {
+                stale += 1;
+            } else if stale > 0 {
+                episodes.count(stale, period_ns);
+                stale = 0;
+            }
+        }
+        if stale > 0 {
+            episodes.count(stale, period_ns);
+        }
+        let in_mode = |mode: CommandMode| ticks.iter().filter(|t| t.mode == mode as u32).count();
+        Self {
+            episodes: episodes.labelled().collect(),
+            degraded_ticks: in_mode(CommandMode::Degraded) as u64,
+            safe_ticks: in_mode(CommandMode::Safe) as u64,
+            loop_gaps: gaps.labelled().collect(),
+            host_steal_percent: trace.host_steal.map(|s| s.steal_percent),
+        }
+    }
+
+    /// The stretches without a fresh state.
+    pub fn episode_count(&self) -> u64 {
+        self.episodes.values().sum()
+    }
 }
 
 /// The three histograms of one run, kept for the latency figure.
@@ -115,6 +188,7 @@ impl TimingHistograms {
             },
             compute_ns: nonempty(&self.compute_ns),
             missed_deadlines,
+            stalls: None,
         }
     }
 }
@@ -122,4 +196,41 @@ impl TimingHistograms {
 /// Missed deadlines of a run: the controller's running count at its last tick.
 pub fn missed_deadlines(trace: &Trace) -> u64 {
     trace.ticks.last().map_or(0, |t| t.timing.missed_deadlines)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stalls_of_a_trace_are_stretches_of_a_repeated_state_and_late_publishes() {
+        // Ticks 1 ms apart answering states 0, 2 (one missed), 3, 3, 3 (two stale ticks), 6,
+        // the last published 7 ms after the one before.
+        let published_ms = [0, 1, 2, 3, 4, 11];
+        let states = [0, 2, 3, 3, 3, 6];
+        let ticks = published_ms
+            .iter()
+            .zip(states)
+            .enumerate()
+            .map(|(i, (&ms, state))| {
+                let mut t = crate::trace::blank_telemetry();
+                t.header.seq = i as u64;
+                t.header.publish_time_ns = ms * 1_000_000;
+                t.state_seq = state;
+                t.sim_time_ns = state * 1_000_000;
+                t.mode = if i == 4 {
+                    CommandMode::Degraded as u32
+                } else {
+                    0
+                };
+                t
+            })
+            .collect();
+        let report = StallReport::of_trace(&Trace::new("fsmadrc", ticks));
+        assert_eq!(report.episodes["<=2ms"], 1);
+        assert_eq!(report.episode_count(), 1);
+        assert_eq!(report.degraded_ticks, 1);
+        assert_eq!(report.loop_gaps["<1ms"], 4);
+        assert_eq!(report.loop_gaps["5-10ms"], 1);
+    }
 }

@@ -92,11 +92,13 @@ pub fn status(
     hardware_id: &str,
 ) -> DiagnosticArray {
     let law = LawId::from_u32(t.law).map_or("unknown", LawId::name);
-    let (level, mode) = match CommandMode::from_u32(t.mode) {
-        Some(CommandMode::Normal) => (DiagnosticStatus::OK, "NORMAL"),
-        Some(CommandMode::Safe) => (DiagnosticStatus::ERROR, "SAFE"),
-        None => (DiagnosticStatus::ERROR, "unknown"),
+    let level = match CommandMode::from_u32(t.mode) {
+        Some(CommandMode::Normal) => DiagnosticStatus::OK,
+        // Riding through a stall on the observers' prediction: working, but not on fresh states.
+        Some(CommandMode::Degraded) => DiagnosticStatus::WARN,
+        Some(CommandMode::Safe) | None => DiagnosticStatus::ERROR,
     };
+    let mode = CommandMode::name_of(t.mode);
     let pairs = [
         ("law", law.to_owned()),
         ("mode", mode.to_owned()),

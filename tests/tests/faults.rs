@@ -1,17 +1,17 @@
 //! The real binaries survive each other's crashes and the plant's injected faults: the
-//! controller goes SAFE within `stale_after_ticks` + 1 ticks and comes back bumplessly, the plant
-//! applies zero force once the controller's command is older than `command_timeout_ms`, and no
-//! command the controller publishes is ever non-finite.
+//! controller's fail-safe acts (DEGRADED, then SAFE) within `stale_after_ticks` + 1 ticks and
+//! it comes back bumplessly, the plant holds the controller's command for `hold_last_ms` and then ramps it
+//! out, and no command the controller publishes is ever non-finite.
 
 use std::time::{Duration, Instant};
 
-use auvms_tests::{binary, unique_prefix, ChildGuard, PeerWatcher, ScratchDir, TelemetryRecorder};
+use auvms_tests::{watch_states, ChildGuard, Deployment, PeerWatcher, TelemetryRecorder};
 use ipc_types::{CommandMode, StateFlags, Telemetry};
 
 /// The controller's default `thresholds.stale_after_ticks`.
 const STALE_AFTER_TICKS: u64 = 3;
-/// The plant's default `command_timeout_ms`, ns.
-const COMMAND_TIMEOUT_NS: u64 = 5_000_000;
+/// The plant's default `hold_last_ms`, ns.
+const HOLD_LAST_NS: u64 = 100_000_000;
 const PLANT_PERIOD_NS: u64 = 1_000_000;
 /// Normal ticks that show a run is served before the next fault.
 const SERVED_TICKS: usize = 300;
@@ -21,57 +21,11 @@ const FRESH_RUN_FIRST_STATES: u64 = 10;
 /// previous run left.
 const BUMPLESS_START: f64 = 1e-3;
 const PLANT_RESTARTS: u64 = 5;
-const STARTUP: Duration = Duration::from_secs(10);
 const WITHIN: Duration = Duration::from_secs(5);
 
-fn is_safe(t: &Telemetry) -> bool {
-    t.mode == CommandMode::Safe as u32
-}
-
-/// Test deployment: a scratch folder and a prefix of its own.
-struct Deployment {
-    dir: ScratchDir,
-    prefix: String,
-}
-
-impl Deployment {
-    fn new(test: &str) -> Self {
-        Self {
-            dir: ScratchDir::new(test),
-            prefix: unique_prefix(test),
-        }
-    }
-
-    fn controller(&self, log: &str) -> ChildGuard {
-        let out = self.dir.path().join("timing");
-        let mut c = ChildGuard::spawn(
-            &binary("auvms-controller"),
-            &[
-                "--prefix",
-                &self.prefix,
-                "--output-dir",
-                out.to_str().unwrap(),
-            ],
-            &self.dir.path().join(log),
-        );
-        c.wait_for_log("serving realtime", STARTUP);
-        c
-    }
-
-    fn plant(&self, log: &str, run_id: u64, extra: &[&str]) -> ChildGuard {
-        let run_id = run_id.to_string();
-        let mut args = vec![
-            "serve",
-            "--prefix",
-            &self.prefix,
-            "--duration-s",
-            "30",
-            "--run-id",
-            &run_id,
-        ];
-        args.extend_from_slice(extra);
-        ChildGuard::spawn(&binary("auvms-plant"), &args, &self.dir.path().join(log))
-    }
+/// The fail-safe acts: DEGRADED or SAFE.
+fn fail_safe_acts(t: &Telemetry) -> bool {
+    t.mode != CommandMode::Normal as u32
 }
 
 /// The telemetry of run `run_id` in `samples`.
@@ -80,7 +34,9 @@ fn of_run(samples: &[Telemetry], run_id: u64) -> impl Iterator<Item = &Telemetry
 }
 
 fn normal_ticks(samples: &[Telemetry], run_id: u64) -> usize {
-    of_run(samples, run_id).filter(|t| !is_safe(t)).count()
+    of_run(samples, run_id)
+        .filter(|t| !fail_safe_acts(t))
+        .count()
 }
 
 fn every_command_is_finite(samples: &[Telemetry]) {
@@ -102,7 +58,7 @@ fn ticks_to_safe(samples: &[Telemetry], run_id: u64, from_tick: u64) -> u64 {
         .collect();
     let first_safe = run
         .iter()
-        .position(|t| is_safe(t))
+        .position(|t| fail_safe_acts(t))
         .unwrap_or_else(|| panic!("run {run_id} never went SAFE"));
     assert!(first_safe > 0, "run {run_id} was SAFE from the start");
     // Stale ticks repeat the sequence number of the last state used.
@@ -160,7 +116,7 @@ fn a_killed_plant_makes_the_controller_safe_and_each_new_plant_gets_a_fresh_run(
         // A SAFE tick may already stand at the run's start (the controller was SAFE when the
         // new plant appeared); wait for one after the kill.
         telemetry.record_until(WITHIN, |s| {
-            of_run(s, run_id).any(|t| t.header.seq > last_normal_tick && is_safe(t))
+            of_run(s, run_id).any(|t| t.header.seq > last_normal_tick && fail_safe_acts(t))
         });
         let ticks = ticks_to_safe(
             &telemetry.samples,
@@ -175,26 +131,6 @@ fn a_killed_plant_makes_the_controller_safe_and_each_new_plant_gets_a_fresh_run(
     }
     every_command_is_finite(&telemetry.samples);
     assert!(controller.is_running(), "{}", controller.stderr());
-}
-
-/// Waits until a state satisfies `done`; every state seen goes through `each` first.
-fn watch_states(
-    watcher: &PeerWatcher,
-    timeout: Duration,
-    mut each: impl FnMut(&ipc_types::PlantState),
-    mut done: impl FnMut(&ipc_types::PlantState) -> bool,
-) -> ipc_types::PlantState {
-    let start = Instant::now();
-    while start.elapsed() < timeout {
-        if let Some(state) = watcher.state() {
-            each(&state);
-            if done(&state) {
-                return state;
-            }
-        }
-        std::thread::sleep(Duration::from_micros(100));
-    }
-    panic!("no such state within {timeout:?}");
 }
 
 fn applies_a_command(s: &ipc_types::PlantState) -> bool {
@@ -222,8 +158,8 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
     );
     first.kill_hard();
 
-    // Every state the plant publishes holds a command at most command_timeout old, or zero
-    // force with the flag.
+    // Every state the plant publishes holds a command at most hold_last old, or is flagged
+    // (the command ramping out).
     let mut previous: Option<ipc_types::PlantState> = None;
     let mut follows_seen = false;
     let timed_out = watch_states(
@@ -231,16 +167,9 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
         WITHIN,
         |s| {
             let flagged = StateFlags(s.flags).contains(StateFlags::COMMAND_TIMEOUT);
-            if flagged {
-                assert_eq!(
-                    s.u_applied,
-                    [0.0; ipc_types::CHANNELS],
-                    "seq {}",
-                    s.header.seq
-                );
-            } else {
+            if !flagged {
                 assert!(
-                    s.last_command_age_ns <= COMMAND_TIMEOUT_NS,
+                    s.last_command_age_ns <= HOLD_LAST_NS,
                     "seq {} applied a command {} ns old",
                     s.header.seq,
                     s.last_command_age_ns
@@ -260,13 +189,13 @@ fn a_killed_controller_makes_the_plant_apply_zero_force_and_a_new_controller_tak
     // is only known when the watcher saw the state before it).
     if follows_seen {
         assert!(
-            timed_out.last_command_age_ns <= COMMAND_TIMEOUT_NS + PLANT_PERIOD_NS,
-            "zero force only once the command was {} ns old",
+            timed_out.last_command_age_ns <= HOLD_LAST_NS + PLANT_PERIOD_NS,
+            "the ramp began only once the command was {} ns old",
             timed_out.last_command_age_ns
         );
     }
     assert!(plant.is_running(), "{}", plant.stderr());
-    plant.wait_for_log("controller lost, holding zero force", WITHIN);
+    plant.wait_for_log("controller lost, ramping to zero force", WITHIN);
 
     let _second = d.controller("controller-2.log");
     watch_states(&watcher, WITHIN, |_| {}, applies_a_command);
@@ -296,7 +225,8 @@ fn both_killed_and_both_restarted_serve_a_fresh_run() {
     }
 }
 
-/// Runs a plant with `fault` against a fresh controller; the telemetry of the run.
+/// Runs a plant with `fault` (from `FAULT_AT_S` on) against a fresh controller; the telemetry
+/// of the run, from the fault on, once the controller has served the run again after it.
 fn run_with_fault(
     test: &str,
     run_id: u64,
@@ -315,14 +245,29 @@ fn run_with_fault(
         if let Some(command) = watcher.command() {
             assert!(command.u.iter().all(|u| u.is_finite()), "{command:?}");
         }
-        let s = &telemetry.samples;
-        let first_safe = s.iter().position(is_safe);
+        // The host's own stalls may engage the fail-safe before the fault: look from the fault on.
+        let s: Vec<Telemetry> = telemetry
+            .samples
+            .iter()
+            .filter(|t| t.sim_time_ns >= FAULT_AT_NS)
+            .copied()
+            .collect();
+        let first_safe = s.iter().position(fail_safe_acts);
         recovered = first_safe
-            .is_some_and(|i| s[i..].iter().filter(|t| !is_safe(t)).count() >= SERVED_TICKS);
+            .is_some_and(|i| s[i..].iter().filter(|t| !fail_safe_acts(t)).count() >= SERVED_TICKS);
         std::thread::sleep(Duration::from_micros(200));
     }
-    (telemetry.samples, controller, d)
+    let from_fault = telemetry
+        .samples
+        .into_iter()
+        .filter(|t| t.sim_time_ns >= FAULT_AT_NS)
+        .collect();
+    (from_fault, controller, d)
 }
+
+/// A little before the injected faults begin (`@0.5`), ns of run time: the ticks without a
+/// fresh state repeat the simulated time of the last state answered, just before the fault.
+const FAULT_AT_NS: u64 = 490_000_000;
 
 #[test]
 fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
@@ -330,10 +275,13 @@ fn injected_nan_states_are_refused_the_controller_goes_safe_and_recovers() {
     const RUN: u64 = 9_101;
     let (samples, mut controller, _d) = run_with_fault("inject-nan", RUN, "nan@0.5:0.02");
     every_command_is_finite(&samples);
-    let first_safe = samples.iter().position(is_safe).unwrap_or_else(|| {
+    let first_safe = samples.iter().position(fail_safe_acts).unwrap_or_else(|| {
         panic!("never SAFE:\n{}", controller.stderr());
     });
-    let after = samples[first_safe..].iter().filter(|t| !is_safe(t)).count();
+    let after = samples[first_safe..]
+        .iter()
+        .filter(|t| !fail_safe_acts(t))
+        .count();
     assert!(
         after >= SERVED_TICKS,
         "no recovery:\n{}",
@@ -350,18 +298,22 @@ fn a_frozen_plant_makes_the_controller_safe_and_the_resumed_plant_is_served_agai
     const RUN: u64 = 9_201;
     let (samples, mut controller, _d) = run_with_fault("inject-freeze", RUN, "freeze@0.5:0.2");
     every_command_is_finite(&samples);
-    let first_safe = samples.iter().position(is_safe).unwrap_or_else(|| {
+    let first_safe = samples.iter().position(fail_safe_acts).unwrap_or_else(|| {
         panic!("never SAFE:\n{}", controller.stderr());
     });
-    let ticks = ticks_to_safe(&samples, RUN, 0);
+    let ticks = ticks_to_safe(&samples, RUN, samples[0].header.seq);
     assert!(
         ticks <= STALE_AFTER_TICKS + 1,
         "SAFE {ticks} ticks after the last command"
     );
-    let after = samples[first_safe..].iter().filter(|t| !is_safe(t)).count();
+    let after = samples[first_safe..]
+        .iter()
+        .filter(|t| !fail_safe_acts(t))
+        .count();
     assert!(
         after >= SERVED_TICKS,
-        "no recovery:\n{}",
+        "no recovery: {} samples from the fault on, the first fail-safe one at {first_safe}, {after} normal after it:\n{}",
+        samples.len(),
         controller.stderr()
     );
     controller.wait_for_log("leaving SAFE", WITHIN);
@@ -418,7 +370,7 @@ fn a_plant_crashing_by_injection_leaves_the_controller_safe_and_running() {
     let mut plant = d.plant("plant.log", RUN, &["--inject", "exit@0.4"]);
     let status = plant.wait_exit(WITHIN);
     assert_eq!(status.code(), Some(auvms_plant::inject::CRASH_EXIT_CODE));
-    telemetry.record_until(WITHIN, |s| of_run(s, RUN).any(is_safe));
+    telemetry.record_until(WITHIN, |s| of_run(s, RUN).any(fail_safe_acts));
     let ticks = ticks_to_safe(&telemetry.samples, RUN, 0);
     assert!(
         ticks <= STALE_AFTER_TICKS + 1,

@@ -20,4 +20,5 @@ mod plant_announcement;
 mod realtime_timing_files;
 mod ros2_topics;
 mod sigkilled_controller_keeps_timing;
+mod stall_ride_through;
 mod systemd_units;

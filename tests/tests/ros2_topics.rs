@@ -171,6 +171,7 @@ fn check_messages(seen: &Value) {
 
 #[test]
 fn python_peers_decode_every_topic_on_the_exact_rmw_zenoh_keys() {
+    let _machine = auvms_tests::machine_shared();
     if !python_peers_available("zenoh, rosbags.typesys", "eclipse-zenoh rosbags") {
         return;
     }
@@ -237,6 +238,7 @@ fn python_peers_decode_every_topic_on_the_exact_rmw_zenoh_keys() {
 
 #[test]
 fn bad_arguments_exit_2_naming_the_option_and_its_range() {
+    let _machine = auvms_tests::machine_shared();
     let dir = ScratchDir::new("ros2-bad-args");
     let prefix = unique_prefix("ros2-bad-args");
     for (args, needle) in [
