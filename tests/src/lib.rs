@@ -12,6 +12,14 @@ use auvms_ipc::ObserverPorts;
 use auvms_process::{sibling_binary, ChildProcess};
 use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
 
+/// The workspace's root folder (the tests crate sits in it).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("the tests crate sits in the workspace")
+        .to_owned()
+}
+
 /// Path of the workspace binary `name`, with a clear failure if it was not built.
 pub fn binary(name: &str) -> PathBuf {
     sibling_binary(name).unwrap_or_else(|e| panic!("{e}"))

@@ -11,6 +11,7 @@ mod bridge_two_hosts;
 mod build_graph;
 mod ctl;
 mod daemon_serves_runs;
+mod doc_commands;
 mod faults;
 mod lockstep_matches_inprocess;
 mod loopback_plant_lockstep;
