@@ -275,12 +275,16 @@ fn extract(file: &str, text: &str) -> (Vec<Group>, Vec<String>) {
         }
     }
     spans_of_paragraph(file, &paragraph, &mut found);
+    // Stray markers: outside fences and code spans (where a page may show one).
+    let mut in_fence = false;
     for (i, line) in lines.iter().enumerate() {
-        if found.used.contains(&i) {
+        in_fence ^= line.trim_start().starts_with("```");
+        if in_fence || found.used.contains(&i) {
             continue;
         }
-        for (at, _) in line.match_indices("<!--") {
-            match parse_marker(&line[at..]) {
+        let prose: String = line.split('`').step_by(2).collect();
+        for (at, _) in prose.match_indices("<!--") {
+            match parse_marker(&prose[at..]) {
                 Some(Err(e)) => found.errors.push(format!("{file}:{}: {e}", i + 1)),
                 Some(Ok(_)) => found.errors.push(format!(
                     "{file}:{}: a marker before no block and after no span",
@@ -783,6 +787,7 @@ auvms = 1
 ```
 <!-- not run: too slow -->
 <!-- exit status: 70 -->
+A page may show a marker, `<!-- not run: needs root -->`, in a span.
 ";
     let (groups, errors) = extract("page.md", page);
     let texts: Vec<Vec<&str>> = groups
