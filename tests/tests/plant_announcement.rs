@@ -181,6 +181,11 @@ fn law_and_gains_from_the_command_line_are_the_ones_served() {
     assert!(status.status.success(), "{out}");
     let answer: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(answer["law"], "pid", "{out}");
+    let message = answer["message"].as_str().unwrap_or_default();
+    assert!(
+        message.starts_with("gains: paper (the built-in gains/paper.toml)"),
+        "{out}"
+    );
     controller.signal(libc::SIGTERM);
     assert!(controller.wait_exit(Duration::from_secs(10)).success());
 }

@@ -28,6 +28,9 @@ pub struct Standing<'a> {
     pub run_id: Option<u64>,
     pub tick: u64,
     pub counters: &'a RunCounters,
+    /// Where the laws' gains came from (`gains: paper (...)`), the answer's message to a
+    /// status request: set at start-up, the same for every law the operator may switch to.
+    pub gains: &'a str,
 }
 
 /// What a request did.
@@ -70,7 +73,7 @@ pub fn answer(
     tick: &mut ControllerTick,
     standing: &Standing,
 ) -> (ControlResponse, Change) {
-    let (status, change, message) = apply(request, tick);
+    let (status, change, message) = apply(request, tick, standing.gains);
     let out = tick.current();
     let c = standing.counters;
     let mut response = ControlResponse {
@@ -96,10 +99,11 @@ pub fn answer(
     (response, change)
 }
 
-fn apply(
+fn apply<'a>(
     request: &ControlRequest,
     tick: &mut ControllerTick,
-) -> (ControlStatus, Change, &'static str) {
+    gains: &'a str,
+) -> (ControlStatus, Change, &'a str) {
     if request.header.check::<ControlRequest>().is_err() {
         return (
             ControlStatus::BadRequest,
@@ -108,7 +112,7 @@ fn apply(
         );
     }
     match ControlOp::from_u32(request.op) {
-        Some(ControlOp::Status) => (ControlStatus::Ok, Change::Nothing, ""),
+        Some(ControlOp::Status) => (ControlStatus::Ok, Change::Nothing, gains),
         Some(ControlOp::Switch) => match LawId::from_u32(request.law) {
             Some(id) => {
                 let (from, to) = (tick.next_law(), law_kind(id));
@@ -194,6 +198,7 @@ mod tests {
             run_id: Some(5),
             tick: 10,
             counters: &counters,
+            gains: "gains: paper",
         };
         answer(&request, tick, &standing)
     }

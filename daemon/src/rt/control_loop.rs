@@ -148,6 +148,7 @@ pub fn serve(
         latest_rejection: None,
         events: &events,
         law_in_effect: config.controller.kind,
+        gains: format!("gains: {}", config.gains_source()),
     };
     loop_state.serve_runs(config, options.max_runs, observer, on_run)?;
     drop(rt);
@@ -357,6 +358,8 @@ struct Loop<'a, C: Clock, Io: ControllerIo> {
     events: &'a EventLog,
     /// The law of the last tick, to log a switch when it takes effect.
     law_in_effect: ControllerKind,
+    /// `gains: <source>`, what a status request is told (built once, at start-up).
+    gains: String,
 }
 
 impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
@@ -888,6 +891,7 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             run_id,
             tick,
             counters,
+            gains: &self.gains,
         };
         let io = self.io;
         let (controller, settings, events) = (&mut self.tick, &mut self.settings, self.events);
