@@ -20,6 +20,32 @@ pub fn workspace_root() -> PathBuf {
         .to_owned()
 }
 
+/// `cargo metadata --no-deps` of the workspace, as JSON: its own packages and their targets and
+/// dependencies (the architecture table and the build-graph checks read it).
+pub fn workspace_metadata() -> serde_json::Value {
+    // Cargo sets CARGO for the tests it runs; a test binary started by hand finds it on PATH.
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let output = Command::new(cargo)
+        .args([
+            "metadata",
+            "--offline",
+            "--locked",
+            "--no-deps",
+            "--format-version",
+            "1",
+            "--manifest-path",
+        ])
+        .arg(workspace_root().join("Cargo.toml"))
+        .output()
+        .expect("cargo metadata runs");
+    assert!(
+        output.status.success(),
+        "cargo metadata failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("cargo metadata prints JSON")
+}
+
 /// Path of the workspace binary `name`, with a clear failure if it was not built.
 pub fn binary(name: &str) -> PathBuf {
     sibling_binary(name).unwrap_or_else(|e| panic!("{e}"))

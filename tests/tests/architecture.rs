@@ -9,8 +9,7 @@
 //! Every workspace member must have exactly one row, and every row must name a member.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
 use serde_json::Value;
 
@@ -55,26 +54,7 @@ struct Row {
 }
 
 fn workspace() -> Workspace {
-    // Cargo sets CARGO for the tests it runs; a test binary started by hand finds it on PATH.
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let manifest = Path::new(env!("CARGO_MANIFEST_DIR")).join("../Cargo.toml");
-    let output = Command::new(cargo)
-        .args([
-            "metadata",
-            "--format-version",
-            "1",
-            "--no-deps",
-            "--manifest-path",
-        ])
-        .arg(&manifest)
-        .output()
-        .expect("cargo metadata runs");
-    assert!(
-        output.status.success(),
-        "cargo metadata failed: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let metadata: Value = serde_json::from_slice(&output.stdout).expect("cargo metadata's JSON");
+    let metadata: Value = auvms_tests::workspace_metadata();
     let members: BTreeSet<&str> = metadata["workspace_members"]
         .as_array()
         .expect("workspace_members")

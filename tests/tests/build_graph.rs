@@ -89,25 +89,7 @@ fn the_main_command_and_the_test_command_build_every_dependency_alike() {
 
 /// `cargo metadata` of the workspace's own packages.
 fn workspace_packages() -> Vec<serde_json::Value> {
-    let output = cargo()
-        .args([
-            "metadata",
-            "--offline",
-            "--locked",
-            "--no-deps",
-            "--format-version",
-            "1",
-        ])
-        .output()
-        .expect("cargo metadata runs");
-    assert!(
-        output.status.success(),
-        "cargo metadata failed: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let metadata: serde_json::Value =
-        serde_json::from_slice(&output.stdout).expect("cargo metadata prints JSON");
-    metadata["packages"]
+    auvms_tests::workspace_metadata()["packages"]
         .as_array()
         .expect("metadata lists packages")
         .clone()
