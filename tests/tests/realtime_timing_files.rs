@@ -9,9 +9,10 @@ use auvms_tests::{
 };
 
 const RUN_ID: &str = "5005";
-const TICKS_IN_5_S: u64 = 5_000;
-/// "About 5,000": a tick or two at the run's edges, and a few stale ticks on a loaded machine.
-const COUNT_TOLERANCE: u64 = 100;
+const PERIODS_IN_5_S: u64 = 5_000;
+/// The periods the controller accounts for may differ from the plant's by the run's edges
+/// (the first tick answers the state in hand, the schedule re-aligns to the plant's phase).
+const EDGE_PERIODS: u64 = 5;
 
 #[test]
 fn a_5_s_realtime_run_writes_hlog_hgrm_and_timing_json_with_matching_counts() {
@@ -60,14 +61,49 @@ fn a_5_s_realtime_run_writes_hlog_hgrm_and_timing_json_with_matching_counts() {
     let timing = read_timing_json(&run_dir);
     assert_eq!(timing["mode"], "realtime");
     assert!(timing["missed_deadlines"].is_u64() && timing["stale_ticks"].is_u64());
+    // Every period of the run is a tick served or a deadline skipped. The plant stretches its
+    // 5,000 states over more periods when it misses ticks itself (a stalled host), so the
+    // bound above is the plant's own count.
+    let counter = |key: &str| {
+        timing[key]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{key} missing"))
+    };
+    let ticks = counter("ticks");
+    let stale = counter("stale_ticks");
+    let periods = ticks + counter("missed_deadlines");
+    let plant_missed = missed_ticks_in_plant_log(&plant.stderr());
+    assert!(
+        periods + EDGE_PERIODS >= PERIODS_IN_5_S
+            && periods <= PERIODS_IN_5_S + plant_missed + EDGE_PERIODS,
+        "{ticks} ticks + {} missed deadlines against {PERIODS_IN_5_S} plant states and \
+         {plant_missed} plant missed ticks",
+        counter("missed_deadlines")
+    );
+
+    // Each histogram holds one value per tick it measures: wake latency every scheduled tick
+    // (all but the first), the period between two of them, compute every answered tick, and
+    // the state's age every answered tick after the first (whose age is the run's set-up).
+    let answered = ticks - stale;
+    let count_of = |metric: Metric| timing["histograms"][metric.name()]["count"].as_u64();
+    assert_eq!(count_of(Metric::WakeLatency), Some(ticks - 1));
+    assert_eq!(count_of(Metric::LoopPeriod), Some(ticks - 2));
+    assert_eq!(count_of(Metric::Compute), Some(answered));
+    assert_eq!(count_of(Metric::StateAge), Some(answered - 1));
+    // The plant reports a round trip and a command age once it has heard a command.
+    for metric in [Metric::RoundTrip, Metric::CommandAge] {
+        let count = count_of(metric).unwrap();
+        assert!(
+            count > 0 && count <= answered,
+            "{}: {count} values, {answered} answered ticks",
+            metric.name()
+        );
+    }
+
     for metric in Metric::ALL {
         let name = metric.name();
         let summary = &timing["histograms"][name];
         let count = summary["count"].as_u64().unwrap();
-        assert!(
-            count.abs_diff(TICKS_IN_5_S) <= COUNT_TOLERANCE,
-            "{name}: {count} values, expected about {TICKS_IN_5_S}"
-        );
         for key in ["min", "p50", "p90", "p99", "p999", "p9999", "max"] {
             assert!(summary[key].is_u64(), "{name}.{key} missing");
         }
@@ -86,4 +122,17 @@ fn a_5_s_realtime_run_writes_hlog_hgrm_and_timing_json_with_matching_counts() {
             "{name}.hgrm:\n{hgrm}"
         );
     }
+}
+
+/// The plant's "run N done: S states, M missed ticks, ..." line.
+fn missed_ticks_in_plant_log(log: &str) -> u64 {
+    let line = log
+        .lines()
+        .find(|line| line.contains(" missed ticks"))
+        .unwrap_or_else(|| panic!("no run summary in the plant's log:\n{log}"));
+    let before = &line[..line.find(" missed ticks").unwrap()];
+    let number = before.rsplit(' ').next().unwrap_or_default();
+    number
+        .parse()
+        .unwrap_or_else(|_| panic!("missed ticks in {line:?}"))
 }
