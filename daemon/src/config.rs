@@ -16,6 +16,7 @@ use ipc_types::ServiceNames;
 use serde::{Deserialize, Serialize};
 
 use crate::rt::boundary::StateBounds;
+use crate::rt::external::ExternalReferenceConfig;
 use crate::rt::failsafe::{FailSafeSettings, SafeCommand};
 use auvms_control::config::{
     ControllerConfig, LawGains, BUILTIN_GAINS_NAME, PAPER_GAINS, TUNED_GAINS,
@@ -36,7 +37,8 @@ pub struct DaemonConfig {
     /// `holdout`) or a scenario file.
     pub scenario: String,
     /// Whether the plant must announce this same scenario (`shared_scenario`), or the
-    /// controller tracks its own scenario for a plant that announces none (`own_scenario`).
+    /// controller tracks its own scenario for a plant that announces none (`own_scenario`),
+    /// or a reference published from outside (`external`, bounded by `[external_reference]`).
     pub reference_source: ReferenceSource,
     pub rate_hz: f64,
     pub output_dir: PathBuf,
@@ -54,6 +56,8 @@ pub struct DaemonConfig {
     pub wait: WaitConfig,
     /// A state beyond these is refused as corrupt.
     pub state_bounds: StateBounds,
+    /// With `reference_source = "external"`: the reference's bounds, rates and staleness.
+    pub external_reference: ExternalReferenceConfig,
     pub rt: RtConfig,
     pub controller: ControllerConfig,
 }
@@ -72,6 +76,13 @@ pub enum ReferenceSource {
     /// that announces another scenario is still refused.
     #[value(name = "own_scenario")]
     OwnScenario,
+    /// A reference published on `{prefix}/controller/reference` (`auvms-ros2 --references`),
+    /// checked against `[external_reference]` and approached at its rates; before the first
+    /// one, and when they stop, the controller holds. The scenario still gives the actuator
+    /// limits, the sensors and the payload; a plant that announces none is served, one that
+    /// announces another scenario is refused.
+    #[value(name = "external")]
+    External,
 }
 
 impl std::fmt::Display for ReferenceSource {
@@ -79,6 +90,7 @@ impl std::fmt::Display for ReferenceSource {
         f.write_str(match self {
             Self::SharedScenario => "shared_scenario",
             Self::OwnScenario => "own_scenario",
+            Self::External => "external",
         })
     }
 }
@@ -168,6 +180,7 @@ impl Default for DaemonConfig {
             failsafe: FailSafeConfig::default(),
             wait: WaitConfig::default(),
             state_bounds: StateBounds::default(),
+            external_reference: ExternalReferenceConfig::default(),
             rt: RtConfig::default(),
             controller: ControllerConfig::default(),
         }
@@ -358,6 +371,7 @@ impl ConfigFile for DaemonConfig {
             100_000.0,
         )?;
         self.state_bounds.validate("state_bounds")?;
+        self.external_reference.validate("external_reference")?;
         self.rt.validate("rt")?;
         self.controller
             .validate()
@@ -536,6 +550,26 @@ mod tests {
         )
         .unwrap();
         assert_eq!(zero.failsafe.safe_command, SafeCommand::Zero);
+    }
+
+    #[test]
+    fn external_reference_keys_are_read_and_checked_in_their_table() {
+        let text = "reference_source = \"external\"\n[external_reference]\nstale_after_ms = 200\n";
+        let config = DaemonConfig::from_toml_str(text, Path::new("c.toml")).unwrap();
+        assert_eq!(config.reference_source, ReferenceSource::External);
+        assert_eq!(config.external_reference.stale_after_ms, 200);
+        for (text, needle) in [
+            (
+                "[external_reference]\nmax_tilt_rad = 2.0\n",
+                "external_reference.max_tilt_rad",
+            ),
+            ("[external_reference]\nmax_speed = 1.0\n", "max_speed"),
+        ] {
+            let error = DaemonConfig::from_toml_str(text, Path::new("c.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(error.contains("c.toml") && error.contains(needle), "{error}");
+        }
     }
 
     #[test]

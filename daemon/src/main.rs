@@ -49,7 +49,9 @@ struct Cli {
     #[arg(long, value_parser = law_name)]
     law: Option<ControllerKind>,
     /// Overrides `reference_source`: `shared_scenario` (the plant must announce this same
-    /// scenario) or `own_scenario` (track --scenario also for a plant that announces none).
+    /// scenario), `own_scenario` (track --scenario also for a plant that announces none) or
+    /// `external` (track the reference published on <prefix>/controller/reference, e.g. by
+    /// `auvms-ros2 --references`, within the config's [external_reference] bounds).
     #[arg(long, value_enum)]
     reference_source: Option<ReferenceSource>,
     /// Print the effective config (after --config, the gains file and the overrides below),

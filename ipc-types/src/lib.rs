@@ -1,7 +1,7 @@
 //! The only contract between the AUVMS processes.
 //!
 //! * [`messages`]: the `#[repr(C)]` zero-copy messages that cross iceoryx2 shared memory
-//!   (`PlantState`, `ControlCommand`, `Telemetry`) and the protocol version they carry.
+//!   (`PlantState`, `ControlCommand`, `Telemetry`, `ExternalReference`) and the protocol version they carry.
 //! * [`control`]: the request and response of the controller's control service
 //!   (`auvms ctl`).
 //! * [`service`]: the service-name scheme, `{prefix}/plant/state` and friends.
@@ -15,7 +15,7 @@ pub mod service;
 
 pub use control::{ControlOp, ControlRequest, ControlResponse, ControlStatus, LawId};
 pub use messages::{
-    CommandMode, ControlCommand, Header, HeaderError, PlantAnnouncement, PlantState, StateFlags,
+    CommandMode, ControlCommand, ExternalReference, Header, HeaderError, PlantAnnouncement, PlantState, StateFlags,
     Telemetry, TickTiming, ALL_FRESH, CHANNELS, PROTOCOL_VERSION, SCENARIO_NAME_LEN,
 };
 pub use service::{ServiceNameError, ServiceNames};

@@ -360,3 +360,46 @@ pub struct Telemetry {
     pub q_true: [f64; CHANNELS],
     pub qd_true: [f64; CHANNELS],
 }
+
+/// A setpoint the controller tracks instead of its scenario's reference
+/// (`reference_source = "external"`), published on `{prefix}/controller/reference` by a
+/// bridge from another middleware (`auvms-ros2`), already in the project's frames. The
+/// controller validates it, rate-limits its way towards it and holds the last good one.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("auvms::ExternalReference.v4")]
+#[repr(C)]
+pub struct ExternalReference {
+    /// `run_id` names the publisher's session (a new process, a new id; never 0); `seq`
+    /// counts its messages from 1; `publish_time_ns` is `CLOCK_MONOTONIC`, which the
+    /// controller ages the setpoint by.
+    pub header: Header,
+    /// The setpoint `q`: NED position m, ZYX Euler angles rad, joint angles rad.
+    pub q: [f64; CHANNELS],
+    /// Bit `i` set when channel `i` carries a setpoint; the controller holds a clear channel
+    /// where it was.
+    pub channel_mask: u32,
+    pub reserved: u32,
+    /// Samples the publisher dropped before they got here (bad encoding, a frame it does not
+    /// convert, non-finite values), counted since the publisher started.
+    pub dropped_at_source: u64,
+}
+
+impl ExternalReference {
+    /// Message `seq` of publisher session `run_id`, published at `publish_time_ns`: `q` on the
+    /// channels of `channel_mask`.
+    pub fn new(
+        run_id: u64,
+        seq: u64,
+        publish_time_ns: u64,
+        q: [f64; CHANNELS],
+        channel_mask: u32,
+    ) -> Self {
+        Self {
+            header: Header::new::<Self>(run_id, seq, publish_time_ns),
+            q,
+            channel_mask,
+            reserved: 0,
+            dropped_at_source: 0,
+        }
+    }
+}

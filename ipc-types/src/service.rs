@@ -89,6 +89,12 @@ impl ServiceNames {
     pub fn controller_telemetry(&self) -> String {
         format!("{}/controller/telemetry", self.prefix)
     }
+
+    /// Publish-subscribe: [`crate::ExternalReference`], a reference source (`auvms-ros2`) to
+    /// the controller, latest value.
+    pub fn controller_reference(&self) -> String {
+        format!("{}/controller/reference", self.prefix)
+    }
 }
 
 /// The prefix used when a config names none.
@@ -109,6 +115,10 @@ mod tests {
         );
         assert_ne!(names.plant_state_event(), names.plant_state());
         assert_eq!(names.controller_control(), "test-42/a/controller/control");
+        assert_eq!(
+            names.controller_reference(),
+            "test-42/a/controller/reference"
+        );
     }
 
     #[test]

@@ -57,6 +57,19 @@ fn control_messages_layout_is_pinned() {
 }
 
 #[test]
+fn external_reference_layout_is_pinned() {
+    use ipc_types::ExternalReference;
+    assert_eq!(size_of::<ExternalReference>(), 120);
+    assert_eq!(align_of::<ExternalReference>(), 8);
+    assert_eq!(std::mem::offset_of!(ExternalReference, q), 32);
+    assert_eq!(std::mem::offset_of!(ExternalReference, channel_mask), 104);
+    assert_eq!(
+        std::mem::offset_of!(ExternalReference, dropped_at_source),
+        112
+    );
+}
+
+#[test]
 fn type_names_carry_the_protocol_version() {
     use iceoryx2::prelude::ZeroCopySend;
     let suffix = format!(".v{PROTOCOL_VERSION}");
@@ -68,6 +81,7 @@ fn type_names_carry_the_protocol_version() {
             Telemetry::type_name(),
             ipc_types::ControlRequest::type_name(),
             ipc_types::ControlResponse::type_name(),
+            ipc_types::ExternalReference::type_name(),
         ]
     };
     for name in names {

@@ -25,7 +25,9 @@ use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
 
 pub use control::{ControlClient, ControlError, ControlServer};
-pub use ports::{ControllerPorts, ObserverPorts, PlantPorts, TelemetryObserver};
+pub use ports::{
+    ControllerPorts, ObserverPorts, PlantPorts, ReferencePublisher, TelemetryObserver,
+};
 pub use services::{create_node, OBSERVER_BUFFER, TELEMETRY_BUFFER, TELEMETRY_MAX_SUBSCRIBERS};
 pub use wait::{drain_events, wait_for_event_until, wait_for_notification_until, EventWait};
 

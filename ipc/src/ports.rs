@@ -6,6 +6,11 @@
 //! | [`ControllerPorts`] | command, telemetry | state (latest value); control requests (answered) | notifies the command event, listens on the state event |
 //! | [`ObserverPorts`] | nothing | telemetry, state and command (every sample, or the latest) | nothing: it polls |
 //! | [`TelemetryObserver`] | nothing | telemetry (every sample) | nothing: it polls |
+//! | [`ReferencePublisher`] | an external reference (latest value) | nothing | nothing: the controller polls it each tick |
+//!
+//! A controller whose reference comes from outside (`reference_source = "external"`) opens
+//! its ports with [`ControllerPorts::open_with_reference`], which adds the reference's
+//! latest-value subscriber.
 //!
 //! A bridge to another host (`auvms-bridge`) plays the absent peer with the port types of
 //! [`crate::bridge`], one per direction.
@@ -13,11 +18,11 @@
 //! Each holds the node its ports live on, declared last so that it is dropped after them.
 
 use iceoryx2::prelude::*;
-use ipc_types::{ControlCommand, PlantState, ServiceNames, Telemetry};
+use ipc_types::{ControlCommand, ExternalReference, PlantState, ServiceNames, Telemetry};
 
 use crate::control::ControlServer;
 use crate::services::{
-    create_node, open_services, port_error, CommandService, StateService, TelemetryService,
+    create_node, latest_value, open_services, port_error, CommandService, StateService, TelemetryService,
     LATEST_VALUE_BUFFER, OBSERVER_BUFFER, TELEMETRY_BUFFER,
 };
 use crate::{
@@ -100,6 +105,8 @@ pub struct ControllerPorts {
     command_notifier: Notifier,
     telemetry: Publisher<Telemetry>,
     control: ControlServer,
+    /// The external reference, for a controller that tracks one.
+    reference: Option<Subscriber<ExternalReference>>,
     state_service: StateService,
     _node: Node<ipc::Service>,
 }
@@ -107,8 +114,35 @@ pub struct ControllerPorts {
 impl ControllerPorts {
     /// Opens the deployment `names` as its controller; `node_name` names this process's node.
     pub fn open(names: &ServiceNames, node_name: &str) -> Result<Self, IpcError> {
+        Self::open_ports(names, node_name, false)
+    }
+
+    /// [`ControllerPorts::open`], and the external reference's subscriber (it holds the
+    /// newest reference only).
+    pub fn open_with_reference(names: &ServiceNames, node_name: &str) -> Result<Self, IpcError> {
+        Self::open_ports(names, node_name, true)
+    }
+
+    fn open_ports(
+        names: &ServiceNames,
+        node_name: &str,
+        with_reference: bool,
+    ) -> Result<Self, IpcError> {
         let node = create_node(node_name)?;
         let s = open_services(&node, names)?;
+        let reference = if with_reference {
+            let name = names.controller_reference();
+            let service = latest_value::<ExternalReference>(&node, &name)?;
+            Some(
+                service
+                    .subscriber_builder()
+                    .buffer_size(LATEST_VALUE_BUFFER)
+                    .create()
+                    .map_err(|e| port_error(&name, e))?,
+            )
+        } else {
+            None
+        };
         Ok(Self {
             state: s
                 .state
@@ -137,6 +171,7 @@ impl ControllerPorts {
                 .create()
                 .map_err(|e| port_error(&names.controller_telemetry(), e))?,
             control: ControlServer::open(&node, names)?,
+            reference,
             state_service: s.state,
             _node: node,
         })
@@ -172,6 +207,43 @@ impl ControllerPorts {
     /// How many state publishers (plants) are connected now.
     pub fn plants_connected(&self) -> usize {
         self.state_service.dynamic_config().number_of_publishers()
+    }
+
+    /// The newest external reference, if one came since the last call (always `None` for
+    /// ports opened without it).
+    pub fn latest_reference(&self) -> Result<Option<ExternalReference>, ReceiveFailed> {
+        match &self.reference {
+            Some(subscriber) => receive_latest(subscriber),
+            None => Ok(None),
+        }
+    }
+}
+
+/// A reference source's side (`auvms-ros2`): it publishes the setpoint the controller tracks
+/// when its `reference_source` is `external`. Latest value: the controller reads the newest
+/// each tick, and a late subscriber still finds the last one sent (and judges its age).
+pub struct ReferencePublisher {
+    reference: Publisher<ExternalReference>,
+    _node: Node<ipc::Service>,
+}
+
+impl ReferencePublisher {
+    /// Opens the deployment `names`' reference service; `node_name` names this process's node.
+    pub fn open(names: &ServiceNames, node_name: &str) -> Result<Self, IpcError> {
+        let node = create_node(node_name)?;
+        let name = names.controller_reference();
+        let service = latest_value::<ExternalReference>(&node, &name)?;
+        Ok(Self {
+            reference: service
+                .publisher_builder()
+                .create()
+                .map_err(|e| port_error(&name, e))?,
+            _node: node,
+        })
+    }
+
+    pub fn publish(&self, reference: &ExternalReference) -> Result<(), PublishError> {
+        publish(&self.reference, reference)
     }
 }
 

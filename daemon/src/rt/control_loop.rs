@@ -52,10 +52,11 @@ use ipc_types::{CommandMode, PlantState, ServiceNames, StateFlags, TickTiming, C
 use super::boundary::{CommandCheck, StateChecks, StateRejection};
 use super::control::{self, Change, Standing};
 use super::events::{EventLog, LoopEvent, SafeCause};
+use super::external::{ExternalSetpoint, Offer};
 use super::io::ControllerIo;
 use super::peer::{ExpectedPlant, PeerMismatch};
 use super::tick::{self, CheckedState, ControllerTick};
-use crate::config::DaemonConfig;
+use crate::config::{DaemonConfig, ReferenceSource};
 use crate::timing::summary::{EndedRun, RunEnd, RunReport};
 use crate::timing::{Metric, RunCounters, RunFiles, RunTiming};
 use auvms_ipc::ControllerPorts;
@@ -118,7 +119,12 @@ pub fn serve(
     // iceoryx2's per-loan boxes are recycled on this thread (when the binary installs
     // `RecyclingAllocator`), so the steady-state loop does not touch the heap.
     auvms_runtime::alloc::recycle_on_this_thread();
-    let ports = ControllerPorts::open(&names, "auvms-controller")?;
+    let external = external_setpoint(config);
+    let ports = if external.is_some() {
+        ControllerPorts::open_with_reference(&names, "auvms-controller")?
+    } else {
+        ControllerPorts::open(&names, "auvms-controller")?
+    };
     let clock = MonotonicClock::new();
     tracing::info!(
         "serving {} mode on {} ({} at {} Hz, scenario {})",
@@ -149,10 +155,17 @@ pub fn serve(
         events: &events,
         law_in_effect: config.controller.kind,
         gains: format!("gains: {}", config.gains_source()),
+        external,
     };
     loop_state.serve_runs(config, options.max_runs, observer, on_run)?;
     drop(rt);
     Ok(())
+}
+
+/// The tracker of the external reference, when the config's reference source is one.
+fn external_setpoint(config: &DaemonConfig) -> Option<ExternalSetpoint> {
+    (config.reference_source == ReferenceSource::External)
+        .then(|| ExternalSetpoint::new(&config.external_reference, config.period_ns()))
 }
 
 /// The config's scenario and the tick (state checks, law, command guard) that runs on it.
@@ -360,6 +373,8 @@ struct Loop<'a, C: Clock, Io: ControllerIo> {
     law_in_effect: ControllerKind,
     /// `gains: <source>`, what a status request is told (built once, at start-up).
     gains: String,
+    /// The external reference the law tracks (`reference_source = "external"`).
+    external: Option<ExternalSetpoint>,
 }
 
 impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
@@ -530,6 +545,7 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
         observer: &mut impl TickObserver,
     ) -> (RunEnd, Option<CheckedState>) {
         let s = self.settings;
+        let first_q = first.state().q;
         let phase = PhaseEstimate::new(first.state(), s.period_ns);
         let mut run = RunProgress {
             run_id: first.state().header.run_id,
@@ -542,6 +558,9 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
             previous_wake_ns: None,
         };
         self.tick.start_run();
+        if let Some(external) = &mut self.external {
+            external.start_run(&first_q);
+        }
         timing.start(run.run_id, self.clock.now_ns());
 
         loop {
@@ -562,6 +581,7 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
 
             let incoming = self.receive(&mut run, scheduled, deadline_ns, wake_ns, timing);
             let state_ns = self.clock.now_ns();
+            self.track_external_reference(&run, state_ns, timing.counters_mut());
             let stepped = match incoming {
                 Incoming::OtherRun(state) => return (RunEnd::NewRun, Some(state)),
                 Incoming::Fresh(state) => self.step(Some(&state), &mut run, state_ns, timing),
@@ -735,6 +755,45 @@ impl<C: Clock, Io: ControllerIo> Loop<'_, C, Io> {
                 return self.take(&wanted, counters).unwrap_or(Incoming::Nothing);
             }
         }
+    }
+
+    /// The newest external reference offered to its tracker, and the setpoint one tick on
+    /// handed to the law; a refusal, a late message or the reference going stale is posted
+    /// to the event log. Nothing without an external reference source.
+    fn track_external_reference(
+        &mut self,
+        run: &RunProgress,
+        now_ns: u64,
+        counters: &mut RunCounters,
+    ) {
+        let Some(external) = &mut self.external else {
+            return;
+        };
+        let (run_id, tick) = (run.run_id, run.tick);
+        let counters = &mut counters.external_reference;
+        if let Some(message) = self.io.latest_reference() {
+            match external.offer(&message, now_ns, counters) {
+                Offer::Accepted => {}
+                Offer::Rejected(why) => {
+                    self.events
+                        .post(LoopEvent::ReferenceRefused { run_id, tick, why });
+                }
+                Offer::Late { age_ns } => self.events.post(LoopEvent::ReferenceLate {
+                    run_id,
+                    tick,
+                    age_ms: age_ns / 1_000_000,
+                }),
+            }
+        }
+        let (reference, went_stale) = external.advance(now_ns, counters);
+        if went_stale {
+            self.events.post(LoopEvent::ReferenceStale {
+                run_id,
+                tick,
+                after_ms: external.stale_after_ms(),
+            });
+        }
+        self.tick.set_given_reference(reference);
     }
 
     /// Step: the tick on the fresh state (law and command guard), or, without one, a tick

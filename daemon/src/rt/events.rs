@@ -8,6 +8,7 @@ use auvms_control::config::ControllerKind;
 use ipc_types::CommandMode;
 
 use super::boundary::StateRejection;
+use super::external::ReferenceRejection;
 
 /// A live setting an operator changed, with its new value.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,6 +67,20 @@ pub enum LoopEvent {
         tick: u64,
         setting: Setting,
     },
+    /// An external reference was refused; the last good one is held.
+    ReferenceRefused {
+        run_id: u64,
+        tick: u64,
+        why: ReferenceRejection,
+    },
+    /// An external reference came older than `stale_after_ms` and was dropped.
+    ReferenceLate { run_id: u64, tick: u64, age_ms: u64 },
+    /// No external reference accepted for `stale_after_ms`: the last one is held.
+    ReferenceStale {
+        run_id: u64,
+        tick: u64,
+        after_ms: u64,
+    },
 }
 
 /// The kind of `event`, the unit of the log's rate limit: a transition with its cause, so
@@ -96,6 +111,9 @@ fn kind(event: &LoopEvent) -> &'static str {
         LoopEvent::LawRequested { .. } => "law requested",
         LoopEvent::LawSwitched { .. } => "law switched",
         LoopEvent::SettingChanged { .. } => "setting",
+        LoopEvent::ReferenceRefused { .. } => "reference refused",
+        LoopEvent::ReferenceLate { .. } => "reference late",
+        LoopEvent::ReferenceStale { .. } => "reference stale",
     }
 }
 
@@ -134,6 +152,26 @@ fn log(event: &LoopEvent, others: u64) {
         LoopEvent::Recovered { run_id, tick, from } => tracing::info!(
             "run {run_id} tick {tick}: fresh states again, leaving {} (bumpless){more}",
             from.name()
+        ),
+        LoopEvent::ReferenceRefused { run_id, tick, why } => tracing::warn!(
+            "run {run_id} tick {tick}: external reference refused ({why}), holding the last \
+             good one{more}"
+        ),
+        LoopEvent::ReferenceLate {
+            run_id,
+            tick,
+            age_ms,
+        } => tracing::warn!(
+            "run {run_id} tick {tick}: external reference {age_ms} ms old when it came, \
+             dropped{more}"
+        ),
+        LoopEvent::ReferenceStale {
+            run_id,
+            tick,
+            after_ms,
+        } => tracing::warn!(
+            "run {run_id} tick {tick}: no external reference for {after_ms} ms, holding the \
+             last one{more}"
         ),
         other => log_operator(&other, &more),
     }

@@ -4,7 +4,9 @@
 
 use auvms_ipc::{ControllerPorts, EventWait};
 use auvms_runtime::clock::Clock;
-use ipc_types::{ControlCommand, ControlRequest, ControlResponse, PlantState, Telemetry};
+use ipc_types::{
+    ControlCommand, ControlRequest, ControlResponse, ExternalReference, PlantState, Telemetry,
+};
 
 /// The controller's side of the link to the plant.
 ///
@@ -32,6 +34,12 @@ pub trait ControllerIo {
     /// Answers the control requests waiting (`auvms ctl`) with `answer`, without blocking.
     /// Ports without a control service have nothing to answer.
     fn serve_control(&self, _answer: impl FnMut(&ControlRequest) -> ControlResponse) {}
+
+    /// The newest external reference, if one came since the last call (a failed receive
+    /// counts as none). Ports without a reference service have none.
+    fn latest_reference(&self) -> Option<ExternalReference> {
+        None
+    }
 }
 
 impl ControllerIo for ControllerPorts {
@@ -57,5 +65,9 @@ impl ControllerIo for ControllerPorts {
 
     fn serve_control(&self, answer: impl FnMut(&ControlRequest) -> ControlResponse) {
         self.control().serve(answer);
+    }
+
+    fn latest_reference(&self) -> Option<ExternalReference> {
+        ControllerPorts::latest_reference(self).ok().flatten()
     }
 }

@@ -22,6 +22,9 @@ pub struct ControlLaw {
     /// The index of the law that runs.
     active: usize,
     reference: Reference,
+    /// A reference given from outside (`reference_source = "external"`), tracked instead of
+    /// the scenario's; `None` tracks the scenario's.
+    given: Option<ReferenceSample>,
     /// `b0` from the nominal model each tick (`b0_mode = "model"`), or `None` for the
     /// config's fixed `b0`.
     input_gain: Option<InputGainModel>,
@@ -145,6 +148,7 @@ impl ControlLaw {
             laws: [build(a)?, build(b)?, build(c)?, build(d)?, build(e)?],
             active: index_of(config.kind),
             reference: Reference::new(scenario.reference.clone()),
+            given: None,
             input_gain,
             decoupled,
             last_seq: None,
@@ -168,6 +172,20 @@ impl ControlLaw {
             }
         } else {
             law.set_input_gains(&model.gains(&state.q, time_s));
+        }
+    }
+
+    /// Tracks `reference` from now on instead of the scenario's (until the next call; `None`
+    /// goes back to the scenario's).
+    pub fn set_given_reference(&mut self, reference: Option<ReferenceSample>) {
+        self.given = reference;
+    }
+
+    /// The reference for `state`: the one given, else the scenario's at the state's time.
+    fn reference_at(&self, state: &PlantState) -> ReferenceSample {
+        match &self.given {
+            Some(given) => *given,
+            None => self.reference.sample(reference_time_s(state)),
         }
     }
 
@@ -196,7 +214,7 @@ impl ControlLaw {
     ) {
         self.active = index_of(kind);
         self.update_input_gains(state);
-        let reference = self.reference.sample(reference_time_s(state));
+        let reference = self.reference_at(state);
         self.laws[self.active].take_over(
             &measurement(state, 1),
             &reference,
@@ -263,7 +281,7 @@ impl ControlLaw {
     /// The command answering `state`. States the loop missed since the last step count as
     /// periods over which the plant held the input it reports in `u_applied`.
     pub fn step(&mut self, state: &PlantState) -> Result<LawOutput, NonFiniteInput> {
-        let reference = self.reference.sample(reference_time_s(state));
+        let reference = self.reference_at(state);
         let seq = state.header.seq;
         let periods = self
             .last_seq

@@ -92,7 +92,7 @@ impl ExpectedPlant {
             });
         }
         match (plant.has_scenario(), self.reference_source) {
-            (false, ReferenceSource::OwnScenario) => Ok(()),
+            (false, ReferenceSource::OwnScenario | ReferenceSource::External) => Ok(()),
             (false, ReferenceSource::SharedScenario) => {
                 Err(PeerMismatch::NoScenario { own: self.own })
             }
@@ -156,6 +156,10 @@ mod tests {
         };
         assert_eq!(
             expected(ReferenceSource::OwnScenario).check(&state_of(plant)),
+            Ok(())
+        );
+        assert_eq!(
+            expected(ReferenceSource::External).check(&state_of(plant)),
             Ok(())
         );
         assert!(matches!(

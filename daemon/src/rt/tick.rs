@@ -20,6 +20,7 @@
 
 use auvms_config::ConfigError;
 use auvms_control::config::{ControllerConfig, ControllerKind};
+use auvms_control::reference::ReferenceSample;
 use auvms_control::{InputGainModel, NonFiniteInput};
 use auvms_scenario::Scenario;
 use ipc_types::{
@@ -218,6 +219,12 @@ impl ControllerTick {
     /// Allocates nothing: every law is built already.
     pub fn switch_law(&mut self, kind: ControllerKind) {
         self.pending_law = (kind != self.law.kind()).then_some(kind);
+    }
+
+    /// The reference the law tracks from the next step on, instead of the scenario's
+    /// (`reference_source = "external"`; see [`ControlLaw::set_given_reference`]).
+    pub fn set_given_reference(&mut self, reference: ReferenceSample) {
+        self.law.set_given_reference(Some(reference));
     }
 
     /// Ticks without a fresh state before DEGRADED.

@@ -135,6 +135,9 @@ pub struct RunCounters {
     /// Timing intervals that ran past `timing.interval_s` because the file writer had not yet
     /// given back a spare set of histograms; their values are kept, in a longer interval.
     pub late_intervals: u64,
+    /// The external reference's messages and staleness (`reference_source = "external"`;
+    /// zero otherwise).
+    pub external_reference: crate::rt::external::ReferenceCounters,
 }
 
 /// Loop periods (wake-up to wake-up) counted by how far they ran past the nominal period:

@@ -237,6 +237,7 @@ fn serve_one_run_with(config: &DaemonConfig, plant: &ScriptedPlant, clock: &Mock
         events: &events,
         law_in_effect: config.controller.kind,
         gains: format!("gains: {}", config.gains_source()),
+        external: super::external_setpoint(config),
     };
     clock.advance_to_ns(plant.states[0].header.publish_time_ns);
     let first = control
