@@ -13,6 +13,8 @@
 //! * [`frames`]: NED / FRD to ENU / FLU (REP 103, REP 105).
 //! * [`node`]: a node on a Zenoh session, its publishers and their tokens.
 //! * [`topics`]: the messages built from the controller's telemetry.
+//! * [`reference`]: the hull and arm references it subscribes to (`--references`), checked,
+//!   converted to NED / FRD and handed to the controller over iceoryx2.
 //!
 //! The node reads the deployment's telemetry over iceoryx2 (a [`TelemetryObserver`]: no slot on
 //! the state and command services) and publishes at a configurable rate decimated from the 1 kHz loop; it is never on the
@@ -23,6 +25,7 @@ pub mod frames;
 pub mod msgs;
 pub mod names;
 pub mod node;
+pub mod reference;
 pub mod topics;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -31,7 +34,8 @@ use std::time::{Duration, Instant};
 use auvms_ipc::TelemetryObserver;
 use ipc_types::{ServiceNames, Telemetry};
 
-use crate::node::{Node, TopicPublisher};
+use crate::node::{Node, TopicPublisher, TopicSubscriber};
+use crate::reference::ReferenceForwarder;
 use crate::topics::SafeEntries;
 
 /// Why the node could not start or had to stop.
@@ -75,6 +79,8 @@ pub struct Ros2Config {
     pub connect: Vec<String>,
     /// Messages per topic per second, at most.
     pub rate_hz: f64,
+    /// Subscribe to `hull_reference` and `arm_reference` and forward them to the controller.
+    pub references: bool,
 }
 
 /// What one run of the node did.
@@ -88,6 +94,8 @@ pub struct Counts {
     pub wrench_skipped: u64,
     /// Messages Zenoh refused.
     pub failures: u64,
+    /// References forwarded and dropped (`--references`).
+    pub references: reference::ReferenceCounts,
 }
 
 /// The node's four publishers.
@@ -134,6 +142,41 @@ impl Topics {
     }
 }
 
+/// The reference subscribers and where their samples go.
+struct References {
+    hull: TopicSubscriber,
+    arm: TopicSubscriber,
+    forwarder: ReferenceForwarder,
+}
+
+impl References {
+    fn declare(node: &mut Node, names: &ServiceNames) -> Result<Self, Ros2Error> {
+        let publisher = auvms_ipc::ReferencePublisher::open(names, "auvms-ros2-reference")?;
+        Ok(Self {
+            hull: node.subscriber(reference::HULL_TOPIC, msgs::POSE_STAMPED)?,
+            arm: node.subscriber(reference::ARM_TOPIC, msgs::JOINT_STATE)?,
+            forwarder: ReferenceForwarder::new(publisher),
+        })
+    }
+
+    /// Takes every sample waiting, oldest first.
+    fn poll(&mut self) {
+        fn attachment(sample: &zenoh::sample::Sample) -> Option<Vec<u8>> {
+            sample.attachment().map(|a| a.to_bytes().into_owned())
+        }
+        while let Some(sample) = self.hull.try_next() {
+            let payload = sample.payload().to_bytes();
+            let decoded = reference::hull_reference(&payload, attachment(&sample).as_deref());
+            self.forwarder.take_hull(decoded);
+        }
+        while let Some(sample) = self.arm.try_next() {
+            let payload = sample.payload().to_bytes();
+            let decoded = reference::arm_reference(&payload, attachment(&sample).as_deref());
+            self.forwarder.take_arm(decoded);
+        }
+    }
+}
+
 /// Runs the node until `stop` is set; returns what it did.
 pub fn run(config: &Ros2Config, stop: &AtomicBool) -> Result<Counts, Ros2Error> {
     if !(config.rate_hz > 0.0 && config.rate_hz <= MAX_RATE_HZ) {
@@ -146,6 +189,20 @@ pub fn run(config: &Ros2Config, stop: &AtomicBool) -> Result<Counts, Ros2Error> 
     let session = auvms_bridge::link::open_session(&listen, &connect)?;
     let mut node = Node::new(session, config.node.clone())?;
     let mut topics = Topics::declare(&mut node)?;
+    let mut references = if config.references {
+        let references = References::declare(&mut node, &names)?;
+        tracing::info!(
+            "forwarding references from {} (geometry_msgs/PoseStamped in {}) and {} \
+             (sensor_msgs/JointState) to {}",
+            references.hull.topic,
+            frames::ODOM_FRAME,
+            references.arm.topic,
+            names.controller_reference()
+        );
+        Some(references)
+    } else {
+        None
+    };
     let hardware_id = format!("auvms/{}", names.prefix());
     tracing::info!(
         "ROS 2 node {}/{} (domain {}) publishing {}, {}, {}, {} at {} Hz from {}: listen \
@@ -172,6 +229,9 @@ pub fn run(config: &Ros2Config, stop: &AtomicBool) -> Result<Counts, Ros2Error> 
             newest = Some(*t);
             counts.telemetry += 1;
         });
+        if let Some(references) = &mut references {
+            references.poll();
+        }
         let due = last_publish.is_none_or(|at| at.elapsed() >= period);
         if let (true, Some(t)) = (due, newest.take()) {
             topics.publish(&t, &safe, &hardware_id, &mut counts);
@@ -187,6 +247,15 @@ pub fn run(config: &Ros2Config, stop: &AtomicBool) -> Result<Counts, Ros2Error> 
         counts.wrench_skipped,
         counts.failures
     );
+    if let Some(r) = &references {
+        counts.references = r.forwarder.counts;
+        tracing::info!(
+            "references: {} forwarded to the controller, {} samples dropped",
+            r.forwarder.counts.forwarded,
+            r.forwarder.counts.dropped
+        );
+    }
+    drop(references);
     drop(topics);
     node.close();
     Ok(counts)

@@ -40,6 +40,11 @@ struct Cli {
     /// Messages per topic per second (decimated from the 1 kHz loop), in (0, 1000].
     #[arg(long, default_value_t = 50.0)]
     rate_hz: f64,
+    /// Also subscribe to <NAMESPACE>/hull_reference (geometry_msgs/PoseStamped in odom, ENU)
+    /// and <NAMESPACE>/arm_reference (sensor_msgs/JointState) and forward them to a
+    /// controller running reference_source = external.
+    #[arg(long)]
+    references: bool,
     /// Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7448 (repeatable).
     #[arg(long, value_name = "ENDPOINT")]
     listen: Vec<String>,
@@ -84,6 +89,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         listen: cli.listen,
         connect,
         rate_hz: cli.rate_hz,
+        references: cli.references,
     };
     auvms_ros2::run(&config, shutdown::flag())?;
     Ok(())

@@ -1,11 +1,12 @@
 //! rmw_zenoh's names: the data key expression of a topic, the liveliness tokens of a node and
-//! its publishers, and the QoS field of a token (rmw_zenoh 0.2.5, `liveliness_utils.cpp`).
+//! its publishers and subscribers, and the QoS field of a token (rmw_zenoh 0.2.5, `liveliness_utils.cpp`).
 //!
 //! ```text
 //! data key:  <domain>/<topic without leading '/'>/<pkg>::msg::dds_::<Name>_/RIHS01_<hex>
 //! node:      @ros2_lv/<domain>/<zid>/<node id>/<node id>/NN/<enclave>/<namespace>/<node>
 //! publisher: @ros2_lv/<domain>/<zid>/<node id>/<entity id>/MP/<enclave>/<namespace>/<node>/
 //!            <topic>/<type>/<hash>/<qos>
+//! subscriber: the same with MS for MP
 //! ```
 //!
 //! In a token every '/' inside a name is written '%' (so the root namespace `/` and the
@@ -163,8 +164,34 @@ pub fn publisher_token(
     ty: &TypeInfo,
     qos: &Qos,
 ) -> String {
+    endpoint_token("MP", node, zid, (node_id, entity_id), topic, ty, qos)
+}
+
+/// The liveliness token of a subscriber (entity `entity_id`) of `node` on `topic`
+/// (absolute): a publisher's, with the entity kind `MS`.
+pub fn subscriber_token(
+    node: &NodeName,
+    zid: &str,
+    node_id: u32,
+    entity_id: u32,
+    topic: &str,
+    ty: &TypeInfo,
+    qos: &Qos,
+) -> String {
+    endpoint_token("MS", node, zid, (node_id, entity_id), topic, ty, qos)
+}
+
+fn endpoint_token(
+    kind: &str,
+    node: &NodeName,
+    zid: &str,
+    (node_id, entity_id): (u32, u32),
+    topic: &str,
+    ty: &TypeInfo,
+    qos: &Qos,
+) -> String {
     format!(
-        "{ADMIN_SPACE}/{}/{zid}/{node_id}/{entity_id}/MP/{}/{}/{}/{}/{}/{}/{}",
+        "{ADMIN_SPACE}/{}/{zid}/{node_id}/{entity_id}/{kind}/{}/{}/{}/{}/{}/{}/{}",
         node.domain_id,
         mangle(&node.enclave),
         mangle(&node.namespace),
@@ -218,6 +245,15 @@ mod tests {
         assert_eq!(parts[10], "sensor_msgs::msg::dds_::JointState_");
         assert_eq!(parts[11], JOINT_STATE.hash);
         assert_eq!(parts[12], "2::,10:,:,:,,");
+        let sub = subscriber_token(&n, "a1b2", 0, 4, "/auvms/arm_reference", &JOINT_STATE, &qos);
+        assert_eq!(
+            sub,
+            "@ros2_lv/7/a1b2/0/4/MS/%/%auvms/controller/%auvms%arm_reference/\
+             sensor_msgs::msg::dds_::JointState_/"
+                .to_owned()
+                + JOINT_STATE.hash
+                + "/2::,10:,:,:,,"
+        );
         let default = Qos {
             best_effort: false,
             depth: 42,

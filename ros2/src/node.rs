@@ -1,12 +1,15 @@
 //! A ROS 2 node on a Zenoh session, the way rmw_zenoh makes one: a liveliness token for the
-//! node, and for each publisher a token and a Zenoh publisher on the topic's data key whose
-//! samples carry rmw_zenoh's attachment.
+//! node, for each publisher a token and a Zenoh publisher on the topic's data key whose
+//! samples carry rmw_zenoh's attachment, and for each subscriber a Zenoh subscriber on the
+//! exact data key and its token (`MS`).
 
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::Serialize;
 use zenoh::liveliness::LivelinessToken;
-use zenoh::pubsub::Publisher;
+use zenoh::handlers::{RingChannel, RingChannelHandler};
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::sample::Sample;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
@@ -25,6 +28,10 @@ pub const PUBLISH_QOS: Qos = Qos {
     best_effort: true,
     depth: 10,
 };
+
+/// The QoS of every topic this node subscribes to: best effort (it takes reliable publishers
+/// too), keep last 10.
+pub const SUBSCRIBE_QOS: Qos = PUBLISH_QOS;
 
 /// A ROS 2 node: its session and its liveliness token.
 pub struct Node {
@@ -103,6 +110,37 @@ impl Node {
         })
     }
 
+    /// A subscriber to `ty` on the node's topic `topic` (relative), keeping the newest
+    /// [`SUBSCRIBE_QOS`] depth of samples.
+    pub fn subscriber(&mut self, topic: &str, ty: TypeInfo) -> Result<TopicSubscriber, Ros2Error> {
+        let topic = self.name.topic(topic)?;
+        let key = names::data_key(self.name.domain_id, &topic, &ty);
+        let entity_id = self.next_entity_id;
+        self.next_entity_id += 1;
+        let token_key = names::subscriber_token(
+            &self.name,
+            &self.zid,
+            NODE_ID,
+            entity_id,
+            &topic,
+            &ty,
+            &SUBSCRIBE_QOS,
+        );
+        let subscriber = self
+            .session
+            .declare_subscriber(key.clone())
+            .with(RingChannel::new(SUBSCRIBE_QOS.depth as usize))
+            .wait()
+            .map_err(|e| zenoh_error("declaring a subscriber", &key, e))?;
+        let token = declare_token(&self.session, &token_key)?;
+        Ok(TopicSubscriber {
+            topic,
+            key,
+            subscriber,
+            _token: token,
+        })
+    }
+
     /// Undeclares everything and closes the session.
     pub fn close(self) {
         let _ = self.session.close().wait();
@@ -142,5 +180,20 @@ impl TopicPublisher {
             .attachment(attachment.to_bytes().as_slice())
             .wait()
             .map_err(|e| zenoh_error("publishing", &self.key, e))
+    }
+}
+
+/// One topic's subscriber on its exact data key.
+pub struct TopicSubscriber {
+    pub topic: String,
+    pub key: String,
+    subscriber: Subscriber<RingChannelHandler<Sample>>,
+    _token: LivelinessToken,
+}
+
+impl TopicSubscriber {
+    /// The oldest sample waiting, without blocking.
+    pub fn try_next(&self) -> Option<Sample> {
+        self.subscriber.try_recv().ok().flatten()
     }
 }
