@@ -568,7 +568,10 @@ mod tests {
             let error = DaemonConfig::from_toml_str(text, Path::new("c.toml"))
                 .unwrap_err()
                 .to_string();
-            assert!(error.contains("c.toml") && error.contains(needle), "{error}");
+            assert!(
+                error.contains("c.toml") && error.contains(needle),
+                "{error}"
+            );
         }
     }
 

@@ -22,8 +22,8 @@ use ipc_types::{ControlCommand, ExternalReference, PlantState, ServiceNames, Tel
 
 use crate::control::ControlServer;
 use crate::services::{
-    create_node, latest_value, open_services, port_error, CommandService, StateService, TelemetryService,
-    LATEST_VALUE_BUFFER, OBSERVER_BUFFER, TELEMETRY_BUFFER,
+    create_node, latest_value, open_services, port_error, CommandService, StateService,
+    TelemetryService, LATEST_VALUE_BUFFER, OBSERVER_BUFFER, TELEMETRY_BUFFER,
 };
 use crate::{
     publish, receive_latest, IpcError, Listener, Notifier, PublishError, Publisher, ReceiveFailed,

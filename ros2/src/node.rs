@@ -6,11 +6,11 @@
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::Serialize;
-use zenoh::liveliness::LivelinessToken;
 use zenoh::handlers::{RingChannel, RingChannelHandler};
+use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
-use zenoh::sample::Sample;
 use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::Sample;
 use zenoh::Wait;
 
 use crate::attachment::{gid_of, Attachment};

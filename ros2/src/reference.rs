@@ -229,7 +229,10 @@ mod tests {
         let got = hull_reference(&pose_payload("odom", enu), Some(&attachment())).unwrap();
         assert!((got[0] - 1.0).abs() < 1e-12 && (got[1] - 2.0).abs() < 1e-12);
         assert!((got[2] - 3.0).abs() < 1e-12);
-        assert!((got[5] - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{got:?}");
+        assert!(
+            (got[5] - std::f64::consts::FRAC_PI_2).abs() < 1e-12,
+            "{got:?}"
+        );
     }
 
     #[test]
@@ -248,11 +251,17 @@ mod tests {
         let mut nan = Pose::default();
         nan.position.x = f64::NAN;
         let nan = pose_payload("odom", nan);
-        assert_eq!(hull_reference(&nan, Some(&attachment())), Err(Dropped::Values));
+        assert_eq!(
+            hull_reference(&nan, Some(&attachment())),
+            Err(Dropped::Values)
+        );
         let mut long = Pose::default();
         long.orientation.w = 3.0;
         let long = pose_payload("odom", long);
-        assert_eq!(hull_reference(&long, Some(&attachment())), Err(Dropped::Values));
+        assert_eq!(
+            hull_reference(&long, Some(&attachment())),
+            Err(Dropped::Values)
+        );
         assert!(matches!(
             hull_reference(&good[..20], Some(&attachment())),
             Err(Dropped::Cdr(_))
@@ -289,7 +298,10 @@ mod tests {
             ));
         }
         let nan = joints(&["arm_joint_2"], vec![f64::INFINITY]);
-        assert_eq!(arm_reference(&nan, Some(&attachment())), Err(Dropped::Values));
+        assert_eq!(
+            arm_reference(&nan, Some(&attachment())),
+            Err(Dropped::Values)
+        );
         assert_eq!(arm_reference(&payload, None), Err(Dropped::Attachment));
     }
 }

@@ -67,7 +67,12 @@ fn check_interval(
     max: &[f64; 3],
 ) -> Result<(), ConfigError> {
     for i in 0..3 {
-        check_range(&format!("{table}.{name}_min{}[{i}]", unit(name)), min[i], -1e6, 1e6)?;
+        check_range(
+            &format!("{table}.{name}_min{}[{i}]", unit(name)),
+            min[i],
+            -1e6,
+            1e6,
+        )?;
         if !(max[i].is_finite() && max[i] > min[i] && max[i] <= 1e6) {
             return Err(ConfigError::invalid(
                 format!("{table}.{name}_max{}[{i}]", unit(name)),
@@ -104,7 +109,12 @@ impl ExternalReferenceConfig {
             auvms_config::check_positive(&format!("{table}.max_rate[{i}]"), rate, 10.0)?;
         }
         auvms_config::check_positive(&format!("{table}.max_tilt_rad"), self.max_tilt_rad, 1.5)?;
-        check_interval(table, "position", &self.position_min_m, &self.position_max_m)?;
+        check_interval(
+            table,
+            "position",
+            &self.position_min_m,
+            &self.position_max_m,
+        )?;
         check_interval(table, "joint", &self.joint_min_rad, &self.joint_max_rad)
     }
 }
@@ -133,7 +143,9 @@ pub enum Offer {
     Accepted,
     Rejected(ReferenceRejection),
     /// Older than `stale_after_ms` when it came, `age_ns` old.
-    Late { age_ns: u64 },
+    Late {
+        age_ns: u64,
+    },
 }
 
 /// An external reference's counts over a run (`summary.json`, `external_reference`).
@@ -303,7 +315,8 @@ impl ExternalSetpoint {
         }
         self.stale = stale;
         for i in 0..CHANNELS {
-            let step = (self.target[i] - self.sample.pos[i]).clamp(-self.max_step[i], self.max_step[i]);
+            let step =
+                (self.target[i] - self.sample.pos[i]).clamp(-self.max_step[i], self.max_step[i]);
             self.sample.pos[i] += step;
             self.sample.vel[i] = step / self.period_s;
             self.sample.acc[i] = 0.0;
@@ -438,7 +451,11 @@ mod tests {
     fn the_reference_goes_stale_once_messages_stop_and_is_held() {
         let mut t = tracker();
         let mut c = ReferenceCounters::default();
-        t.offer(&hull([0.05, 0.0, 1.0, 0.0, 0.0, 3.0], 10 * MS), 10 * MS, &mut c);
+        t.offer(
+            &hull([0.05, 0.0, 1.0, 0.0, 0.0, 3.0], 10 * MS),
+            10 * MS,
+            &mut c,
+        );
         let mut entries = 0;
         for k in 11..=1000 {
             let (r, entered) = t.advance(k * MS, &mut c);
@@ -459,7 +476,11 @@ mod tests {
         // Setpoint heading 3.0 rad; -3.0 rad is 0.28 rad further on, not 6 rad back.
         t.offer(&hull([0.0, 0.0, 1.0, 0.0, 0.0, -3.0], 0), 0, &mut c);
         let expected = 3.0 + (std::f64::consts::TAU - 6.0);
-        assert!((t.target()[5] - expected).abs() < 1e-12, "{}", t.target()[5]);
+        assert!(
+            (t.target()[5] - expected).abs() < 1e-12,
+            "{}",
+            t.target()[5]
+        );
         let (r, _) = t.advance(MS, &mut c);
         assert!(r.pos[5] > 3.0, "turning the short way: {}", r.pos[5]);
         assert_eq!(wrap_pi(std::f64::consts::PI), std::f64::consts::PI);
@@ -474,7 +495,10 @@ mod tests {
         assert!(error.contains("external_reference.max_rate[4]"), "{error}");
         let mut flipped = ExternalReferenceConfig::default();
         flipped.position_max_m[2] = -200.0;
-        let error = flipped.validate("external_reference").unwrap_err().to_string();
+        let error = flipped
+            .validate("external_reference")
+            .unwrap_err()
+            .to_string();
         assert!(
             error.contains("external_reference.position_max_m[2]") && error.contains("-100"),
             "{error}"
