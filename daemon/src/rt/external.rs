@@ -503,8 +503,10 @@ mod tests {
             error.contains("external_reference.position_max_m[2]") && error.contains("-100"),
             "{error}"
         );
-        let mut slow = ExternalReferenceConfig::default();
-        slow.stale_after_ms = 5;
+        let slow = ExternalReferenceConfig {
+            stale_after_ms: 5,
+            ..ExternalReferenceConfig::default()
+        };
         let error = slow.validate("external_reference").unwrap_err().to_string();
         assert!(
             error.contains("stale_after_ms") && error.contains("[10, 60000]"),
