@@ -154,6 +154,10 @@ pub fn node_token(node: &NodeName, zid: &str, node_id: u32) -> String {
     )
 }
 
+/// A function spelling an endpoint's liveliness token: [`publisher_token`] or
+/// [`subscriber_token`].
+pub type EndpointToken = fn(&NodeName, &str, u32, u32, &str, &TypeInfo, &Qos) -> String;
+
 /// The liveliness token of a publisher (entity `entity_id`) of `node` on `topic` (absolute).
 pub fn publisher_token(
     node: &NodeName,

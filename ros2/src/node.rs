@@ -75,21 +75,26 @@ impl Node {
         &self.name
     }
 
-    /// A publisher of `ty` on the node's topic `topic` (relative, e.g. `odom`).
-    pub fn publisher(&mut self, topic: &str, ty: TypeInfo) -> Result<TopicPublisher, Ros2Error> {
+    /// The next entity's absolute topic, data key and liveliness token (`token` spells it).
+    fn endpoint(
+        &mut self,
+        topic: &str,
+        ty: &TypeInfo,
+        qos: &Qos,
+        token: names::EndpointToken,
+    ) -> Result<(String, String, String), Ros2Error> {
         let topic = self.name.topic(topic)?;
-        let key = names::data_key(self.name.domain_id, &topic, &ty);
+        let key = names::data_key(self.name.domain_id, &topic, ty);
         let entity_id = self.next_entity_id;
         self.next_entity_id += 1;
-        let token_key = names::publisher_token(
-            &self.name,
-            &self.zid,
-            NODE_ID,
-            entity_id,
-            &topic,
-            &ty,
-            &PUBLISH_QOS,
-        );
+        let token_key = token(&self.name, &self.zid, NODE_ID, entity_id, &topic, ty, qos);
+        Ok((topic, key, token_key))
+    }
+
+    /// A publisher of `ty` on the node's topic `topic` (relative, e.g. `odom`).
+    pub fn publisher(&mut self, topic: &str, ty: TypeInfo) -> Result<TopicPublisher, Ros2Error> {
+        let (topic, key, token_key) =
+            self.endpoint(topic, &ty, &PUBLISH_QOS, names::publisher_token)?;
         let publisher = self
             .session
             .declare_publisher(key.clone())
@@ -113,19 +118,8 @@ impl Node {
     /// A subscriber to `ty` on the node's topic `topic` (relative), keeping the newest
     /// [`SUBSCRIBE_QOS`] depth of samples.
     pub fn subscriber(&mut self, topic: &str, ty: TypeInfo) -> Result<TopicSubscriber, Ros2Error> {
-        let topic = self.name.topic(topic)?;
-        let key = names::data_key(self.name.domain_id, &topic, &ty);
-        let entity_id = self.next_entity_id;
-        self.next_entity_id += 1;
-        let token_key = names::subscriber_token(
-            &self.name,
-            &self.zid,
-            NODE_ID,
-            entity_id,
-            &topic,
-            &ty,
-            &SUBSCRIBE_QOS,
-        );
+        let (topic, key, token_key) =
+            self.endpoint(topic, &ty, &SUBSCRIBE_QOS, names::subscriber_token)?;
         let subscriber = self
             .session
             .declare_subscriber(key.clone())
