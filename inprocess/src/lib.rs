@@ -65,7 +65,6 @@ pub fn run(
 
 /// [`run`] with the laws set up for the scenario's sensors by `policy` instead of the shipped
 /// one (for comparing policies; without `[sensors]` the policy has no effect).
-#[cfg(feature = "experiments")]
 pub fn run_with_sensing_policy(
     model: &ModelParams,
     scenario: &Scenario,

@@ -3,7 +3,7 @@
 //! parts turned off, with the rms errors on the true state, the saturated fraction and the
 //! command chatter `sum_k sum_i |u_i[k] - u_i[k-1]| / limit_i` per second.
 //!
-//!     cargo run --release -p auvms-tools --features experiments --example sensing_options -- task1_sensors task2_sensors
+//!     cargo run --release -p auvms-tools --example sensing_options -- task1_sensors task2_sensors
 //!
 //! `PER_CHANNEL=1` adds each run's saturated fraction per channel on stderr; `TAU`, `BUDGET`,
 //! `CMD` and `ZETA` override the policies' `disturbance_time_s`,

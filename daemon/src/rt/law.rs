@@ -98,7 +98,6 @@ impl ControlLaw {
 
     /// [`ControlLaw::new`] with other design choices under a sensor suite (for comparing
     /// them).
-    #[cfg(feature = "experiments")]
     pub fn with_sensing_policy(
         config: &ControllerConfig,
         scenario: &Scenario,
