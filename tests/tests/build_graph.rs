@@ -168,6 +168,41 @@ fn every_integration_test_file_is_built() {
     );
 }
 
+/// A library built with `test = false` (its tests need only its public API and live in
+/// `tests/`, which spares the test command a second compile of it) must hold no unit test:
+/// one would never run.
+#[test]
+fn no_unit_test_sits_in_a_library_that_is_not_test_built() {
+    let mut unbuilt = Vec::new();
+    for package in workspace_packages() {
+        let untested_lib = package["targets"]
+            .as_array()
+            .expect("a package has targets")
+            .iter()
+            .any(|t| {
+                t["kind"]
+                    .as_array()
+                    .is_some_and(|k| k.iter().any(|k| k == "lib"))
+                    && t["test"] == false
+            });
+        if !untested_lib {
+            continue;
+        }
+        for file in rust_files(&package_dir(&package).join("src")) {
+            let source = std::fs::read_to_string(&file).expect("a source file reads");
+            if source.contains("#[test]") {
+                unbuilt.push(file.display().to_string());
+            }
+        }
+    }
+    assert!(
+        unbuilt.is_empty(),
+        "unit tests in libraries built with `test = false` (move them to tests/, or build the \
+         library's tests):\n{}",
+        unbuilt.join("\n")
+    );
+}
+
 /// Whether `source` names the crate `name` as a path (`name::`, `use name`, `extern crate name`).
 fn mentions_crate(source: &str, name: &str) -> bool {
     source.match_indices(name).any(|(at, _)| {

@@ -1,0 +1,3 @@
+//! The crate's integration tests, one binary (see the workspace's build-graph checks).
+
+mod control;
