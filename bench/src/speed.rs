@@ -6,8 +6,8 @@
 //!   runs per law; the target holds for the slowest law;
 //! - lockstep over IPC: Task I with FSMADRC, the real `auvms-controller` and `auvms-plant`
 //!   processes, simulated time over the wall time from the first tick to the last;
-//! - the sweep: [`SWEEP_SEEDS`] draws of Task I per law, the five laws with their shipped gains
-//!   (250 runs), on rayon's pool over every core, wall time.
+//! - the sweep: [`SWEEP_SEEDS`] draws of Task I per law, the six laws with their shipped gains
+//!   (300 runs), on rayon's pool over every core, wall time.
 //!
 //! Throughput on a shared VM moves with the other jobs on the host like every figure here;
 //! the compute rows measured in the same run are the yardstick to read these against.

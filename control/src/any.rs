@@ -1,4 +1,4 @@
-//! The controller the real-time loop holds: one of the five laws, chosen by the config and
+//! The controller the real-time loop holds: one of the six laws, chosen by the config and
 //! dispatched statically (a `match`, no vtable, no allocation).
 
 use crate::CHANNELS;
@@ -7,8 +7,8 @@ use auvms_config::ConfigFile;
 
 use super::config::{ControllerConfig, ControllerKind};
 use super::{
-    Cflc, ControlOutput, Controller, Fsmadrc, InputCoupling, Ladrc, Measurement, NonFiniteInput,
-    OutputLimits, Pid, Smadrc,
+    Cflc, ControlOutput, Controller, CtPid, Fsmadrc, InputCoupling, Ladrc, Measurement,
+    NonFiniteInput, OutputLimits, Pid, Smadrc,
 };
 use crate::cflc::damped_rate_range;
 use crate::reference::ReferenceSample;
@@ -24,6 +24,7 @@ pub enum AnyController {
     Ladrc(Ladrc),
     Pid(Pid),
     Cflc(Cflc),
+    CtPid(CtPid),
 }
 
 impl AnyController {
@@ -64,6 +65,7 @@ impl AnyController {
                 ControllerKind::Ladrc => Self::Ladrc(Ladrc::new(&config.ladrc, b0, h, limits)),
                 ControllerKind::Pid => Self::Pid(Pid::new(&config.pid, h, limits)),
                 ControllerKind::Cflc => Self::Cflc(Cflc::new(&config.cflc, h, limits)),
+                ControllerKind::CtPid => Self::CtPid(CtPid::new(&config.ctpid, b0, h, limits)),
             });
         };
         let adrc = |w_o: &[f64; CHANNELS], loop_gains| {
@@ -108,7 +110,21 @@ impl AnyController {
                 let suite = baseline(&Cflc::loop_gains(&gains));
                 Self::Cflc(Cflc::with_suite(&gains, &suite, h, limits))
             }
+            ControllerKind::CtPid => {
+                let gains = &config.ctpid;
+                let suite = baseline(&CtPid::loop_gains(gains, b0));
+                Self::CtPid(CtPid::with_suite(gains, &suite, b0, h, limits))
+            }
         })
+    }
+
+    /// FSMADRC's `k` and `w_o` on the reference ([`Fsmadrc::resting_diagnostics`]); `None`
+    /// for the laws without a tuner.
+    pub fn tuner_resting(&self) -> Option<([f64; CHANNELS], [f64; CHANNELS])> {
+        match self {
+            Self::Fsmadrc(law) => Some(law.resting_diagnostics()),
+            _ => None,
+        }
     }
 
     pub fn kind(&self) -> ControllerKind {
@@ -118,6 +134,7 @@ impl AnyController {
             Self::Ladrc(_) => ControllerKind::Ladrc,
             Self::Pid(_) => ControllerKind::Pid,
             Self::Cflc(_) => ControllerKind::Cflc,
+            Self::CtPid(_) => ControllerKind::CtPid,
         }
     }
 }
@@ -130,6 +147,7 @@ macro_rules! dispatch {
             AnyController::Ladrc($c) => $body,
             AnyController::Pid($c) => $body,
             AnyController::Cflc($c) => $body,
+            AnyController::CtPid($c) => $body,
         }
     };
 }
@@ -163,6 +181,10 @@ impl Controller for AnyController {
 
     fn set_input_coupling(&mut self, coupling: &InputCoupling) {
         dispatch!(self, c => c.set_input_coupling(coupling))
+    }
+
+    fn set_nominal_bias(&mut self, bias: &[f64; CHANNELS]) {
+        dispatch!(self, c => c.set_nominal_bias(bias))
     }
 
     fn step(

@@ -7,7 +7,7 @@
 //! runs.
 //!
 //! ```toml
-//! kind = "fsmadrc"              # fsmadrc | smadrc | ladrc | pid | cflc
+//! kind = "fsmadrc"              # fsmadrc | smadrc | ladrc | pid | cflc | ctpid
 //! sample_period_s = 0.001
 //! b0 = [1.28e-2, 8.76e-3, 9.00e-3, 0.208, 0.182, 0.124, 4.08, 10.7, 73.8]
 //! # output_limits = [...]     # optional; the tighter of these and the actuator limits wins
@@ -28,7 +28,7 @@ use auvms_config::{check_range, ConfigError};
 use serde::{Deserialize, Serialize};
 
 use super::sliding::DEFAULT_SURFACE_SLOPE;
-use super::tuner::TunerRanges;
+use super::tuner::{FuzzyTuner, TunerRanges};
 
 /// The control law that runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -45,21 +45,31 @@ pub enum ControllerKind {
     Pid,
     /// Classic PD-type Mamdani fuzzy controller (baseline, eq. 55).
     Cflc,
+    /// Computed-torque PID: PID on each channel's acceleration, mapped to forces through the
+    /// nominal inertia `M(q)` plus the nominal restoring forces (the model-based baseline
+    /// that gets the same nominal model as the ADRC family, [`crate::ctpid`]).
+    #[serde(rename = "ctpid")]
+    CtPid,
 }
 
 impl ControllerKind {
-    pub const ALL: [ControllerKind; 5] = [
+    pub const ALL: [ControllerKind; 6] = [
         Self::Fsmadrc,
         Self::Smadrc,
         Self::Ladrc,
         Self::Pid,
         Self::Cflc,
+        Self::CtPid,
     ];
 
-    /// Whether the law uses the input gains `b0` (the ADRC family), so that evaluating the
-    /// nominal model for it is worth its time.
+    /// Whether the law uses the nominal model (the ADRC family's input gains, the
+    /// computed-torque PID's inertia and restoring forces), so that evaluating the nominal
+    /// model for it is worth its time.
     pub fn uses_input_gains(self) -> bool {
-        matches!(self, Self::Fsmadrc | Self::Smadrc | Self::Ladrc)
+        matches!(
+            self,
+            Self::Fsmadrc | Self::Smadrc | Self::Ladrc | Self::CtPid
+        )
     }
 
     /// The name used in config files and telemetry.
@@ -70,6 +80,7 @@ impl ControllerKind {
             Self::Ladrc => "ladrc",
             Self::Pid => "pid",
             Self::Cflc => "cflc",
+            Self::CtPid => "ctpid",
         }
     }
 
@@ -187,6 +198,8 @@ pub struct ControllerConfig {
     pub pid: PidGains,
     #[serde(default = "builtin_cflc", deserialize_with = "cflc_over_builtin")]
     pub cflc: CflcGains,
+    #[serde(default = "builtin_ctpid", deserialize_with = "ctpid_over_builtin")]
+    pub ctpid: CtPidGains,
 }
 
 fn default_sample_period() -> f64 {
@@ -226,6 +239,7 @@ pub struct LawGains {
     pub ladrc: LadrcGains,
     pub pid: PidGains,
     pub cflc: CflcGains,
+    pub ctpid: CtPidGains,
 }
 
 impl LawGains {
@@ -275,6 +289,7 @@ impl LawGains {
             ControllerKind::Ladrc => self.ladrc = config.ladrc.clone(),
             ControllerKind::Pid => self.pid = config.pid.clone(),
             ControllerKind::Cflc => self.cflc = config.cflc.clone(),
+            ControllerKind::CtPid => self.ctpid = config.ctpid.clone(),
         }
     }
 }
@@ -285,7 +300,8 @@ impl ConfigFile for LawGains {
         self.smadrc.validate()?;
         self.ladrc.validate()?;
         self.pid.validate()?;
-        self.cflc.validate()
+        self.cflc.validate()?;
+        self.ctpid.validate()
     }
 }
 
@@ -332,6 +348,10 @@ fn builtin_cflc() -> CflcGains {
     LawGains::builtin().cflc.clone()
 }
 
+fn builtin_ctpid() -> CtPidGains {
+    LawGains::builtin().ctpid.clone()
+}
+
 fn fsmadrc_over_builtin<'de, D: serde::Deserializer<'de>>(d: D) -> Result<FsmadrcGains, D::Error> {
     over_builtin(d, &LawGains::builtin().fsmadrc)
 }
@@ -350,6 +370,10 @@ fn pid_over_builtin<'de, D: serde::Deserializer<'de>>(d: D) -> Result<PidGains, 
 
 fn cflc_over_builtin<'de, D: serde::Deserializer<'de>>(d: D) -> Result<CflcGains, D::Error> {
     over_builtin(d, &LawGains::builtin().cflc)
+}
+
+fn ctpid_over_builtin<'de, D: serde::Deserializer<'de>>(d: D) -> Result<CtPidGains, D::Error> {
+    over_builtin(d, &LawGains::builtin().ctpid)
 }
 
 /// FSMADRC: the sliding surface and the tuner's ranges per channel (paper sections 3.2, 5).
@@ -395,6 +419,19 @@ impl FsmadrcGains {
     /// in `gains/paper.toml`). The shipped gains are `gains/tuned.toml`'s.
     pub fn paper() -> Self {
         Self::default()
+    }
+
+    /// SMADRC's gains for FSMADRC with its tuner frozen at its resting output (its output at
+    /// zero error and error rate, [`FuzzyTuner::resting`]): the same `c`, and per channel the
+    /// resting `k` and `w_o`.
+    pub fn frozen_tuner(&self) -> SmadrcGains {
+        let resting: [_; CHANNELS] =
+            std::array::from_fn(|i| FuzzyTuner::new(&self.ranges(i)).resting());
+        SmadrcGains {
+            c: self.c,
+            k: resting.map(|g| g.k),
+            w_o: resting.map(|g| g.w_o),
+        }
     }
 
     /// Channel `i`'s tuner ranges.
@@ -538,6 +575,46 @@ impl Default for CflcGains {
     }
 }
 
+/// The computed-torque PID, `u = M(q) (y_d'' + kd (y_d' - filtered y') + kp e + ki int(e))
+/// + n(q)` per channel ([`crate::ctpid`]): the gains act on accelerations, so the same gains
+/// give the same error dynamics on every channel whatever its inertia.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CtPidGains {
+    /// Proportional gain, 1/s^2. Allowed: [0, 1e9].
+    pub kp: [f64; CHANNELS],
+    /// Integral gain, 1/s^3. Allowed: [0, 1e9].
+    pub ki: [f64; CHANNELS],
+    /// Derivative gain, 1/s. Allowed: [0, 1e9].
+    pub kd: [f64; CHANNELS],
+    /// Time constant of the derivative's first-order filter, s. Allowed: [0, 10].
+    /// Default [`DEFAULT_DERIVATIVE_FILTER_S`].
+    pub derivative_filter_s: [f64; CHANNELS],
+}
+
+impl Default for CtPidGains {
+    /// A triple pole of the error dynamics at `-w`, `w = 10 rad/s`
+    /// ([`CtPidGains::pole_placement`]), the PID's starting point on a unit input gain.
+    fn default() -> Self {
+        Self::pole_placement(BASELINE_BANDWIDTH_RAD_S)
+    }
+}
+
+impl CtPidGains {
+    /// The nominal error dynamics `e^(3) + kd e'' + kp e' + ki e = 0` with a triple pole at
+    /// `-w`: [`PidGains::pole_placement`] on the unit input gain the inertia leaves,
+    /// `kp = 3 w^2`, `ki = w^3`, `kd = 3 w`.
+    pub fn pole_placement(w: f64) -> Self {
+        let pid = PidGains::pole_placement(&per_channel(1.0), w);
+        Self {
+            kp: pid.kp,
+            ki: pid.ki,
+            kd: pid.kd,
+            derivative_filter_s: pid.derivative_filter_s,
+        }
+    }
+}
+
 impl Default for ControllerConfig {
     fn default() -> Self {
         Self::default_for(ControllerKind::default())
@@ -559,6 +636,7 @@ impl ControllerConfig {
             ladrc: builtin_ladrc(),
             pid: builtin_pid(),
             cflc: builtin_cflc(),
+            ctpid: builtin_ctpid(),
         }
     }
 
@@ -570,6 +648,7 @@ impl ControllerConfig {
             ladrc: self.ladrc.clone(),
             pid: self.pid.clone(),
             cflc: self.cflc.clone(),
+            ctpid: self.ctpid.clone(),
         }
     }
 
@@ -581,6 +660,7 @@ impl ControllerConfig {
             ladrc: gains.ladrc.clone(),
             pid: gains.pid.clone(),
             cflc: gains.cflc.clone(),
+            ctpid: gains.ctpid.clone(),
             ..self
         }
     }
@@ -617,6 +697,7 @@ impl ControllerConfig {
             ladrc: section("ladrc", &gains.ladrc, given("ladrc"))?,
             pid: section("pid", &gains.pid, given("pid"))?,
             cflc: section("cflc", &gains.cflc, given("cflc"))?,
+            ctpid: section("ctpid", &gains.ctpid, given("ctpid"))?,
             ..self
         })
     }
@@ -628,6 +709,17 @@ impl ControllerConfig {
         self.smadrc = SmadrcGains::paper();
         self.ladrc = LadrcGains::paper();
         self
+    }
+
+    /// This config running SMADRC with its FSMADRC section's tuner frozen at rest
+    /// ([`FsmadrcGains::frozen_tuner`]): the ablation that tells the tuner's part from the
+    /// rest of FSMADRC.
+    pub fn with_frozen_tuner(self) -> Self {
+        Self {
+            kind: ControllerKind::Smadrc,
+            smadrc: self.fsmadrc.frozen_tuner(),
+            ..self
+        }
     }
 
     /// The limits the controller clamps to: per channel the tighter of `output_limits` and
@@ -700,6 +792,7 @@ impl ConfigFile for ControllerConfig {
         self.ladrc.validate()?;
         self.pid.validate()?;
         self.cflc.validate()?;
+        self.ctpid.validate()?;
         Ok(())
     }
 }
@@ -737,17 +830,32 @@ impl LadrcGains {
     }
 }
 
+/// The ranges of a PID section's arrays `kp`, `ki`, `kd`, `derivative_filter_s`, in that
+/// order; keys are named `{section}.kp[3]`.
+fn pid_ranges(section: &str, arrays: [&[f64; CHANNELS]; 4]) -> Result<(), ConfigError> {
+    let [kp, ki, kd, filter] = arrays;
+    each(&format!("{section}.kp"), kp, 0.0, 1e9)?;
+    each(&format!("{section}.ki"), ki, 0.0, 1e9)?;
+    each(&format!("{section}.kd"), kd, 0.0, 1e9)?;
+    each(&format!("{section}.derivative_filter_s"), filter, 0.0, 10.0)
+}
+
 impl PidGains {
     /// Checks every gain against its allowed range; keys are named `pid.kp[3]`.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        each("pid.kp", &self.kp, 0.0, 1e9)?;
-        each("pid.ki", &self.ki, 0.0, 1e9)?;
-        each("pid.kd", &self.kd, 0.0, 1e9)?;
-        each(
-            "pid.derivative_filter_s",
-            &self.derivative_filter_s,
-            0.0,
-            10.0,
+        pid_ranges(
+            "pid",
+            [&self.kp, &self.ki, &self.kd, &self.derivative_filter_s],
+        )
+    }
+}
+
+impl CtPidGains {
+    /// Checks every gain against its allowed range; keys are named `ctpid.kp[3]`.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        pid_ranges(
+            "ctpid",
+            [&self.kp, &self.ki, &self.kd, &self.derivative_filter_s],
         )
     }
 }

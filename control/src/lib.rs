@@ -16,6 +16,7 @@
 //! | `adrc` | the ADRC family's shaping stage around the paper's blocks, in its order: decoupling through `M(q)` ([`InputCoupling`]), jump smoothing, compensation filter, command filter |
 //! | [`smadrc`] | [`Fsmadrc`] (the paper's wiring on nine channels) and the fixed-gain [`Smadrc`] |
 //! | [`ladrc`], [`pid`], [`cflc`] | the ablation and the two baselines (eq. 55) |
+//! | [`ctpid`] | the computed-torque PID: the PID on accelerations through the nominal model |
 //! | `prefilter` | what PID and CFLC read position and rate through under a sensor suite |
 //! | [`sensing`] | the sensor-suite design: set-up code that returns each law's observers and gains |
 //! | [`config`] | [`ControllerConfig`]: kind, gains, `b0`, limits, validation |
@@ -44,6 +45,7 @@ mod adrc;
 mod any;
 pub mod cflc;
 pub mod config;
+pub mod ctpid;
 pub mod input_gain;
 pub mod kalman;
 pub mod ladrc;
@@ -59,6 +61,7 @@ pub use adrc::InputCoupling;
 pub use any::AnyController;
 pub use cflc::Cflc;
 pub use config::{ControllerConfig, ControllerKind, InputGainMode};
+pub use ctpid::CtPid;
 pub use fsmadrc::{ChannelReference, Estimator, FuzzyTuner, Leso, SlidingSurface};
 pub use fsmadrc::{TunedGains, TunerRanges};
 pub use input_gain::{HeldPayload, InputGainModel};
@@ -193,6 +196,11 @@ pub trait Controller: Send {
     /// decouples its inputs from the next step on (`b0_mode = "decoupled"`, see
     /// [`InputCoupling`]); the other laws ignore it.
     fn set_input_coupling(&mut self, _coupling: &InputCoupling) {}
+
+    /// The nominal model's restoring forces at this step's configuration (N, N m; what
+    /// [`InputGainModel::holding_command`] gives), which the computed-torque PID adds to its
+    /// command from the next step on; the other laws ignore them.
+    fn set_nominal_bias(&mut self, _bias: &[f64; CHANNELS]) {}
 
     /// One tick: from the measurement, the reference and the input actually applied over the
     /// last period (after saturation), returns the next input.

@@ -71,19 +71,17 @@ impl Pid {
     }
 }
 
-impl Pid {
-    /// Clamping anti-windup: the integral may move towards `candidate` only as far as it takes
-    /// the output `pd + I` to its limit, never further, and never beyond the limit itself. It
-    /// is not pulled back when the proportional and derivative terms alone saturate.
-    fn clamped_integral(&self, i: usize, candidate: f64, current: f64, pd: f64) -> f64 {
-        let limit = self.limits.get(i);
-        let bounded = if candidate > current {
-            current.max(candidate.min(limit - pd))
-        } else {
-            current.min(candidate.max(-limit - pd))
-        };
-        self.limits.clamp(i, bounded)
-    }
+/// Clamping anti-windup: the integral may move from `current` towards `candidate` only as far
+/// as it takes the output `pd + I` to its `limit` (positive), never further, and never beyond
+/// the limit itself. It is not pulled back when the proportional and derivative terms alone
+/// saturate.
+pub(crate) fn clamped_integral(limit: f64, candidate: f64, current: f64, pd: f64) -> f64 {
+    let bounded = if candidate > current {
+        current.max(candidate.min(limit - pd))
+    } else {
+        current.min(candidate.max(-limit - pd))
+    };
+    bounded.clamp(-limit, limit)
 }
 
 impl Controller for Pid {
@@ -165,8 +163,8 @@ impl Controller for Pid {
             rates[i] = y_dot;
             let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
             // eq. (55), with clamping anti-windup on the integral.
-            integral[i] =
-                self.clamped_integral(i, integral[i] + g.ki[i] * elapsed_s * e, integral[i], pd);
+            let candidate = integral[i] + g.ki[i] * elapsed_s * e;
+            integral[i] = clamped_integral(self.limits.get(i), candidate, integral[i], pd);
             u[i] = self.limits.clamp(i, pd + integral[i]);
         }
         let checked = check_result("control output", &u)

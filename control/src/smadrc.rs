@@ -96,6 +96,14 @@ impl Fsmadrc {
         }
     }
 
+    /// Per channel the `k` and `w_o` (1/s, rad/s) the law reports on the reference (its
+    /// tuner's resting output, `k` with the suite's scale): what its telemetry's `k` and `w_o`
+    /// sit at while the tuner idles.
+    pub fn resting_diagnostics(&self) -> ([f64; CHANNELS], [f64; CHANNELS]) {
+        let resting = self.blocks.paper.resting_outputs();
+        (resting.map(|g| g.k), resting.map(|g| g.w_o))
+    }
+
     /// Per channel the tuner's resting `w_o` (rad/s) and the law's gains `(k c, k + c)` on the
     /// position and rate errors at the resting `k`, where the law sits at the small errors a
     /// sensor suite's design is about.

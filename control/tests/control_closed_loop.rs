@@ -43,12 +43,15 @@ fn controller(kind: ControllerKind) -> AnyController {
 }
 
 /// `kind` with the gains designed for a double integrator of gain `b0` (the gain types'
-/// `Default`: pole placement for PID and CFLC, the tuner's zero-error gains for the fixed ADRC
+/// `Default`: pole placement for PID, CFLC and the computed-torque PID, the tuner's zero-error gains for the fixed ADRC
 /// laws, the paper's settings for FSMADRC) rather than the shipped ones, which `auvms tune`
 /// fitted to the coupled plant.
 fn designed_for_the_double_integrator(kind: ControllerKind) -> AnyController {
-    use auvms_control::config::{CflcGains, FsmadrcGains, LadrcGains, PidGains, SmadrcGains};
+    use auvms_control::config::{
+        CflcGains, CtPidGains, FsmadrcGains, LadrcGains, PidGains, SmadrcGains,
+    };
     let mut config = ControllerConfig::default_for(kind);
+    config.ctpid = CtPidGains::default();
     config.fsmadrc = FsmadrcGains::paper();
     config.pid = PidGains::default();
     config.cflc = CflcGains::default();

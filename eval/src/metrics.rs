@@ -74,6 +74,11 @@ pub struct Metrics {
     pub tracking_cost: f64,
     /// Errors per payload phase, in time order; phases without ticks are left out.
     pub phases: Vec<Phase>,
+    /// Share of ticks on which FSMADRC's tuner is active: some channel's `k` or `w_o` more
+    /// than [`TUNER_ACTIVE_SHARE`] away from its resting value ([`tuner_activity`]). `None`
+    /// (JSON `null`, "-" in tables) for the laws without a tuner.
+    #[serde(default)]
+    pub tuner_activity: Option<f64>,
     /// Per channel, rms of `z3 - xi` (observer estimate minus true total disturbance, m/s^2 or
     /// rad/s^2). For controllers without an observer `z3 = 0`, so this is the rms of `xi` itself.
     pub rms_disturbance_error: [f64; CHANNELS],
@@ -276,6 +281,28 @@ pub fn end_effector_error_norm(tick: &Telemetry, fk: EndEffectorFn) -> f64 {
     (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()
 }
 
+/// The relative distance from its resting value beyond which a tuner output counts as moved.
+pub const TUNER_ACTIVE_SHARE: f64 = 0.05;
+
+/// The share of ticks on which some channel's `k` or `w_o` lies more than
+/// [`TUNER_ACTIVE_SHARE`] (relative) away from the trace's resting value; `None` without one
+/// (a law without a tuner) and for an empty trace.
+pub fn tuner_activity(trace: &Trace) -> Option<f64> {
+    let resting = trace.tuner_resting?;
+    if trace.ticks.is_empty() {
+        return None;
+    }
+    let moved = |value: f64, rest: f64| (value - rest).abs() > TUNER_ACTIVE_SHARE * rest.abs();
+    let active = trace
+        .ticks
+        .iter()
+        .filter(|t| {
+            (0..CHANNELS).any(|i| moved(t.k[i], resting.k[i]) || moved(t.w_o[i], resting.w_o[i]))
+        })
+        .count();
+    Some(active as f64 / trace.ticks.len() as f64)
+}
+
 /// All metrics of one run; `payload` (the scenario's events) splits it into [`Phase`]s. An
 /// empty trace gives zeros.
 pub fn compute(
@@ -359,6 +386,7 @@ pub fn compute(
         electrical_energy_j,
         command_variation: variation,
         tracking_cost: tracking_part(&rms_channel_errors(trace)),
+        tuner_activity: tuner_activity(trace),
         phases: phases.iter().map(PhaseStats::finish).collect(),
         rms_disturbance_error: disturbance_sq.map(|s| (s / n as f64).sqrt()),
     }
@@ -384,6 +412,31 @@ mod tests {
 
     const TICK_NS: u64 = 1_000_000;
     const LIMITS: [f64; CHANNELS] = [1000.0; CHANNELS];
+
+    #[test]
+    fn tuner_activity_counts_the_ticks_with_a_gain_beyond_five_percent_of_rest() {
+        // Resting k = 2 and w_o = 100 on every channel. Tick 0 rests; tick 1 moves k of the
+        // roll channel by 4.5 % (not active); tick 2 moves w_o of joint 3 by 6 % (active);
+        // tick 3 moves k of x by -10 % (active): 2 of 4 ticks.
+        let mut trace = trace_of(4, |k, t| {
+            t.k = [2.0; CHANNELS];
+            t.w_o = [100.0; CHANNELS];
+            match k {
+                1 => t.k[3] = 2.09,
+                2 => t.w_o[8] = 106.0,
+                3 => t.k[0] = 1.8,
+                _ => {}
+            }
+        });
+        assert_eq!(tuner_activity(&trace), None, "no tuner, no activity");
+        trace.tuner_resting = Some(crate::trace::TunerResting {
+            k: [2.0; CHANNELS],
+            w_o: [100.0; CHANNELS],
+        });
+        assert_eq!(tuner_activity(&trace), Some(0.5));
+        let metrics = compute(&trace, &LIMITS, &|_| [0.0; 3], &[]);
+        assert_eq!(metrics.tuner_activity, Some(0.5));
+    }
 
     fn trace_of(n: usize, fill: impl Fn(usize, &mut Telemetry)) -> Trace {
         let ticks = (0..n)

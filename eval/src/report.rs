@@ -127,17 +127,17 @@ impl Report {
         out.push_str(
             "| controller | rms pos (m) | max pos (m) | rms att (rad) | rms joint (rad) \
              | max joint (rad) | rms ee (m) | tracking cost | energy (J) | electrical (J) \
-             | effort (N^2 s) | command variation | saturated (%) \
+             | effort (N^2 s) | command variation | saturated (%) | tuner active (%) \
              | compute p99 (us) | round trip p99 (us) | wake p99 (us) | sim wall (s) |\n",
         );
         out.push_str(
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
         );
         for (name, r) in &self.controllers {
             let m = &r.metrics;
             let _ = writeln!(
                 out,
-                "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} ({:.0}x) |",
+                "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} ({:.0}x) |",
                 short(m.rms_pos_error_m),
                 short(m.max_pos_error_m),
                 short(m.rms_att_error_rad),
@@ -150,6 +150,8 @@ impl Report {
                 short(m.effort_n2s),
                 short(m.command_variation),
                 short(100.0 * m.saturated_fraction),
+                m.tuner_activity
+                    .map_or_else(|| "-".into(), |share| short(100.0 * share)),
                 us(r.timing.compute_ns, |p| p.p99),
                 us(r.timing.round_trip_ns, |p| p.p99),
                 us(r.timing.wake_latency_ns, |p| p.p99),

@@ -1,7 +1,11 @@
 //! Which controllers a command runs.
 
-/// The five controllers, in the order reports list them.
-pub const ALL: [&str; 5] = ["fsmadrc", "smadrc", "ladrc", "pid", "cflc"];
+/// The six controllers, in the order reports list them.
+pub const ALL: [&str; 6] = ["fsmadrc", "smadrc", "ladrc", "pid", "cflc", "ctpid"];
+
+/// The ablation of FSMADRC's tuner: FSMADRC's gains with the tuner frozen at its resting
+/// output, which is SMADRC with `k` and `w_o` at that output (a run's row, not a law of its own).
+pub const FSMADRC_FROZEN: &str = "fsmadrc_frozen";
 
 /// The paper's comparison (section 5): FSMADRC against PID and CFLC.
 pub const PAPER: [&str; 3] = ["fsmadrc", "pid", "cflc"];
@@ -77,9 +81,15 @@ pub enum ControllerChoice {
     Ladrc,
     Pid,
     Cflc,
+    /// The computed-torque PID (PID on accelerations through the nominal model).
+    #[cfg_attr(feature = "clap", value(name = "ctpid"))]
+    CtPid,
+    /// FSMADRC with its tuner frozen at its resting output (SMADRC with FSMADRC's gains).
+    #[cfg_attr(feature = "clap", value(name = "fsmadrc_frozen"))]
+    FsmadrcFrozen,
     /// FSMADRC, PID and CFLC, as the paper compares them.
     Paper,
-    /// All five.
+    /// All six laws (not the frozen-tuner ablation).
     All,
 }
 
@@ -92,6 +102,8 @@ impl ControllerChoice {
             Self::Ladrc => vec!["ladrc"],
             Self::Pid => vec!["pid"],
             Self::Cflc => vec!["cflc"],
+            Self::CtPid => vec!["ctpid"],
+            Self::FsmadrcFrozen => vec![FSMADRC_FROZEN],
             Self::Paper => PAPER.to_vec(),
             Self::All => ALL.to_vec(),
         }
@@ -135,7 +147,8 @@ mod tests {
                 "ladrc (paper gains)",
                 "ladrc",
                 "pid",
-                "cflc"
+                "cflc",
+                "ctpid"
             ]
         );
         let paper: Vec<String> = ControllerChoice::Paper

@@ -32,6 +32,17 @@ pub struct Trace {
     pub sim_wall_s: f64,
     /// The host's steal time over the run, where the source measured it (over IPC).
     pub host_steal: Option<auvms_daemon::timing::HostSteal>,
+    /// FSMADRC's tuner output on the reference, against which its activity is measured
+    /// ([`crate::metrics::tuner_activity`]); `None` for the laws without a tuner.
+    pub tuner_resting: Option<TunerResting>,
+}
+
+/// Per channel the `k` (1/s) and `w_o` (rad/s) FSMADRC reports while its tuner rests (its
+/// output at zero error and error rate).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TunerResting {
+    pub k: [f64; CHANNELS],
+    pub w_o: [f64; CHANNELS],
 }
 
 impl Trace {
@@ -43,6 +54,7 @@ impl Trace {
             commands: Vec::new(),
             sim_wall_s: 0.0,
             host_steal: None,
+            tuner_resting: None,
         }
     }
 

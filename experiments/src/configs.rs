@@ -49,17 +49,22 @@ pub fn for_run(
     Ok(config)
 }
 
-/// The config of one run of a comparison: [`for_run`] with the entry's gain set.
+/// The config of one run of a comparison: [`for_run`] with the entry's gain set. The
+/// frozen-tuner ablation ([`crate::selection::FSMADRC_FROZEN`]) runs SMADRC with the
+/// FSMADRC section's frozen gains ([`ControllerConfig::with_frozen_tuner`]).
 pub fn for_entry(
     entry: &crate::selection::RunEntry,
     model: &ModelParams,
     scenario: &Scenario,
 ) -> Result<ControllerConfig, ConfigError> {
+    if entry.law == crate::selection::FSMADRC_FROZEN {
+        return Ok(for_run(ControllerKind::Smadrc, model, scenario)?.with_frozen_tuner());
+    }
     let kind = kind_of(entry.law).ok_or_else(|| {
         ConfigError::invalid(
             "controller",
             entry.law,
-            "allowed: fsmadrc, smadrc, ladrc, pid, cflc",
+            "allowed: fsmadrc, smadrc, ladrc, pid, cflc, ctpid, fsmadrc_frozen",
         )
     })?;
     let config = for_run(kind, model, scenario)?;

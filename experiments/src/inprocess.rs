@@ -3,8 +3,8 @@
 //! the daemon's telemetry, so it is the [`Trace`] as it stands. The runs behind
 //! `auvms run --mode inprocess`, `auvms tune`, `auvms sweep` and the bench's speed step.
 
-use auvms_control::config::ControllerConfig;
-use auvms_eval::trace::Trace;
+use auvms_control::config::{ControllerConfig, ControllerKind};
+use auvms_eval::trace::{Trace, TunerResting};
 use auvms_scenario::Scenario;
 use plant_sim::ModelParams;
 
@@ -29,5 +29,22 @@ pub fn run(
     })?;
     let mut trace = Trace::new(config.kind.name(), ticks);
     trace.sim_wall_s = started.elapsed().as_secs_f64();
+    trace.tuner_resting = tuner_resting(scenario, config)?;
     Ok(trace)
+}
+
+/// What FSMADRC's telemetry sits at while its tuner rests, for [`Trace::tuner_resting`];
+/// `None` for the other laws.
+pub fn tuner_resting(
+    scenario: &Scenario,
+    config: &ControllerConfig,
+) -> Result<Option<TunerResting>, RunFailed> {
+    if config.kind != ControllerKind::Fsmadrc {
+        return Ok(None);
+    }
+    let resting = auvms_inprocess::tuner_resting(config, scenario).map_err(|e| RunFailed {
+        controller: config.kind.name().into(),
+        reason: e.to_string(),
+    })?;
+    Ok(resting.map(|(k, w_o)| TunerResting { k, w_o }))
 }

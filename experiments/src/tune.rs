@@ -58,6 +58,11 @@ pub fn tuned_gains(kind: ControllerKind) -> &'static [GainArray] {
             ("ki", |c| c.pid.ki, |c| &mut c.pid.ki),
             ("kd", |c| c.pid.kd, |c| &mut c.pid.kd),
         ],
+        ControllerKind::CtPid => &[
+            ("kp", |c| c.ctpid.kp, |c| &mut c.ctpid.kp),
+            ("ki", |c| c.ctpid.ki, |c| &mut c.ctpid.ki),
+            ("kd", |c| c.ctpid.kd, |c| &mut c.ctpid.kd),
+        ],
         ControllerKind::Cflc => &[
             ("k_c", |c| c.cflc.k_c, |c| &mut c.cflc.k_c),
             ("e_max", |c| c.cflc.e_max, |c| &mut c.cflc.e_max),
@@ -88,9 +93,20 @@ pub fn tuned_gains(kind: ControllerKind) -> &'static [GainArray] {
     }
 }
 
+/// The computed-torque PID's margin on the Routh-Hurwitz condition of its nominal error
+/// dynamics `e^(3) + kd e'' + kp e' + ki e = 0`: stable for `kd kp > ki`; the tuner keeps
+/// `ki <= kd kp / HURWITZ_MARGIN`, as it keeps FSMADRC's `k` above Theorem 1's 1/2 by
+/// [`K_FLOOR`] (a 15 s training run does not see a slowly growing oscillation).
+pub const HURWITZ_MARGIN: f64 = 1.2;
+
 /// Makes a point's gains valid, so that every point the optimiser tries runs: sliding gains
-/// at least [`K_FLOOR`], each upper range end at least [`RANGE_RATIO`] times its lower end.
+/// at least [`K_FLOOR`], each upper range end at least [`RANGE_RATIO`] times its lower end,
+/// the computed-torque PID's integral gain within [`HURWITZ_MARGIN`] of stability.
 pub fn repair(config: &mut ControllerConfig) {
+    let ct = &mut config.ctpid;
+    for i in 0..CHANNELS {
+        ct.ki[i] = ct.ki[i].min(ct.kd[i] * ct.kp[i] / HURWITZ_MARGIN);
+    }
     let f = &mut config.fsmadrc;
     for i in 0..CHANNELS {
         f.k_min[i] = f.k_min[i].max(K_FLOOR);

@@ -123,6 +123,8 @@ fn law_color(law: &str) -> RGBColor {
         "ladrc" => RGBColor(148, 103, 189),
         "pid" => RGBColor(31, 119, 180),
         "cflc" => RGBColor(44, 160, 44),
+        "ctpid" => RGBColor(23, 190, 207),
+        "fsmadrc_frozen" => RGBColor(140, 86, 75),
         _ => RGBColor(127, 127, 127),
     }
 }

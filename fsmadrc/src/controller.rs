@@ -83,6 +83,18 @@ impl<const N: usize, E: Estimator> Fsmadrc<N, E> {
         self.tuners.map(|t| t.resting())
     }
 
+    /// The gains the law uses on the reference, as [`Fsmadrc::control`] reports them: the
+    /// resting `k` times the gain scale, and the resting `w_o`.
+    pub fn resting_outputs(&self) -> [TunedGains; N] {
+        std::array::from_fn(|i| {
+            let resting = self.tuners[i].resting();
+            TunedGains {
+                k: resting.k * self.k_scale[i],
+                ..resting
+            }
+        })
+    }
+
     pub fn observers(&self) -> &[E; N] {
         &self.observers
     }

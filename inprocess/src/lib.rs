@@ -63,6 +63,17 @@ pub fn run(
     )
 }
 
+/// The `k` and `w_o` per channel that FSMADRC, as `controller` sets it up on `scenario` (its
+/// sensor suite included), reports while its tuner rests; `None` for the other laws.
+pub fn tuner_resting(
+    controller: &ControllerConfig,
+    scenario: &Scenario,
+) -> Result<Option<([f64; CHANNELS], [f64; CHANNELS])>, InProcessError> {
+    Ok(ControlLaw::new(controller, scenario)?
+        .controller()
+        .tuner_resting())
+}
+
 /// [`run`] with the laws set up for the scenario's sensors by `policy` instead of the shipped
 /// one (for comparing policies; without `[sensors]` the policy has no effect).
 #[cfg(feature = "experiments")]

@@ -15,15 +15,17 @@ pub enum LawId {
     Ladrc = 2,
     Pid = 3,
     Cflc = 4,
+    CtPid = 5,
 }
 
 impl LawId {
-    pub const ALL: [LawId; 5] = [
+    pub const ALL: [LawId; 6] = [
         Self::Fsmadrc,
         Self::Smadrc,
         Self::Ladrc,
         Self::Pid,
         Self::Cflc,
+        Self::CtPid,
     ];
 
     pub fn from_u32(value: u32) -> Option<Self> {
@@ -38,6 +40,7 @@ impl LawId {
             Self::Ladrc => "ladrc",
             Self::Pid => "pid",
             Self::Cflc => "cflc",
+            Self::CtPid => "ctpid",
         }
     }
 

@@ -133,6 +133,8 @@ impl TraceSource for Source<'_> {
         }
         let mut trace = recorded.into_trace(label, &controller, &daemon)?;
         trace.host_steal = auvms_runtime::host::steal_since(cpu_at_start);
+        let config = configs::for_entry(entry, self.model, scenario)?;
+        trace.tuner_resting = auvms_experiments::inprocess::tuner_resting(scenario, &config)?;
         Ok(trace)
     }
 }

@@ -50,6 +50,12 @@ fn model(path: &Option<PathBuf>) -> anyhow::Result<ModelParams> {
 }
 
 fn kind(name: &str) -> anyhow::Result<ControllerKind> {
+    if name == auvms_eval::selection::FSMADRC_FROZEN {
+        return Err(BadInput(format!(
+            "{name} has no gains of its own (it runs FSMADRC's with the tuner frozen): tune fsmadrc"
+        ))
+        .into());
+    }
     kind_of(name).ok_or_else(|| BadInput(format!("unknown controller {name:?}")).into())
 }
 
@@ -145,7 +151,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
-    /// The law whose gains are tuned, or `all` for the five in turn (`paper` is fsmadrc, pid
+    /// The law whose gains are tuned, or `all` for the six in turn (`paper` is fsmadrc, pid
     /// and cflc). With `--budget 0` the shipped gains' cost is only measured.
     #[arg(long, value_enum)]
     pub controller: ControllerChoice,

@@ -12,7 +12,7 @@ use auvms_control::{AnyController, ControlOutput, Controller, Measurement, NonFi
 use auvms_control::{HeldPayload, InputGainModel};
 use auvms_scenario::SensorSpec;
 
-/// The control laws and the scenario's reference: all five laws are built from the config at
+/// The control laws and the scenario's reference: all six laws are built from the config at
 /// start-up (each with the config's gains, `b0` and limits), and the one that runs is chosen by
 /// an index, so that switching law mid-run (`auvms ctl switch`) allocates nothing.
 #[derive(Debug, Clone)]
@@ -143,9 +143,16 @@ impl ControlLaw {
                 None => AnyController::from_config(&config, limits),
             }
         };
-        let [a, b, c, d, e] = ControllerKind::ALL;
+        let [a, b, c, d, e, f] = ControllerKind::ALL;
         Ok(Self {
-            laws: [build(a)?, build(b)?, build(c)?, build(d)?, build(e)?],
+            laws: [
+                build(a)?,
+                build(b)?,
+                build(c)?,
+                build(d)?,
+                build(e)?,
+                build(f)?,
+            ],
             active: index_of(config.kind),
             reference: Reference::new(scenario.reference.clone()),
             given: None,
@@ -156,12 +163,15 @@ impl ControlLaw {
         })
     }
 
-    /// The input gains the active law gets before it reads `state` (`b0_mode = "model"`).
+    /// What the active law gets of the nominal model before it reads `state`: the inertia
+    /// (`b0_mode = "decoupled"`) or the input gains (`"model"`), and for the computed-torque
+    /// PID the restoring forces.
     fn update_input_gains(&mut self, state: &PlantState) {
         let Some(model) = &mut self.input_gain else {
             return;
         };
-        if !ControllerKind::ALL[self.active].uses_input_gains() {
+        let kind = ControllerKind::ALL[self.active];
+        if !kind.uses_input_gains() {
             return;
         }
         let time_s = reference_time_s(state);
@@ -172,6 +182,9 @@ impl ControlLaw {
             }
         } else {
             law.set_input_gains(&model.gains(&state.q, time_s));
+        }
+        if kind == ControllerKind::CtPid {
+            law.set_nominal_bias(&model.holding_command(&state.q, time_s));
         }
     }
 

@@ -440,6 +440,7 @@ pub fn law_id(kind: ControllerKind) -> LawId {
         ControllerKind::Ladrc => LawId::Ladrc,
         ControllerKind::Pid => LawId::Pid,
         ControllerKind::Cflc => LawId::Cflc,
+        ControllerKind::CtPid => LawId::CtPid,
     }
 }
 
@@ -451,6 +452,7 @@ pub fn law_kind(id: LawId) -> ControllerKind {
         LawId::Ladrc => ControllerKind::Ladrc,
         LawId::Pid => ControllerKind::Pid,
         LawId::Cflc => ControllerKind::Cflc,
+        LawId::CtPid => ControllerKind::CtPid,
     }
 }
 
