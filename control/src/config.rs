@@ -575,9 +575,10 @@ impl Default for CflcGains {
     }
 }
 
-/// The computed-torque PID, `u = M(q) (y_d'' + kd (y_d' - filtered y') + kp e + ki int(e))
-/// + n(q)` per channel ([`crate::ctpid`]): the gains act on accelerations, so the same gains
-/// give the same error dynamics on every channel whatever its inertia.
+/// The computed-torque PID per channel ([`crate::ctpid`]),
+/// `u = M(q) (y_d'' + kd (y_d' - filtered y') + kp e + ki int(e)) + n(q)`: the gains act on
+/// accelerations, so the same gains give the same error dynamics on every channel whatever
+/// its inertia.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CtPidGains {

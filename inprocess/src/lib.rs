@@ -63,12 +63,15 @@ pub fn run(
     )
 }
 
+/// Per channel `k` (1/s) and `w_o` (rad/s).
+pub type RestingGains = ([f64; CHANNELS], [f64; CHANNELS]);
+
 /// The `k` and `w_o` per channel that FSMADRC, as `controller` sets it up on `scenario` (its
 /// sensor suite included), reports while its tuner rests; `None` for the other laws.
 pub fn tuner_resting(
     controller: &ControllerConfig,
     scenario: &Scenario,
-) -> Result<Option<([f64; CHANNELS], [f64; CHANNELS])>, InProcessError> {
+) -> Result<Option<RestingGains>, InProcessError> {
     Ok(ControlLaw::new(controller, scenario)?
         .controller()
         .tuner_resting())
