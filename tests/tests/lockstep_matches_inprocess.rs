@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use auvms_control::config::ControllerConfig;
+use auvms_control::config::{ControllerConfig, ControllerKind};
 use auvms_tests::{binary, unique_prefix, ChildGuard, ScratchDir, TelemetryRecorder};
 
 const TASK1_TICKS: usize = 15_001;
@@ -13,13 +13,35 @@ const TASK2_TICKS: usize = 5_001;
 #[test]
 fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
     let _machine = auvms_tests::machine_shared();
-    lockstep_matches_inprocess("task1", TASK1_TICKS, "lockstep-bits");
+    lockstep_matches_inprocess(
+        "task1",
+        TASK1_TICKS,
+        "lockstep-bits",
+        ControllerKind::Fsmadrc,
+    );
+}
+
+#[test]
+fn lockstep_computed_torque_pid_over_ipc_is_bit_identical_to_the_in_process_run() {
+    let _machine = auvms_tests::machine_shared();
+    // The law that reads the nominal model's inertia and restoring forces each tick.
+    lockstep_matches_inprocess(
+        "task1",
+        TASK1_TICKS,
+        "lockstep-ctpid",
+        ControllerKind::CtPid,
+    );
 }
 
 #[test]
 fn lockstep_under_sensors_over_ipc_is_bit_identical_to_the_in_process_run() {
     let _machine = auvms_tests::machine_shared();
-    let over_ipc = lockstep_matches_inprocess("task2_sensors", TASK2_TICKS, "lockstep-sensors");
+    let over_ipc = lockstep_matches_inprocess(
+        "task2_sensors",
+        TASK2_TICKS,
+        "lockstep-sensors",
+        ControllerKind::Fsmadrc,
+    );
     // The sensors were at work: measured and true differ, and some states held a channel.
     assert!(over_ipc.iter().any(|t| t.q != t.q_true));
     assert!(over_ipc
@@ -27,12 +49,13 @@ fn lockstep_under_sensors_over_ipc_is_bit_identical_to_the_in_process_run() {
         .any(|t| t.fresh_mask != ipc_types::ALL_FRESH));
 }
 
-/// Runs `scenario` in lockstep over iceoryx2 and in process, asserts that every tick's
-/// telemetry is the same to the bit, and returns the IPC run's.
+/// Runs `scenario` with `law` in lockstep over iceoryx2 and in process, asserts that every
+/// tick's telemetry is the same to the bit, and returns the IPC run's.
 fn lockstep_matches_inprocess(
     scenario: &str,
     ticks: usize,
     label: &str,
+    law: ControllerKind,
 ) -> Vec<ipc_types::Telemetry> {
     let prefix = unique_prefix(label);
     let dir = ScratchDir::new(label);
@@ -50,6 +73,8 @@ fn lockstep_matches_inprocess(
             scenario,
             "--runs",
             "1",
+            "--law",
+            law.name(),
             "--output-dir",
             out.to_str().unwrap(),
         ],
@@ -85,7 +110,7 @@ fn lockstep_matches_inprocess(
     let expected = auvms_inprocess::run(
         &plant_sim::default_model(),
         &scenario,
-        &ControllerConfig::default(),
+        &ControllerConfig::default_for(law),
     )
     .unwrap();
 

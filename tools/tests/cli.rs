@@ -157,7 +157,7 @@ fn run_json(mode: &str, controllers: &str, dir: &Path) -> Value {
 }
 
 #[test]
-fn an_inprocess_run_reports_every_field_finite_for_all_five_controllers() {
+fn an_inprocess_run_reports_every_field_finite_for_all_six_controllers() {
     let dir = tempfile::tempdir().unwrap();
     let report = run_json("inprocess", "all", dir.path());
     let rows = [
@@ -169,8 +169,19 @@ fn an_inprocess_run_reports_every_field_finite_for_all_five_controllers() {
         "ladrc",
         "pid",
         "cflc",
+        "ctpid",
     ];
     assert_report_schema(&report, "inprocess", &rows);
+    // The tuner's activity: a share for FSMADRC, null for the laws without a tuner.
+    for name in rows {
+        let activity = &report["controllers"][name]["tuner_activity"];
+        if name.starts_with("fsmadrc") {
+            let share = activity.as_f64().expect("fsmadrc has a tuner");
+            assert!((0.0..=1.0).contains(&share), "{name}: {share}");
+        } else {
+            assert!(activity.is_null(), "{name}: {activity}");
+        }
+    }
     let names: Vec<&String> = report["controllers"].as_object().unwrap().keys().collect();
     assert_eq!(names.len(), rows.len(), "{names:?}");
     let out = dir.path().join("out");
