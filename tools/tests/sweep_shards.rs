@@ -86,7 +86,7 @@ fn three_merged_shards_equal_one_unsharded_sweep_bit_for_bit() {
     assert_eq!(wins[0]["metric"], "tracking_cost");
     assert!(wins.len() >= 5);
     let names = wins[0]["controllers"].as_array().unwrap();
-    assert_eq!(names.len(), 8, "{names:?}");
+    assert_eq!(names.len(), 9, "{names:?}");
     assert!(names.iter().any(|n| n == "fsmadrc (paper gains)"));
     let draws: u64 = DRAWS.parse().unwrap();
     for row in wins[0]["counts"].as_array().unwrap() {
