@@ -137,7 +137,13 @@ pub fn run(out: &Path) -> Result<Vec<SpeedFigure>, SpeedError> {
         path: lockstep_out.clone(),
         source,
     })?;
-    let mut source = ipc::Source::new(&model, Mode::Lockstep, &lockstep_out, &[])?;
+    let mut source = ipc::Source::new(
+        &model,
+        Mode::Lockstep,
+        &lockstep_out,
+        &[],
+        ipc::Via::Iceoryx2,
+    )?;
     let trace = source.run(&entry, &scenario, &|_| {})?;
     figures.push(
         SpeedFigure::new(

@@ -279,30 +279,6 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         &args.inject,
         auvms_runtime::shutdown::flag(),
     )?;
-    if let Some(e) = summary.first_rejection {
-        tracing::error!("refused commands from the controller: {e}");
-    }
-    if let Some(e) = summary.first_plant_error {
-        tracing::error!(
-            "the plant refused {} reads, writes or advances; the first: {e}",
-            summary.plant_errors
-        );
-    }
-    tracing::info!(
-        "run {} done: {} states, {} missed ticks, {} steps without a fresh command, {} commands \
-         ({} refused), {} publish failures{}",
-        summary.run_id,
-        summary.states_published,
-        summary.missed_ticks,
-        summary.command_timeouts,
-        summary.commands_received,
-        summary.rejected_commands,
-        summary.publish_failures,
-        if summary.interrupted {
-            ", interrupted"
-        } else {
-            ""
-        }
-    );
+    auvms_plant::process::log_summary(&summary);
     Ok(())
 }

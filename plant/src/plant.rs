@@ -66,6 +66,11 @@ pub enum PlantError {
     /// was.
     #[error("the run ended after {periods} periods")]
     RunEnded { periods: u64 },
+    /// A hardware plant's robot sent no new sample within the wait after an advance: the
+    /// tick has no state to read (the loop publishes none, and the controller predicts across
+    /// it as across any missed state).
+    #[error("no new sample from the robot within {waited_ns} ns")]
+    StaleSample { waited_ns: u64 },
 }
 
 /// A plant the serve loop can run: a simulator, a hardware bridge, a stub to stage a

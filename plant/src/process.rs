@@ -193,9 +193,11 @@ fn sensors_of(scenario: &auvms_scenario::Scenario, period_ns: u64) -> SensorMode
     SensorModel::new(scenario.sensors.as_ref(), scenario.seed, period_ns)
 }
 
-/// The set-up around [`serve_loop`]: everything that allocates or can fail happens here.
+/// The set-up around [`serve_loop`]: everything that allocates or can fail happens here. For
+/// a plant built elsewhere (a hardware bridge), with the sensors and announcement it serves;
+/// `config` gives the prefix, mode, run id, pacing and RT set-up.
 #[allow(clippy::too_many_arguments)]
-fn serve_plant<P: Plant>(
+pub fn serve_plant<P: Plant>(
     plant: P,
     mut sensors: SensorModel,
     announced: PlantAnnouncement,
@@ -250,6 +252,35 @@ fn serve_plant<P: Plant>(
     );
     drop(rt);
     Ok(summary)
+}
+
+/// Logs what `summary` says of a finished run.
+pub fn log_summary(summary: &PlantRunSummary) {
+    if let Some(e) = summary.first_rejection {
+        tracing::error!("refused commands from the controller: {e}");
+    }
+    if let Some(e) = summary.first_plant_error {
+        tracing::error!(
+            "the plant refused {} reads, writes or advances; the first: {e}",
+            summary.plant_errors
+        );
+    }
+    tracing::info!(
+        "run {} done: {} states, {} missed ticks, {} steps without a fresh command, {} commands \
+         ({} refused), {} publish failures{}",
+        summary.run_id,
+        summary.states_published,
+        summary.missed_ticks,
+        summary.command_timeouts,
+        summary.commands_received,
+        summary.rejected_commands,
+        summary.publish_failures,
+        if summary.interrupted {
+            ", interrupted"
+        } else {
+            ""
+        }
+    );
 }
 
 /// One run of `plant` over `ports`: the loop of the module docs. Returns when the run ends

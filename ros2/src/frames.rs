@@ -15,6 +15,21 @@
 //! rates, and the forces conjugate to them); ROS wants them in the body frame: `v_b = R^T p'`,
 //! `omega_b = E(phi, theta) eta'`, `f_b = R^T f_q`, `tau_b = E^-T tau_q`, with the kinematic
 //! matrix `E` of ZYX Euler angles (singular at theta = +-90 degrees).
+//!
+//! The force relations follow from the kinematics `eta' = J(eta) nu`, `J = diag(R, E^-1)`
+//! (Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control*, 2011, section 2.2.1,
+//! the Euler-angle transformation) and the power being the same in both coordinates,
+//! `tau_q . eta' = tau_b . nu` for every motion: `tau_q = J^-T tau_b`, so
+//!
+//! ```text
+//! f_q   = R f_b          f_b   = R^T f_q
+//! tau_q = E^T tau_b      tau_b = E^-T tau_q
+//! ```
+//!
+//! (Fossen's `tau*(eta) = J^-T(eta) tau` of the equations of motion in NED coordinates.) A
+//! ROS 2 plant ([`crate::hil`]) sends the project's generalized force as a `base_link` wrench
+//! with [`wrench_to_ros`]; a robot applies it with [`wrench_from_ros`], each at the attitude
+//! it knows, and reads the twist back with [`twist_from_ros`].
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
@@ -22,6 +37,8 @@ use crate::msgs::{self, Pose, Quaternion, Twist, Wrench};
 
 const W: Matrix3<f64> = Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0);
 const B: Matrix3<f64> = Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
+/// `det E = cos theta`: below this the Euler angles are taken as singular.
+const SINGULAR_DETERMINANT: f64 = 1e-9;
 
 /// The frame of the pose, ENU.
 pub const ODOM_FRAME: &str = "odom";
@@ -102,7 +119,7 @@ pub fn wrench_to_ros(eta: &[f64; 6], tau_q: &[f64; 6]) -> Option<Wrench> {
     let euler = [eta[3], eta[4], eta[5]];
     let f = rotation_ned_frd(euler).transpose() * Vector3::new(tau_q[0], tau_q[1], tau_q[2]);
     let e_t = euler_rates_to_body(euler).transpose();
-    if e_t.determinant().abs() < 1e-9 {
+    if e_t.determinant().abs() < SINGULAR_DETERMINANT {
         return None;
     }
     let torque = e_t
@@ -112,6 +129,38 @@ pub fn wrench_to_ros(eta: &[f64; 6], tau_q: &[f64; 6]) -> Option<Wrench> {
         force: vector(B * f),
         torque: vector(B * torque),
     })
+}
+
+/// The inverse of [`twist_to_ros`]: the q-coordinate rates `eta'` of a `base_link` (FLU) twist
+/// at pose `eta`, `p' = R B v`, `euler' = E^-1 B omega`; `None` at the Euler singularity.
+pub fn twist_from_ros(eta: &[f64; 6], twist: &Twist) -> Option<[f64; 6]> {
+    let euler = [eta[3], eta[4], eta[5]];
+    let of = |v: &msgs::Vector3| B * Vector3::new(v.x, v.y, v.z);
+    let p_rate = rotation_ned_frd(euler) * of(&twist.linear);
+    let e = euler_rates_to_body(euler);
+    if e.determinant().abs() < SINGULAR_DETERMINANT {
+        return None;
+    }
+    let euler_rate = e.lu().solve(&of(&twist.angular))?;
+    Some([
+        p_rate.x,
+        p_rate.y,
+        p_rate.z,
+        euler_rate.x,
+        euler_rate.y,
+        euler_rate.z,
+    ])
+}
+
+/// The inverse of [`wrench_to_ros`]: the generalized force `tau_q` (N on the NED position,
+/// N m on the Euler angles) of a `base_link` (FLU) wrench at pose `eta`, `f_q = R B f`,
+/// `tau_q = E^T B tau` (defined at every attitude: `E^T` needs no inverse).
+pub fn wrench_from_ros(eta: &[f64; 6], wrench: &Wrench) -> [f64; 6] {
+    let euler = [eta[3], eta[4], eta[5]];
+    let of = |v: &msgs::Vector3| B * Vector3::new(v.x, v.y, v.z);
+    let f = rotation_ned_frd(euler) * of(&wrench.force);
+    let tau = euler_rates_to_body(euler).transpose() * of(&wrench.torque);
+    [f.x, f.y, f.z, tau.x, tau.y, tau.z]
 }
 
 #[cfg(test)]
@@ -203,5 +252,93 @@ mod tests {
             wrench_to_ros(&[0.0, 0.0, 0.0, 0.0, FRAC_PI_2, 0.0], &tau),
             None
         );
+    }
+
+    /// Poses over every quadrant of roll and heading and pitch up to 80 degrees.
+    fn poses() -> Vec<[f64; 6]> {
+        let mut out = Vec::new();
+        for phi in [-2.8, -0.4, 0.0, 0.3, 1.9] {
+            for theta in [-1.4, -0.5, 0.0, 0.2, 1.2] {
+                for psi in [-3.0, -1.0, 0.0, 0.7, 2.9] {
+                    out.push([1.5, -2.0, 4.25, phi, theta, psi]);
+                }
+            }
+        }
+        out
+    }
+
+    fn assert_round_trip(a: &[f64; 6], b: &[f64; 6], what: &str) {
+        for i in 0..6 {
+            let tolerance = 1e-12 * (1.0 + a[i].abs());
+            assert!((a[i] - b[i]).abs() <= tolerance, "{what}: {a:?} -> {b:?}");
+        }
+    }
+
+    #[test]
+    fn a_generalized_force_round_trips_through_the_body_wrench() {
+        let tau = [5.0, -2.0, 1.0, 0.5, 0.7, -0.3];
+        for eta in poses() {
+            let wrench = wrench_to_ros(&eta, &tau).unwrap();
+            assert_round_trip(&tau, &wrench_from_ros(&eta, &wrench), "tau_q");
+            // And the other way: a body wrench through q-coordinates.
+            let back = wrench_to_ros(&eta, &wrench_from_ros(&eta, &wrench)).unwrap();
+            let flat = |w: &Wrench| {
+                [
+                    w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z,
+                ]
+            };
+            assert_round_trip(&flat(&wrench), &flat(&back), "wrench");
+        }
+    }
+
+    #[test]
+    fn rates_round_trip_through_the_body_twist() {
+        let rate = [0.3, -0.1, 0.2, 0.05, -0.02, 0.1];
+        for eta in poses() {
+            let twist = twist_to_ros(&eta, &rate);
+            assert_round_trip(&rate, &twist_from_ros(&eta, &twist).unwrap(), "eta'");
+        }
+        let singular = [0.0, 0.0, 0.0, 0.0, FRAC_PI_2, 0.0];
+        assert_eq!(twist_from_ros(&singular, &Twist::default()), None);
+    }
+
+    #[test]
+    fn the_robot_side_force_keeps_the_power_frame_free() {
+        // tau_q . eta' = wrench . twist with the wrench and twist as a robot has them.
+        let eta = [0.0, 0.0, 0.0, -0.3, 0.6, 2.0];
+        let wrench = Wrench {
+            force: msgs::Vector3 {
+                x: 3.0,
+                y: -1.0,
+                z: 2.0,
+            },
+            torque: msgs::Vector3 {
+                x: 0.2,
+                y: 0.4,
+                z: -0.6,
+            },
+        };
+        let twist = Twist {
+            linear: msgs::Vector3 {
+                x: 0.5,
+                y: 0.1,
+                z: -0.2,
+            },
+            angular: msgs::Vector3 {
+                x: 0.03,
+                y: -0.01,
+                z: 0.07,
+            },
+        };
+        let tau = wrench_from_ros(&eta, &wrench);
+        let rate = twist_from_ros(&eta, &twist).unwrap();
+        let q: f64 = tau.iter().zip(rate).map(|(a, b)| a * b).sum();
+        let body = wrench.force.x * twist.linear.x
+            + wrench.force.y * twist.linear.y
+            + wrench.force.z * twist.linear.z
+            + wrench.torque.x * twist.angular.x
+            + wrench.torque.y * twist.angular.y
+            + wrench.torque.z * twist.angular.z;
+        assert!((body - q).abs() < 1e-12, "{body} vs {q}");
     }
 }

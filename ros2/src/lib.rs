@@ -15,6 +15,10 @@
 //! * [`topics`]: the messages built from the controller's telemetry.
 //! * [`reference`]: the hull and arm references it subscribes to (`--references`), checked,
 //!   converted to NED / FRD and handed to the controller over iceoryx2.
+//! * [`hil`]: the topics between a ROS 2 plant and its robot, and their conversions.
+//! * [`plant`]: a ROS 2 robot behind the `Plant` seam (`auvms-ros2 plant`), HIL over ROS 2.
+//! * [`robot`]: a plant (the simulator) served as a ROS 2 robot (`auvms-ros2 robot`).
+//! * [`slot`]: the latest-value slots between the real-time thread and Zenoh's.
 //!
 //! The node reads the deployment's telemetry over iceoryx2 (a [`TelemetryObserver`]: no slot on
 //! the state and command services) and publishes at a configurable rate decimated from the 1 kHz loop; it is never on the
@@ -22,10 +26,14 @@
 
 pub mod attachment;
 pub mod frames;
+pub mod hil;
 pub mod msgs;
 pub mod names;
 pub mod node;
+pub mod plant;
 pub mod reference;
+pub mod robot;
+pub mod slot;
 pub mod topics;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -61,6 +69,21 @@ pub enum Ros2Error {
     Prefix(#[from] ipc_types::ServiceNameError),
     #[error(transparent)]
     Ipc(#[from] auvms_ipc::IpcError),
+}
+
+/// `p50 / p99 / p99.9 / max us (n samples)` of a histogram of microseconds.
+pub fn percentiles_us(h: &hdrhistogram::Histogram<u64>) -> String {
+    if h.is_empty() {
+        return "no samples".to_owned();
+    }
+    format!(
+        "p50 {} / p99 {} / p99.9 {} / max {} us ({} samples)",
+        h.value_at_quantile(0.5),
+        h.value_at_quantile(0.99),
+        h.value_at_quantile(0.999),
+        h.max(),
+        h.len()
+    )
 }
 
 /// The highest publish rate: the loop's own.

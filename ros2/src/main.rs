@@ -7,8 +7,18 @@
 //! RMW_IMPLEMENTATION=rmw_zenoh_cpp ros2 topic echo /auvms/joint_states
 //! ```
 //!
-//! Exit codes: 0 after SIGTERM / SIGINT, 2 for bad arguments or a failure (the message names
-//! it).
+//! `auvms-ros2 plant` serves a ROS 2 robot (its `odom` and `joint_states`, commands as
+//! `cmd_wrench` and `cmd_joint_effort`) to the controller as an ordinary plant over iceoryx2;
+//! `auvms-ros2 robot` serves the simulator as such a robot (docs/ros2.md, "A ROS 2 plant"):
+//!
+//! ```text
+//! auvms-ros2 robot --scenario task1 --listen tcp/127.0.0.1:7450
+//! auvms-ros2 plant --prefix auvms --scenario task1 --connect tcp/127.0.0.1:7450
+//! auvms-controller --prefix auvms --scenario task1 --reference-source own_scenario
+//! ```
+//!
+//! Exit codes: 0 after SIGTERM / SIGINT (the plant: after its run), 2 for bad arguments or a
+//! failure (the message names it).
 
 use std::process::ExitCode;
 
@@ -16,15 +26,43 @@ use anyhow::Context;
 use auvms_ros2::names::NodeName;
 use auvms_ros2::Ros2Config;
 use auvms_runtime::shutdown;
-use clap::Parser;
+use clap::{Parser, Subcommand};
+
+mod hil_cli;
+
+/// Small blocks freed on the plant's serving loop thread are reused there, so its steady state
+/// makes no heap allocation (iceoryx2 boxes a sample state per loan), as in `auvms-plant`.
+#[global_allocator]
+static ALLOCATOR: auvms_runtime::alloc::RecyclingAllocator =
+    auvms_runtime::alloc::RecyclingAllocator::system();
 
 #[derive(Parser)]
 #[command(
     name = "auvms-ros2",
     version,
-    about = "Publish an AUVMS deployment as ROS 2 topics (rmw_zenoh's wire)"
+    about = "Publish an AUVMS deployment as ROS 2 topics (rmw_zenoh's wire); serve a ROS 2 \
+             robot as a plant, or the simulator as a ROS 2 robot",
+    args_conflicts_with_subcommands = true
 )]
 struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    topics: TopicsArgs,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Serve a ROS 2 robot (odom, joint_states in; cmd_wrench, cmd_joint_effort out) to the
+    /// controller as a plant over iceoryx2.
+    Plant(hil_cli::PlantArgs),
+    /// Serve the simulator as a ROS 2 robot: odom and joint_states out at 1 kHz, cmd_wrench
+    /// and cmd_joint_effort applied.
+    Robot(hil_cli::RobotArgs),
+}
+
+#[derive(clap::Args)]
+struct TopicsArgs {
     /// iceoryx2 service prefix of the deployment on this host.
     #[arg(long, default_value = ipc_types::service::DEFAULT_PREFIX)]
     prefix: String,
@@ -58,7 +96,12 @@ fn main() -> ExitCode {
     // clap exits 2 on bad arguments, 0 after --help and --version.
     let cli = Cli::parse();
     auvms_runtime::logging::init("AUVMS_LOG", "info,zenoh=warn,zenoh_transport=warn");
-    match run(cli) {
+    let result = match cli.command {
+        None => run(cli.topics),
+        Some(Command::Plant(args)) => hil_cli::plant(args),
+        Some(Command::Robot(args)) => hil_cli::robot(args),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("auvms-ros2: {e:#}");
@@ -67,14 +110,18 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
-    shutdown::install_handler().context("installing the SIGTERM handler")?;
-    let connect = if cli.connect.is_empty() && cli.listen.is_empty() {
+/// The endpoints to connect to: rmw_zenoh's router when neither side is given.
+pub(crate) fn endpoints(listen: &[String], connect: Vec<String>) -> Vec<String> {
+    if connect.is_empty() && listen.is_empty() {
         vec!["tcp/127.0.0.1:7447".to_owned()]
     } else {
-        cli.connect
-    };
-    let domain_id = match cli.domain_id {
+        connect
+    }
+}
+
+/// `--domain-id`, else `$ROS_DOMAIN_ID`, else 0.
+pub(crate) fn domain_id(given: Option<u32>) -> anyhow::Result<u32> {
+    Ok(match given {
         Some(id) => id,
         None => match std::env::var("ROS_DOMAIN_ID") {
             Ok(text) if !text.is_empty() => text.trim().parse().with_context(|| {
@@ -82,7 +129,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             })?,
             _ => 0,
         },
-    };
+    })
+}
+
+fn run(cli: TopicsArgs) -> anyhow::Result<()> {
+    shutdown::install_handler().context("installing the SIGTERM handler")?;
+    let connect = endpoints(&cli.listen, cli.connect);
+    let domain_id = domain_id(cli.domain_id)?;
     let config = Ros2Config {
         prefix: cli.prefix,
         node: NodeName::new(domain_id, &cli.namespace, &cli.node_name)?,

@@ -55,6 +55,11 @@ impl Time {
             nanosec: ns.rem_euclid(1_000_000_000) as u32,
         }
     }
+
+    /// ns since the Unix epoch.
+    pub fn as_ns(&self) -> i64 {
+        i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
+    }
 }
 
 /// `std_msgs/msg/Header`.

@@ -135,6 +135,39 @@ impl Node {
         })
     }
 
+    /// A subscriber to `ty` on the node's topic `topic` (relative) that hands every sample's
+    /// payload and attachment to `callback`, on Zenoh's receiving thread as it arrives (no
+    /// queue between: the callback keeps what it needs, a ROS 2 plant the newest).
+    pub fn subscriber_with<F>(
+        &mut self,
+        topic: &str,
+        ty: TypeInfo,
+        callback: F,
+    ) -> Result<CallbackSubscriber, Ros2Error>
+    where
+        F: Fn(&[u8], Option<&[u8]>) + Send + Sync + 'static,
+    {
+        let (topic, key, token_key) =
+            self.endpoint(topic, &ty, &SUBSCRIBE_QOS, names::subscriber_token)?;
+        let subscriber = self
+            .session
+            .declare_subscriber(key.clone())
+            .callback(move |sample: Sample| {
+                let payload = sample.payload().to_bytes();
+                let attachment = sample.attachment().map(|a| a.to_bytes());
+                callback(&payload, attachment.as_deref());
+            })
+            .wait()
+            .map_err(|e| zenoh_error("declaring a subscriber", &key, e))?;
+        let token = declare_token(&self.session, &token_key)?;
+        Ok(CallbackSubscriber {
+            topic,
+            key,
+            _subscriber: subscriber,
+            _token: token,
+        })
+    }
+
     /// Undeclares everything and closes the session.
     pub fn close(self) {
         let _ = self.session.close().wait();
@@ -190,4 +223,13 @@ impl TopicSubscriber {
     pub fn try_next(&self) -> Option<Sample> {
         self.subscriber.try_recv().ok().flatten()
     }
+}
+
+/// A subscriber whose samples go to a callback ([`Node::subscriber_with`]); dropping it
+/// undeclares it.
+pub struct CallbackSubscriber {
+    pub topic: String,
+    pub key: String,
+    _subscriber: Subscriber<()>,
+    _token: LivelinessToken,
 }

@@ -10,7 +10,8 @@
 
 use ipc_types::{CommandMode, LawId, Telemetry};
 
-use crate::frames::{self, BASE_FRAME, ODOM_FRAME};
+use crate::frames::{self, BASE_FRAME};
+use crate::hil::{self, hull};
 use crate::msgs::{
     DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Odometry, Time, WrenchStamped,
 };
@@ -19,10 +20,6 @@ use crate::msgs::{
 pub const JOINT_NAMES: [&str; 3] = ["arm_joint_1", "arm_joint_2", "arm_joint_3"];
 /// The status entry's name.
 pub const STATUS_NAME: &str = "auvms: controller";
-
-fn hull(v: &[f64; ipc_types::CHANNELS]) -> [f64; 6] {
-    std::array::from_fn(|i| v[i])
-}
 
 fn header(stamp: Time, frame_id: &str) -> Header {
     Header {
@@ -57,24 +54,11 @@ impl SafeEntries {
 }
 
 pub fn joint_states(t: &Telemetry, stamp: Time) -> JointState {
-    JointState {
-        header: header(stamp, ""),
-        name: JOINT_NAMES.iter().map(|n| (*n).to_owned()).collect(),
-        position: t.q[6..9].to_vec(),
-        velocity: t.qd[6..9].to_vec(),
-        effort: t.u[6..9].to_vec(),
-    }
+    hil::joint_states(&t.q, &t.qd, &t.u, stamp)
 }
 
 pub fn odometry(t: &Telemetry, stamp: Time) -> Odometry {
-    let mut odom = Odometry {
-        header: header(stamp, ODOM_FRAME),
-        child_frame_id: BASE_FRAME.to_owned(),
-        ..Odometry::default()
-    };
-    odom.pose.pose = frames::pose_to_ros(&hull(&t.q));
-    odom.twist.twist = frames::twist_to_ros(&hull(&t.q), &hull(&t.qd));
-    odom
+    hil::odometry(&t.q, &t.qd, stamp)
 }
 
 /// The commanded hull wrench; `None` at the Euler singularity.

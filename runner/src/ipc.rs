@@ -6,6 +6,11 @@
 //! recorder must exist before the first tick), start the daemon and wait until it publishes,
 //! start the plant, record until the plant has exited and the telemetry is drained, then stop
 //! the daemon with SIGTERM so that it writes its timing files.
+//!
+//! Through ROS 2 ([`Via::Ros2`]) the plant is `auvms-ros2 plant`, serving the simulator that
+//! `auvms-ros2 robot` runs as a ROS 2 robot on a loopback Zenoh link (docs/ros2.md): the
+//! controller's states and commands cross iceoryx2 to the ROS 2 plant and ROS 2 topics to the
+//! robot. The robot starts first and is stopped after the plant's run.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -28,7 +33,7 @@ use auvms_eval::timing::Mode;
 use auvms_eval::trace::Trace;
 use auvms_experiments::configs;
 
-use super::binaries::{build_missing_binaries, CONTROLLER_BIN, PLANT_BIN};
+use super::binaries::{build_missing_binaries, CONTROLLER_BIN, PLANT_BIN, ROS2_BIN};
 use super::{RunError, TraceSource};
 
 /// How long the daemon gets to come up and publish its telemetry port.
@@ -44,6 +49,19 @@ fn ipc_error(e: impl std::fmt::Display) -> RunError {
     RunError::Ipc(e.to_string())
 }
 
+/// How the plant reaches the controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Via {
+    /// `auvms-plant serve` on iceoryx2.
+    #[default]
+    Iceoryx2,
+    /// `auvms-ros2 plant` on iceoryx2, the simulator behind it as a ROS 2 robot.
+    Ros2,
+}
+
+/// How long the ROS 2 plant waits for the robot's first sample.
+const ROBOT_START_TIMEOUT_S: &str = "20";
+
 /// [`TraceSource`] over the real processes.
 pub struct Source<'a> {
     model: &'a ModelParams,
@@ -55,6 +73,8 @@ pub struct Source<'a> {
     prefix: String,
     /// Faults the plant injects into every run (`auvms-plant serve --inject`).
     faults: Vec<Fault>,
+    /// `auvms-ros2`, with [`Via::Ros2`].
+    ros2_bin: Option<PathBuf>,
 }
 
 impl<'a> Source<'a> {
@@ -64,11 +84,19 @@ impl<'a> Source<'a> {
         mode: Mode,
         out: &Path,
         faults: &[Fault],
+        via: Via,
     ) -> Result<Self, RunError> {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_nanos() % 1_000_000_000_000);
-        build_missing_binaries()?;
+        if via == Via::Ros2 && (mode != Mode::Realtime || !faults.is_empty()) {
+            return Err(RunError::Binary {
+                name: ROS2_BIN.into(),
+                reason: "through ROS 2 only realtime runs without injected faults are served"
+                    .into(),
+            });
+        }
+        build_missing_binaries(via == Via::Ros2)?;
         Ok(Self {
             model,
             mode,
@@ -77,6 +105,10 @@ impl<'a> Source<'a> {
             controller_bin: sibling_binary(CONTROLLER_BIN)?,
             prefix: format!("auvms-run-{}-{nanos}", std::process::id()),
             faults: faults.to_vec(),
+            ros2_bin: match via {
+                Via::Iceoryx2 => None,
+                Via::Ros2 => Some(sibling_binary(ROS2_BIN)?),
+            },
         })
     }
 
@@ -123,9 +155,18 @@ impl TraceSource for Source<'_> {
         let recorder = subscribe(&names)?;
         let cpu_at_start = auvms_runtime::host::CpuTimes::now();
         let mut daemon = self.start_daemon(&configs, &controller, &recorder)?;
-        let mut plant = self.start_plant(&configs, &controller)?;
+        let (mut plant, robot) = match &self.ros2_bin {
+            None => (self.start_plant(&configs, &controller)?, None),
+            Some(ros2) => {
+                let (plant, robot) = self.start_ros2_plant(ros2, &configs, &names, &controller)?;
+                (plant, Some(robot))
+            }
+        };
         let recorded = record(&recorder, &mut plant, &mut daemon, scenario, progress)?;
         plant.stop()?;
+        if let Some(mut robot) = robot {
+            robot.stop()?;
+        }
         // The daemon ends its one run (RUN_END seen, or the plant silent) and exits; SIGTERM
         // only if it does not.
         if daemon.wait_exit(DAEMON_EXIT_TIMEOUT).is_err() {
@@ -141,6 +182,9 @@ impl TraceSource for Source<'_> {
 struct RunConfigs {
     daemon: PathBuf,
     plant: PathBuf,
+    /// The exact scenario of the run, as a file.
+    scenario: PathBuf,
+    seed: u64,
 }
 
 impl Source<'_> {
@@ -177,6 +221,8 @@ impl Source<'_> {
         Ok(RunConfigs {
             daemon: daemon_config,
             plant: plant_config,
+            scenario: scenario_path,
+            seed: scenario.seed,
         })
     }
 
@@ -215,6 +261,50 @@ impl Source<'_> {
             command.arg("--inject").arg(fault.to_string());
         }
         Ok(ChildProcess::spawn(&mut command, &log)?)
+    }
+}
+
+impl Source<'_> {
+    /// Starts the simulator as a ROS 2 robot on a loopback port and the ROS 2 plant serving
+    /// it to the controller; returns the plant once it serves (it has the robot's first
+    /// sample), and the robot.
+    fn start_ros2_plant(
+        &self,
+        ros2: &Path,
+        configs: &RunConfigs,
+        names: &ServiceNames,
+        controller: &str,
+    ) -> Result<(ChildProcess, ChildProcess), RunError> {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map_err(|source| RunError::Io {
+                path: PathBuf::from("127.0.0.1:0"),
+                source,
+            })?
+            .port();
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let namespace = format!("/auvms_run_{}", std::process::id());
+        let common = ["--namespace", namespace.as_str()];
+        let robot = ChildProcess::spawn(
+            Command::new(ros2)
+                .arg("robot")
+                .args(common)
+                .arg("--scenario")
+                .arg(&configs.scenario)
+                .args(["--seed", &configs.seed.to_string(), "--listen", &endpoint]),
+            &self.out.join(format!("robot_{controller}.log")),
+        )?;
+        let plant = ChildProcess::spawn(
+            Command::new(ros2)
+                .arg("plant")
+                .args(common)
+                .arg("--scenario")
+                .arg(&configs.scenario)
+                .args(["--prefix", names.prefix(), "--connect", &endpoint])
+                .args(["--wait-for-robot-s", ROBOT_START_TIMEOUT_S]),
+            &self.out.join(format!("plant_{controller}.log")),
+        )?;
+        Ok((plant, robot))
     }
 }
 

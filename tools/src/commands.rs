@@ -89,6 +89,19 @@ pub struct RunArgs {
     /// nan@T[:DURATION], freeze@T:DURATION, exit@T, seconds of run time.
     #[arg(long = "inject", value_name = "FAULT")]
     pub inject: Vec<auvms_plant::inject::Fault>,
+    /// How the plant reaches the controller in realtime mode: `iceoryx2` (`auvms-plant serve`)
+    /// or `ros2`: `auvms-ros2 plant` on iceoryx2, the simulator behind it served as a ROS 2
+    /// robot (`auvms-ros2 robot`) over a loopback Zenoh link, state and commands on ROS 2
+    /// topics (docs/ros2.md).
+    #[arg(long, value_enum, default_value = "iceoryx2")]
+    pub via: ViaChoice,
+}
+
+/// `--via`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ViaChoice {
+    Iceoryx2,
+    Ros2,
 }
 
 /// `auvms run`.
@@ -104,6 +117,16 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         )
         .into());
     }
+    if args.via == ViaChoice::Ros2 && (args.mode != Mode::Realtime || !args.inject.is_empty()) {
+        return Err(BadInput(
+            "--via ros2 serves realtime runs without --inject: --mode realtime".into(),
+        )
+        .into());
+    }
+    let via = match args.via {
+        ViaChoice::Iceoryx2 => runner::ipc::Via::Iceoryx2,
+        ViaChoice::Ros2 => runner::ipc::Via::Ros2,
+    };
     let out = args
         .out
         .clone()
@@ -123,7 +146,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             runner::execute(&plan, &mut source, &fk)?
         }
         Mode::Realtime | Mode::Lockstep => {
-            let mut source = runner::ipc::Source::new(&model, plan.mode, &plan.out, &args.inject)?;
+            let mut source =
+                runner::ipc::Source::new(&model, plan.mode, &plan.out, &args.inject, via)?;
             runner::execute(&plan, &mut source, &fk)?
         }
     };

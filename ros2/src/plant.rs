@@ -1,0 +1,423 @@
+//! A ROS 2 robot behind the [`Plant`] seam: the state comes from another node's `odom` and
+//! `joint_states`, the commands go out as `cmd_wrench` and `cmd_joint_effort`
+//! ([`crate::hil`]). Served by `auvms-ros2 plant` through the same serve loop as the simulator
+//! (`auvms_plant::process`), so the controller sees an ordinary plant over iceoryx2: HIL with
+//! a ROS 2 simulator or vehicle.
+//!
+//! The serve loop calls the plant's methods on its real-time thread, which must not allocate,
+//! log or block on the network; decoding and encoding CDR allocate, and a Zenoh put may
+//! block. So the Zenoh side has threads of its own: the subscribers' callbacks (Zenoh's
+//! receiving threads) pair each `odom` with the next `joint_states` into a sample and put it in
+//! a [`Latest`] slot; a sender thread takes each command from another slot, converts it and
+//! publishes it. The real-time side only copies a sample out or a command in
+//! ([`crate::slot`] says why a latest-value slot).
+//!
+//! One tick of the serve loop:
+//!
+//! ```text
+//! write(u)    clamps u to the limits, hands it to the sender with the attitude and stamp of
+//!             the sample read last (the wrench is that attitude's, frames::wrench_to_ros)
+//! advance()   takes the newest sample not taken yet, waiting for one at most sample_wait
+//! read()      that sample as the state; Err(StaleSample) when none came: the loop publishes
+//!             nothing for the tick, and the controller predicts across it as across any
+//!             missed state
+//! ```
+//!
+//! The sample taken is the newest not taken yet, usually one already waiting: the state goes
+//! out at the plant's tick, where the controller's phase alignment expects it. Waiting instead
+//! for the sample answering the command just written (a robot stepping as commands arrive)
+//! saves a period in principle, but puts a Zenoh round trip inside every period and the
+//! state late in it; on a loaded 2-core host that cost more tracking than the period saved.
+//! So a state through ROS 2 reaches the robot's actuators about two periods after the robot
+//! sampled it, against one with the simulator in the plant process (docs/deploy.md has the
+//! measured figures).
+//!
+//! Time is the plant's own (`k` periods after `k` advances); the robot steps on its own clock.
+//! What only a simulation knows (`qdd_true`, `disturbance_true`) is NaN; `u_applied` is the
+//! command sent, clamped; no payload is reported.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use auvms_plant::plant::first_non_finite;
+use auvms_plant::{Plant, PlantError, PlantReading};
+use hdrhistogram::Histogram;
+use ipc_types::CHANNELS;
+
+use crate::hil;
+use crate::msgs::{self, Time};
+use crate::names::NodeName;
+use crate::node::{self, CallbackSubscriber, Node, TopicPublisher};
+use crate::slot::Latest;
+use crate::Ros2Error;
+
+/// How a ROS 2 plant reaches its robot and paces itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ros2PlantConfig {
+    /// The plant's node; the robot's topics are in its namespace.
+    pub node: NodeName,
+    pub listen: Vec<String>,
+    pub connect: Vec<String>,
+    /// The control period, ns (the controller's).
+    pub period_ns: u64,
+    /// The run's length in periods; `None` runs until stopped.
+    pub run_periods: Option<u64>,
+    /// Actuator limits per channel, N and N m (the scenario's; infinite when unknown).
+    pub limits: [f64; CHANNELS],
+    /// How long an advance waits for the robot's next sample, ns.
+    pub sample_wait_ns: u64,
+    /// How long the constructor waits for the robot's first sample.
+    pub first_sample_timeout: Duration,
+}
+
+/// What a ROS 2 plant counted, readable while and after it runs.
+#[derive(Debug, Default)]
+pub struct Ros2PlantCounters {
+    pub odom: AtomicU64,
+    pub joint_states: AtomicU64,
+    /// Samples refused (not the type's CDR, other frames, non-finite values, joints missing).
+    pub refused: AtomicU64,
+    /// Robot samples made of an `odom` and a `joint_states`.
+    pub samples: AtomicU64,
+    /// Advances that took a new sample.
+    pub fresh_advances: AtomicU64,
+    /// Advances after which no new sample had come within `sample_wait`.
+    pub stale_advances: AtomicU64,
+    pub commands_sent: AtomicU64,
+    /// Wrenches left out at the Euler singularity.
+    pub wrench_skipped: AtomicU64,
+    pub send_failures: AtomicU64,
+}
+
+/// Ages and waits of a ROS 2 plant's samples, us.
+pub struct SampleTiming {
+    /// The robot's stamp to the advance that took the sample (one host's wall clock).
+    pub age_us: Histogram<u64>,
+    /// How long each advance waited for its sample.
+    pub wait_us: Histogram<u64>,
+}
+
+impl SampleTiming {
+    fn new() -> Self {
+        let histogram = || Histogram::new_with_bounds(1, 60_000_000, 3).expect("valid bounds");
+        Self {
+            age_us: histogram(),
+            wait_us: histogram(),
+        }
+    }
+}
+
+/// One sample of the robot: both topics' values, stamped with `odom`'s stamp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RobotSample {
+    q: [f64; CHANNELS],
+    qd: [f64; CHANNELS],
+    stamp: Time,
+}
+
+/// A command for the sender: the force, the attitude to convert it at, the stamp it answers.
+#[derive(Debug, Clone, Copy)]
+struct Command {
+    u: [f64; CHANNELS],
+    q: [f64; CHANNELS],
+    answers: Time,
+}
+
+/// The halves of a sample as they come.
+#[derive(Debug, Default)]
+struct Pairing {
+    hull: Option<([f64; 6], [f64; 6], Time)>,
+    arm: Option<([f64; 3], [f64; 3])>,
+}
+
+/// What the real-time side and the Zenoh threads share.
+struct Shared {
+    samples: Latest<RobotSample>,
+    commands: Latest<Command>,
+    pairing: Mutex<Pairing>,
+    counters: Arc<Ros2PlantCounters>,
+    timing: Arc<Mutex<SampleTiming>>,
+    stop: AtomicBool,
+}
+
+impl Shared {
+    fn refused(&self, topic: &str, why: &hil::Refused) {
+        let n = self.counters.refused.fetch_add(1, Ordering::Relaxed) + 1;
+        if n <= 10 {
+            tracing::warn!("{topic}: sample refused: {why}");
+        }
+    }
+
+    /// Takes one half; a sample is complete once both halves came since the last one.
+    fn pair(&self, hull: Option<([f64; 6], [f64; 6], Time)>, arm: Option<([f64; 3], [f64; 3])>) {
+        let mut pairing = self.pairing.lock().unwrap_or_else(|e| e.into_inner());
+        if hull.is_some() {
+            pairing.hull = hull;
+        }
+        if arm.is_some() {
+            pairing.arm = arm;
+        }
+        if let (Some((eta, rate, stamp)), Some((pos, vel))) = (pairing.hull, pairing.arm) {
+            *pairing = Pairing::default();
+            drop(pairing);
+            let mut sample = RobotSample {
+                q: [0.0; CHANNELS],
+                qd: [0.0; CHANNELS],
+                stamp,
+            };
+            sample.q[..6].copy_from_slice(&eta);
+            sample.q[6..].copy_from_slice(&pos);
+            sample.qd[..6].copy_from_slice(&rate);
+            sample.qd[6..].copy_from_slice(&vel);
+            self.samples.put(sample);
+            self.counters.samples.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// The Zenoh side: the node, its subscribers and publishers, the sender thread.
+struct Io {
+    node: Option<Node>,
+    _odom: CallbackSubscriber,
+    _joint_states: CallbackSubscriber,
+    sender: Option<std::thread::JoinHandle<()>>,
+}
+
+/// A ROS 2 robot as a [`Plant`].
+pub struct Ros2Plant {
+    shared: Arc<Shared>,
+    period_ns: u64,
+    run_periods: Option<u64>,
+    limits: [f64; CHANNELS],
+    sample_wait: Duration,
+    advances: u64,
+    /// The count of the last sample taken.
+    seen: u64,
+    /// The last sample taken, the state until the next.
+    last: RobotSample,
+    /// Whether the last advance took a new sample.
+    fresh: bool,
+    /// The command written last, clamped: held until the next write.
+    held: [f64; CHANNELS],
+    /// `u_applied` of the reading: what was held over the last advance.
+    applied: [f64; CHANNELS],
+    io: Io,
+}
+
+impl Ros2Plant {
+    /// Connects, declares the node's topics and waits for the robot's first sample (the
+    /// initial state).
+    pub fn connect(config: &Ros2PlantConfig) -> Result<Self, Ros2Error> {
+        let listen = auvms_bridge::link::parse_endpoints(&config.listen)?;
+        let connect = auvms_bridge::link::parse_endpoints(&config.connect)?;
+        let session = auvms_bridge::link::open_session(&listen, &connect)?;
+        let mut node = Node::new(session, config.node.clone())?;
+        let shared = Arc::new(Shared {
+            samples: Latest::default(),
+            commands: Latest::default(),
+            pairing: Mutex::new(Pairing::default()),
+            counters: Arc::default(),
+            timing: Arc::new(Mutex::new(SampleTiming::new())),
+            stop: AtomicBool::new(false),
+        });
+        let publishers = (
+            node.publisher(hil::WRENCH_TOPIC, msgs::WRENCH_STAMPED)?,
+            node.publisher(hil::JOINT_EFFORT_TOPIC, msgs::JOINT_STATE)?,
+        );
+        let odom = {
+            let shared = Arc::clone(&shared);
+            node.subscriber_with(hil::ODOM_TOPIC, msgs::ODOMETRY, move |payload, _| {
+                shared.counters.odom.fetch_add(1, Ordering::Relaxed);
+                match hil::hull_of_odometry(payload) {
+                    Ok(hull) => shared.pair(Some(hull), None),
+                    Err(why) => shared.refused(hil::ODOM_TOPIC, &why),
+                }
+            })?
+        };
+        let joint_states = {
+            let shared = Arc::clone(&shared);
+            node.subscriber_with(
+                hil::JOINT_STATES_TOPIC,
+                msgs::JOINT_STATE,
+                move |payload, _| {
+                    shared.counters.joint_states.fetch_add(1, Ordering::Relaxed);
+                    match hil::arm_of_joint_states(payload) {
+                        Ok(arm) => shared.pair(None, Some(arm)),
+                        Err(why) => shared.refused(hil::JOINT_STATES_TOPIC, &why),
+                    }
+                },
+            )?
+        };
+        tracing::info!(
+            "ROS 2 plant {}/{}: state from {} and {}, commands to {} and {}",
+            config.node.namespace.trim_end_matches('/'),
+            config.node.name,
+            odom.topic,
+            joint_states.topic,
+            publishers.0.topic,
+            publishers.1.topic
+        );
+        let sender = {
+            let shared = Arc::clone(&shared);
+            std::thread::Builder::new()
+                .name("ros2-plant-send".to_owned())
+                .spawn(move || send_commands(&shared, publishers))
+                .map_err(|e| Ros2Error::Zenoh {
+                    what: "starting the command sender",
+                    reason: e.to_string(),
+                })?
+        };
+        let io = Io {
+            node: Some(node),
+            _odom: odom,
+            _joint_states: joint_states,
+            sender: Some(sender),
+        };
+        let Some((seen, first)) = shared.samples.wait_newer(0, config.first_sample_timeout) else {
+            return Err(Ros2Error::Zenoh {
+                what: "waiting for the robot",
+                reason: format!(
+                    "no odom and joint_states in {} within {:.1} s",
+                    config.node.namespace,
+                    config.first_sample_timeout.as_secs_f64()
+                ),
+            });
+        };
+        Ok(Self {
+            shared,
+            period_ns: config.period_ns,
+            run_periods: config.run_periods,
+            limits: config.limits,
+            sample_wait: Duration::from_nanos(config.sample_wait_ns),
+            advances: 0,
+            seen,
+            last: first,
+            fresh: true,
+            held: [0.0; CHANNELS],
+            applied: [0.0; CHANNELS],
+            io,
+        })
+    }
+
+    /// The counters, to read while the plant runs in the serve loop and after.
+    pub fn counters(&self) -> Arc<Ros2PlantCounters> {
+        Arc::clone(&self.shared.counters)
+    }
+
+    /// The samples' ages and waits, likewise.
+    pub fn timing(&self) -> Arc<Mutex<SampleTiming>> {
+        Arc::clone(&self.shared.timing)
+    }
+}
+
+impl Drop for Ros2Plant {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+        if let Some(sender) = self.io.sender.take() {
+            let _ = sender.join();
+        }
+        if let Some(node) = self.io.node.take() {
+            node.close();
+        }
+    }
+}
+
+/// The sender thread: publishes each new command until the plant stops.
+fn send_commands(shared: &Shared, (mut wrench, mut efforts): (TopicPublisher, TopicPublisher)) {
+    let mut seen = 0;
+    while !shared.stop.load(Ordering::Relaxed) {
+        let Some((count, command)) = shared.commands.wait_newer(seen, Duration::from_millis(50))
+        else {
+            continue;
+        };
+        seen = count;
+        let counters = &shared.counters;
+        let (w, e) = hil::commands(&command.q, &command.u, command.answers);
+        let mut failed = efforts.put(&e).is_err();
+        match w {
+            Some(w) => failed |= wrench.put(&w).is_err(),
+            None => {
+                counters.wrench_skipped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        if failed {
+            counters.send_failures.fetch_add(1, Ordering::Relaxed);
+        }
+        counters.commands_sent.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+impl Plant for Ros2Plant {
+    fn period_ns(&self) -> u64 {
+        self.period_ns
+    }
+
+    fn run_periods(&self) -> Option<u64> {
+        self.run_periods
+    }
+
+    fn read(&mut self) -> Result<PlantReading, PlantError> {
+        if !self.fresh {
+            return Err(PlantError::StaleSample {
+                waited_ns: self.sample_wait.as_nanos() as u64,
+            });
+        }
+        Ok(PlantReading {
+            time_ns: self.advances * self.period_ns,
+            q: self.last.q,
+            qd: self.last.qd,
+            qdd_true: [f64::NAN; CHANNELS],
+            disturbance_true: [f64::NAN; CHANNELS],
+            u_applied: self.applied,
+            payload_attached: false,
+            fault_injected: false,
+        })
+    }
+
+    fn write(&mut self, u: &[f64; CHANNELS]) -> Result<(), PlantError> {
+        if let Some(channel) = first_non_finite(u) {
+            return Err(PlantError::NonFiniteCommand { channel });
+        }
+        self.held = std::array::from_fn(|i| u[i].clamp(-self.limits[i], self.limits[i]));
+        self.shared.commands.put(Command {
+            u: self.held,
+            q: self.last.q,
+            answers: self.last.stamp,
+        });
+        Ok(())
+    }
+
+    fn advance(&mut self) -> Result<(), PlantError> {
+        if let Some(periods) = self.run_periods {
+            if self.advances >= periods {
+                return Err(PlantError::RunEnded { periods });
+            }
+        }
+        self.advances += 1;
+        self.applied = self.held;
+        let started = Instant::now();
+        let counters = &self.shared.counters;
+        match self.shared.samples.wait_newer(self.seen, self.sample_wait) {
+            Some((seen, sample)) => {
+                let waited_us = started.elapsed().as_micros() as u64;
+                let age_ns = node::unix_now_ns().saturating_sub(sample.stamp.as_ns());
+                if let Ok(mut timing) = self.shared.timing.try_lock() {
+                    timing.wait_us.saturating_record(waited_us);
+                    timing
+                        .age_us
+                        .saturating_record((age_ns / 1_000).max(0) as u64);
+                }
+                self.seen = seen;
+                self.last = sample;
+                self.fresh = true;
+                counters.fresh_advances.fetch_add(1, Ordering::Relaxed);
+            }
+            None => {
+                self.fresh = false;
+                counters.stale_advances.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,267 @@
+//! A plant served as a ROS 2 robot (`auvms-ros2 robot`): the simulator (or any [`Plant`])
+//! stepping on its own 1 kHz clock, publishing `odom` and `joint_states` after every step and
+//! applying the newest `cmd_wrench` and `cmd_joint_effort` ([`crate::hil`]), so that the
+//! whole loop can run through ROS 2 topics: controller <-iceoryx2-> `auvms-ros2 plant`
+//! <-Zenoh-> this robot.
+//!
+//! Each period:
+//!
+//! ```text
+//! u_hull   = wrench_from_ros(attitude now, newest wrench)    zero once older than the timeout
+//! u_joints = newest joint efforts                             zero once older than the timeout
+//! write(u), advance(), read(), publish odom and joint_states (effort: what was applied)
+//! ```
+//!
+//! Commands are held between arrivals (zero-order hold). Until the first command comes the
+//! robot holds its initial state (publishing it every period), so that its time and the
+//! controller's start together; after the run's end it holds its last state, still
+//! publishing, until stopped. This is a stand-in for a ROS 2 simulator or vehicle, not the
+//! controller's real-time path: it decodes and publishes on its stepping thread.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use auvms_plant::{Plant, PlantError};
+use auvms_runtime::clock::{Clock, MonotonicClock};
+use hdrhistogram::Histogram;
+use ipc_types::CHANNELS;
+
+use crate::hil;
+use crate::msgs::{self, Time, Wrench};
+use crate::names::NodeName;
+use crate::node::{self, Node};
+use crate::slot::Latest;
+use crate::Ros2Error;
+
+/// How the robot reaches its plant and how long a command holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotConfig {
+    /// The robot's node; its topics are in its namespace (the plant's).
+    pub node: NodeName,
+    pub listen: Vec<String>,
+    pub connect: Vec<String>,
+    /// A command is applied while at most this old, ns; then zero force.
+    pub command_timeout_ns: u64,
+}
+
+/// What a robot run did.
+#[derive(Debug, Default)]
+pub struct RobotCounters {
+    /// Periods stepped (advances the plant took).
+    pub steps: AtomicU64,
+    /// States published (each an `odom` and a `joint_states`).
+    pub published: AtomicU64,
+    pub wrenches: AtomicU64,
+    pub joint_efforts: AtomicU64,
+    /// Commands refused (not the type's CDR, another frame, non-finite, joints missing).
+    pub refused: AtomicU64,
+    /// Steps whose hull or joint command had timed out (zero force on it).
+    pub timed_out_steps: AtomicU64,
+    /// Ticks whose deadline had passed before the robot got to them.
+    pub missed_ticks: AtomicU64,
+    pub publish_failures: AtomicU64,
+}
+
+/// A command as it arrived: the value, the stamp of the state it answers, its arrival
+/// (monotonic ns).
+#[derive(Debug, Clone, Copy)]
+struct Arrived<T: Copy> {
+    value: T,
+    arrival_ns: u64,
+}
+
+/// The newest commands and the round trips measured on their arrival.
+struct Inbox {
+    wrench: Latest<Arrived<Wrench>>,
+    efforts: Latest<Arrived<[f64; 3]>>,
+    /// State published (its stamp) to the arrival of the command answering it, us.
+    round_trip_us: Mutex<Histogram<u64>>,
+    counters: Arc<RobotCounters>,
+}
+
+impl Inbox {
+    fn arrived<T: Copy>(&self, slot: &Latest<Arrived<T>>, value: T, answers: Time) {
+        slot.put(Arrived {
+            value,
+            arrival_ns: auvms_runtime::clock::monotonic_now_ns(),
+        });
+        let round_trip_ns = node::unix_now_ns() - answers.as_ns();
+        if answers != Time::default() && round_trip_ns >= 0 {
+            let mut h = self.round_trip_us.lock().unwrap_or_else(|e| e.into_inner());
+            h.saturating_record(round_trip_ns as u64 / 1_000);
+        }
+    }
+
+    fn refused(&self, topic: &str, why: &hil::Refused) {
+        let n = self.counters.refused.fetch_add(1, Ordering::Relaxed) + 1;
+        if n <= 10 {
+            tracing::warn!("{topic}: command refused: {why}");
+        }
+    }
+
+    /// The newest value of `slot` if at most `timeout_ns` old at `now_ns`.
+    fn fresh<T: Copy>(slot: &Latest<Arrived<T>>, now_ns: u64, timeout_ns: u64) -> Option<T> {
+        slot.newest()
+            .map(|(_, a)| a)
+            .filter(|a| now_ns.saturating_sub(a.arrival_ns) <= timeout_ns)
+            .map(|a| a.value)
+    }
+}
+
+/// Steps `plant`, at `state`, one period with the newest commands (zero where older than
+/// `timeout_ns` at `now_ns`); true once the run has ended.
+fn step<P: Plant>(
+    plant: &mut P,
+    inbox: &Inbox,
+    state: &auvms_plant::PlantReading,
+    now_ns: u64,
+    timeout_ns: u64,
+) -> bool {
+    let counters = &inbox.counters;
+    let hull = Inbox::fresh(&inbox.wrench, now_ns, timeout_ns);
+    let joints = Inbox::fresh(&inbox.efforts, now_ns, timeout_ns);
+    if hull.is_none() || joints.is_none() {
+        counters.timed_out_steps.fetch_add(1, Ordering::Relaxed);
+    }
+    let mut u = [0.0; CHANNELS];
+    if let Some(w) = hull {
+        u[..6].copy_from_slice(&crate::frames::wrench_from_ros(&hil::hull(&state.q), &w));
+    }
+    if let Some(e) = joints {
+        u[6..].copy_from_slice(&e);
+    }
+    let _ = plant.write(&u);
+    match plant.advance() {
+        Ok(()) => {
+            counters.steps.fetch_add(1, Ordering::Relaxed);
+            false
+        }
+        Err(PlantError::RunEnded { periods }) => {
+            tracing::info!("the run ended after {periods} periods; holding its last state");
+            true
+        }
+        Err(_) => false,
+    }
+}
+
+/// What a finished robot run measured.
+pub struct RobotReport {
+    pub counters: Arc<RobotCounters>,
+    /// State stamp to the arrival of the command answering it, us.
+    pub round_trip_us: Histogram<u64>,
+}
+
+/// Serves `plant` as a ROS 2 robot until `stop` is set.
+pub fn run_robot<P: Plant>(
+    config: &RobotConfig,
+    plant: &mut P,
+    stop: &AtomicBool,
+) -> Result<RobotReport, Ros2Error> {
+    let listen = auvms_bridge::link::parse_endpoints(&config.listen)?;
+    let connect = auvms_bridge::link::parse_endpoints(&config.connect)?;
+    let session = auvms_bridge::link::open_session(&listen, &connect)?;
+    let mut node = Node::new(session, config.node.clone())?;
+    let counters = Arc::new(RobotCounters::default());
+    let inbox = Arc::new(Inbox {
+        wrench: Latest::default(),
+        efforts: Latest::default(),
+        round_trip_us: Mutex::new(
+            Histogram::new_with_bounds(1, 60_000_000, 3).expect("valid bounds"),
+        ),
+        counters: Arc::clone(&counters),
+    });
+    let mut odom = node.publisher(hil::ODOM_TOPIC, msgs::ODOMETRY)?;
+    let mut joint_states = node.publisher(hil::JOINT_STATES_TOPIC, msgs::JOINT_STATE)?;
+    let wrench_sub = {
+        let inbox = Arc::clone(&inbox);
+        node.subscriber_with(
+            hil::WRENCH_TOPIC,
+            msgs::WRENCH_STAMPED,
+            move |payload, _| match hil::wrench_command(payload) {
+                Ok((wrench, answers)) => {
+                    inbox.counters.wrenches.fetch_add(1, Ordering::Relaxed);
+                    inbox.arrived(&inbox.wrench, wrench, answers);
+                }
+                Err(why) => inbox.refused(hil::WRENCH_TOPIC, &why),
+            },
+        )?
+    };
+    let effort_sub = {
+        let inbox = Arc::clone(&inbox);
+        node.subscriber_with(
+            hil::JOINT_EFFORT_TOPIC,
+            msgs::JOINT_STATE,
+            move |payload, _| match hil::joint_effort_command(payload) {
+                Ok((efforts, answers)) => {
+                    inbox.counters.joint_efforts.fetch_add(1, Ordering::Relaxed);
+                    inbox.arrived(&inbox.efforts, efforts, answers);
+                }
+                Err(why) => inbox.refused(hil::JOINT_EFFORT_TOPIC, &why),
+            },
+        )?
+    };
+    let period_ns = plant.period_ns();
+    tracing::info!(
+        "ROS 2 robot {}/{}: publishing {} and {} every {} ns, applying {} and {} (zero after \
+         {} ms); holding the initial state until the first command",
+        config.node.namespace.trim_end_matches('/'),
+        config.node.name,
+        odom.topic,
+        joint_states.topic,
+        period_ns,
+        wrench_sub.topic,
+        effort_sub.topic,
+        config.command_timeout_ns as f64 * 1e-6
+    );
+
+    let clock = MonotonicClock::new();
+    let mut deadline_ns = clock.now_ns() + period_ns;
+    let mut stepping = false;
+    let mut ended = false;
+    while !stop.load(Ordering::Relaxed) {
+        clock.sleep_until_ns(deadline_ns);
+        let Ok(state) = plant.read() else { break };
+        stepping |= inbox.wrench.newest().is_some() || inbox.efforts.newest().is_some();
+        let mut next_ns = deadline_ns + period_ns;
+        // The robot's clock is its own: like a vehicle's, it does not follow the plant's.
+        if stepping && !ended {
+            ended = step(
+                plant,
+                &inbox,
+                &state,
+                clock.now_ns(),
+                config.command_timeout_ns,
+            );
+        }
+        if let Ok(r) = plant.read() {
+            let stamp = Time::from_ns(node::unix_now_ns());
+            let sent = [
+                odom.put(&hil::odometry(&r.q, &r.qd, stamp)),
+                joint_states.put(&hil::joint_states(&r.q, &r.qd, &r.u_applied, stamp)),
+            ];
+            if sent.iter().any(Result::is_err) {
+                counters.publish_failures.fetch_add(1, Ordering::Relaxed);
+            } else {
+                counters.published.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        let now_ns = clock.now_ns();
+        if next_ns <= now_ns {
+            let missed = (now_ns - next_ns) / period_ns + 1;
+            counters.missed_ticks.fetch_add(missed, Ordering::Relaxed);
+            next_ns += missed * period_ns;
+        }
+        deadline_ns = next_ns;
+    }
+    drop((wrench_sub, effort_sub, odom, joint_states));
+    node.close();
+    let round_trip_us = inbox
+        .round_trip_us
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .clone();
+    Ok(RobotReport {
+        counters,
+        round_trip_us,
+    })
+}
