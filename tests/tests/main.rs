@@ -19,6 +19,7 @@ mod mismatched_peer_is_refused;
 mod notify;
 mod plant_announcement;
 mod realtime_timing_files;
+mod ros2_plant;
 mod ros2_reference;
 mod ros2_topics;
 mod sigkilled_controller_keeps_timing;
