@@ -3,9 +3,10 @@
 //! that `auvms-ros2 robot` runs as a ROS 2 robot on a loopback Zenoh link (`odom`,
 //! `joint_states` out of the robot; `cmd_wrench`, `cmd_joint_effort` into it). The run
 //! completes, its state really came over the topics (the ROS 2 plant's and the robot's
-//! counters), and its tracking is within 2x of an iceoryx2 realtime run made in the same
-//! test: the same hour's machine, not the shipped figure of another day's (the stalls of this
-//! shared host move the realtime figures by more than the shipped table's digits).
+//! counters) and it does not diverge. Whether its tracking is within 2x of an iceoryx2 realtime
+//! run made in the same test (the same hour's machine, not the shipped figure of another day's:
+//! the stalls of this shared host move the realtime figures by more than the shipped table's
+//! digits) is the second test, ignored until it holds.
 
 use std::process::Command;
 
@@ -42,29 +43,55 @@ fn logged(log: &str, before: &str) -> u64 {
         .unwrap_or_else(|| panic!("a number after {before:?} in {log}"))
 }
 
-#[test]
-#[ignore = "tracking through ROS 2 is not yet within 2x of iceoryx2 on this host (docs/ros2.md, Status); run with --ignored"]
-fn task1_through_ros2_topics_completes_and_tracks_within_twice_iceoryx2() {
-    let _machine = auvms_tests::machine_alone();
-    let dir = ScratchDir::new("ros2-plant");
-    let ros2 = run_task1(&dir.path().join("ros2"), &["--via", "ros2"]);
-    let iceoryx2 = run_task1(&dir.path().join("iceoryx2"), &[]);
-
-    // The state came over the topics: the ROS 2 plant took nearly every period's state from
-    // the robot's odom and joint_states, and the robot stepped the whole run on commands.
-    let plant = std::fs::read_to_string(dir.path().join("ros2/plant_fsmadrc.log")).unwrap();
-    let robot = std::fs::read_to_string(dir.path().join("ros2/robot_fsmadrc.log")).unwrap();
+/// The state came over the topics: the ROS 2 plant took nearly every period's state from the
+/// robot's odom and joint_states, and the robot stepped the whole run on commands.
+fn assert_the_state_came_over_the_topics(run: &std::path::Path) {
+    let plant = std::fs::read_to_string(run.join("plant_fsmadrc.log")).unwrap();
+    let robot = std::fs::read_to_string(run.join("robot_fsmadrc.log")).unwrap();
     let fresh = logged(&plant, " samples; ");
     assert!(fresh >= 14_000, "{plant}");
     assert!(logged(&plant, "ROS 2: ") >= fresh, "odom messages: {plant}");
     assert_eq!(logged(&robot, "stopped: "), 15_000, "robot steps: {robot}");
     assert!(logged(&robot, "failures), ") >= 14_000, "wrenches: {robot}");
+}
 
-    let metric = |report: &Value, key: &str| {
-        report["controllers"]["fsmadrc"][key]
-            .as_f64()
-            .unwrap_or_else(|| panic!("{key}: {report}"))
-    };
+fn metric(report: &Value, key: &str) -> f64 {
+    report["controllers"]["fsmadrc"][key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key}: {report}"))
+}
+
+/// Loose bounds that only a diverging or stalled loop breaks: through ROS 2 this host gives
+/// 0.7 to 13 mm rms position error and under 1 mrad rms joint error (docs/ros2.md).
+const DIVERGED_POS_M: f64 = 0.1;
+const DIVERGED_JOINT_RAD: f64 = 0.05;
+
+#[test]
+fn task1_through_ros2_topics_completes_on_the_topics_state_and_does_not_diverge() {
+    let _machine = auvms_tests::machine_alone();
+    let dir = ScratchDir::new("ros2-plant");
+    let ros2 = run_task1(&dir.path().join("ros2"), &["--via", "ros2"]);
+    assert_the_state_came_over_the_topics(&dir.path().join("ros2"));
+    let (pos, joint) = (
+        metric(&ros2, "rms_pos_error_m"),
+        metric(&ros2, "rms_joint_error_rad"),
+    );
+    assert!(
+        pos < DIVERGED_POS_M && joint < DIVERGED_JOINT_RAD,
+        "rms position {pos} m, rms joint {joint} rad through ROS 2"
+    );
+}
+
+/// The bar, not met yet: the extra period of delay in the Plant seam and the Zenoh
+/// threads' stalls (docs/ros2.md, "Status") put tracking 3 to 60 times behind iceoryx2's.
+#[test]
+#[ignore = "tracking through ROS 2 is not yet within 2x of iceoryx2 on this host (docs/ros2.md, Status); run with --ignored"]
+fn task1_through_ros2_topics_tracks_within_twice_iceoryx2() {
+    let _machine = auvms_tests::machine_alone();
+    let dir = ScratchDir::new("ros2-plant-vs-iceoryx2");
+    let ros2 = run_task1(&dir.path().join("ros2"), &["--via", "ros2"]);
+    let iceoryx2 = run_task1(&dir.path().join("iceoryx2"), &[]);
+    assert_the_state_came_over_the_topics(&dir.path().join("ros2"));
     for key in ["rms_pos_error_m", "rms_joint_error_rad"] {
         let (through_ros2, direct) = (metric(&ros2, key), metric(&iceoryx2, key));
         assert!(
