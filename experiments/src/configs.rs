@@ -3,7 +3,7 @@
 //! configurations the scenario asks for ([`b0_for_task`], docs/model.md).
 
 use auvms_config::ConfigError;
-use auvms_control::config::{ControllerConfig, ControllerKind};
+use auvms_control::config::{ControllerConfig, ControllerKind, LawGains};
 use auvms_control::reference::Reference;
 use auvms_scenario::Scenario;
 use ipc_types::CHANNELS;
@@ -49,16 +49,25 @@ pub fn for_run(
     Ok(config)
 }
 
-/// The config of one run of a comparison: [`for_run`] with the entry's gain set. The
-/// frozen-tuner ablation ([`crate::selection::FSMADRC_FROZEN`]) runs SMADRC with the
-/// FSMADRC section's frozen gains ([`ControllerConfig::with_frozen_tuner`]).
+/// The config of one run of a comparison: [`for_run`] with the entry's gain set, every law's
+/// tuned gains taken from `gains` (a gains file, `auvms run --gains-file`) instead of the
+/// built-in ones when given. The frozen-tuner ablation ([`crate::selection::FSMADRC_FROZEN`])
+/// runs SMADRC with the FSMADRC section's frozen gains
+/// ([`ControllerConfig::with_frozen_tuner`]).
 pub fn for_entry(
     entry: &crate::selection::RunEntry,
     model: &ModelParams,
     scenario: &Scenario,
+    gains: Option<&LawGains>,
 ) -> Result<ControllerConfig, ConfigError> {
+    let base = |kind| {
+        for_run(kind, model, scenario).map(|config| match gains {
+            Some(gains) => config.with_gains(gains),
+            None => config,
+        })
+    };
     if entry.law == crate::selection::FSMADRC_FROZEN {
-        return Ok(for_run(ControllerKind::Smadrc, model, scenario)?.with_frozen_tuner());
+        return Ok(base(ControllerKind::Smadrc)?.with_frozen_tuner());
     }
     let kind = kind_of(entry.law).ok_or_else(|| {
         ConfigError::invalid(
@@ -67,7 +76,7 @@ pub fn for_entry(
             "allowed: fsmadrc, smadrc, ladrc, pid, cflc, ctpid, fsmadrc_frozen",
         )
     })?;
-    let config = for_run(kind, model, scenario)?;
+    let config = base(kind)?;
     Ok(match entry.gains {
         crate::selection::GainSet::Paper => config.with_paper_gains(),
         crate::selection::GainSet::Tuned => config,
@@ -84,6 +93,52 @@ mod tests {
         let shipped = ControllerConfig::default_for(ControllerKind::Pid);
         assert_ne!(shipped.pid, PidGains::default());
         assert_ne!(shipped.cflc, CflcGains::default());
+    }
+
+    #[test]
+    fn a_gains_file_replaces_the_built_in_gains_of_every_entry() {
+        use crate::selection::{GainSet, RunEntry, FSMADRC_FROZEN};
+        use auvms_config::ConfigFile;
+        let model = plant_sim::default_model();
+        let scenario = auvms_scenario::load_scenario("task1").unwrap();
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../gains/transients.toml");
+        let file = LawGains::load(&path).unwrap();
+        assert_ne!(file.fsmadrc, LawGains::builtin().fsmadrc);
+        let run = |law, gains| {
+            for_entry(
+                &RunEntry::new(law, GainSet::Tuned),
+                &model,
+                &scenario,
+                gains,
+            )
+        };
+        for law in ["fsmadrc", "smadrc", "pid", FSMADRC_FROZEN] {
+            // The built-in gains given as a file run as without one.
+            assert_eq!(
+                run(law, Some(LawGains::builtin())).unwrap(),
+                run(law, None).unwrap(),
+                "{law}"
+            );
+        }
+        assert_eq!(run("fsmadrc", Some(&file)).unwrap().fsmadrc, file.fsmadrc);
+        assert_eq!(run("smadrc", Some(&file)).unwrap().smadrc, file.smadrc);
+        // The frozen ablation freezes the file's FSMADRC section, not its SMADRC one.
+        assert_eq!(
+            run(FSMADRC_FROZEN, Some(&file)).unwrap().smadrc,
+            file.fsmadrc.frozen_tuner()
+        );
+        // `--gains paper` still gives the paper's rows.
+        let paper = for_entry(
+            &RunEntry::new("fsmadrc", GainSet::Paper),
+            &model,
+            &scenario,
+            Some(&file),
+        );
+        assert_eq!(
+            paper.unwrap().fsmadrc,
+            auvms_control::config::FsmadrcGains::paper()
+        );
     }
 
     #[test]

@@ -64,7 +64,7 @@ pub fn run(
     ];
     let mut controllers = Vec::with_capacity(entries.len());
     for entry in entries {
-        let config = configs::for_entry(entry, model, scenario)?;
+        let config = configs::for_entry(entry, model, scenario, None)?;
         digest_parts.push(toml::to_string(&config)?);
         controllers.push(ControllerDraws {
             controller: entry.label(),

@@ -17,6 +17,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use auvms_config::ConfigFile;
+use auvms_control::config::LawGains;
 use auvms_plant::inject::Fault;
 
 use auvms_daemon::config::DaemonConfig;
@@ -75,9 +76,16 @@ pub struct Source<'a> {
     faults: Vec<Fault>,
     /// `auvms-ros2`, with [`Via::Ros2`].
     ros2_bin: Option<PathBuf>,
+    /// Every law's gains, when not the built-in ones ([`configs::for_entry`]).
+    gains: Option<LawGains>,
 }
 
 impl<'a> Source<'a> {
+    /// This source with every law's gains from `gains` instead of the built-in ones.
+    pub fn with_gains(self, gains: Option<LawGains>) -> Self {
+        Self { gains, ..self }
+    }
+
     /// Finds both binaries next to this executable and picks this invocation's prefix.
     pub fn new(
         model: &'a ModelParams,
@@ -109,6 +117,7 @@ impl<'a> Source<'a> {
                 Via::Iceoryx2 => None,
                 Via::Ros2 => Some(sibling_binary(ROS2_BIN)?),
             },
+            gains: None,
         })
     }
 
@@ -174,7 +183,7 @@ impl TraceSource for Source<'_> {
         }
         let mut trace = recorded.into_trace(label, &controller, &daemon)?;
         trace.host_steal = auvms_runtime::host::steal_since(cpu_at_start);
-        let config = configs::for_entry(entry, self.model, scenario)?;
+        let config = configs::for_entry(entry, self.model, scenario, self.gains.as_ref())?;
         trace.tuner_resting = auvms_experiments::inprocess::tuner_resting(scenario, &config)?;
         Ok(trace)
     }
@@ -209,7 +218,7 @@ impl Source<'_> {
         daemon.service_prefix = names.prefix().to_owned();
         daemon.scenario = scenario_arg.clone();
         daemon.output_dir = self.out.join("timing").join(controller);
-        daemon.controller = configs::for_entry(entry, self.model, scenario)?;
+        daemon.controller = configs::for_entry(entry, self.model, scenario, self.gains.as_ref())?;
         let daemon_config = self.out.join(format!("controller_{controller}.toml"));
         self.write(&daemon_config, &daemon.to_toml())?;
 

@@ -73,6 +73,11 @@ pub struct RunArgs {
     /// laws whatever this says (rows `fsmadrc (paper gains)` and `fsmadrc`).
     #[arg(long, value_enum, default_value = "tuned")]
     pub gains: GainSet,
+    /// Take every law's tuned gains from this gains file (the form of gains/tuned.toml, e.g.
+    /// gains/transients.toml) instead of the built-in ones; `--gains paper` still gives the
+    /// paper's rows.
+    #[arg(long, value_name = "FILE")]
+    pub gains_file: Option<PathBuf>,
     /// How plant and controller run: separate processes over iceoryx2 on their own clocks
     /// (`realtime`), the same processes stepping in turn (`lockstep`), or one process
     /// without IPC (`inprocess`; lockstep and inprocess give the same numbers bit for bit).
@@ -117,6 +122,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         scenario.seed = seed;
     }
     let model = model(&args.model)?;
+    let gains = args.gains_file.as_deref().map(LawGains::load).transpose()?;
     if args.mode == Mode::Inprocess && !args.inject.is_empty() {
         return Err(BadInput(
             "--inject needs the plant process: --mode realtime or lockstep, not inprocess".into(),
@@ -148,12 +154,16 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let fk = |q: &[f64; ipc_types::CHANNELS]| end_effector.position_ned_m(q);
     let report = match args.mode {
         Mode::Inprocess => {
-            let mut source = inprocess::Source { model: &model };
+            let mut source = inprocess::Source {
+                model: &model,
+                gains: gains.as_ref(),
+            };
             runner::execute(&plan, &mut source, &fk)?
         }
         Mode::Realtime | Mode::Lockstep => {
             let mut source =
-                runner::ipc::Source::new(&model, plan.mode, &plan.out, &args.inject, via)?;
+                runner::ipc::Source::new(&model, plan.mode, &plan.out, &args.inject, via)?
+                    .with_gains(gains);
             runner::execute(&plan, &mut source, &fk)?
         }
     };
