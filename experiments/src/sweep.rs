@@ -313,7 +313,7 @@ fn phase_of(m: &Metrics, phase: PhaseName) -> Option<&metrics::Phase> {
 
 /// The metrics summarised by a sweep: every scalar of [`Metrics`], the phases' errors named
 /// `phase.metric`.
-pub const SWEPT_METRICS: [NamedMetric; 23] = [
+pub const SWEPT_METRICS: [NamedMetric; 24] = [
     ("tracking_cost", |m| Some(m.tracking_cost)),
     ("rms_pos_error_m", |m| Some(m.rms_pos_error_m)),
     ("max_pos_error_m", |m| Some(m.max_pos_error_m)),
@@ -326,6 +326,7 @@ pub const SWEPT_METRICS: [NamedMetric; 23] = [
     ("effort_n2s", |m| Some(m.effort_n2s)),
     ("command_variation", |m| Some(m.command_variation)),
     ("saturated_fraction", |m| Some(m.saturated_fraction)),
+    ("tuner_activity", |m| m.tuner_activity),
     ("before_pickup.rms_pos_error_m", |m| {
         phase_of(m, PhaseName::BeforePickup).map(|p| p.rms_pos_error_m)
     }),
