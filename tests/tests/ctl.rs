@@ -30,6 +30,11 @@ const BACK_AT_TICK: u64 = 5_000;
 /// realtime run on this VM are not the switch's doing).
 const AFTER_SWITCH_TICKS: u64 = 20;
 const TRACKING_RATIO: f64 = 2.0;
+/// FSMADRC's realtime position error is tens of micrometres, and there two unswitched
+/// realtime runs of it differ by up to 10x on this VM (3.5e-5 to 3.5e-4 m rms over the run):
+/// below a tenth of a millimetre the comparison measures the host's stalls, not the switch.
+/// The joints' errors do not scatter so (2.11e-4 to 2.12e-4 rad), and take the ratio alone.
+const POSITION_NOISE_FLOOR_M: f64 = 1e-4;
 /// After the switch back, FSMADRC inherits PID's larger position error and takes it out at the
 /// sliding surface's rate (`c = 10` 1/s): 500 ticks are 5 time constants. That stretch is
 /// compared from then on; the whole run, which includes it, is compared as well.
@@ -291,7 +296,7 @@ fn ctl_switches_fsmadrc_to_pid_and_back_bumpless_on_a_realtime_run() {
              rad (unswitched {u_joints:.3e})"
         );
         assert!(
-            pos <= TRACKING_RATIO * u_pos,
+            pos <= TRACKING_RATIO * u_pos + POSITION_NOISE_FLOOR_M,
             "{stretch}: position {pos:e} vs {u_pos:e}"
         );
         assert!(
