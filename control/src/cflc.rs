@@ -156,10 +156,7 @@ impl Controller for Cflc {
 
     /// The bias is kept.
     fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
-        FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        if let Some(filter) = &mut self.filter {
-            filter.resume(measurement, u_applied);
-        }
+        prefilter::resume(&mut self.rate, &mut self.filter, measurement, u_applied);
     }
 
     /// The derivative filters are re-seated on the measurement and the bias set to what the
@@ -171,18 +168,12 @@ impl Controller for Cflc {
         u_applied: &[f64; CHANNELS],
         u_target: &[f64; CHANNELS],
     ) {
-        FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        if let Some(filter) = &mut self.filter {
-            filter.resume(measurement, u_applied);
-        }
+        prefilter::resume(&mut self.rate, &mut self.filter, measurement, u_applied);
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         for (i, &target) in u_target.iter().enumerate() {
             let e = reference.pos[i] - measurement.q[i];
-            let rate = {
-                let mut probe = self.rate[i];
-                probe.update(measurement.q[i], elapsed_s)
-            };
+            let rate = self.rate[i].peek(measurement.q[i], elapsed_s);
             let e_dot = reference.vel[i] - rate;
             let surface = fuzzy_surface(e / g.e_max[i], e_dot / g.e_dot_max[i]);
             let bias = target - g.k_c[i] * surface;

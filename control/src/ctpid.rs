@@ -179,10 +179,7 @@ impl Controller for CtPid {
 
     /// The integral (the acceleration that balanced the disturbance) is kept.
     fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
-        FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        if let Some(filter) = &mut self.filter {
-            filter.resume(measurement, u_applied);
-        }
+        prefilter::resume(&mut self.rate, &mut self.filter, measurement, u_applied);
     }
 
     /// The derivative filters are re-seated on the measurement and the integral set to what
@@ -194,17 +191,11 @@ impl Controller for CtPid {
         u_applied: &[f64; CHANNELS],
         u_target: &[f64; CHANNELS],
     ) {
-        FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        if let Some(filter) = &mut self.filter {
-            filter.resume(measurement, u_applied);
-        }
+        prefilter::resume(&mut self.rate, &mut self.filter, measurement, u_applied);
         let elapsed_s = measurement.elapsed_s(self.h);
         let pd: [f64; CHANNELS] = std::array::from_fn(|i| {
             let e = reference.pos[i] - measurement.q[i];
-            let y_dot = {
-                let mut probe = self.rate[i];
-                probe.update(measurement.q[i], elapsed_s)
-            };
+            let y_dot = self.rate[i].peek(measurement.q[i], elapsed_s);
             self.acceleration(i, reference, e, y_dot) + self.gains.ki[i] * elapsed_s * e
         });
         self.seat_integral(u_target, &pd);

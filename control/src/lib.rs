@@ -342,6 +342,12 @@ impl FilteredDerivative {
         self.rate
     }
 
+    /// The rate [`FilteredDerivative::update`] would give after `value`, without taking it.
+    pub fn peek(&self, value: f64, h: f64) -> f64 {
+        let mut probe = *self;
+        probe.update(value, h)
+    }
+
     /// A step whose sample was held, `h` s after the previous one: the rate is kept.
     pub fn hold(&mut self, h: f64) -> f64 {
         self.pending_s += h;

@@ -103,10 +103,7 @@ impl Controller for Pid {
 
     /// The integral (the force that balanced the disturbance) is kept.
     fn resume(&mut self, measurement: &Measurement, u_applied: &[f64; CHANNELS]) {
-        FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        if let Some(filter) = &mut self.filter {
-            filter.resume(measurement, u_applied);
-        }
+        prefilter::resume(&mut self.rate, &mut self.filter, measurement, u_applied);
     }
 
     /// The derivative filters are re-seated on the measurement and the integral set to what
@@ -118,18 +115,12 @@ impl Controller for Pid {
         u_applied: &[f64; CHANNELS],
         u_target: &[f64; CHANNELS],
     ) {
-        FilteredDerivative::reseat_all(&mut self.rate, measurement);
-        if let Some(filter) = &mut self.filter {
-            filter.resume(measurement, u_applied);
-        }
+        prefilter::resume(&mut self.rate, &mut self.filter, measurement, u_applied);
         let elapsed_s = measurement.elapsed_s(self.h);
         let g = &self.gains;
         for (i, &target) in u_target.iter().enumerate() {
             let e = reference.pos[i] - measurement.q[i];
-            let y_dot = {
-                let mut probe = self.rate[i];
-                probe.update(measurement.q[i], elapsed_s)
-            };
+            let y_dot = self.rate[i].peek(measurement.q[i], elapsed_s);
             let pd = g.kp[i] * e + g.kd[i] * (reference.vel[i] - y_dot);
             let integral = target - pd - g.ki[i] * elapsed_s * e;
             if integral.is_finite() {

@@ -6,7 +6,7 @@
 use crate::adrc::JumpSmoothing;
 use crate::observer::{observe, reset_all, resume_all, Observer};
 use crate::reference::ReferenceSample;
-use crate::{Measurement, CHANNELS};
+use crate::{FilteredDerivative, Measurement, CHANNELS};
 
 /// The measurement filter of PID and CFLC (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,6 +47,20 @@ impl Prefilter {
             .step_all(&observed, measurement.periods, &reference.pos);
         self.jumps.step_taken();
         (seen.map(|z| z[0]), seen.map(|z| z[1]))
+    }
+}
+
+/// What a PID-like law re-seats at a resume or a take-over: its derivative filters on the
+/// measurement, and the measurement filter (if any) keeping what it learnt.
+pub(crate) fn resume(
+    rates: &mut [FilteredDerivative; CHANNELS],
+    filter: &mut Option<Prefilter>,
+    measurement: &Measurement,
+    u_applied: &[f64; CHANNELS],
+) {
+    FilteredDerivative::reseat_all(rates, measurement);
+    if let Some(filter) = filter {
+        filter.resume(measurement, u_applied);
     }
 }
 
