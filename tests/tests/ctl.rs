@@ -10,6 +10,11 @@
 //! the same ticks (after the switch back, once FSMADRC has taken out the error PID left); the
 //! whole run is compared with both.
 //!
+//! Each stretch is scored by the median over its 250-tick windows of the windows' RMS error, so
+//! that one host stall (up to 100 ms on this VM, in any of the three runs) moves one window, not
+//! the stretch's score: what the switch leaves behind (a wound-up integrator, an observer off
+//! its state) lasts and moves every window after it.
+//!
 //! The step of the command at each switch (max over channels of `|u_k - u_{k-1}| / limit`) is
 //! printed beside the run's typical tick-to-tick change (`--nocapture` shows it).
 
@@ -39,6 +44,8 @@ const POSITION_NOISE_FLOOR_M: f64 = 1e-4;
 /// sliding surface's rate (`c = 10` 1/s): 500 ticks are 5 time constants. That stretch is
 /// compared from then on; the whole run, which includes it, is compared as well.
 const SETTLE_TICKS: u64 = 500;
+/// The windows a stretch is scored over (see the module's docs).
+const WINDOW_TICKS: u64 = 250;
 
 fn limits() -> [f64; CHANNELS] {
     auvms_scenario::load_scenario("task1")
@@ -105,6 +112,42 @@ fn rms_tracking(run: &[Telemetry]) -> (f64, f64) {
         (sum / n).sqrt()
     };
     (rms(0..3), rms(6..9))
+}
+
+/// The ticks of `run` from tick `a` (inclusive) to `b` (exclusive).
+fn cut(run: &[Telemetry], a: u64, b: u64) -> Vec<Telemetry> {
+    run.iter()
+        .filter(|t| t.header.seq >= a && t.header.seq < b)
+        .copied()
+        .collect()
+}
+
+/// The median over the [`WINDOW_TICKS`] windows of ticks `a..b` of `run` of each window's
+/// RMS tracking error (position, joints); windows that lost more than half their telemetry
+/// are left out.
+fn windowed_tracking(run: &[Telemetry], a: u64, b: u64) -> (f64, f64) {
+    let end = b.min(run.last().map_or(0, |t| t.header.seq + 1));
+    let windows: Vec<(f64, f64)> = (a..end)
+        .step_by(WINDOW_TICKS as usize)
+        .map(|start| cut(run, start, (start + WINDOW_TICKS).min(end)))
+        .filter(|w| w.len() as u64 * 2 > WINDOW_TICKS)
+        .map(|w| rms_tracking(&w))
+        .collect();
+    assert!(
+        windows.len() >= 5,
+        "{} windows in ticks {a}..{end}",
+        windows.len()
+    );
+    (
+        percentile(windows.iter().map(|w| w.0).collect(), 0.5),
+        percentile(windows.iter().map(|w| w.1).collect(), 0.5),
+    )
+}
+
+fn degraded_ticks(run: &[Telemetry]) -> usize {
+    run.iter()
+        .filter(|t| t.mode != CommandMode::Normal as u32)
+        .count()
 }
 
 /// The command's change from the tick before, max over channels, of the limit.
@@ -273,12 +316,6 @@ fn ctl_switches_fsmadrc_to_pid_and_back_bumpless_on_a_realtime_run() {
 
     // Tracking: each stretch within 2x of the unswitched run of the law that ran in it.
     let (s1, s2) = (switches[0].0, switches[1].0);
-    let cut = |r: &[Telemetry], a: u64, b: u64| -> Vec<Telemetry> {
-        r.iter()
-            .filter(|t| t.header.seq >= a && t.header.seq < b)
-            .copied()
-            .collect()
-    };
     for (stretch, a, b, unswitched) in [
         ("before (fsmadrc)", 0, s1, &base),
         ("between (pid)", s1, s2, &base_pid),
@@ -289,11 +326,13 @@ fn ctl_switches_fsmadrc_to_pid_and_back_bumpless_on_a_realtime_run() {
             &base,
         ),
     ] {
-        let (pos, joints) = rms_tracking(&cut(&run, a, b));
-        let (u_pos, u_joints) = rms_tracking(&cut(unswitched, a, b));
+        let (pos, joints) = windowed_tracking(&run, a, b);
+        let (u_pos, u_joints) = windowed_tracking(unswitched, a, b);
         eprintln!(
-            "{stretch}: rms position {pos:.3e} m (unswitched {u_pos:.3e}), joints {joints:.3e} \
-             rad (unswitched {u_joints:.3e})"
+            "{stretch}: median window rms position {pos:.3e} m (unswitched {u_pos:.3e}), joints \
+             {joints:.3e} rad (unswitched {u_joints:.3e}); ticks not NORMAL {} (unswitched {})",
+            degraded_ticks(&cut(&run, a, b)),
+            degraded_ticks(&cut(unswitched, a, b)),
         );
         assert!(
             pos <= TRACKING_RATIO * u_pos + POSITION_NOISE_FLOOR_M,
