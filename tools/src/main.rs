@@ -2,6 +2,7 @@
 
 use std::process::ExitCode;
 
+mod allocate;
 mod commands;
 mod ctl;
 
@@ -37,6 +38,10 @@ enum Command {
     Ctl(commands::CtlArgs),
     /// Record a live deployment's states, commands and telemetry to an MCAP file.
     Record(commands::RecordArgs),
+    /// Allocate wrench demands (six numbers a line on stdin: X Y Z in N, K M N in N m) over a
+    /// vehicle's thrusters: the thrusts, the attained wrench, whether it saturated (exit
+    /// status 2 on a bad line, naming it).
+    Allocate(allocate::AllocateArgs),
 }
 
 #[derive(Subcommand)]
@@ -56,6 +61,7 @@ fn main() -> ExitCode {
         Command::Ctl(args) => return ctl(args),
         Command::Bench(args) => commands::bench(args),
         Command::Record(args) => commands::record(args),
+        Command::Allocate(args) => allocate::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
