@@ -80,6 +80,8 @@ impl Curve {
 }
 
 /// Rotor state to thrust.
+// The table variant is large on purpose: inline, fixed-size, no heap behind a thruster's state.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Conversion {
     /// `T = k n|n|`, forward gain for `n >= 0`, reverse gain below.
