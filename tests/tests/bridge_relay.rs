@@ -1,4 +1,4 @@
-//! Two bridges in one process on loopback, standing for the plant's and the controller's
+//! `auvms-bridge`'s library: two bridges in one process on loopback, standing for the plant's and the controller's
 //! hosts (two service prefixes, one deployment name): what crosses, how it is re-stamped, and
 //! what is refused.
 
@@ -146,6 +146,7 @@ fn numbered(base: f64) -> [f64; CHANNELS] {
 
 #[test]
 fn a_state_and_its_command_cross_with_the_plants_stamp_put_back() {
+    let _machine = auvms_tests::machine_shared();
     let pair = Pair::start("cross");
     let plant = PlantPorts::open(&pair.names("a"), "test-plant").unwrap();
     let controller = ControllerPorts::open(&pair.names("b"), "test-controller").unwrap();
@@ -234,6 +235,7 @@ fn a_state_and_its_command_cross_with_the_plants_stamp_put_back() {
 
 #[test]
 fn bytes_of_another_protocol_version_or_length_are_counted_and_dropped() {
+    let _machine = auvms_tests::machine_shared();
     let pair = Pair::start("refused");
     let plant = PlantPorts::open(&pair.names("a"), "test-plant").unwrap();
 
