@@ -307,9 +307,10 @@ fn missed_deadlines(timing_dir: &Path) -> u64 {
         .unwrap_or(0)
 }
 
-/// Task I lasting `duration`, with the payload events that fit into it (the plant refuses a
-/// scenario whose events lie beyond its end).
-fn scenario_of_length(duration: Duration) -> Result<String, DaemonRunError> {
+/// The scenario (TOML) a daemon step of `duration` runs: Task I lasting `duration`, with the
+/// payload events that fit into it (the plant refuses a scenario whose events lie beyond its
+/// end).
+pub fn scenario_of_length(duration: Duration) -> Result<String, DaemonRunError> {
     let mut scenario = auvms_scenario::load_scenario(SCENARIO)?;
     let length_s = duration.as_secs_f64();
     scenario.name = format!("bench-{SCENARIO}");
@@ -333,23 +334,4 @@ fn latest_run_dir(root: &Path) -> Result<PathBuf, DaemonRunError> {
         })
         .max_by_key(|p| p.metadata().and_then(|m| m.modified()).ok())
         .ok_or_else(|| DaemonRunError::NoRun(root.to_owned()))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_short_step_runs_task_one_without_the_payload_events_beyond_its_end() {
-        const SHORT: Duration = Duration::from_secs(2);
-        let text = scenario_of_length(SHORT).unwrap();
-        let scenario = auvms_config::parse_toml::<auvms_scenario::Scenario>(
-            &text,
-            Path::new("bench scenario"),
-        )
-        .unwrap();
-        scenario.validate().unwrap();
-        assert_eq!(scenario.duration_s, SHORT.as_secs_f64());
-        assert!(scenario.payload.is_empty());
-    }
 }

@@ -44,21 +44,3 @@ pub fn run(rt: RtConfig, duration: Duration) -> std::io::Result<TimerRun> {
         .join()
         .map_err(|_| std::io::Error::other("the timer thread panicked"))
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    const SHORT_RUN: Duration = Duration::from_millis(50);
-
-    #[test]
-    fn a_timer_run_records_one_wake_up_per_period() {
-        let normal = RtConfig {
-            fifo_priority: 0,
-            ..RtConfig::default()
-        };
-        let run = run(normal, SHORT_RUN).unwrap();
-        let expected = SHORT_RUN.as_nanos() as u64 / PERIOD_NS;
-        assert_eq!(run.wake_latency.len(), expected);
-    }
-}

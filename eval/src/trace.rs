@@ -134,14 +134,3 @@ pub fn wrap_angle(a: f64) -> f64 {
         w
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_yaw_error_across_pi_is_small() {
-        let wrapped = wrap_angle(2.0 * std::f64::consts::PI - 0.1);
-        assert!((wrapped + 0.1).abs() < 1e-12, "{wrapped}");
-    }
-}

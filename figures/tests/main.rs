@@ -1,3 +1,5 @@
 //! Integration tests of `auvms-figures`, one binary (one link) for all of them.
 
 mod figures;
+mod font;
+mod percentile;
