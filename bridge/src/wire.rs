@@ -19,7 +19,8 @@
 //! message's type: the bytes of a command on the state key are refused.
 
 use ipc_types::{
-    ControlCommand, Header, HeaderError, PlantAnnouncement, PlantState, Telemetry, TickTiming,
+    ActuatorCommand, ControlCommand, Header, HeaderError, PlantAnnouncement, PlantState, Telemetry,
+    TickTiming,
 };
 
 /// Why received bytes are not a message of the kind expected.
@@ -242,6 +243,17 @@ wire_layout!(ControlCommand {
     u,
     mode,
     reserved,
+    actuators,
+});
+
+wire_layout!(ActuatorCommand {
+    wrench_demand,
+    wrench_attained,
+    thrusts_n,
+    thruster_commands,
+    joint_torques_n_m,
+    thruster_count,
+    saturation,
 });
 
 wire_layout!(Telemetry {
@@ -337,6 +349,15 @@ mod tests {
             u: numbered(-50.0),
             mode: CommandMode::Safe as u32,
             reserved: 0,
+            actuators: ActuatorCommand {
+                wrench_demand: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+                wrench_attained: [-1.0, -2.0, -3.0, -4.0, -5.0, -6.0],
+                thrusts_n: [11.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0, 18.0],
+                thruster_commands: [-11.0, -12.0, -13.0, -14.0, -15.0, -16.0, -17.0, -18.0],
+                joint_torques_n_m: [21.0, 22.0, 23.0],
+                thruster_count: 8,
+                saturation: ActuatorCommand::SATURATED | 0b101,
+            },
         }
     }
 
@@ -393,13 +414,14 @@ mod tests {
         assert_listed_in_memory_order::<PlantAnnouncement>("PlantAnnouncement");
         assert_listed_in_memory_order::<PlantState>("PlantState");
         assert_listed_in_memory_order::<ControlCommand>("ControlCommand");
+        assert_listed_in_memory_order::<ActuatorCommand>("ActuatorCommand");
         assert_listed_in_memory_order::<Telemetry>("Telemetry");
     }
 
     #[test]
     fn the_sizes_are_the_documented_ones_and_tell_the_messages_apart() {
         assert_eq!(size_of::<PlantState>(), 624);
-        assert_eq!(size_of::<ControlCommand>(), 128);
+        assert_eq!(size_of::<ControlCommand>(), 384);
         assert_eq!(size_of::<Telemetry>(), 1128);
     }
 

@@ -177,6 +177,7 @@ fn a_state_and_its_command_cross_with_the_plants_stamp_put_back() {
         u: numbered(-30.0),
         mode: CommandMode::Normal as u32,
         reserved: 0,
+        actuators: ipc_types::ActuatorCommand::default(),
     };
     let answered = eventually("the command crosses", || {
         controller.publish_command(&command).unwrap();
@@ -255,6 +256,7 @@ fn bytes_of_another_protocol_version_or_length_are_counted_and_dropped() {
         u: [1.0; CHANNELS],
         mode: 0,
         reserved: 0,
+        actuators: ipc_types::ActuatorCommand::default(),
     };
     foreign.header.protocol_version = 99;
     let mut bytes = Vec::new();

@@ -119,10 +119,11 @@ fn run_law(
     // The plant process builds the same sensors from the same scenario (`auvms_plant::process`).
     let mut sensors = SensorModel::new(scenario.sensors.as_ref(), scenario.seed, period_ns);
     let mut u = [0.0; CHANNELS];
+    let mut thrusters = [0.0; ipc_types::MAX_THRUSTERS];
     let mut stale_ticks = 0;
     for seq in 0..=last_seq {
         if seq > 0 {
-            sim.step(&u);
+            sim.step_with_thrusters(&u, &thrusters);
         }
         let stamp = StateStamp {
             run_id: IN_PROCESS_RUN_ID,
@@ -137,17 +138,17 @@ fn run_law(
         let state = state_message(&sim.snapshot().into(), &stamp, &mut sensors);
         let started = clock.now_ns();
         let command = match tick.on_state(&state) {
-            Ok(out) => Some(out.law.output.u),
+            Ok(out) => Some((out.law.output.u, out.actuators.thruster_commands)),
             Err(_) => {
                 stale_ticks += 1;
                 // The tick's time on the simulated clock.
                 tick.without_state(seq * period_ns)
-                    .map(|out| out.law.output.u)
+                    .map(|out| (out.law.output.u, out.actuators.thruster_commands))
             }
         };
         let compute_ns = clock.now_ns() - started;
         if let Some(command) = command {
-            u = command;
+            (u, thrusters) = command;
         }
         let timing = TickTiming {
             compute_ns,

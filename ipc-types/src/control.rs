@@ -126,7 +126,7 @@ pub fn text_of(bytes: &[u8]) -> &str {
 
 /// A request to the controller.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::ControlRequest.v4")]
+#[type_name("auvms::ControlRequest.v5")]
 #[repr(C)]
 pub struct ControlRequest {
     /// `run_id` 0 (a request belongs to no run); `seq` numbers the client's requests.
@@ -181,7 +181,7 @@ impl ControlRequest {
 
 /// The controller's answer: how the request went and where the controller stands after it.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::ControlResponse.v4")]
+#[type_name("auvms::ControlResponse.v5")]
 #[repr(C)]
 pub struct ControlResponse {
     /// `run_id` of the run being served (0 between runs); `seq` echoes the request's.

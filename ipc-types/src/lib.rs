@@ -15,8 +15,8 @@ pub mod service;
 
 pub use control::{ControlOp, ControlRequest, ControlResponse, ControlStatus, LawId};
 pub use messages::{
-    CommandMode, ControlCommand, ExternalReference, Header, HeaderError, PlantAnnouncement,
-    PlantState, StateFlags, Telemetry, TickTiming, ALL_FRESH, CHANNELS, PROTOCOL_VERSION,
-    SCENARIO_NAME_LEN,
+    ActuatorCommand, CommandMode, ControlCommand, ExternalReference, Header, HeaderError,
+    PlantAnnouncement, PlantState, StateFlags, Telemetry, TickTiming, ALL_FRESH, CHANNELS, JOINTS,
+    MAX_THRUSTERS, PROTOCOL_VERSION, SCENARIO_NAME_LEN,
 };
 pub use service::{ServiceNameError, ServiceNames};

@@ -17,11 +17,11 @@ use iceoryx2::prelude::ZeroCopySend;
 pub use auvms_reference::{ALL_FRESH, CHANNELS};
 
 /// Bumped whenever a message's fields change meaning or layout.
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// What starts every message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
-#[type_name("auvms::Header.v4")]
+#[type_name("auvms::Header.v5")]
 #[repr(C)]
 pub struct Header {
     /// [`PROTOCOL_VERSION`] of the sender.
@@ -113,7 +113,7 @@ impl StateFlags {
 /// perfect sensing: they equal `q_true` and `qd_true` bit for bit). The controller reads only
 /// the measured values and `fresh_mask`; the true ones are for telemetry and scoring.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::PlantState.v4")]
+#[type_name("auvms::PlantState.v5")]
 #[repr(C)]
 pub struct PlantState {
     pub header: Header,
@@ -163,7 +163,7 @@ pub const SCENARIO_NAME_LEN: usize = 32;
 /// (a service attribute would be fixed by whichever side created the service). The mode is
 /// the state's [`StateFlags::LOCKSTEP`] bit, the protocol the [`Header`]'s version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
-#[type_name("auvms::PlantAnnouncement.v4")]
+#[type_name("auvms::PlantAnnouncement.v5")]
 #[repr(C)]
 pub struct PlantAnnouncement {
     /// Digest of the scenario the plant runs, as read from its file or built-in name, before
@@ -276,7 +276,7 @@ impl CommandMode {
 
 /// The controller's answer to a state, published on `{prefix}/controller/command`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::ControlCommand.v4")]
+#[type_name("auvms::ControlCommand.v5")]
 #[repr(C)]
 pub struct ControlCommand {
     /// `run_id` is the run of the state answered; `seq` counts the controller's ticks.
@@ -291,11 +291,65 @@ pub struct ControlCommand {
     /// [`CommandMode`] as `u32`.
     pub mode: u32,
     pub reserved: u32,
+    /// What the thrusters and joint drives are to do; `thruster_count` 0 (and every field
+    /// zero) for the ideal actuator, which applies `u` as it is.
+    pub actuators: ActuatorCommand,
+}
+
+/// Most thrusters a command carries setpoints for.
+pub const MAX_THRUSTERS: usize = 8;
+/// Arm joints: the channels after the vehicle's six.
+pub const JOINTS: usize = CHANNELS - 6;
+
+/// The actuator side of a [`ControlCommand`]: the law's demand as a body wrench, what the
+/// thrusters can attain of it, and their setpoints. With a vehicle, the command's `u` is the
+/// attained wrench in q-coordinates (and the joint torques), the force the controller's
+/// observers take as applied.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("auvms::ActuatorCommand.v5")]
+#[repr(C)]
+pub struct ActuatorCommand {
+    /// The law's demand as a body wrench `[X, Y, Z, K, M, N]` at the state's attitude, N, N m.
+    pub wrench_demand: [f64; 6],
+    /// The body wrench the allocated thrusts exert, N, N m.
+    pub wrench_attained: [f64; 6],
+    /// The allocated thrust per thruster, N (zero past `thruster_count`).
+    pub thrusts_n: [f64; MAX_THRUSTERS],
+    /// Each thruster's command in its model's units (what its ESC takes: the steady command
+    /// that delivers the thrust at the efficiency the allocator assumes).
+    pub thruster_commands: [f64; MAX_THRUSTERS],
+    /// The joint drives' torque commands, N m.
+    pub joint_torques_n_m: [f64; JOINTS],
+    /// Thrusters of the vehicle, 0 for the ideal actuator.
+    pub thruster_count: u32,
+    /// Bit `i` set when thruster `i` is held at a limit; bit 31 when the demand was not
+    /// attained (saturated).
+    pub saturation: u32,
+}
+
+impl ActuatorCommand {
+    /// The `saturation` bit of a demand not attained.
+    pub const SATURATED: u32 = 1 << 31;
+
+    /// Whether the allocator could not attain the demand.
+    pub fn saturated(&self) -> bool {
+        self.saturation & Self::SATURATED != 0
+    }
+
+    /// The same setpoints, each scaled by `share` (a command ramping out).
+    pub fn scaled(&self, share: f64) -> Self {
+        Self {
+            thrusts_n: self.thrusts_n.map(|t| t * share),
+            thruster_commands: self.thruster_commands.map(|c| c * share),
+            joint_torques_n_m: self.joint_torques_n_m.map(|t| t * share),
+            ..*self
+        }
+    }
 }
 
 /// Timing of one controller tick, ns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
-#[type_name("auvms::TickTiming.v4")]
+#[type_name("auvms::TickTiming.v5")]
 #[repr(C)]
 pub struct TickTiming {
     /// Actual wake-up minus deadline (negative only if the clock misbehaves).
@@ -315,7 +369,7 @@ pub struct TickTiming {
 
 /// Everything about one controller tick, published on `{prefix}/controller/telemetry`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::Telemetry.v4")]
+#[type_name("auvms::Telemetry.v5")]
 #[repr(C)]
 pub struct Telemetry {
     /// `run_id` of the run; `seq` is the controller's tick.
@@ -366,7 +420,7 @@ pub struct Telemetry {
 /// bridge from another middleware (`auvms-ros2`), already in the project's frames. The
 /// controller validates it, rate-limits its way towards it and holds the last good one.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("auvms::ExternalReference.v4")]
+#[type_name("auvms::ExternalReference.v5")]
 #[repr(C)]
 pub struct ExternalReference {
     /// `run_id` names the publisher's session (a new process, a new id; never 0); `seq`

@@ -29,10 +29,24 @@ fn plant_state_layout_is_pinned() {
 
 #[test]
 fn control_command_layout_is_pinned() {
-    assert_eq!(size_of::<ControlCommand>(), 128);
+    assert_eq!(size_of::<ControlCommand>(), 384);
     assert_eq!(align_of::<ControlCommand>(), 8);
     assert_eq!(std::mem::offset_of!(ControlCommand, u), 48);
     assert_eq!(std::mem::offset_of!(ControlCommand, mode), 120);
+    assert_eq!(std::mem::offset_of!(ControlCommand, actuators), 128);
+    use ipc_types::ActuatorCommand;
+    assert_eq!(size_of::<ActuatorCommand>(), 256);
+    assert_eq!(std::mem::offset_of!(ActuatorCommand, wrench_attained), 48);
+    assert_eq!(std::mem::offset_of!(ActuatorCommand, thrusts_n), 96);
+    assert_eq!(
+        std::mem::offset_of!(ActuatorCommand, thruster_commands),
+        160
+    );
+    assert_eq!(
+        std::mem::offset_of!(ActuatorCommand, joint_torques_n_m),
+        224
+    );
+    assert_eq!(std::mem::offset_of!(ActuatorCommand, thruster_count), 248);
 }
 
 #[test]

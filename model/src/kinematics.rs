@@ -100,6 +100,27 @@ impl Attitude {
         )
     }
 
+    /// The generalized force of a body wrench `[X, Y, Z, K, M, N]`: `tau_q = J^-T tau_b`,
+    /// i.e. `f_q = R f_b` on the NED position and `tau_q = (T^-1)' tau_b` on the Euler
+    /// angles (the power `tau_q' q' = tau_b' nu` is the same in both).
+    #[inline]
+    pub fn generalized_force(&self, body: &[f64; 6]) -> [f64; 6] {
+        let f = self.rotation() * Vector3::new(body[0], body[1], body[2]);
+        let t = self.rate_transform_inverse().transpose() * Vector3::new(body[3], body[4], body[5]);
+        [f[0], f[1], f[2], t[0], t[1], t[2]]
+    }
+
+    /// The body wrench of a generalized force, the inverse of [`Self::generalized_force`]:
+    /// `f_b = R' f_q`, `tau_b = T' tau_q`.
+    #[inline]
+    pub fn body_wrench(&self, generalized: &[f64; 6]) -> [f64; 6] {
+        let f = self.rotation().transpose()
+            * Vector3::new(generalized[0], generalized[1], generalized[2]);
+        let t = self.rate_transform().transpose()
+            * Vector3::new(generalized[3], generalized[4], generalized[5]);
+        [f[0], f[1], f[2], t[0], t[1], t[2]]
+    }
+
     /// `d/dt T(Theta)` for Euler-angle rates `euler_rates`: what turns `T w' ` into the
     /// Euler-angle acceleration, `Theta'' = T w' + T' w`.
     #[inline]

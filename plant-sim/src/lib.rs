@@ -6,12 +6,14 @@
 //! * [`dynamics`]: the bias forces by recursive Newton-Euler, with `M(q)` from `auvms-model`
 //!   (added mass inside `M`), `L D L^T` solve (eq. 1).
 //! * [`current`]: the Gauss-Markov ocean current (eq. 5); [`disturbance`]: `tau_o` (eq. 9).
+//! * [`actuators`]: the vehicle's thrusters and joint drives (scenario `[actuation]`).
 //! * [`integrator`]: RK4; [`simulator`]: one control period per `step`.
 //! * [`simulate`]: open-loop runs written as CSV (`auvms-plant simulate`).
 //!
 //! The plant process that serves this model over iceoryx2 is `auvms-plant` (crate
 //! `auvms-plant`); this crate does no I/O beyond reading a model file.
 
+pub mod actuators;
 pub mod current;
 pub mod disturbance;
 pub mod dynamics;

@@ -124,6 +124,7 @@ impl OpenLoopRun {
             density_changes: Vec::new(),
             actuator_limits: [OPEN_LOOP_LIMIT; DOF],
             sensors: None,
+            actuation: None,
         }
     }
 

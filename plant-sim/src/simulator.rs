@@ -3,13 +3,15 @@
 //! Per period: clamp the input to the actuator limits, apply the payload schedule, hold the
 //! input, the current and the noise part of `tau_o` constant, integrate with RK4 sub-steps,
 //! then report `q`, `q'`, the true `q''` at the end of the period (with the input that was
-//! held) and the true total disturbance `xi_i = q_i'' - b0_i u_i` (eq. 23).
+//! held) and the true total disturbance `xi_i = q_i'' - b0_i u_i` (eq. 23). With a vehicle
+//! (`[actuation]`), the bodies get what its actuators deliver ([`crate::actuators`]).
 
 use crate::dynamics::Dynamics;
 use crate::params::ModelParams;
 use auvms_config::ConfigError;
 use auvms_scenario::{density_at, DensityChange, Scenario};
 
+use crate::actuators::VehicleActuators;
 use crate::current::OceanCurrent;
 use crate::disturbance::OtherDisturbance;
 use crate::dynamics::{
@@ -18,6 +20,7 @@ use crate::dynamics::{
 use crate::integrator::{rk4_step, rk4_step_from};
 use crate::model::payload::PayloadModel;
 use crate::model::AuvmsModel;
+use auvms_actuation::MAX_THRUSTERS;
 
 /// Why a simulator could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -42,6 +45,9 @@ pub struct PlantSnapshot {
     /// `xi_i = q_i'' - b0_i u_i`, in the units of `q''`.
     pub disturbance_true: [f64; DOF],
     /// The input after clamping to the actuator limits (what the plant applied), N, N m.
+    /// With a vehicle (`[actuation]`), the force the command asked of the actuators (its
+    /// attained wrench and joint torques), clamped alike: what a vehicle's driver knows it
+    /// was told; what the actuators delivered instead is part of the disturbance.
     pub u_applied: [f64; DOF],
     pub payload_attached: bool,
 }
@@ -81,6 +87,8 @@ pub struct Simulator {
     /// The state rate at the current state for `last_input` and how it changes with the
     /// input: the next step's first RK4 stage without another dynamics pass.
     first_stage: Option<(StateVector, Vector9, InputResponse)>,
+    /// The thrusters and joint drives, `None` for the ideal actuator.
+    actuators: Option<VehicleActuators>,
 }
 
 impl Simulator {
@@ -108,6 +116,16 @@ impl Simulator {
         x.fixed_rows_mut::<9>(index::NU).copy_from(&zeta);
 
         let b0 = derived.nominal_b0(&scenario.initial.q);
+        let actuators = scenario
+            .vehicle()
+            .map_err(SimError::Scenario)?
+            .map(|vehicle| {
+                let failures = scenario
+                    .actuation
+                    .as_ref()
+                    .map_or(&[][..], |a| &a.failures[..]);
+                VehicleActuators::new(&vehicle, failures, period_s)
+            });
         let mut sim = Self {
             model: derived,
             params: model.clone(),
@@ -134,23 +152,44 @@ impl Simulator {
             },
             diverged: false,
             first_stage: None,
+            actuators,
         };
         // A payload scheduled from t = 0 is already held: it moves with the arm from the start
         // (no grab), so the scenario's initial rates stand.
         sim.attached = sim.due_payload();
-        sim.report(&Vector9::zeros());
+        sim.report(&Vector9::zeros(), &Vector9::zeros());
         Ok(sim)
     }
 
     /// Advance one control period holding `u` (q-coordinates) constant; `u` is clamped to the
-    /// actuator limits; a non-finite `u_i` is treated as 0. Allocation-free.
+    /// actuator limits; a non-finite `u_i` is treated as 0. Allocation-free. With a vehicle,
+    /// its thrusters get no command ([`Self::step_with_thrusters`]).
     pub fn step(&mut self, u: &[f64; DOF]) {
-        let mut applied = Vector9::zeros();
+        self.step_with_thrusters(u, &[0.0; MAX_THRUSTERS]);
+    }
+
+    /// [`Self::step`] with the thrusters' commands (their models' units): with a vehicle the
+    /// bodies get what its thrusters and joint drives deliver from `thruster_commands` and
+    /// `u`'s joint torques, and the state reports `u` as applied; the ideal actuator applies
+    /// `u` and ignores the thruster commands.
+    pub fn step_with_thrusters(
+        &mut self,
+        u: &[f64; DOF],
+        thruster_commands: &[f64; MAX_THRUSTERS],
+    ) {
+        let mut commanded = Vector9::zeros();
         for i in 0..DOF {
             let ui = if u[i].is_finite() { u[i] } else { 0.0 };
-            applied[i] = ui.clamp(-self.limits[i], self.limits[i]);
+            commanded[i] = ui.clamp(-self.limits[i], self.limits[i]);
         }
         let t0 = self.time_s();
+        let applied = match &mut self.actuators {
+            None => commanded,
+            Some(actuators) => {
+                let q = self.snapshot.q;
+                Vector9::from(actuators.step(t0, &q, &commanded.into(), thruster_commands))
+            }
+        };
         self.follow_density(t0);
         let h = self.period_s / self.substeps as f64;
         let env = Environment {
@@ -194,7 +233,13 @@ impl Simulator {
         self.current.advance();
         self.disturbance.advance();
         self.apply_payload_schedule();
-        self.report(&applied);
+        self.report(&applied, &commanded);
+    }
+
+    /// The thrust each thruster delivered over the last step, N; `None` for the ideal
+    /// actuator.
+    pub fn thrusts_n(&self) -> Option<&[f64; MAX_THRUSTERS]> {
+        self.actuators.as_ref().map(VehicleActuators::thrusts_n)
     }
 
     /// The state after the last step.
@@ -309,7 +354,9 @@ impl Simulator {
             .position(|p| k >= p.attach_step && p.detach_step.is_none_or(|d| k < d))
     }
 
-    fn report(&mut self, applied: &Vector9) {
+    /// The snapshot after a step with `applied` on the bodies, `reported` as the input
+    /// applied (the same for the ideal actuator).
+    fn report(&mut self, applied: &Vector9, reported: &Vector9) {
         let zeta: Vector9 = self.x.fixed_rows::<9>(index::NU).into_owned();
         let t = self.time_s();
         let env = Environment {
@@ -332,8 +379,8 @@ impl Simulator {
             s.q[i] = self.x[index::ETA + i];
             s.qd[i] = qd[i];
             s.qdd_true[i] = qdd[i];
-            s.disturbance_true[i] = qdd[i] - self.b0[i] * applied[i];
-            s.u_applied[i] = applied[i];
+            s.disturbance_true[i] = qdd[i] - self.b0[i] * reported[i];
+            s.u_applied[i] = reported[i];
         }
         s.payload_attached = self.attached.is_some();
     }

@@ -234,6 +234,13 @@ impl<P: Plant, C: Clock> Plant for FaultyPlant<P, C> {
         self.inner.write(u)
     }
 
+    fn write_thrusters(
+        &mut self,
+        commands: &[f64; ipc_types::MAX_THRUSTERS],
+    ) -> Result<(), PlantError> {
+        self.inner.write_thrusters(commands)
+    }
+
     fn advance(&mut self) -> Result<(), PlantError> {
         self.inner.advance()
     }

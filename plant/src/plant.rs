@@ -20,7 +20,7 @@
 //! This module does not depend on the simulator: a hardware bridge builds against it with
 //! `--no-default-features`.
 
-use ipc_types::CHANNELS;
+use ipc_types::{CHANNELS, MAX_THRUSTERS};
 
 /// What a plant reports at one instant: everything the state message carries about the plant
 /// (the loop adds sequence numbers, timestamps and flags of its own).
@@ -97,6 +97,15 @@ pub trait Plant {
     /// actuator limits when it applies it. A non-finite value is refused with
     /// [`PlantError::NonFiniteCommand`] and the command held before stays.
     fn write(&mut self, u: &[f64; CHANNELS]) -> Result<(), PlantError>;
+
+    /// The thrusters' commands (each in its model's units, the command's
+    /// `actuators.thruster_commands`) to hold with the force written last, for a plant that
+    /// drives thrusters itself (a simulated vehicle, `[actuation]`). A plant that takes the
+    /// generalized force alone ignores them (the default).
+    fn write_thrusters(&mut self, commands: &[f64; MAX_THRUSTERS]) -> Result<(), PlantError> {
+        let _ = commands;
+        Ok(())
+    }
 
     /// Moves one period on with the command written last (zero before any write): a simulator
     /// integrates over the period; a hardware bridge waits for its next sample. Past the end of

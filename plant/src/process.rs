@@ -30,7 +30,8 @@ use std::sync::Arc;
 
 use ipc_types::control::fixed_text;
 use ipc_types::{
-    CommandMode, ControlCommand, HeaderError, PlantAnnouncement, ServiceNames, StateFlags, CHANNELS,
+    CommandMode, ControlCommand, HeaderError, PlantAnnouncement, ServiceNames, StateFlags,
+    CHANNELS, MAX_THRUSTERS,
 };
 
 use crate::config::{PlantConfig, PlantKind};
@@ -535,11 +536,14 @@ impl<P: Plant, C: Clock> Server<'_, P, C> {
             hold_last_ns: self.settings.hold_last_ns,
             safe_ramp_ns: self.settings.safe_ramp_ns,
         });
-        let (u, age, timed_out) =
+        let ((u, thrusters), age, timed_out) =
             self.inbox
-                .force_to_apply(self.clock.now_ns(), self.period_ns, timeout);
+                .input_to_apply(self.clock.now_ns(), self.period_ns, timeout);
         self.last_command_age_ns = age;
         if let Err(e) = self.plant.write(&u) {
+            self.plant_failed(e);
+        }
+        if let Err(e) = self.plant.write_thrusters(&thrusters) {
             self.plant_failed(e);
         }
         if let Err(e) = self.plant.advance() {
@@ -618,6 +622,8 @@ impl<P: Plant, C: Clock> Server<'_, P, C> {
 #[derive(Debug, Clone, Copy)]
 struct HeldCommand {
     u: [f64; CHANNELS],
+    /// The thrusters' commands (their models' units); zero for the ideal actuator.
+    thrusters: [f64; MAX_THRUSTERS],
     publish_time_ns: u64,
     state_seq: u64,
 }
@@ -688,6 +694,11 @@ impl CommandInbox {
         if command.header.run_id != self.run_id
             || mode.is_none()
             || command.u.iter().any(|u| !u.is_finite())
+            || command
+                .actuators
+                .thruster_commands
+                .iter()
+                .any(|c| !c.is_finite())
         {
             summary.rejected_commands += 1;
             return;
@@ -698,6 +709,7 @@ impl CommandInbox {
         // Every mode's `u` is applied: SAFE's is the controller's ramp to its safe command.
         self.held = Some(HeldCommand {
             u: command.u,
+            thrusters: command.actuators.thruster_commands,
             publish_time_ns: command.header.publish_time_ns,
             state_seq: command.state_seq,
         });
@@ -708,22 +720,39 @@ impl CommandInbox {
     /// A command is held in full while it stays within `hold_last` for the whole period it
     /// would be held; after that its share falls linearly to zero over `safe_ramp` (judged at
     /// the period's end, so the force is zero from `hold_last + safe_ramp` on).
+    /// The thrusters' commands ramp out with the force.
+    fn input_to_apply(
+        &self,
+        now_ns: u64,
+        period_ns: u64,
+        limits: Option<HoldLimits>,
+    ) -> (([f64; CHANNELS], [f64; MAX_THRUSTERS]), u64, bool) {
+        match self.held {
+            None => (([0.0; CHANNELS], [0.0; MAX_THRUSTERS]), u64::MAX, true),
+            Some(c) => {
+                let age = now_ns.saturating_sub(c.publish_time_ns);
+                match limits.and_then(|l| l.share(age + period_ns)) {
+                    None => ((c.u, c.thrusters), age, false),
+                    Some(share) => (
+                        (c.u.map(|u| u * share), c.thrusters.map(|t| t * share)),
+                        age,
+                        true,
+                    ),
+                }
+            }
+        }
+    }
+
+    /// [`Self::input_to_apply`]'s force alone.
+    #[cfg(test)]
     fn force_to_apply(
         &self,
         now_ns: u64,
         period_ns: u64,
         limits: Option<HoldLimits>,
     ) -> ([f64; CHANNELS], u64, bool) {
-        match self.held {
-            None => ([0.0; CHANNELS], u64::MAX, true),
-            Some(c) => {
-                let age = now_ns.saturating_sub(c.publish_time_ns);
-                match limits.and_then(|l| l.share(age + period_ns)) {
-                    None => (c.u, age, false),
-                    Some(share) => (c.u.map(|u| u * share), age, true),
-                }
-            }
-        }
+        let ((u, _), age, timed_out) = self.input_to_apply(now_ns, period_ns, limits);
+        (u, age, timed_out)
     }
 }
 
@@ -742,6 +771,7 @@ mod tests {
         let mut inbox = CommandInbox::new(1);
         inbox.held = Some(HeldCommand {
             u,
+            thrusters: [0.0; MAX_THRUSTERS],
             publish_time_ns: 0,
             state_seq: 0,
         });

@@ -6,7 +6,7 @@
 //! bridge.
 
 use auvms_scenario::Scenario;
-use ipc_types::CHANNELS;
+use ipc_types::{CHANNELS, MAX_THRUSTERS};
 use plant_sim::params::ModelParams;
 use plant_sim::{PlantSnapshot, SimError, Simulator};
 
@@ -40,6 +40,7 @@ pub struct SimulatedPlant {
     periods: u64,
     advances: u64,
     held: [f64; CHANNELS],
+    held_thrusters: [f64; MAX_THRUSTERS],
 }
 
 impl SimulatedPlant {
@@ -52,6 +53,7 @@ impl SimulatedPlant {
             sim,
             advances: 0,
             held: [0.0; CHANNELS],
+            held_thrusters: [0.0; MAX_THRUSTERS],
         })
     }
 
@@ -82,13 +84,22 @@ impl Plant for SimulatedPlant {
         Ok(())
     }
 
+    fn write_thrusters(&mut self, commands: &[f64; MAX_THRUSTERS]) -> Result<(), PlantError> {
+        if let Some(channel) = commands.iter().position(|c| !c.is_finite()) {
+            return Err(PlantError::NonFiniteCommand { channel });
+        }
+        self.held_thrusters = *commands;
+        Ok(())
+    }
+
     fn advance(&mut self) -> Result<(), PlantError> {
         if self.advances >= self.periods {
             return Err(PlantError::RunEnded {
                 periods: self.periods,
             });
         }
-        self.sim.step(&self.held);
+        self.sim
+            .step_with_thrusters(&self.held, &self.held_thrusters);
         self.advances += 1;
         Ok(())
     }

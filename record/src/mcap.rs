@@ -222,6 +222,7 @@ fn blank_command() -> ControlCommand {
         u: [0.0; ipc_types::CHANNELS],
         mode: 0,
         reserved: 0,
+        actuators: ipc_types::ActuatorCommand::default(),
     }
 }
 
@@ -262,6 +263,19 @@ pub fn command_json(c: &ControlCommand) -> Value {
         "state_publish_time_ns": c.state_publish_time_ns,
         "u": c.u,
         "mode": c.mode,
+        "actuators": actuators_json(&c.actuators),
+    })
+}
+
+fn actuators_json(a: &ipc_types::ActuatorCommand) -> Value {
+    json!({
+        "wrench_demand": a.wrench_demand,
+        "wrench_attained": a.wrench_attained,
+        "thrusts_n": a.thrusts_n,
+        "thruster_commands": a.thruster_commands,
+        "joint_torques_n_m": a.joint_torques_n_m,
+        "thruster_count": a.thruster_count,
+        "saturation": a.saturation,
     })
 }
 

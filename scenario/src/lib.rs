@@ -9,6 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use auvms_actuation::Actuation;
 use auvms_config::{check_count, check_positive, check_range, ConfigError};
 
 pub mod random;
@@ -52,6 +53,95 @@ pub struct Scenario {
     /// the true `q`, `q'` every tick) when omitted, as in the paper's tasks.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensors: Option<SensorSpec>,
+    /// The vehicle's actuators (`[actuation]`); the ideal actuator when omitted, as in the
+    /// paper's tasks: the plant applies the generalized force commanded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuation: Option<ActuationSpec>,
+}
+
+/// The vehicle the plant's thrusters and joint drives are (`[actuation]`), and what fails on
+/// the way (docs/actuation.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuationSpec {
+    /// `"ideal"` (the generalized force applied exactly, the next tick), a preset name of
+    /// [`auvms_actuation::PRESETS`], or a vehicle actuation file's path. Default `"ideal"`.
+    #[serde(default = "ideal")]
+    pub vehicle: String,
+    /// Thrusters derated or failed during the run, applied by the plant.
+    #[serde(default)]
+    pub failures: Vec<ThrusterFailure>,
+}
+
+/// The vehicle name of the ideal actuator.
+pub const IDEAL_VEHICLE: &str = "ideal";
+
+fn ideal() -> String {
+    IDEAL_VEHICLE.to_owned()
+}
+
+/// From `at_s` on, thruster `thruster` delivers `efficiency` of its thrust (0: failed).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThrusterFailure {
+    /// Index into the vehicle's `[[thrusters]]`. Allowed: below the vehicle's count.
+    pub thruster: usize,
+    /// Run time, s. Allowed: [0, duration_s].
+    pub at_s: f64,
+    /// Allowed: [0, 1].
+    pub efficiency: f64,
+    /// Whether the allocator is told at `at_s` (it then allocates around the thruster) or the
+    /// controller is left to find out from the motion.
+    pub known_to_allocator: bool,
+}
+
+impl ActuationSpec {
+    /// The vehicle, `None` for the ideal actuator; every failure checked against it.
+    pub fn vehicle(&self, duration_s: f64) -> Result<Option<Actuation>, ConfigError> {
+        if self.vehicle == IDEAL_VEHICLE {
+            if !self.failures.is_empty() {
+                return Err(ConfigError::invalid(
+                    "actuation.failures",
+                    format!("{} failures", self.failures.len()),
+                    "allowed: none with vehicle = \"ideal\" (it has no thrusters)",
+                ));
+            }
+            return Ok(None);
+        }
+        let vehicle = Actuation::load(&self.vehicle).map_err(|e| match e {
+            ConfigError::Read { .. } => ConfigError::invalid(
+                "actuation.vehicle",
+                format!("{:?}", self.vehicle),
+                format!(
+                    "\"ideal\", a preset ({}) or an existing vehicle actuation file",
+                    auvms_actuation::PRESETS
+                        .iter()
+                        .map(|(name, _)| *name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ),
+            other => other,
+        })?;
+        let count = vehicle.thrusters.len();
+        for (i, f) in self.failures.iter().enumerate() {
+            let key = |k: &str| format!("actuation.failures[{i}].{k}");
+            if f.thruster >= count {
+                return Err(ConfigError::invalid(
+                    key("thruster"),
+                    f.thruster,
+                    format!(
+                        "allowed: a thruster index 0..={} of {}",
+                        count - 1,
+                        self.vehicle
+                    ),
+                ));
+            }
+            check_range(&key("at_s"), f.at_s, 0.0, duration_s)?;
+            check_range(&key("efficiency"), f.efficiency, 0.0, 1.0)?;
+        }
+        Ok(Some(vehicle))
+    }
 }
 
 /// Largest `latency_ticks`: the plant's delay line is sized from it at start-up.
@@ -408,7 +498,16 @@ impl Scenario {
         if let Some(sensors) = &self.sensors {
             sensors.validate()?;
         }
+        self.vehicle()?;
         Ok(())
+    }
+
+    /// The scenario's vehicle (`[actuation]`), `None` for the ideal actuator.
+    pub fn vehicle(&self) -> Result<Option<Actuation>, ConfigError> {
+        match &self.actuation {
+            None => Ok(None),
+            Some(spec) => spec.vehicle(self.duration_s),
+        }
     }
 }
 

@@ -1,6 +1,8 @@
 //! A lockstep Task I run over iceoryx2 gives the same trajectory, bit for bit, as the same run
 //! in one process; so does a run under a sensor suite (the noise, holds, latency and dropouts
-//! are drawn in the plant process there and in the runner here).
+//! are drawn in the plant process there and in the runner here); so does a run on a vehicle's
+//! thrusters with one failing (allocation in the controller, thruster dynamics and the failure
+//! in the plant).
 
 use std::time::Duration;
 
@@ -47,6 +49,29 @@ fn lockstep_under_sensors_over_ipc_is_bit_identical_to_the_in_process_run() {
     assert!(over_ipc
         .iter()
         .any(|t| t.fresh_mask != ipc_types::ALL_FRESH));
+}
+
+#[test]
+fn lockstep_on_thrusters_with_a_failure_over_ipc_is_bit_identical_to_the_in_process_run() {
+    let _machine = auvms_tests::machine_shared();
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/task1_thruster_failure.toml"
+    );
+    let over_ipc = lockstep_matches_inprocess(
+        scenario,
+        TASK1_TICKS,
+        "lockstep-thrusters",
+        ControllerKind::Fsmadrc,
+    );
+    // The command was the thrusters' attained force: the ideal actuator's run differs.
+    let ideal = auvms_inprocess::run(
+        &plant_sim::default_model(),
+        &auvms_scenario::load_scenario("task1").unwrap(),
+        &ControllerConfig::default_for(ControllerKind::Fsmadrc),
+    )
+    .unwrap();
+    assert!(over_ipc.iter().zip(&ideal).any(|(a, b)| a.u != b.u));
 }
 
 /// Runs `scenario` with `law` in lockstep over iceoryx2 and in process, asserts that every

@@ -9,7 +9,7 @@ use ipc_types::{Header, PlantState, ServiceNames, PROTOCOL_VERSION};
 
 /// What a future plant might publish: a new version of the state with another layout.
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("auvms::PlantState.v4")]
+#[type_name("auvms::PlantState.v5")]
 #[repr(C)]
 struct FuturePlantState {
     header: Header,

@@ -5,6 +5,7 @@
 //! The clock, the tick schedule, the real-time set-up, the recycling allocator and the SIGTERM
 //! flag are shared with the plant process and live in `auvms-runtime`.
 
+pub mod actuators;
 pub mod baseline;
 pub mod boundary;
 pub mod control;

@@ -6,6 +6,8 @@
 //! restart: reset (run start, after a non-finite command) or resume (after SAFE)
 //! step:    the control law (`ControlLaw::step`)
 //! guard:   the command, right before it leaves (`boundary::guard_command`)
+//! allocate: with a vehicle, the command's vehicle force to thrusts and back to what they
+//!          attain (`actuators::ThrustAllocation`), guarded again
 //! ```
 //!
 //! A tick with no fresh state goes to the graded fail-safe instead ([`super::failsafe`]): after
@@ -24,9 +26,11 @@ use auvms_control::reference::ReferenceSample;
 use auvms_control::{InputGainModel, NonFiniteInput};
 use auvms_scenario::Scenario;
 use ipc_types::{
-    CommandMode, ControlCommand, Header, LawId, PlantState, Telemetry, TickTiming, CHANNELS,
+    ActuatorCommand, CommandMode, ControlCommand, Header, LawId, PlantState, Telemetry, TickTiming,
+    CHANNELS,
 };
 
+use super::actuators::ThrustAllocation;
 use super::boundary::{self, CommandCheck, StateChecks, StateRejection};
 use super::failsafe::{FailSafe, FailSafeSettings, SafeCommand, Stale};
 use super::law::{self, ControlLaw, LawOutput};
@@ -100,6 +104,8 @@ pub struct TickOutput {
     pub kind: ControllerKind,
     /// Law switches that took effect so far in the run.
     pub law_switches: u32,
+    /// The actuators' part of the command (all zero for the ideal actuator).
+    pub actuators: ActuatorCommand,
 }
 
 impl Default for TickOutput {
@@ -120,6 +126,7 @@ impl Default for TickOutput {
             check: CommandCheck::Passed,
             kind: ControllerKind::default(),
             law_switches: 0,
+            actuators: ActuatorCommand::default(),
         }
     }
 }
@@ -147,6 +154,8 @@ pub struct ControllerTick {
     restart: Restart,
     /// A law switch asked for, taken at the next fresh state.
     pending_law: Option<ControllerKind>,
+    /// The vehicle's thrust allocation, `None` for the ideal actuator.
+    allocation: Option<ThrustAllocation>,
     current: TickOutput,
 }
 
@@ -184,6 +193,7 @@ impl ControllerTick {
             SafeCommand::Hold => Some(law::nominal_model(controller, scenario)?),
             SafeCommand::Zero => None,
         };
+        let allocation = ThrustAllocation::for_scenario(scenario, checks.period_ns as f64 * 1e-9)?;
         Ok(Self {
             law,
             limits: controller.effective_limits(&scenario.actuator_limits)?,
@@ -193,6 +203,7 @@ impl ControllerTick {
             last_state: None,
             restart: Restart::Reset,
             pending_law: None,
+            allocation,
             current: TickOutput {
                 kind: controller.kind,
                 ..TickOutput::default()
@@ -253,6 +264,9 @@ impl ControllerTick {
         self.restart = Restart::Reset;
         self.failsafe.fresh();
         self.last_state = None;
+        if let Some(allocation) = &mut self.allocation {
+            allocation.start_run();
+        }
         self.current = TickOutput {
             kind: self.law.kind(),
             ..TickOutput::default()
@@ -303,6 +317,7 @@ impl ControllerTick {
         self.failsafe.fresh();
         self.last_state = Some(*state);
         let check = boundary::guard_command(&mut law.output.u, &self.limits);
+        let actuators = self.allocate(check, state.sim_time_ns, &state.q, &mut law.output.u);
         let mode = if check == CommandCheck::NonFinite {
             self.restart = Restart::Reset;
             self.failsafe.non_finite();
@@ -326,8 +341,29 @@ impl ControllerTick {
             check,
             kind: self.law.kind(),
             law_switches,
+            actuators,
         };
         Ok(&self.current)
+    }
+
+    /// With a vehicle, allocates the guarded command `u` at simulated time `sim_time_ns` and
+    /// configuration `q` (`u` becomes what the thrusters attain, guarded again); nothing for
+    /// the ideal actuator or a zeroed non-finite command.
+    fn allocate(
+        &mut self,
+        check: CommandCheck,
+        sim_time_ns: u64,
+        q: &[f64; CHANNELS],
+        u: &mut [f64; CHANNELS],
+    ) -> ActuatorCommand {
+        match &mut self.allocation {
+            Some(allocation) if check != CommandCheck::NonFinite => {
+                let actuators = allocation.allocate(sim_time_ns as f64 * 1e-9, q, u);
+                boundary::guard_command(u, &self.limits);
+                actuators
+            }
+            _ => ActuatorCommand::default(),
+        }
     }
 
     /// A tick without a fresh state, at `now_ns` (any clock, the same for every tick of a
@@ -366,6 +402,8 @@ impl ControllerTick {
             }
         };
         self.current.check = boundary::guard_command(&mut u, &self.limits);
+        let (check, time_ns, q) = (self.current.check, self.current.sim_time_ns, self.current.q);
+        self.current.actuators = self.allocate(check, time_ns, &q, &mut u);
         self.current.law.output.u = u;
         Some(&self.current)
     }
@@ -390,6 +428,7 @@ pub fn command(run_id: u64, tick: u64, publish_ns: u64, out: &TickOutput) -> Con
         u: out.law.output.u,
         mode: out.mode as u32,
         reserved: 0,
+        actuators: out.actuators,
     }
 }
 

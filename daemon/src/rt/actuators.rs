@@ -1,0 +1,113 @@
+//! Thrust allocation in the loop (scenario `[actuation]`, docs/actuation.md): the law's
+//! generalized force becomes thruster setpoints, and the command's force becomes what the
+//! thrusters can attain of it.
+//!
+//! Per tick: the known failures due are told to the allocator; the vehicle's six channels of
+//! the guarded command, `tau_q`, become the body wrench at the state's attitude (`tau_b =
+//! J' tau_q`); [`Allocator::solve`] (warm-started from the last tick, no heap) gives the
+//! thrusts; their attained wrench goes back to q-coordinates and replaces the demand in the
+//! command, so the observers, which take the command as the force applied, are not wound up by
+//! a saturated demand. The joint torques go to the joint drives as they are.
+
+use auvms_actuation::{Allocator, Thruster, MAX_THRUSTERS};
+use auvms_config::ConfigError;
+use auvms_model::kinematics::Attitude;
+use auvms_scenario::{Scenario, ThrusterFailure};
+use ipc_types::{ActuatorCommand, CHANNELS, JOINTS};
+
+// The command's setpoints are the allocator's, one for one.
+const _: () = assert!(ipc_types::MAX_THRUSTERS == MAX_THRUSTERS);
+
+/// A thrust counts as at its bound within this fraction of the bound (or 1 mN).
+const AT_BOUND_RELATIVE: f64 = 1e-9;
+
+/// The allocator of a scenario's vehicle and the failures it is told of.
+#[derive(Debug, Clone)]
+pub struct ThrustAllocation {
+    allocator: Allocator,
+    thrusters: Vec<Thruster>,
+    /// The failures known to the allocator, in time order; `next_known` is the first not told.
+    known: Vec<ThrusterFailure>,
+    next_known: usize,
+    period_s: f64,
+}
+
+impl ThrustAllocation {
+    /// The allocation of `scenario`'s vehicle at period `period_s`; `None` for the ideal
+    /// actuator.
+    pub fn for_scenario(scenario: &Scenario, period_s: f64) -> Result<Option<Self>, ConfigError> {
+        let Some(vehicle) = scenario.vehicle()? else {
+            return Ok(None);
+        };
+        let mut known: Vec<ThrusterFailure> = scenario
+            .actuation
+            .iter()
+            .flat_map(|a| a.failures.iter().copied())
+            .filter(|f| f.known_to_allocator)
+            .collect();
+        known.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        Ok(Some(Self {
+            allocator: vehicle.allocator(),
+            thrusters: vehicle.thrusters.clone(),
+            known,
+            next_known: 0,
+            period_s,
+        }))
+    }
+
+    /// A new run: the allocator as the vehicle file has it, nothing failed yet.
+    pub fn start_run(&mut self) {
+        for (i, t) in self.thrusters.iter().enumerate() {
+            self.allocator.set_efficiency(i, t.efficiency);
+        }
+        self.next_known = 0;
+    }
+
+    /// Allocates the finite command `u` at time `time_s` and configuration `q`: its first six
+    /// channels become the attained generalized force. Returns the actuators' part of the
+    /// command.
+    pub fn allocate(
+        &mut self,
+        time_s: f64,
+        q: &[f64; CHANNELS],
+        u: &mut [f64; CHANNELS],
+    ) -> ActuatorCommand {
+        while let Some(f) = self.known.get(self.next_known) {
+            if f.at_s > time_s {
+                break;
+            }
+            self.allocator.set_efficiency(f.thruster, f.efficiency);
+            self.next_known += 1;
+        }
+        let attitude = Attitude::new(q[3], q[4], q[5]);
+        let demand = attitude.body_wrench(&[u[0], u[1], u[2], u[3], u[4], u[5]]);
+        let allocation = self.allocator.solve(&demand);
+        u[..6].copy_from_slice(&attitude.generalized_force(&allocation.attained));
+        let mut out = ActuatorCommand {
+            wrench_demand: demand,
+            wrench_attained: allocation.attained,
+            thrusts_n: allocation.thrusts_n,
+            thruster_count: self.thrusters.len() as u32,
+            saturation: if allocation.saturated {
+                ActuatorCommand::SATURATED
+            } else {
+                0
+            },
+            ..ActuatorCommand::default()
+        };
+        for (i, t) in self.thrusters.iter().enumerate() {
+            let thrust = allocation.thrusts_n[i];
+            let [lower, upper] = self.allocator.bounds(i);
+            let near =
+                |bound: f64| (thrust - bound).abs() <= (AT_BOUND_RELATIVE * bound.abs()).max(1e-3);
+            if upper > lower && (near(lower) || near(upper)) {
+                out.saturation |= 1 << i;
+            }
+            out.thruster_commands[i] =
+                t.command_for(thrust, self.allocator.efficiency(i), self.period_s);
+        }
+        let joints: [f64; JOINTS] = std::array::from_fn(|j| u[6 + j]);
+        out.joint_torques_n_m = joints;
+        out
+    }
+}
