@@ -281,6 +281,9 @@ wire_layout!(Telemetry {
     reserved,
     q_true,
     qd_true,
+    thrusts_n,
+    thruster_count,
+    actuator_saturation,
 });
 
 #[cfg(test)]
@@ -356,7 +359,7 @@ mod tests {
                 thruster_commands: [-11.0, -12.0, -13.0, -14.0, -15.0, -16.0, -17.0, -18.0],
                 joint_torques_n_m: [21.0, 22.0, 23.0],
                 thruster_count: 8,
-                saturation: ActuatorCommand::SATURATED | 0b101,
+                saturation: ActuatorCommand::SATURATED | ActuatorCommand::AT_BOUND | 0b101,
             },
         }
     }
@@ -394,6 +397,9 @@ mod tests {
             reserved: 0,
             q_true: numbered(13.0),
             qd_true: numbered(14.0),
+            thrusts_n: [15.0, 16.0, 17.0, 18.0, 19.0, 20.0, 21.0, 22.0],
+            thruster_count: 8,
+            actuator_saturation: 0b11,
         }
     }
 
@@ -422,7 +428,7 @@ mod tests {
     fn the_sizes_are_the_documented_ones_and_tell_the_messages_apart() {
         assert_eq!(size_of::<PlantState>(), 624);
         assert_eq!(size_of::<ControlCommand>(), 384);
-        assert_eq!(size_of::<Telemetry>(), 1128);
+        assert_eq!(size_of::<Telemetry>(), 1200);
     }
 
     #[test]

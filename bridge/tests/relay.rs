@@ -214,6 +214,9 @@ fn a_state_and_its_command_cross_with_the_plants_stamp_put_back() {
         reserved: 0,
         q_true: sent.q_true,
         qd_true: sent.qd_true,
+        thrusts_n: [0.0; ipc_types::MAX_THRUSTERS],
+        thruster_count: 0,
+        actuator_saturation: 0,
     };
     let mut seen = Vec::new();
     eventually("telemetry crosses", || {

@@ -82,6 +82,61 @@ pub struct Metrics {
     /// Per channel, rms of `z3 - xi` (observer estimate minus true total disturbance, m/s^2 or
     /// rad/s^2). For controllers without an observer `z3 = 0`, so this is the rms of `xi` itself.
     pub rms_disturbance_error: [f64; CHANNELS],
+    /// What a run on a vehicle's thrusters did with them; absent for the ideal actuator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thrusters: Option<ThrusterMetrics>,
+}
+
+/// The thrusters of a run on a vehicle (scenario `[actuation]`), from the allocated thrusts
+/// and saturation mask its telemetry carries.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThrusterMetrics {
+    /// Share of ticks whose demand the allocator could not attain.
+    pub allocation_saturated_fraction: f64,
+    /// Share of ticks on which some thruster was held at a bound (the demand may still have
+    /// been attained by the others).
+    pub at_bound_fraction: f64,
+    /// Per thruster, the share of ticks it was held at one of its bounds.
+    pub saturated_fraction_per_thruster: Vec<f64>,
+    /// Integral of the thrusters' electrical power at the allocated thrusts, from the
+    /// vehicle's power curves, J (the delivered thrust lags the allocated one by the rotor).
+    pub electrical_energy_j: f64,
+}
+
+/// The [`ThrusterMetrics`] of `trace`, with `power_w` the thrusters' electrical power at a
+/// set of thrusts (N); `None` when no tick had thrusters (the ideal actuator).
+pub fn thruster_metrics(trace: &Trace, power_w: &dyn Fn(&[f64]) -> f64) -> Option<ThrusterMetrics> {
+    let ticks = &trace.ticks;
+    let count = ticks.iter().map(|t| t.thruster_count).max()? as usize;
+    if count == 0 {
+        return None;
+    }
+    let mut saturated = 0usize;
+    let mut at_bound = 0usize;
+    let mut per_thruster = vec![0usize; count];
+    let mut energy_j = 0.0;
+    for (tick, h) in ticks.iter().zip(hold_times_s(ticks)) {
+        if tick.actuator_saturation & ipc_types::ActuatorCommand::SATURATED != 0 {
+            saturated += 1;
+        }
+        if tick.actuator_saturation & ipc_types::ActuatorCommand::AT_BOUND != 0 {
+            at_bound += 1;
+        }
+        for (i, n) in per_thruster.iter_mut().enumerate() {
+            if tick.actuator_saturation & (1 << i) != 0 {
+                *n += 1;
+            }
+        }
+        energy_j += power_w(&tick.thrusts_n[..count]) * h;
+    }
+    let n = ticks.len() as f64;
+    Some(ThrusterMetrics {
+        allocation_saturated_fraction: saturated as f64 / n,
+        at_bound_fraction: at_bound as f64 / n,
+        saturated_fraction_per_thruster: per_thruster.iter().map(|&k| k as f64 / n).collect(),
+        electrical_energy_j: energy_j,
+    })
 }
 
 /// Which part of a run a [`Phase`] covers.
@@ -389,6 +444,7 @@ pub fn compute(
         tuner_activity: tuner_activity(trace),
         phases: phases.iter().map(PhaseStats::finish).collect(),
         rms_disturbance_error: disturbance_sq.map(|s| (s / n as f64).sqrt()),
+        thrusters: None,
     }
 }
 

@@ -75,15 +75,20 @@ impl Report {
         traces: &[Trace],
         end_effector: EndEffectorFn,
     ) -> Self {
+        // A scenario that loaded once loads again; with no vehicle, no thruster figures.
+        let vehicle = scenario.vehicle().ok().flatten();
         let controllers = traces
             .iter()
             .map(|trace| {
-                let metrics = metrics::compute(
+                let mut metrics = metrics::compute(
                     trace,
                     &scenario.actuator_limits,
                     end_effector,
                     &scenario.payload,
                 );
+                metrics.thrusters = vehicle.as_ref().and_then(|v| {
+                    metrics::thruster_metrics(trace, &|thrusts| v.thruster_power_w(thrusts))
+                });
                 let mut timing =
                     TimingHistograms::from_trace(trace).report(mode, missed_deadlines(trace));
                 if mode == Mode::Realtime {

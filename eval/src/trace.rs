@@ -109,6 +109,9 @@ pub fn blank_telemetry() -> Telemetry {
         reserved: 0,
         q_true: zero,
         qd_true: zero,
+        thrusts_n: [0.0; ipc_types::MAX_THRUSTERS],
+        thruster_count: 0,
+        actuator_saturation: 0,
     }
 }
 

@@ -322,14 +322,17 @@ pub struct ActuatorCommand {
     pub joint_torques_n_m: [f64; JOINTS],
     /// Thrusters of the vehicle, 0 for the ideal actuator.
     pub thruster_count: u32,
-    /// Bit `i` set when thruster `i` is held at a limit; bit 31 when the demand was not
-    /// attained (saturated).
+    /// Bit `i` set when thruster `i` is held at one of its bounds; [`Self::AT_BOUND`] when
+    /// any is (the allocator's `saturated`: the demand may still be attained);
+    /// [`Self::SATURATED`] when the demand was not attained.
     pub saturation: u32,
 }
 
 impl ActuatorCommand {
     /// The `saturation` bit of a demand not attained.
     pub const SATURATED: u32 = 1 << 31;
+    /// The `saturation` bit of some thruster held at a bound.
+    pub const AT_BOUND: u32 = 1 << 30;
 
     /// Whether the allocator could not attain the demand.
     pub fn saturated(&self) -> bool {
@@ -413,6 +416,12 @@ pub struct Telemetry {
     /// The plant's true `q` and `q'` in the state used (simulation only): what metrics score.
     pub q_true: [f64; CHANNELS],
     pub qd_true: [f64; CHANNELS],
+    /// The command's allocated thrusts, N ([`ActuatorCommand::thrusts_n`]; zero for the ideal
+    /// actuator).
+    pub thrusts_n: [f64; MAX_THRUSTERS],
+    /// The command's [`ActuatorCommand::thruster_count`] and [`ActuatorCommand::saturation`].
+    pub thruster_count: u32,
+    pub actuator_saturation: u32,
 }
 
 /// A setpoint the controller tracks instead of its scenario's reference

@@ -52,7 +52,9 @@ fn control_command_layout_is_pinned() {
 #[test]
 fn telemetry_layout_is_pinned() {
     assert_eq!(size_of::<TickTiming>(), 48);
-    assert_eq!(size_of::<Telemetry>(), 1128);
+    assert_eq!(size_of::<Telemetry>(), 1200);
+    assert_eq!(std::mem::offset_of!(Telemetry, thrusts_n), 1128);
+    assert_eq!(std::mem::offset_of!(Telemetry, thruster_count), 1192);
     assert_eq!(std::mem::offset_of!(Telemetry, law), 968);
     assert_eq!(std::mem::offset_of!(Telemetry, fresh_mask), 976);
     assert_eq!(std::mem::offset_of!(Telemetry, q_true), 984);

@@ -317,6 +317,9 @@ pub fn telemetry_json(t: &Telemetry) -> Value {
         "fresh_mask": t.fresh_mask,
         "q_true": t.q_true,
         "qd_true": t.qd_true,
+        "thrusts_n": t.thrusts_n,
+        "thruster_count": t.thruster_count,
+        "actuator_saturation": t.actuator_saturation,
     })
 }
 

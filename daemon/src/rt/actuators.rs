@@ -20,6 +20,9 @@ const _: () = assert!(ipc_types::MAX_THRUSTERS == MAX_THRUSTERS);
 
 /// A thrust counts as at its bound within this fraction of the bound (or 1 mN).
 const AT_BOUND_RELATIVE: f64 = 1e-9;
+/// A demand counts as attained when the attained wrench is this close to it, relative to
+/// its norm (or 1 mN, 1 mN m): the allocator's regularisation moves it by about `1e-8`.
+const ATTAINED_RELATIVE: f64 = 1e-6;
 
 /// The allocator of a scenario's vehicle and the failures it is told of.
 #[derive(Debug, Clone)]
@@ -88,11 +91,7 @@ impl ThrustAllocation {
             wrench_attained: allocation.attained,
             thrusts_n: allocation.thrusts_n,
             thruster_count: self.thrusters.len() as u32,
-            saturation: if allocation.saturated {
-                ActuatorCommand::SATURATED
-            } else {
-                0
-            },
+            saturation: saturation_flags(&demand, &allocation.attained, allocation.saturated),
             ..ActuatorCommand::default()
         };
         for (i, t) in self.thrusters.iter().enumerate() {
@@ -110,4 +109,18 @@ impl ThrustAllocation {
         out.joint_torques_n_m = joints;
         out
     }
+}
+
+/// The [`ActuatorCommand::SATURATED`] and [`ActuatorCommand::AT_BOUND`] bits of an allocation.
+fn saturation_flags(demand: &[f64; 6], attained: &[f64; 6], at_bound: bool) -> u32 {
+    let norm = |v: &[f64; 6]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let residual: [f64; 6] = std::array::from_fn(|i| attained[i] - demand[i]);
+    let mut flags = 0;
+    if norm(&residual) > (ATTAINED_RELATIVE * norm(demand)).max(1e-3) {
+        flags |= ActuatorCommand::SATURATED;
+    }
+    if at_bound {
+        flags |= ActuatorCommand::AT_BOUND;
+    }
+    flags
 }

@@ -468,6 +468,9 @@ pub fn telemetry(
         reserved: 0,
         q_true: out.q_true,
         qd_true: out.qd_true,
+        thrusts_n: out.actuators.thrusts_n,
+        thruster_count: out.actuators.thruster_count,
+        actuator_saturation: out.actuators.saturation,
     }
 }
 
