@@ -56,6 +56,7 @@ fn allocations_of_a_run(plant: &mut impl Plant) -> u64 {
     for k in 0..periods {
         let u = [(k as f64 * 0.1).sin(); CHANNELS];
         let _ = plant.write(&u);
+        let _ = plant.write_thrusters(&[(k as f64 * 0.3).cos() * 40.0; ipc_types::MAX_THRUSTERS]);
         let _ = plant.advance();
         let _ = std::hint::black_box(plant.read());
     }
@@ -93,4 +94,26 @@ fn a_faulty_simulated_plant_runs_without_allocating() {
     let inner = auvms_plant::simulated::SimulatedPlant::new(&model, &short_task1()).unwrap();
     let mut plant = FaultyPlant::new(inner, &FAULTS, MonotonicClock::new());
     assert_eq!(allocations_of_a_run(&mut plant), 0);
+}
+
+#[cfg(feature = "simulator")]
+#[test]
+fn a_simulated_vehicle_on_thrusters_with_a_failure_runs_without_allocating() {
+    let mut scenario = short_task1();
+    scenario.actuation = Some(auvms_scenario::ActuationSpec {
+        vehicle: "paper_8_vectored".into(),
+        failures: vec![auvms_scenario::ThrusterFailure {
+            thruster: 0,
+            at_s: 0.02,
+            efficiency: 0.0,
+            known_to_allocator: false,
+        }],
+    });
+    let model = plant_sim::default_model();
+    let inner = auvms_plant::simulated::SimulatedPlant::new(&model, &scenario).unwrap();
+    let mut plant = FaultyPlant::new(inner, &FAULTS, MonotonicClock::new());
+    assert_eq!(allocations_of_a_run(&mut plant), 0);
+    let thrusts = plant.inner().simulator().thrusts_n().expect("a vehicle");
+    assert_eq!(thrusts[0], 0.0, "the failed thruster delivers nothing");
+    assert!(thrusts[1..].iter().all(|t| *t != 0.0), "{thrusts:?}");
 }

@@ -14,4 +14,5 @@ fn the_example_scenario_of_the_docs_parses_and_validates() {
     scenario.validate().unwrap();
     assert_eq!(scenario.name, "my_scenario");
     assert!(scenario.sensors.is_some() && !scenario.payload.is_empty());
+    assert!(scenario.vehicle().unwrap().is_some());
 }

@@ -68,3 +68,65 @@ fn a_reference_with_one_channel_missing_is_refused_by_key() {
         "{err}"
     );
 }
+
+/// Task I with `actuation` (a TOML table body) inserted before `[initial]`.
+fn task1_with_actuation(actuation: &str) -> String {
+    builtin::TASK1_TOML.replacen("\n[initial]", &format!("\n{actuation}\n[initial]"), 1)
+}
+
+const FAILURE: &str = "[[actuation.failures]]\nthruster = 7\nat_s = 7.0\nefficiency = 0.0\nknown_to_allocator = true\n";
+
+#[test]
+fn the_shipped_thruster_scenarios_load_with_their_vehicle() {
+    for name in [
+        "task1_thrusters",
+        "task2_thrusters",
+        "task1_thruster_failure",
+    ] {
+        let path = format!("{}/../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let scenario = load_scenario(&path).unwrap();
+        let vehicle = scenario.vehicle().unwrap().expect("a vehicle");
+        assert_eq!(vehicle.thrusters.len(), 8, "{name}");
+    }
+    assert!(load_scenario("task1").unwrap().vehicle().unwrap().is_none());
+    let ideal = parse(&task1_with_actuation("[actuation]\nvehicle = \"ideal\"\n")).unwrap();
+    assert!(ideal.vehicle().unwrap().is_none());
+}
+
+#[test]
+fn a_bad_actuation_names_the_key_the_value_and_the_range() {
+    let refused = |actuation: &str| {
+        parse(&task1_with_actuation(actuation))
+            .unwrap_err()
+            .to_string()
+    };
+    let err = refused("[actuation]\nvehicle = \"no_such_vehicle\"\n");
+    assert!(
+        err.contains("actuation.vehicle")
+            && err.contains("no_such_vehicle")
+            && err.contains("paper_8_vectored"),
+        "{err}"
+    );
+    let err = refused(&format!(
+        "[actuation]\nvehicle = \"paper_8_vectored\"\n{}",
+        FAILURE.replace("thruster = 7", "thruster = 8")
+    ));
+    assert!(
+        err.contains("actuation.failures[0].thruster")
+            && err.contains("= 8")
+            && err.contains("0..=7"),
+        "{err}"
+    );
+    let err = refused(&format!(
+        "[actuation]\nvehicle = \"paper_8_vectored\"\n{}",
+        FAILURE.replace("efficiency = 0.0", "efficiency = 1.5")
+    ));
+    assert!(err.contains("actuation.failures[0].efficiency"), "{err}");
+    let err = refused(&format!(
+        "[actuation]\nvehicle = \"paper_8_vectored\"\n{}",
+        FAILURE.replace("at_s = 7.0", "at_s = 16.0")
+    ));
+    assert!(err.contains("actuation.failures[0].at_s"), "{err}");
+    let err = refused(&format!("[actuation]\nvehicle = \"ideal\"\n{FAILURE}"));
+    assert!(err.contains("actuation.failures"), "{err}");
+}

@@ -124,3 +124,75 @@ fn saturation_flags(demand: &[f64; 6], attained: &[f64; 6], at_bound: bool) -> u
     }
     flags
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PERIOD_S: f64 = 1e-3;
+
+    fn allocation(failure: &str) -> ThrustAllocation {
+        let text = auvms_scenario::builtin::TASK1_TOML.replacen(
+            "\n[initial]",
+            &format!("\n[actuation]\nvehicle = \"paper_8_vectored\"\n{failure}\n[initial]"),
+            1,
+        );
+        let scenario: Scenario =
+            auvms_config::parse_toml(&text, std::path::Path::new("test.toml")).unwrap();
+        ThrustAllocation::for_scenario(&scenario, PERIOD_S)
+            .unwrap()
+            .unwrap()
+    }
+
+    const KNOWN_FAILURE: &str = "[[actuation.failures]]\nthruster = 0\nat_s = 1.0\nefficiency = 0.0\nknown_to_allocator = true\n";
+
+    #[test]
+    fn an_attainable_demand_is_commanded_as_it_is_at_any_attitude() {
+        let mut a = allocation("");
+        let q = [1.0, 2.0, 3.0, 0.2, -0.1, 0.7, 0.5, 0.3, 0.2];
+        let demand = [300.0, -200.0, 100.0, 40.0, -30.0, 20.0, 5.0, 6.0, 7.0];
+        let mut u = demand;
+        let out = a.allocate(0.0, &q, &mut u);
+        for i in 0..CHANNELS {
+            assert!((u[i] - demand[i]).abs() < 1e-5, "channel {i}: {u:?}");
+        }
+        assert_eq!(out.saturation & ActuatorCommand::SATURATED, 0);
+        assert_eq!(out.thruster_count, 8);
+        assert_eq!(out.joint_torques_n_m, [5.0, 6.0, 7.0]);
+        // The body wrench is the generalized force seen from the hull.
+        let back = Attitude::new(q[3], q[4], q[5]).generalized_force(&out.wrench_demand);
+        for i in 0..6 {
+            assert!((back[i] - demand[i]).abs() < 1e-9);
+        }
+        assert!(out.thruster_commands.iter().all(|c| c.is_finite()));
+    }
+
+    #[test]
+    fn a_known_failure_is_allocated_around_from_its_time_on() {
+        let mut a = allocation(KNOWN_FAILURE);
+        let q = [0.0; CHANNELS];
+        let demand = [400.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let before = a.allocate(0.999, &q, &mut demand.clone());
+        assert!(before.thrusts_n[0].abs() > 1.0, "{:?}", before.thrusts_n);
+        let mut u = demand;
+        let after = a.allocate(1.0, &q, &mut u);
+        assert_eq!(after.thrusts_n[0], 0.0);
+        assert_eq!(after.thruster_commands[0], 0.0);
+        assert!((u[0] - 400.0).abs() < 1e-5, "the others attain it: {u:?}");
+        a.start_run();
+        let again = a.allocate(0.0, &q, &mut demand.clone());
+        assert!(again.thrusts_n[0].abs() > 1.0, "a new run starts unfailed");
+    }
+
+    #[test]
+    fn an_unattainable_demand_is_flagged_and_commanded_as_attained() {
+        let mut a = allocation("");
+        let q = [0.0; CHANNELS];
+        let mut u = [5000.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let out = a.allocate(0.0, &q, &mut u);
+        assert!(out.saturated());
+        assert_ne!(out.saturation & ActuatorCommand::AT_BOUND, 0);
+        assert!(u[0] < 5000.0 && u[0] > 1000.0, "{u:?}");
+        assert_eq!(u[0], out.wrench_attained[0]);
+    }
+}
