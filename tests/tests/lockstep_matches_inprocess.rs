@@ -20,6 +20,7 @@ fn lockstep_task1_over_ipc_is_bit_identical_to_the_in_process_run() {
         TASK1_TICKS,
         "lockstep-bits",
         ControllerKind::Fsmadrc,
+        Gains::Tuned,
     );
 }
 
@@ -32,6 +33,7 @@ fn lockstep_computed_torque_pid_over_ipc_is_bit_identical_to_the_in_process_run(
         TASK1_TICKS,
         "lockstep-ctpid",
         ControllerKind::CtPid,
+        Gains::Tuned,
     );
 }
 
@@ -43,6 +45,7 @@ fn lockstep_under_sensors_over_ipc_is_bit_identical_to_the_in_process_run() {
         TASK2_TICKS,
         "lockstep-sensors",
         ControllerKind::Fsmadrc,
+        Gains::Tuned,
     );
     // The sensors were at work: measured and true differ, and some states held a channel.
     assert!(over_ipc.iter().any(|t| t.q != t.q_true));
@@ -58,20 +61,56 @@ fn lockstep_on_thrusters_with_a_failure_over_ipc_is_bit_identical_to_the_in_proc
         env!("CARGO_MANIFEST_DIR"),
         "/../scenarios/task1_thruster_failure.toml"
     );
+    // The paper's gains: with the tuned ones every law is unstable under this vehicle's
+    // actuator lag (docs/results.md, "On thrusters"), and the controller soon refuses states.
     let over_ipc = lockstep_matches_inprocess(
         scenario,
         TASK1_TICKS,
         "lockstep-thrusters",
         ControllerKind::Fsmadrc,
+        Gains::Paper,
     );
     // The command was the thrusters' attained force: the ideal actuator's run differs.
     let ideal = auvms_inprocess::run(
         &plant_sim::default_model(),
         &auvms_scenario::load_scenario("task1").unwrap(),
-        &ControllerConfig::default_for(ControllerKind::Fsmadrc),
+        &Gains::Paper.config(ControllerKind::Fsmadrc),
     )
     .unwrap();
     assert!(over_ipc.iter().zip(&ideal).any(|(a, b)| a.u != b.u));
+    assert!(over_ipc.iter().all(|t| t.thruster_count == 8));
+    // The failed thruster (0, known to the allocator at 7 s) is given nothing from then on.
+    let failed = over_ipc.iter().filter(|t| t.sim_time_ns >= 7_000_000_000);
+    assert!(failed.clone().count() > 0);
+    assert!(failed.into_iter().all(|t| t.thrusts_n[0] == 0.0));
+    assert!(over_ipc.iter().any(|t| t.thrusts_n[0] != 0.0));
+}
+
+/// The gains set both sides run with.
+#[derive(Clone, Copy)]
+enum Gains {
+    Tuned,
+    Paper,
+}
+
+impl Gains {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Tuned => "tuned",
+            Self::Paper => "paper",
+        }
+    }
+
+    /// The in-process config of `law` that `auvms-controller --gains NAME` runs.
+    fn config(self, law: ControllerKind) -> ControllerConfig {
+        let config = ControllerConfig::default_for(law);
+        match self {
+            Self::Tuned => config,
+            Self::Paper => config
+                .over_gains(&auvms_control::config::LawGains::paper(), None)
+                .unwrap(),
+        }
+    }
 }
 
 /// Runs `scenario` with `law` in lockstep over iceoryx2 and in process, asserts that every
@@ -81,6 +120,7 @@ fn lockstep_matches_inprocess(
     ticks: usize,
     label: &str,
     law: ControllerKind,
+    gains: Gains,
 ) -> Vec<ipc_types::Telemetry> {
     let prefix = unique_prefix(label);
     let dir = ScratchDir::new(label);
@@ -100,6 +140,8 @@ fn lockstep_matches_inprocess(
             "1",
             "--law",
             law.name(),
+            "--gains",
+            gains.name(),
             "--output-dir",
             out.to_str().unwrap(),
         ],
@@ -132,12 +174,8 @@ fn lockstep_matches_inprocess(
     );
 
     let scenario = auvms_scenario::load_scenario(scenario).unwrap();
-    let expected = auvms_inprocess::run(
-        &plant_sim::default_model(),
-        &scenario,
-        &ControllerConfig::default_for(law),
-    )
-    .unwrap();
+    let expected =
+        auvms_inprocess::run(&plant_sim::default_model(), &scenario, &gains.config(law)).unwrap();
 
     let over_ipc = &recorder.samples;
     assert_eq!(over_ipc.len(), ticks, "telemetry of every tick");
