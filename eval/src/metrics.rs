@@ -494,6 +494,36 @@ mod tests {
         assert_eq!(metrics.tuner_activity, Some(0.5));
     }
 
+    #[test]
+    fn thruster_metrics_count_the_saturation_bits_and_integrate_the_power_of_the_thrusts() {
+        use ipc_types::ActuatorCommand;
+        // Two thrusters; 4 ticks of 1 ms. Tick 1 is not attained with thruster 1 at a bound;
+        // tick 2 has thruster 0 at a bound, attained.
+        let trace = trace_of(4, |k, t| {
+            t.thruster_count = 2;
+            t.thrusts_n[0] = 10.0 * k as f64;
+            t.thrusts_n[1] = 1.0;
+            t.actuator_saturation = match k {
+                1 => ActuatorCommand::SATURATED | ActuatorCommand::AT_BOUND | 0b10,
+                2 => ActuatorCommand::AT_BOUND | 0b01,
+                _ => 0,
+            };
+        });
+        // Power: the sum of the thrusts, W.
+        let m = thruster_metrics(&trace, &|thrusts| thrusts.iter().sum()).unwrap();
+        assert_eq!(m.allocation_saturated_fraction, 0.25);
+        assert_eq!(m.at_bound_fraction, 0.5);
+        assert_eq!(m.saturated_fraction_per_thruster, vec![0.25, 0.25]);
+        // (1 + 11 + 21 + 31) W over 1 ms each.
+        assert!(
+            (m.electrical_energy_j - 0.064).abs() < 1e-15,
+            "{}",
+            m.electrical_energy_j
+        );
+        let ideal = trace_of(4, |_, _| {});
+        assert_eq!(thruster_metrics(&ideal, &|_| 1.0), None);
+    }
+
     fn trace_of(n: usize, fill: impl Fn(usize, &mut Telemetry)) -> Trace {
         let ticks = (0..n)
             .map(|k| {
