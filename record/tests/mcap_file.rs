@@ -17,6 +17,7 @@ fn command(header: Header) -> ControlCommand {
         u: [0.0; ipc_types::CHANNELS],
         mode: 0,
         reserved: 0,
+        actuators: ipc_types::ActuatorCommand::default(),
     }
 }
 
