@@ -168,6 +168,41 @@ fn every_integration_test_file_is_built() {
     );
 }
 
+/// `cargo test` builds a package's binaries only for that package's own integration tests, and
+/// the tests here start the workspace's binaries from `target/release`: a package with a binary
+/// and no integration test of its own would leave that binary unbuilt on a fresh clone, and
+/// stale on a used one.
+#[test]
+fn every_binary_is_built_by_the_test_command() {
+    let kind_of = |t: &serde_json::Value, kind: &str| {
+        t["kind"]
+            .as_array()
+            .is_some_and(|k| k.iter().any(|k| k == kind))
+    };
+    let mut unbuilt = Vec::new();
+    for package in workspace_packages() {
+        let targets = package["targets"]
+            .as_array()
+            .expect("a package has targets");
+        let has_test = targets.iter().any(|t| kind_of(t, "test"));
+        for bin in targets.iter().filter(|t| kind_of(t, "bin")) {
+            if !has_test {
+                unbuilt.push(format!(
+                    "{} (package {})",
+                    bin["name"].as_str().unwrap_or("?"),
+                    package["name"].as_str().unwrap_or("?")
+                ));
+            }
+        }
+    }
+    assert!(
+        unbuilt.is_empty(),
+        "binaries the test command does not build (give their package an integration test, \
+         e.g. of its command line):\n{}",
+        unbuilt.join("\n")
+    );
+}
+
 /// A library built with `test = false` (its tests need only its public API and live in
 /// `tests/`, which spares the test command a second compile of it) must hold no unit test:
 /// one would never run.

@@ -7,7 +7,6 @@
 
 mod architecture;
 mod bad_config;
-mod bridge_cli;
 mod bridge_relay;
 mod bridge_two_hosts;
 mod build_graph;

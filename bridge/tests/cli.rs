@@ -3,7 +3,7 @@
 use std::process::Command;
 
 fn bridge(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(auvms_tests::binary("auvms-bridge"))
+    let out = Command::new(env!("CARGO_BIN_EXE_auvms-bridge"))
         .args(args)
         .env("AUVMS_LOG", "error")
         .output()
@@ -16,7 +16,6 @@ fn bridge(args: &[&str]) -> (Option<i32>, String) {
 
 #[test]
 fn a_bridge_without_endpoints_is_refused() {
-    let _machine = auvms_tests::machine_shared();
     let (code, stderr) = bridge(&["--side", "plant", "--prefix", "cli-no-endpoint"]);
     assert_eq!(code, Some(2), "{stderr}");
     assert!(stderr.contains("--listen, --connect"), "{stderr}");
@@ -24,7 +23,6 @@ fn a_bridge_without_endpoints_is_refused() {
 
 #[test]
 fn an_endpoint_of_another_protocol_is_named() {
-    let _machine = auvms_tests::machine_shared();
     let (code, stderr) = bridge(&[
         "--side",
         "controller",
@@ -39,7 +37,6 @@ fn an_endpoint_of_another_protocol_is_named() {
 
 #[test]
 fn a_bad_prefix_or_name_is_named() {
-    let _machine = auvms_tests::machine_shared();
     let (code, stderr) = bridge(&[
         "--side",
         "plant",
@@ -66,7 +63,6 @@ fn a_bad_prefix_or_name_is_named() {
 
 #[test]
 fn an_unknown_side_is_refused_by_the_parser() {
-    let _machine = auvms_tests::machine_shared();
     let (code, stderr) = bridge(&["--side", "both", "--listen", "tcp/127.0.0.1:0"]);
     assert_eq!(code, Some(2), "{stderr}");
     assert!(stderr.contains("both"), "{stderr}");
