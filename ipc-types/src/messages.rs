@@ -275,7 +275,7 @@ impl CommandMode {
 }
 
 /// The controller's answer to a state, published on `{prefix}/controller/command`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("auvms::ControlCommand.v5")]
 #[repr(C)]
 pub struct ControlCommand {

@@ -106,7 +106,7 @@ impl<W: Write + Seek> McapLog<W> {
         let command = channel(
             COMMAND_TOPIC,
             "auvms.ControlCommand",
-            command_json(&blank_command()),
+            command_json(&ControlCommand::default()),
         )?;
         let telemetry = channel(
             TELEMETRY_TOPIC,
@@ -212,18 +212,6 @@ enum Topic {
     State,
     Command,
     Telemetry,
-}
-
-fn blank_command() -> ControlCommand {
-    ControlCommand {
-        header: Header::default(),
-        state_seq: 0,
-        state_publish_time_ns: 0,
-        u: [0.0; ipc_types::CHANNELS],
-        mode: 0,
-        reserved: 0,
-        actuators: ipc_types::ActuatorCommand::default(),
-    }
 }
 
 fn header_json(h: &Header) -> Value {

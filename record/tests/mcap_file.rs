@@ -12,12 +12,7 @@ use serde_json::{json, Value};
 fn command(header: Header) -> ControlCommand {
     ControlCommand {
         header,
-        state_seq: 0,
-        state_publish_time_ns: 0,
-        u: [0.0; ipc_types::CHANNELS],
-        mode: 0,
-        reserved: 0,
-        actuators: ipc_types::ActuatorCommand::default(),
+        ..ControlCommand::default()
     }
 }
 

@@ -256,12 +256,8 @@ fn bytes_of_another_protocol_version_or_length_are_counted_and_dropped() {
     let key = format!("auvms/{}/command", pair.name);
     let mut foreign = ControlCommand {
         header: Header::new::<ControlCommand>(RUN_ID, 0, 1),
-        state_seq: 0,
-        state_publish_time_ns: 0,
         u: [1.0; CHANNELS],
-        mode: 0,
-        reserved: 0,
-        actuators: ipc_types::ActuatorCommand::default(),
+        ..ControlCommand::default()
     };
     foreign.header.protocol_version = 99;
     let mut bytes = Vec::new();
